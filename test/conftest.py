@@ -1,0 +1,78 @@
+"""Shared pytest set-up: ROS isolation for every test run, and the rclpy fixtures.
+
+Each test gets its own ROS_DOMAIN_ID and localhost-only discovery, so tests never see another
+run's nodes (nor a user's), and a private rclpy Context that is shut down after it.
+"""
+import os
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+# Localhost-only discovery (ROS 2 Jazzy's knob); set before any rclpy context exists and
+# inherited by every node process a test starts.
+os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+os.environ.pop('ROS_STATIC_PEERS', None)
+os.environ.setdefault('RCUTILS_LOGGING_BUFFERED_STREAM', '0')
+
+# Domain ids 1..100 (0 is the default a user's graph lives on). Spread runs by pid so two test
+# runs on one machine are unlikely to share ids; each test in a run gets the next one.
+_DOMAIN_BASE = os.getpid() % 100
+_domain_counter = [0]
+
+
+def _next_domain_id():
+    _domain_counter[0] += 1
+    return 1 + (_DOMAIN_BASE + _domain_counter[0]) % 100
+
+
+@pytest.fixture
+def ros_domain_id(monkeypatch):
+    """Give this test its own ROS domain; child processes inherit it through the environment."""
+    domain_id = _next_domain_id()
+    monkeypatch.setenv('ROS_DOMAIN_ID', str(domain_id))
+    return domain_id
+
+
+@pytest.fixture
+def ros_context(ros_domain_id):
+    """A private, initialised rclpy Context on the test's own domain, shut down afterwards."""
+    import rclpy  # a missing rclpy is a broken set-up: let the ImportError fail the test
+    from rclpy.context import Context
+
+    context = Context()
+    rclpy.init(context=context, domain_id=ros_domain_id)
+    try:
+        yield context
+    finally:
+        context.try_shutdown()
+
+
+@pytest.fixture
+def executor(ros_context):
+    """A single-threaded executor on the test's private context."""
+    from rclpy.executors import SingleThreadedExecutor
+
+    ex = SingleThreadedExecutor(context=ros_context)
+    try:
+        yield ex
+    finally:
+        ex.shutdown()
+
+
+@pytest.fixture
+def spin_until(executor):
+    """Spin `executor` until `predicate()` is true, failing the test (never hanging) on timeout."""
+
+    def _spin_until(predicate, timeout=20.0, what='condition'):
+        deadline = time.monotonic() + timeout
+        while not predicate():
+            if time.monotonic() > deadline:
+                pytest.fail(f'timed out after {timeout:.0f} s waiting for {what}')
+            executor.spin_once(timeout_sec=0.05)
+
+    return _spin_until
