@@ -76,3 +76,17 @@ def spin_until(executor):
             executor.spin_once(timeout_sec=0.05)
 
     return _spin_until
+
+
+@pytest.fixture(autouse=True)
+def _one_torch_thread():
+    """One intra-op thread: deterministic, and no oversubscription on a loaded 2-core machine."""
+    try:
+        import torch
+    except ImportError:
+        yield
+        return
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)

@@ -1,0 +1,1 @@
+"""The algorithm core: agents, replay, intrinsic models, truncation, tasks, serialisation. No ROS."""

@@ -1,0 +1,108 @@
+"""Which agents each algorithm has, which reward each learns from, and the learner step."""
+from dataclasses import dataclass
+
+from .intrinsic import make_intrinsic
+from .replay import PHASE_EXT, PHASE_INT
+from .td3 import TD3Agent
+
+
+@dataclass(frozen=True)
+class AlgorithmSpec:
+    agents: tuple           # agent names: 'ext' learns from r (Eq. 6), 'int' from r + beta*b (Eq. 7)
+    evaluated: str          # the deterministic actor rolled out in evaluation
+
+    @property
+    def uses_intrinsic(self):
+        return 'int' in self.agents
+
+
+SPECS = {
+    'td3': AlgorithmSpec(agents=('ext',), evaluated='ext'),
+    # Exp's one agent is intrinsically motivated, so it is the 'int' agent; it is also evaluated.
+    'exp': AlgorithmSpec(agents=('int',), evaluated='int'),
+    'derl': AlgorithmSpec(agents=('ext', 'int'), evaluated='ext'),
+    'dexr': AlgorithmSpec(agents=('ext', 'int'), evaluated='ext'),
+}
+PHASE_AGENT = {PHASE_EXT: 'ext', PHASE_INT: 'int'}
+
+
+def spec_of(algorithm):
+    try:
+        return SPECS[algorithm]
+    except KeyError:
+        raise ValueError(f'unknown algorithm {algorithm!r}; choose from {sorted(SPECS)}')
+
+
+class Learner:
+    """The agents and the intrinsic model of one algorithm, and one gradient step on a batch.
+
+    Both agents are trained on the same sampled batch (one sample, one intrinsic-reward pass);
+    each still sees the whole shared buffer, as in Algorithm 1.
+    """
+
+    def __init__(self, obs_dim, act_dim, max_action, cfg):
+        cfg.validate()
+        self.cfg = cfg
+        self.spec = spec_of(cfg.algorithm)
+        self.beta = float(cfg.beta)
+        self.agents = {name: TD3Agent(obs_dim, act_dim, max_action, cfg.td3)
+                       for name in self.spec.agents}
+        self.intrinsic = (make_intrinsic(obs_dim, act_dim, cfg.intrinsic)
+                          if self.spec.uses_intrinsic else None)
+        self.updates = 0
+
+    def set_beta(self, beta):
+        beta = float(beta)
+        if not (beta >= 0.0 and beta < float('inf')):
+            raise ValueError(f'beta must be a finite number >= 0, got {beta}')
+        self.beta = beta
+
+    def actor_for_phase(self, phase):
+        """The acting agent for a phase; single-agent algorithms answer with their one agent."""
+        name = PHASE_AGENT[phase]
+        return self.agents.get(name) or next(iter(self.agents.values()))
+
+    def update(self, batch):
+        """One gradient step of every agent and the intrinsic model; returns detached metrics."""
+        metrics = {}
+        if self.intrinsic is not None:
+            # b(s, a, s') of the sampled batch, once, from the model before this step's update.
+            bonus = self.intrinsic.reward(batch.obs, batch.action, batch.next_obs)
+            metrics['intrinsic_reward'] = bonus.mean()
+        for name, agent in self.agents.items():
+            if name == 'ext':
+                reward = batch.reward                              # Eq. 6: task reward only
+            else:
+                reward = batch.reward + self.beta * bonus          # Eq. 7: r + beta * b
+            for key, value in agent.update(batch, reward).items():
+                metrics[f'{name}/{key}'] = value
+        if self.intrinsic is not None:
+            # A.1: the model trains every env step on 25% of the batch, so the reward does not
+            # shrink too fast (Burda et al. 2018).
+            n = max(1, int(round(self.cfg.intrinsic.batch_fraction * batch.obs.shape[0])))
+            part = batch.head(n)
+            metrics.update(self.intrinsic.update(part.obs, part.action, part.next_obs))
+        self.updates += 1
+        return metrics
+
+    def state_dict(self):
+        state = {'agents': {n: a.state_dict() for n, a in self.agents.items()},
+                 'beta': self.beta, 'updates': self.updates}
+        if self.intrinsic is not None:
+            state['intrinsic'] = self.intrinsic.state_dict()
+            state['intrinsic_opt'] = self.intrinsic.optimizer.state_dict()
+        return state
+
+    def load_state_dict(self, state):
+        for name, agent in self.agents.items():
+            agent.load_state_dict(state['agents'][name])
+        if self.intrinsic is not None:
+            self.intrinsic.load_state_dict(state['intrinsic'])
+            self.intrinsic.optimizer.load_state_dict(state['intrinsic_opt'])
+        self.beta = float(state['beta'])
+        self.updates = int(state['updates'])
+
+    def actors(self):
+        """name -> actor module: what the policy side needs (and the weights topic carries)."""
+        return {name: agent.actor for name, agent in self.agents.items()}
+

@@ -1,0 +1,132 @@
+"""Frozen, documented configuration of every core component (one source for CLI, YAML and nodes)."""
+from dataclasses import asdict, dataclass, field, fields, replace
+from typing import Tuple
+
+ALGORITHMS = ('dexr', 'td3', 'exp', 'derl')
+INTRINSIC_MODELS = ('disagreement', 'icm', 'dynamics')
+
+
+@dataclass(frozen=True)
+class TD3Config:
+    """TD3 as in Fujimoto et al. 2018, the official hyperparameters (paper A.1, A.4.1)."""
+
+    hidden: Tuple[int, ...] = (256, 256)   # actor and critic MLP widths, ReLU (A.4.1)
+    lr: float = 3e-4                       # Adam, actor and critic (A.4.1)
+    gamma: float = 0.99
+    tau: float = 0.005                     # target network polyak factor
+    policy_noise: float = 0.2              # target policy smoothing, x max_action
+    noise_clip: float = 0.5                # x max_action
+    policy_delay: int = 2                  # actor and targets updated every 2 critic updates
+    batch_size: int = 256
+    expl_noise: float = 0.1                # Gaussian collection noise, x max_action
+
+
+@dataclass(frozen=True)
+class IntrinsicConfig:
+    """Intrinsic reward model b(s, a, s'), trained every env step (A.1)."""
+
+    model: str = 'disagreement'            # one of INTRINSIC_MODELS
+    hidden: Tuple[int, ...] = (256, 256)
+    lr: float = 1e-4                       # Adam (A.4.1)
+    batch_fraction: float = 0.25           # share of each sampled batch it trains on (A.1)
+    ensemble_size: int = 5                 # Disagreement (Pathak et al. 2019)
+    feature_dim: int = 64                  # ICM feature size (Pathak et al. 2017)
+    icm_forward_weight: float = 0.2        # ICM: (1 - w) * inverse + w * forward loss
+
+
+@dataclass(frozen=True)
+class TruncationConfig:
+    """DEXR's switch from ext to int (Algorithm 1 lines 4-9; A.1, A.5)."""
+
+    truncation_p: float = 0.01             # initial p: 1 - gamma (A.1)
+    truncation_p_final: float = 0.01       # floor: 1/H or the A.5 value of the task
+    truncation_decay: float = 1.0          # p <- max(p_final, p * decay) after every episode
+
+    def validate(self):
+        if not 0.0 <= self.truncation_p <= 1.0:
+            raise ValueError(f'truncation_p must be in [0, 1], got {self.truncation_p}')
+        if not 0.0 <= self.truncation_p_final <= 1.0:
+            raise ValueError(f'truncation_p_final must be in [0, 1], got {self.truncation_p_final}')
+        if not 0.0 < self.truncation_decay <= 1.0:
+            raise ValueError(f'truncation_decay must be in (0, 1], got {self.truncation_decay}')
+        return self
+
+
+@dataclass(frozen=True)
+class AgentConfig:
+    """Which algorithm, with which intrinsic model and scale, on which networks."""
+
+    algorithm: str = 'dexr'                # one of ALGORITHMS
+    beta: float = 1.0                      # intrinsic reward scale (Eq. 7)
+    td3: TD3Config = field(default_factory=TD3Config)
+    intrinsic: IntrinsicConfig = field(default_factory=IntrinsicConfig)
+
+    def validate(self):
+        if self.algorithm not in ALGORITHMS:
+            raise ValueError(f'unknown algorithm {self.algorithm!r}; choose from {ALGORITHMS}')
+        if self.intrinsic.model not in INTRINSIC_MODELS:
+            raise ValueError(f'unknown intrinsic model {self.intrinsic.model!r}; '
+                             f'choose from {INTRINSIC_MODELS}')
+        if not (self.beta >= 0.0 and self.beta < float('inf')):
+            raise ValueError(f'beta must be a finite number >= 0, got {self.beta}')
+        return self
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """One training run of the in-process runner (and of the ROS graph)."""
+
+    task: str = 'PointMaze-MediumUMaze'
+    steps: int = 100_000
+    seed: int = 0
+    start_steps: int = 5_000               # uniformly random actions first (official TD3: 25k)
+    eval_every: int = 5_000
+    eval_episodes: int = 5
+    log_every: int = 1_000
+    threads: int = 0                       # torch intra-op threads; 0 leaves torch's default
+    agent: AgentConfig = field(default_factory=AgentConfig)
+    truncation: TruncationConfig = field(default_factory=TruncationConfig)
+
+    def validate(self):
+        for name in ('steps', 'start_steps', 'eval_every', 'eval_episodes', 'log_every'):
+            if getattr(self, name) < 0:
+                raise ValueError(f'{name} must be >= 0, got {getattr(self, name)}')
+        self.agent.validate()
+        self.truncation.validate()
+        return self
+
+
+def to_dict(cfg):
+    """Nested plain dict (tuples as lists), for YAML and the run directory."""
+    def plain(v):
+        if isinstance(v, dict):
+            return {k: plain(x) for k, x in v.items()}
+        if isinstance(v, (tuple, list)):
+            return [plain(x) for x in v]
+        return v
+    return plain(asdict(cfg))
+
+
+def from_dict(cls, data):
+    """Build `cls` from a nested dict, refusing unknown keys with their names."""
+    data = dict(data or {})
+    known = {f.name: f for f in fields(cls)}
+    unknown = sorted(set(data) - set(known))
+    if unknown:
+        raise ValueError(f'unknown {cls.__name__} keys: {", ".join(unknown)}')
+    kwargs = {}
+    for name, value in data.items():
+        default = getattr(cls(), name)
+        if hasattr(default, '__dataclass_fields__'):
+            kwargs[name] = from_dict(type(default), value)
+        elif isinstance(default, tuple):
+            kwargs[name] = tuple(value)
+        elif isinstance(default, float) and isinstance(value, (int, float, str)):
+            kwargs[name] = float(value)    # YAML turns 1e-3 into a string and 10000 into an int
+        else:
+            kwargs[name] = value
+    return cls(**kwargs)
+
+
+__all__ = ['ALGORITHMS', 'INTRINSIC_MODELS', 'TD3Config', 'IntrinsicConfig', 'TruncationConfig',
+           'AgentConfig', 'RunConfig', 'to_dict', 'from_dict', 'replace']

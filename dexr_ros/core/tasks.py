@@ -1,0 +1,171 @@
+"""The paper's tasks behind one registry of ids, each a gymnasium env (A.2, A.3).
+
+PointMaze (A.2): the goal is hidden (the observation is position and velocity only), the reward
+is 1 on reaching the goal (within 0.45 of its centre, gymnasium-robotics' success radius) and
+the episode then terminates; horizon 1000; fixed start (r) and goal (g) cells, the start
+jittered by gymnasium-robotics' usual +-0.25 cell noise. Maps, row 0 at the top:
+
+- Medium-UMaze: a 5x5 room split by a wall from the left; start bottom-left, goal top-left.
+- Large-UMaze: the same U at 7x7 with 3-cell corridors.
+- Medium-Maze / Large-Maze: gymnasium-robotics' MEDIUM_MAZE / LARGE_MAZE (the D4RL maze2d
+  maps) with D4RL's far corners: start (1, 1), goal (6, 6) and (7, 10).
+
+Sparse locomotion (A.3): the v5 env without its healthy reward, control cost or contact cost;
+the reward is 1 on each step whose forward speed (info['x_velocity']) exceeds a threshold, and
+the env still terminates when unhealthy. Thresholds (m/s): well above what a uniformly random
+policy reaches in a step, so reward arrives only once the agent has learned to move forward;
+low enough that a TD3 agent reaches them early in training (see SPARSE_THRESHOLDS).
+"""
+from dataclasses import dataclass
+
+import gymnasium as gym
+import numpy as np
+
+from .config import TruncationConfig
+
+R, G = 'r', 'g'
+MAZES = {
+    'MediumUMaze': [
+        [1, 1, 1, 1, 1, 1, 1],
+        [1, G, 0, 0, 0, 0, 1],
+        [1, 0, 0, 0, 0, 0, 1],
+        [1, 1, 1, 1, 0, 0, 1],
+        [1, 0, 0, 0, 0, 0, 1],
+        [1, R, 0, 0, 0, 0, 1],
+        [1, 1, 1, 1, 1, 1, 1]],
+    'LargeUMaze': [
+        [1, 1, 1, 1, 1, 1, 1, 1, 1],
+        [1, G, 0, 0, 0, 0, 0, 0, 1],
+        [1, 0, 0, 0, 0, 0, 0, 0, 1],
+        [1, 0, 0, 0, 0, 0, 0, 0, 1],
+        [1, 1, 1, 1, 1, 1, 0, 0, 1],
+        [1, 0, 0, 0, 0, 0, 0, 0, 1],
+        [1, 0, 0, 0, 0, 0, 0, 0, 1],
+        [1, R, 0, 0, 0, 0, 0, 0, 1],
+        [1, 1, 1, 1, 1, 1, 1, 1, 1]],
+    'MediumMaze': [
+        [1, 1, 1, 1, 1, 1, 1, 1],
+        [1, R, 0, 1, 1, 0, 0, 1],
+        [1, 0, 0, 1, 0, 0, 0, 1],
+        [1, 1, 0, 0, 0, 1, 1, 1],
+        [1, 0, 0, 1, 0, 0, 0, 1],
+        [1, 0, 1, 0, 0, 1, 0, 1],
+        [1, 0, 0, 0, 1, 0, G, 1],
+        [1, 1, 1, 1, 1, 1, 1, 1]],
+    'LargeMaze': [
+        [1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1],
+        [1, R, 0, 0, 0, 1, 0, 0, 0, 0, 0, 1],
+        [1, 0, 1, 1, 0, 1, 0, 1, 0, 1, 0, 1],
+        [1, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 1],
+        [1, 0, 1, 1, 1, 1, 0, 1, 1, 1, 0, 1],
+        [1, 0, 0, 1, 0, 1, 0, 0, 0, 0, 0, 1],
+        [1, 1, 0, 1, 0, 1, 0, 1, 0, 1, 1, 1],
+        [1, 0, 0, 1, 0, 0, 0, 1, 0, 0, G, 1],
+        [1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1]],
+}
+
+LOCOMOTION = ('Hopper', 'Walker2d', 'HalfCheetah', 'Ant', 'Humanoid')
+SPARSE_THRESHOLDS = {'Hopper': 1.0, 'Walker2d': 1.0, 'HalfCheetah': 2.0, 'Ant': 1.0,
+                     'Humanoid': 0.5}
+# A.5: (initial, final) truncation probability of each task.
+PAPER_TRUNCATION = {
+    'PointMaze': (0.01, 0.01),
+    'Hopper': (0.01, 0.001), 'Walker2d': (0.01, 0.001), 'HalfCheetah': (0.01, 0.001),
+    'Ant': (0.001, 0.001), 'Humanoid': (0.001, 0.001),
+    'SparseHopper': (0.01, 0.01), 'SparseWalker2d': (0.01, 0.01),
+    'SparseHalfCheetah': (0.01, 0.001), 'SparseAnt': (0.01, 0.01),
+    'SparseHumanoid': (0.01, 0.01),
+}
+HORIZON = 1000
+# Per-episode decay used where A.5 has p_final < p_initial: with ~1000-step episodes p reaches
+# the floor after log(10)/-log(0.999) ~ 2300 episodes, about 2M steps; shorter budgets stop
+# part way, which keeps p near 1 - gamma as the paper starts.
+DEFAULT_DECAY = 0.999
+
+
+class HiddenGoalPointMaze(gym.ObservationWrapper):
+    """PointMaze observing position and velocity only; success stays in info."""
+
+    def __init__(self, env):
+        super().__init__(env)
+        self.observation_space = env.observation_space['observation']
+
+    def observation(self, obs):
+        return obs['observation'].astype(np.float32)
+
+
+class SparseForwardReward(gym.Wrapper):
+    """Replace the dense locomotion reward by 1{forward speed > threshold} (A.3)."""
+
+    def __init__(self, env, threshold):
+        super().__init__(env)
+        self.threshold = float(threshold)
+
+    def step(self, action):
+        obs, _, terminated, truncated, info = self.env.step(action)
+        reward = float(info['x_velocity'] > self.threshold)
+        return obs, reward, terminated, truncated, info
+
+
+class Float32Observation(gym.ObservationWrapper):
+    def __init__(self, env):
+        super().__init__(env)
+        space = env.observation_space
+        self.observation_space = gym.spaces.Box(space.low.astype(np.float32),
+                                                space.high.astype(np.float32), dtype=np.float32)
+
+    def observation(self, obs):
+        return np.asarray(obs, dtype=np.float32)
+
+
+@dataclass(frozen=True)
+class TaskInfo:
+    task_id: str
+    family: str            # 'PointMaze' or the locomotion body
+    sparse: bool
+    has_success: bool      # PointMaze reports success; locomotion has no goal
+    horizon: int = HORIZON
+
+
+def _parse(task_id):
+    if task_id.startswith('PointMaze-'):
+        layout = task_id[len('PointMaze-'):]
+        if layout in MAZES:
+            return TaskInfo(task_id, 'PointMaze', sparse=True, has_success=True)
+    body = task_id[len('Sparse'):] if task_id.startswith('Sparse') else task_id
+    if body in LOCOMOTION:
+        return TaskInfo(task_id, body, sparse=task_id.startswith('Sparse'), has_success=False)
+    raise ValueError(f'unknown task {task_id!r}; choose from {", ".join(TASK_IDS)}')
+
+
+TASK_IDS = tuple([f'PointMaze-{m}' for m in MAZES] + list(LOCOMOTION)
+                 + [f'Sparse{b}' for b in LOCOMOTION])
+
+
+def task_info(task_id):
+    return _parse(task_id)
+
+
+def make_task(task_id):
+    """A fresh gymnasium env for a registered task id (seed it with reset(seed=...))."""
+    info = _parse(task_id)
+    if info.family == 'PointMaze':
+        import gymnasium_robotics
+        gym.register_envs(gymnasium_robotics)
+        env = gym.make('PointMaze_UMaze-v3', maze_map=MAZES[task_id[len('PointMaze-'):]],
+                       reward_type='sparse', continuing_task=False, reset_target=False,
+                       max_episode_steps=HORIZON)
+        return HiddenGoalPointMaze(env)
+    if info.sparse:
+        env = gym.make(f'{info.family}-v5', max_episode_steps=HORIZON)
+        return Float32Observation(SparseForwardReward(env, SPARSE_THRESHOLDS[info.family]))
+    return Float32Observation(gym.make(f'{info.family}-v5', max_episode_steps=HORIZON))
+
+
+def paper_truncation(task_id):
+    """A.5's truncation schedule of a task, as a TruncationConfig."""
+    info = _parse(task_id)
+    key = 'PointMaze' if info.family == 'PointMaze' else (
+        ('Sparse' if info.sparse else '') + info.family)
+    p0, p1 = PAPER_TRUNCATION[key]
+    return TruncationConfig(p0, p1, 1.0 if p1 >= p0 else DEFAULT_DECAY)

@@ -1,0 +1,74 @@
+"""The run directory: resolved config, CSV + TensorBoard metrics, checkpoints (the I/O edge).
+
+Every CSV row is flushed when written and checkpoints are replaced atomically, so a crash
+loses at most the steps since the last checkpoint and never leaves a torn file.
+"""
+import csv
+import math
+import os
+from pathlib import Path
+
+import torch
+import yaml
+
+
+class CsvLog:
+    """Append rows to a CSV; the header is the first row's keys, later new keys are refused."""
+
+    def __init__(self, path):
+        self.path = Path(path)
+        self.fields = None
+        self.file = None
+
+    def write(self, row):
+        if self.file is None:
+            self.fields = list(row)
+            self.file = open(self.path, 'w', newline='')
+            self.writer = csv.DictWriter(self.file, self.fields)
+            self.writer.writeheader()
+        self.writer.writerow(row)
+        self.file.flush()
+
+    def close(self):
+        if self.file is not None:
+            self.file.close()
+
+
+class RunDirectory:
+    def __init__(self, path, config_dict, tensorboard=True):
+        self.path = Path(path)
+        self.path.mkdir(parents=True, exist_ok=True)
+        with open(self.path / 'config.yaml', 'w') as f:
+            yaml.safe_dump(config_dict, f, sort_keys=False)
+        self.logs = {}
+        self.tb = None
+        if tensorboard:
+            from torch.utils.tensorboard import SummaryWriter
+            self.tb = SummaryWriter(str(self.path / 'tb'))
+
+    def log(self, name, row, step):
+        """Write `row` to <name>.csv and each numeric field to TensorBoard as name/field."""
+        if name not in self.logs:
+            self.logs[name] = CsvLog(self.path / f'{name}.csv')
+        self.logs[name].write(row)
+        if self.tb is not None:
+            for key, value in row.items():
+                if isinstance(value, (int, float, bool)) and key != 'env_steps' \
+                        and math.isfinite(float(value)):
+                    self.tb.add_scalar(f'{name}/{key}', float(value), step)
+
+    def save_checkpoint(self, state, name='checkpoint.pt'):
+        tmp = self.path / (name + '.tmp')
+        torch.save(state, tmp)
+        os.replace(tmp, self.path / name)
+
+    def close(self):
+        for log in self.logs.values():
+            log.close()
+        if self.tb is not None:
+            self.tb.close()
+
+
+def load_checkpoint(path):
+    """Our own checkpoints only (a local file we wrote); weights_only refuses arbitrary code."""
+    return torch.load(path, map_location='cpu', weights_only=True)

@@ -1,0 +1,53 @@
+"""The in-process runner end to end: a tiny DEXR run writes a complete run directory."""
+import csv
+import subprocess
+import sys
+
+import pytest
+import yaml
+
+from dexr_ros.runio import load_checkpoint
+
+
+@pytest.mark.slow
+def test_tiny_dexr_run_writes_metrics_and_checkpoint(tmp_path):
+    out = tmp_path / 'run'
+    cmd = [sys.executable, '-m', 'dexr_ros.train', '--task', 'PointMaze-MediumUMaze',
+           '--algorithm', 'dexr', '--intrinsic', 'disagreement', '--beta', '10000',
+           '--steps', '1200', '--start-steps', '200', '--eval-every', '600',
+           '--eval-episodes', '1', '--hidden', '16', '16', '--seed', '3', '--threads', '1',
+           '--truncation-p', '0.05', '--out', str(out)]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert 'done: 1200 steps' in proc.stdout
+    assert '1200/1200' in proc.stderr                       # the progress bar reached the end
+
+    config = yaml.safe_load((out / 'config.yaml').read_text())
+    assert config['agent']['beta'] == 10000.0 and config['truncation']['truncation_p'] == 0.05
+
+    episodes = list(csv.DictReader(open(out / 'episodes.csv')))
+    assert len(episodes) >= 1
+    assert {'return', 'success', 'ext_steps', 'switched', 'truncation_p'} <= set(episodes[0])
+    evals = list(csv.DictReader(open(out / 'evaluations.csv')))
+    assert [int(r['env_steps']) for r in evals] == [600, 1200, 1200]
+    assert {'mean_return', 'success_rate', 'q_estimate', 'discounted_return'} <= set(evals[0])
+    train = list(csv.DictReader(open(out / 'train.csv')))
+    assert {'ext/critic_loss', 'int/critic_loss', 'intrinsic_reward', 'intrinsic_loss'} \
+        <= set(train[0])
+    assert list((out / 'tb').glob('events.out.tfevents.*'))
+
+    ckpt = load_checkpoint(out / 'checkpoint.pt')
+    assert ckpt['env_steps'] == 1200
+    assert set(ckpt['learner']['agents']) == {'ext', 'int'}
+    assert ckpt['learner']['updates'] == 1000
+
+
+def test_bad_arguments_are_refused_with_a_reason(tmp_path):
+    proc = subprocess.run([sys.executable, '-m', 'dexr_ros.train', '--task', 'NoSuchTask',
+                           '--steps', '10', '--out', str(tmp_path / 'r')],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2 and 'unknown task' in proc.stderr
+    proc = subprocess.run([sys.executable, '-m', 'dexr_ros.train', '--truncation-p', '1.5',
+                           '--out', str(tmp_path / 'r')],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2 and 'truncation_p must be in [0, 1]' in proc.stderr
