@@ -15,13 +15,14 @@ import numpy as np
 import torch
 import yaml
 
-from .core.algorithms import PHASE_AGENT, Learner
+from .core.algorithms import Learner
+from .core.collection import ActingPolicy
 from .core.config import (ALGORITHMS, INTRINSIC_MODELS, AgentConfig, RunConfig, from_dict,
                           replace, to_dict)
 from .core.evaluation import evaluate
-from .core.replay import PHASE_INT, ReplayBuffer
+from .core.replay import ReplayBuffer
 from .core.tasks import TASK_IDS, make_task, paper_truncation, task_info
-from .core.truncation import PhaseSelector, TruncationSchedule
+from .core.truncation import TruncationSchedule
 from .runio import RunDirectory
 
 
@@ -54,18 +55,15 @@ class Trainer:
         self.buffer = ReplayBuffer(obs_dim, act_dim, capacity=max(1, min(cfg.steps, 1_000_000)),
                                    seed=cfg.seed)
         self.schedule = TruncationSchedule(cfg.truncation)
-        self.selector = PhaseSelector(cfg.agent.algorithm, self.schedule, seed=cfg.seed + 1)
-        self.noise_gen = torch.Generator().manual_seed(cfg.seed + 2)
+        # The same acting code as the policy node, on the learner's own actor modules.
+        self.policy = ActingPolicy(cfg.agent.algorithm, self.learner.actors(), self.schedule,
+                                   self.env.action_space.high, cfg.agent.td3.expl_noise,
+                                   cfg.start_steps, seed=cfg.seed + 1)
+        self.selector = self.policy.selector
         self.run = RunDirectory(out_dir, to_dict(cfg), tensorboard=tensorboard)
         self.progress = progress
         self.episodes = 0
         self.last_eval = None
-
-    def _act(self, obs, phase, t):
-        if t < self.cfg.start_steps:
-            return self.env.action_space.sample()
-        agent = self.learner.actor_for_phase(phase)
-        return agent.act(obs, self.cfg.agent.td3.expl_noise, self.noise_gen)
 
     def _evaluate(self, t):
         agent = self.learner.agents[self.learner.spec.evaluated]
@@ -87,8 +85,8 @@ class Trainer:
     def train(self):
         cfg, env = self.cfg, self.env
         obs, _ = env.reset(seed=cfg.seed)
-        self.selector.begin_episode()
-        ep_return, ep_len, ep_success, ep_bonus = 0.0, 0, False, []
+        self.policy.begin_episode()
+        ep_return, ep_len, ep_success = 0.0, 0, False
         window = defaultdict(list)
         bar = None
         if self.progress:
@@ -96,8 +94,7 @@ class Trainer:
             bar = tqdm(total=cfg.steps, unit='step', dynamic_ncols=True, file=sys.stderr)
         start = time.monotonic()
         for t in range(cfg.steps):
-            phase = self.selector.next_phase()
-            action = self._act(obs, phase, t)
+            action, phase = self.policy.step(obs)
             next_obs, reward, terminated, truncated, info = env.step(action)
             self.buffer.add(obs, action, reward, next_obs, terminated, phase)
             ep_return += reward
@@ -118,9 +115,9 @@ class Trainer:
                     'success': int(ep_success) if self.info.has_success else float('nan'),
                     'ext_steps': self.selector.ext_steps, 'switched': int(self.selector.switched),
                     'truncation_p': self.schedule.p}, t + 1)
-                self.selector.end_episode()
+                self.policy.end_episode()
                 obs, _ = env.reset()
-                self.selector.begin_episode()
+                self.policy.begin_episode()
                 ep_return, ep_len, ep_success = 0.0, 0, False
 
             if cfg.log_every and (t + 1) % cfg.log_every == 0 and window:

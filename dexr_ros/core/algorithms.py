@@ -57,11 +57,6 @@ class Learner:
             raise ValueError(f'beta must be a finite number >= 0, got {beta}')
         self.beta = beta
 
-    def actor_for_phase(self, phase):
-        """The acting agent for a phase; single-agent algorithms answer with their one agent."""
-        name = PHASE_AGENT[phase]
-        return self.agents.get(name) or next(iter(self.agents.values()))
-
     def update(self, batch):
         """One gradient step of every agent and the intrinsic model; returns detached metrics."""
         metrics = {}

@@ -59,9 +59,10 @@ class PhaseSelector:
         if self.algorithm == 'dexr' and self.phase == PHASE_EXT:
             if self.rng.random() < self.schedule.p:
                 self.phase = PHASE_INT
-                self.switched = True
         if self.phase == PHASE_EXT:
             self.ext_steps += 1
+        else:
+            self.switched = True  # int acted in this episode (DEXR: the truncation fired)
         return self.phase
 
     def end_episode(self):

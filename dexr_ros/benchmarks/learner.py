@@ -1,0 +1,84 @@
+"""Learner updates per second (td3 vs dexr with each intrinsic model) and raw collection speed.
+
+    python -m dexr_ros.benchmarks.learner [--task Hopper] [--seconds 10] [--threads 2]
+
+One update = what the learner does per env step: td3 one TD3 update; dexr two TD3 updates, the
+intrinsic reward of the batch and one intrinsic-model update. Numbers, not asserts.
+"""
+import argparse
+import time
+
+import numpy as np
+import torch
+
+from ..core.algorithms import Learner
+from ..core.config import AgentConfig, IntrinsicConfig
+from ..core.replay import ReplayBuffer
+from ..core.tasks import make_task
+
+
+def filled_buffer(env, n, seed=0):
+    obs_dim, act_dim = env.observation_space.shape[0], env.action_space.shape[0]
+    buf = ReplayBuffer(obs_dim, act_dim, capacity=n, seed=seed)
+    rng = np.random.default_rng(seed)
+    for _ in range(n):
+        buf.add(rng.standard_normal(obs_dim), rng.uniform(-1, 1, act_dim), rng.random(),
+                rng.standard_normal(obs_dim), rng.random() < 0.01, rng.integers(0, 2))
+    return buf
+
+
+def updates_per_second(learner, buf, seconds, batch_size):
+    for _ in range(10):  # warm-up: allocator, first-touch, Adam state
+        learner.update(buf.sample(batch_size))
+    n, start = 0, time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        for _ in range(10):
+            learner.update(buf.sample(batch_size))
+        n += 10
+    return n / (time.perf_counter() - start)
+
+
+def collection_steps_per_second(env, seconds, seed=0):
+    env.reset(seed=seed)
+    env.action_space.seed(seed)
+    n, start = 0, time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        _, _, term, trunc, _ = env.step(env.action_space.sample())
+        n += 1
+        if term or trunc:
+            env.reset()
+    return n / (time.perf_counter() - start)
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    p.add_argument('--task', default='Hopper')
+    p.add_argument('--seconds', type=float, default=10.0, help='per measurement')
+    p.add_argument('--threads', type=int, default=2)
+    args = p.parse_args(argv)
+    torch.set_num_threads(args.threads)
+    torch.manual_seed(0)
+    env = make_task(args.task)
+    obs_dim, act_dim = env.observation_space.shape[0], env.action_space.shape[0]
+    high = env.action_space.high.astype(np.float32)
+    buf = filled_buffer(env, 20_000)
+    print(f'task {args.task} (obs {obs_dim}, act {act_dim}), nets (256, 256), batch 256, '
+          f'torch {torch.__version__}, {args.threads} threads, {args.seconds:.0f} s each')
+    rows = [('td3', None)] + [('dexr', m) for m in ('disagreement', 'icm', 'dynamics')]
+    results = {}
+    for algorithm, model in rows:
+        cfg = AgentConfig(algorithm=algorithm, intrinsic=IntrinsicConfig(model=model or
+                                                                          'disagreement'))
+        ups = updates_per_second(Learner(obs_dim, act_dim, high, cfg), buf, args.seconds, 256)
+        results[(algorithm, model)] = ups
+    base = results[('td3', None)]
+    print(f'{"learner":<22}{"updates/s":>12}{"ms/update":>12}{"vs td3":>10}')
+    for (algorithm, model), ups in results.items():
+        name = algorithm + (f'+{model}' if model else '')
+        print(f'{name:<22}{ups:>12.1f}{1000 / ups:>12.2f}{ups / base:>9.2f}x')
+    cps = collection_steps_per_second(env, args.seconds)
+    print(f'collection, no learning (random actions): {cps:.0f} env steps/s')
+
+
+if __name__ == '__main__':
+    main()
