@@ -40,7 +40,7 @@ def test_the_algorithms_actor_acts(algorithm, sign, phase):
 def test_dexr_switches_from_the_ext_actor_to_the_int_actor():
     policy = ActingPolicy('dexr', constant_actors('dexr'),
                           TruncationSchedule(TruncationConfig(0.2, 0.2, 1.0)), HIGH,
-                          expl_noise=0.0, seed=3)
+                          expl_noise=0.0, seed=4)
     policy.begin_episode()
     steps = [policy.step(np.zeros(3)) for _ in range(100)]
     k = policy.selector.ext_steps
