@@ -1,1 +1,29 @@
-# placeholder
+# Default dexr_ros run: DEXR + Disagreement on PointMaze Medium-UMaze (paper Section 5.1, A.2).
+# ROS params-file format, one section per node; `python -m dexr_ros.bringup` reads this, applies
+# its command-line overrides, and hands each node its own section (--ros-args --params-file).
+learner:
+  ros__parameters:
+    task: PointMaze-MediumUMaze
+    algorithm: dexr              # dexr | td3 | exp | derl
+    intrinsic: disagreement      # disagreement | icm | dynamics
+    beta: 1.0                    # A.4.3: PointMaze beta in {1, 10000}
+    hidden: [256, 256]           # A.4.1
+    batch_size: 256              # A.4.1
+    steps: 50000
+    seed: 0
+    start_steps: 5000
+    eval_every: 5000
+    eval_episodes: 5
+    log_every: 1000
+    weights_every: 10
+    threads: 1
+policy:
+  ros__parameters:
+    truncation_p: 0.01           # A.5, PointMaze: initial 0.01 = 1 - gamma
+    truncation_p_final: 0.01     # A.5, PointMaze: final 0.01
+    truncation_decay: 1.0
+    expl_noise: 0.1              # TD3 collection noise
+sim:
+  ros__parameters:
+    max_lag: 4                   # lockstep: env steps ahead of the learner, at most
+    lockstep: true

@@ -1,29 +1,283 @@
-"""Start and supervise the dexr_ros node processes (a Python script, not ROS launch)."""
+"""Start and supervise the dexr_ros node processes (a Python script, not ROS launch).
+
+    python -m dexr_ros.bringup [--config FILE] [--task T] [--algorithm A] [--steps N] ...
+
+One process per node: the learner, and per actor a sim and a policy (namespaced /actor_<i>
+when there are several). Each gets its own section of the params file. Progress comes from
+the learner's status; the run ends when the learner reports its step budget spent, or on
+Ctrl-C: every child is stopped in order (actors first, then the learner, which writes the final
+checkpoint) and the exit code is 0. If a child dies, the bringup says which and why, stops the
+rest and exits 1. It imports neither the core nor the nodes' internals: only rclpy and the
+message types, to watch progress.
+"""
 import argparse
+import copy
+import math
+import os
+import signal
+import subprocess
 import sys
+import time
+from pathlib import Path
+
+import yaml
+
+NODE_MODULES = {'learner': 'dexr_ros.nodes.learner', 'sim': 'dexr_ros.nodes.sim',
+                'policy': 'dexr_ros.nodes.policy'}
+# Remaps that join every actor pair to the one learner, whatever the namespace.
+GLOBAL_TOPICS = {'sim': ('transition', 'episode', 'learner_status'),
+                 'policy': ('policy_weights',)}
+
+
+def default_config_path():
+    here = Path(__file__).resolve().parents[1] / 'config' / 'default.yaml'
+    if here.is_file():
+        return here
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        return Path(get_package_share_directory('dexr_ros')) / 'config' / 'default.yaml'
+    except Exception:  # noqa: BLE001 - any lookup failure means "not installed that way"
+        return here
 
 
 def build_parser():
-    parser = argparse.ArgumentParser(
+    p = argparse.ArgumentParser(
         prog='python -m dexr_ros.bringup',
         description='Train DEXR (or a baseline) as a graph of rclpy nodes: sim, policy, learner.')
-    parser.add_argument('--config', help='ROS params-file YAML (default: config/default.yaml)')
-    parser.add_argument('--task', help='task id, e.g. PointMaze-MediumUMaze or Hopper')
-    parser.add_argument('--algorithm', choices=['dexr', 'td3', 'exp', 'derl'])
-    parser.add_argument('--intrinsic', choices=['disagreement', 'icm', 'dynamics'])
-    parser.add_argument('--beta', type=float, help='intrinsic reward scale (Eq. 7)')
-    parser.add_argument('--steps', type=int, help='env step budget')
-    parser.add_argument('--seed', type=int)
-    parser.add_argument('--actors', type=int, default=1, help='number of sim+policy pairs')
-    parser.add_argument('--out', help='run directory')
-    return parser
+    p.add_argument('--config', help=f'ROS params-file YAML (default: {default_config_path()})')
+    p.add_argument('--task', help='task id, e.g. PointMaze-MediumUMaze, Hopper, SparseHopper')
+    p.add_argument('--algorithm', choices=['dexr', 'td3', 'exp', 'derl'])
+    p.add_argument('--intrinsic', choices=['disagreement', 'icm', 'dynamics'])
+    p.add_argument('--beta', type=float, help='intrinsic reward scale (Eq. 7)')
+    p.add_argument('--steps', type=int, help='env step budget, all actors together')
+    p.add_argument('--start-steps', type=int, help='random-action warm-up, all actors together')
+    p.add_argument('--hidden', type=int, nargs='+', help='network widths, e.g. 256 256')
+    p.add_argument('--seed', type=int)
+    p.add_argument('--actors', type=int, default=1, help='sim+policy pairs (default 1)')
+    p.add_argument('--out', help='run directory (default runs/ros-<task>-<algorithm>-s<seed>)')
+    p.add_argument('--no-progress', action='store_true', help='plain log lines, no bar')
+    return p
+
+
+def resolve_params(args):
+    """Per-node parameter dicts from the config file and the command line."""
+    path = Path(args.config) if args.config else default_config_path()
+    try:
+        raw = yaml.safe_load(path.read_text()) or {}
+    except (OSError, yaml.YAMLError) as e:
+        raise SystemExit(f'error: cannot read config {path}: {e}')
+    params = {}
+    for name in NODE_MODULES:
+        section = raw.get(name, {}) or {}
+        params[name] = dict(section.get('ros__parameters', {}) or {})
+    unknown = sorted(set(raw) - set(NODE_MODULES))
+    if unknown:
+        raise SystemExit(f'error: {path}: unknown node sections {unknown}; '
+                         f'expected {sorted(NODE_MODULES)}')
+    learner = params['learner']
+    for key in ('task', 'algorithm', 'intrinsic', 'beta', 'steps', 'seed', 'start_steps',
+                'hidden'):
+        value = getattr(args, key)
+        if value is not None:
+            learner[key] = value
+    if args.actors < 1:
+        raise SystemExit('error: --actors must be >= 1')
+    learner.setdefault('task', 'PointMaze-MediumUMaze')
+    learner.setdefault('algorithm', 'dexr')
+    learner.setdefault('seed', 0)
+    learner.setdefault('steps', 50000)
+    learner.setdefault('start_steps', 5000)
+    # What the actors must agree on with the learner comes from the learner's section.
+    for name in ('sim', 'policy'):
+        params[name]['task'] = learner['task']
+        params[name]['seed'] = learner['seed']
+    params['policy']['algorithm'] = learner['algorithm']
+    if 'hidden' in learner:
+        params['policy']['hidden'] = learner['hidden']
+    params['policy']['start_steps'] = int(math.ceil(learner['start_steps'] / args.actors))
+    out = Path(args.out or f"runs/ros-{learner['task']}-{learner['algorithm']}-s{learner['seed']}")
+    learner['run_dir'] = str(out)
+    return params, out
+
+
+class Child:
+    def __init__(self, name, cmd, log_path, env):
+        self.name = name
+        self.log_path = log_path
+        self.log = open(log_path, 'w')
+        # Own session: the terminal's Ctrl-C reaches the bringup only, which stops children
+        # in order (actors before the learner).
+        self.proc = subprocess.Popen(cmd, stdout=self.log, stderr=subprocess.STDOUT, env=env,
+                                     start_new_session=True)
+
+    def alive(self):
+        return self.proc.poll() is None
+
+    def interrupt(self):
+        if self.alive():
+            self.proc.send_signal(signal.SIGINT)
+
+    def wait(self, timeout):
+        try:
+            self.proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait(timeout=10)
+        self.log.close()
+
+    def tail(self, lines=15):
+        try:
+            return ''.join(open(self.log_path).readlines()[-lines:])
+        except OSError:
+            return ''
+
+
+def write_params_file(path, params):
+    # '/**' matches the node whatever its namespace.
+    with open(path, 'w') as f:
+        yaml.safe_dump({'/**': {'ros__parameters': params}}, f, sort_keys=False)
+
+
+def start_children(params, out, actors):
+    (out / 'params').mkdir(parents=True, exist_ok=True)
+    (out / 'logs').mkdir(parents=True, exist_ok=True)
+    env = dict(os.environ, PYTHONUNBUFFERED='1')
+    children = []
+
+    def launch(kind, label, node_params, namespace):
+        pfile = out / 'params' / f'{label}.yaml'
+        write_params_file(pfile, node_params)
+        cmd = [sys.executable, '-m', NODE_MODULES[kind], '--ros-args', '--params-file',
+               str(pfile)]
+        if namespace:
+            cmd += ['-r', f'__ns:={namespace}']
+        for topic in GLOBAL_TOPICS.get(kind, ()):
+            cmd += ['-r', f'{topic}:=/{topic}']
+        children.append(Child(label, cmd, out / 'logs' / f'{label}.log', env))
+
+    launch('learner', 'learner', params['learner'], None)
+    for i in range(actors):
+        ns = f'/actor_{i}' if actors > 1 else None
+        suffix = f'_{i}' if actors > 1 else ''
+        for kind in ('sim', 'policy'):
+            node_params = dict(params[kind], actor_id=i)
+            launch(kind, kind + suffix, node_params, ns)
+    return children
+
+
+class Monitor:
+    """A small rclpy node that watches learner status, evaluations and episodes."""
+
+    def __init__(self):
+        import rclpy
+        from dexr_msgs.msg import EpisodeSummary, EvaluationResult, LearnerStatus
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+        rclpy.init()
+        self.rclpy = rclpy
+        self.node = rclpy.create_node('bringup')
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        events = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
+        self.status = None
+        self.last_eval = None
+        self.episodes = 0
+        self.node.create_subscription(LearnerStatus, '/learner_status', self._on_status, latched)
+        self.node.create_subscription(EvaluationResult, '/evaluation', self._on_eval, events)
+        self.node.create_subscription(EpisodeSummary, '/episode', self._on_episode, events)
+
+    def _on_status(self, msg):
+        self.status = msg
+
+    def _on_eval(self, msg):
+        self.last_eval = msg
+
+    def _on_episode(self, msg):
+        self.episodes += 1
+
+    def spin_once(self, timeout):
+        self.rclpy.spin_once(self.node, timeout_sec=timeout)
+
+    def close(self):
+        self.node.destroy_node()
+        self.rclpy.try_shutdown()
+
+
+def supervise(children, monitor, steps, progress):
+    """Run until done, Ctrl-C or a child's death. Returns (reason, dead child or None)."""
+    stop = {'flag': False}
+    previous = signal.signal(signal.SIGINT, lambda *_: stop.update(flag=True))
+    bar = None
+    if progress:
+        from tqdm import tqdm
+        bar = tqdm(total=steps or None, unit='step', dynamic_ncols=True, file=sys.stderr)
+    last_print = 0.0
+    try:
+        while True:
+            monitor.spin_once(0.1)
+            for child in children:
+                if not child.alive():
+                    return 'died', child
+            if stop['flag']:
+                return 'interrupted', None
+            s = monitor.status
+            if s is None:
+                continue
+            post = {'episodes': monitor.episodes, 'updates': s.updates,
+                    'upd/s': f'{s.updates_per_second:.0f}'}
+            if monitor.last_eval is not None:
+                post['eval_return'] = f'{monitor.last_eval.mean_return:.2f}'
+                if not math.isnan(monitor.last_eval.success_rate):
+                    post['eval_success'] = f'{monitor.last_eval.success_rate:.2f}'
+            if bar is not None:
+                bar.n = s.trained_steps
+                bar.set_postfix(post, refresh=True)
+            elif time.monotonic() - last_print > 10:
+                last_print = time.monotonic()
+                print(f'[bringup] steps {s.trained_steps}/{steps} ' + ' '.join(
+                    f'{k}={v}' for k, v in post.items()), flush=True)
+            if s.done:
+                return 'done', None
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        if bar is not None:
+            bar.close()
+
+
+def stop_children(children):
+    actors = [c for c in children if c.name != 'learner']
+    learner = [c for c in children if c.name == 'learner']
+    for group, timeout in ((actors, 15), (learner, 60)):
+        for c in group:
+            c.interrupt()
+        for c in group:
+            c.wait(timeout)
 
 
 def main(argv=None):
-    build_parser().parse_args(argv)
-    print('the node graph is not built yet; see `python -m dexr_ros.bringup --help`',
-          file=sys.stderr)
-    return 2
+    args = build_parser().parse_args(argv)
+    params, out = resolve_params(args)
+    (out / 'params').mkdir(parents=True, exist_ok=True)
+    with open(out / 'params' / 'resolved.yaml', 'w') as f:
+        yaml.safe_dump({k: {'ros__parameters': v} for k, v in copy.deepcopy(params).items()},
+                       f, sort_keys=False)
+    learner = params['learner']
+    print(f"[bringup] {learner['algorithm']} on {learner['task']}: {learner['steps']} steps, "
+          f'{args.actors} actor(s); run directory {out}', flush=True)
+    monitor = Monitor()
+    children = start_children(params, out, args.actors)
+    try:
+        reason, dead = supervise(children, monitor, learner['steps'], not args.no_progress)
+    finally:
+        monitor.close()
+    if reason == 'died':
+        code = dead.proc.returncode
+        print(f'[bringup] {dead.name} exited with code {code}; stopping the others. '
+              f'Last lines of {dead.log_path}:\n{dead.tail()}', file=sys.stderr, flush=True)
+    stop_children(children)
+    if reason == 'died':
+        return 1
+    print(f'[bringup] {reason}: all nodes stopped; checkpoint and metrics in {out}', flush=True)
+    return 0
 
 
 if __name__ == '__main__':

@@ -65,6 +65,9 @@ def build_samples():
     m.beta = 10000.5
     m.ext_critic_loss, m.int_critic_loss = 0.25, 0.125
     m.intrinsic_loss, m.intrinsic_reward_mean, m.updates_per_second = 0.5, 0.0625, 97.5
+    m.run_id, m.done = 'r1', True
+    m.actor_ids, m.actor_processed_steps = [0, 7], [BIG + 16, 3]
+    m.transitions_lost = 2
     samples['LearnerStatus'] = m
 
     m = EpisodeSummary()

@@ -146,12 +146,22 @@ def task_info(task_id):
     return _parse(task_id)
 
 
+def _gymnasium_robotics():
+    # Its import prints a notice about its Adroit envs (not used here) to stderr every time.
+    try:
+        import farama_notifications
+        farama_notifications.notifications.pop('gymnasium_robotics', None)
+    except ImportError:
+        pass
+    import gymnasium_robotics
+    return gymnasium_robotics
+
+
 def make_task(task_id):
     """A fresh gymnasium env for a registered task id (seed it with reset(seed=...))."""
     info = _parse(task_id)
     if info.family == 'PointMaze':
-        import gymnasium_robotics
-        gym.register_envs(gymnasium_robotics)
+        gym.register_envs(_gymnasium_robotics())
         env = gym.make('PointMaze_UMaze-v3', maze_map=MAZES[task_id[len('PointMaze-'):]],
                        reward_type='sparse', continuing_task=False, reset_target=False,
                        max_episode_steps=HORIZON)
@@ -169,3 +179,13 @@ def paper_truncation(task_id):
         ('Sparse' if info.sparse else '') + info.family)
     p0, p1 = PAPER_TRUNCATION[key]
     return TruncationConfig(p0, p1, 1.0 if p1 >= p0 else DEFAULT_DECAY)
+
+
+def task_spaces(task_id):
+    """(obs_dim, act_dim, max_action) of a task, for nodes that act but do not simulate."""
+    env = make_task(task_id)
+    try:
+        high = env.action_space.high.astype(np.float32)
+        return env.observation_space.shape[0], env.action_space.shape[0], high
+    finally:
+        env.close()

@@ -1,5 +1,7 @@
 # Periodic learner report: back-pressure for the actors and monitoring for people.
 builtin_interfaces/Time stamp
+string run_id
+bool done                     # the step budget is spent: no more updates
 uint64 transitions_received   # accepted transitions, all actors
 uint64 transitions_rejected
 uint64 updates                # gradient steps done
@@ -11,3 +13,6 @@ float32 int_critic_loss
 float32 intrinsic_loss
 float32 intrinsic_reward_mean
 float32 updates_per_second
+uint32[] actor_ids            # lockstep: per actor, the last actor_steps the learner processed
+uint64[] actor_processed_steps
+uint64 transitions_lost       # gaps in an actor's actor_steps sequence

@@ -1,0 +1,258 @@
+"""learner node: replay buffer, the core's updates, versioned weights, evaluation, run directory.
+
+Each accepted Transition goes into the shared buffer and, past the warm-up, is followed by one
+learner update (two TD3 updates and an intrinsic-model update for dexr), so the
+update-to-data ratio is the paper's 1 however many actors feed it. Actor weights go out every
+`weights_every` updates on a transient-local topic; a LearnerStatus after every transition
+tells each sim how far the learner has got (lockstep). `beta` can be changed at runtime.
+"""
+import math
+import time
+import uuid
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+import torch
+from dexr_msgs.msg import EpisodeSummary, EvaluationResult, LearnerStatus, PolicyWeights, \
+    Transition
+from rclpy.node import Node
+
+from ..core.algorithms import Learner
+from ..core.config import (ALGORITHMS, INTRINSIC_MODELS, AgentConfig, IntrinsicConfig,
+                           RunConfig, TD3Config, to_dict)
+from ..core.evaluation import evaluate
+from ..core.replay import ReplayBuffer
+from ..core.serialization import pack
+from ..core.tasks import TASK_IDS, make_task, task_info
+from ..runio import RunDirectory
+from . import qos
+from .messages import Rejected, RejectCounter, check_transition, weights_fields
+from .params import (accept, coerce_numbers_to_double, float_param, int_list_param, int_param,
+                     refuse, str_param)
+from .spin import run_node
+
+# ROS parameter name -> RunConfig field path (names match the core's config where they can).
+CONFIG_PATHS = {
+    'task': 'task', 'steps': 'steps', 'seed': 'seed', 'start_steps': 'start_steps',
+    'eval_every': 'eval_every', 'eval_episodes': 'eval_episodes', 'log_every': 'log_every',
+    'threads': 'threads', 'algorithm': 'agent.algorithm', 'beta': 'agent.beta',
+    'hidden': 'agent.td3.hidden', 'batch_size': 'agent.td3.batch_size',
+    'intrinsic': 'agent.intrinsic.model',
+}
+
+
+class LearnerNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__('learner', **kwargs)
+        coerce_numbers_to_double(self)
+        d = RunConfig()
+        task = str_param(self, 'task', d.task, 'task id', TASK_IDS)
+        algorithm = str_param(self, 'algorithm', d.agent.algorithm, 'algorithm', ALGORITHMS)
+        intrinsic = str_param(self, 'intrinsic', d.agent.intrinsic.model,
+                              'intrinsic reward model', INTRINSIC_MODELS)
+        beta = float_param(self, 'beta', d.agent.beta, 'intrinsic reward scale in the int '
+                           'target r + beta * b (Eq. 7)', 0.0, 1e12)
+        hidden = int_list_param(self, 'hidden', list(d.agent.td3.hidden), 'actor/critic widths')
+        batch_size = int_param(self, 'batch_size', d.agent.td3.batch_size, 'batch size', 1)
+        steps = int_param(self, 'steps', d.steps, 'env step budget (0: no limit)', 0)
+        seed = int_param(self, 'seed', d.seed, 'seed', 0)
+        start_steps = int_param(self, 'start_steps', d.start_steps, 'transitions (all actors) '
+                                'before the first update', 0)
+        eval_every = int_param(self, 'eval_every', d.eval_every, 'evaluate the ext actor every '
+                               'N transitions (0: never)', 0)
+        eval_episodes = int_param(self, 'eval_episodes', d.eval_episodes, 'episodes per '
+                                  'evaluation', 0)
+        log_every = int_param(self, 'log_every', d.log_every, 'updates per train.csv row', 1)
+        threads = int_param(self, 'threads', d.threads, 'torch threads (0: default)', 0)
+        self.weights_every = int_param(self, 'weights_every', 10, 'publish actor weights every '
+                                       'N updates', 1)
+        run_dir = str_param(self, 'run_dir', 'runs/ros', 'run directory')
+        self.add_on_set_parameters_callback(self.validate_params)
+        self.add_post_set_parameters_callback(self.apply_params)
+
+        self.cfg = RunConfig(task=task, steps=steps, seed=seed, start_steps=start_steps,
+                             eval_every=eval_every, eval_episodes=eval_episodes,
+                             log_every=log_every, threads=threads,
+                             agent=AgentConfig(algorithm=algorithm, beta=beta,
+                                               td3=TD3Config(hidden=tuple(hidden),
+                                                             batch_size=batch_size),
+                                               intrinsic=IntrinsicConfig(model=intrinsic))
+                             ).validate()
+        if threads > 0:
+            torch.set_num_threads(threads)
+        torch.manual_seed(seed)
+        self.info = task_info(task)
+        self.eval_env = make_task(task)
+        obs_dim = self.eval_env.observation_space.shape[0]
+        act_dim = self.eval_env.action_space.shape[0]
+        self.obs_dim, self.act_dim = obs_dim, act_dim
+        self.learner = Learner(obs_dim, act_dim, self.eval_env.action_space.high.astype(
+            np.float32), self.cfg.agent)
+        capacity = min(steps, 1_000_000) if steps else 1_000_000
+        self.buffer = ReplayBuffer(obs_dim, act_dim, capacity=max(1, capacity), seed=seed)
+        self.run = RunDirectory(Path(run_dir), {**to_dict(self.cfg),
+                                                'weights_every': self.weights_every})
+        self.run_id = uuid.uuid4().hex[:12]
+        self.reject = RejectCounter(self.get_logger())
+
+        self.processed = {}           # actor_id -> last actor_steps processed
+        self.received = 0             # accepted transitions, all actors
+        self.duplicates = 0
+        self.lost = 0
+        self.version = 0
+        self.done = False
+        self.window = defaultdict(list)
+        self.last_metrics = {}
+        self.rate_mark = (time.monotonic(), 0)
+        self.updates_per_second = 0.0
+
+        self.weights_pub = self.create_publisher(PolicyWeights, 'policy_weights', qos.WEIGHTS)
+        self.status_pub = self.create_publisher(LearnerStatus, 'learner_status', qos.STATUS)
+        self.eval_pub = self.create_publisher(EvaluationResult, 'evaluation', qos.EVENTS)
+        self.create_subscription(Transition, 'transition', self.on_transition, qos.TRANSITION)
+        self.create_subscription(EpisodeSummary, 'episode', self.on_episode, qos.EVENTS)
+        self.create_timer(1.0, self.publish_status)   # keeps idle actors informed
+        self.publish_weights()
+        self.publish_status()
+        self.get_logger().info(f'learner {self.run_id}: {algorithm}'
+                               f'{"+" + intrinsic if self.learner.intrinsic else ""} on {task}, '
+                               f'beta={beta:g}, run directory {run_dir}')
+
+    # --- parameters ---------------------------------------------------------------------
+    def validate_params(self, params):
+        for p in params:
+            if p.name == 'beta' and not (isinstance(p.value, float) and math.isfinite(p.value)
+                                         and p.value >= 0.0):
+                return refuse(f'beta must be a finite number >= 0, got {p.value!r}')
+        return accept()
+
+    def apply_params(self, params):
+        for p in params:
+            if p.name == 'beta':
+                self.learner.set_beta(p.value)
+                self.get_logger().info(f'beta now {self.learner.beta:g} '
+                                       f'(from update {self.learner.updates})')
+
+    # --- data in --------------------------------------------------------------------------
+    def on_transition(self, msg):
+        actor = int(msg.actor_id)
+        last = self.processed.get(actor)
+        if last is not None and msg.actor_steps <= last:
+            self.duplicates += 1            # a re-send after a slow answer: already have it
+            return self.publish_status()
+        try:
+            obs, action, reward, next_obs = check_transition(msg, self.obs_dim, self.act_dim)
+        except Rejected as e:
+            return self.reject('transition', str(e))
+        if last is not None and msg.actor_steps > last + 1:
+            self.lost += int(msg.actor_steps - last - 1)
+        self.processed[actor] = int(msg.actor_steps)
+        if self.done:
+            return self.publish_status()
+        self.buffer.add(obs, action, reward, next_obs, msg.terminated, msg.phase)
+        self.received += 1
+        if self.received > self.cfg.start_steps:
+            self.train_step()
+        if self.cfg.eval_every and self.received % self.cfg.eval_every == 0:
+            self.evaluate_and_checkpoint()
+        if self.cfg.steps and self.received >= self.cfg.steps:
+            self.finish()
+        self.publish_status()
+
+    def on_episode(self, msg):
+        self.run.log('episodes', {
+            'env_steps': self.received, 'actor_id': msg.actor_id, 'episode': msg.episode,
+            'actor_steps': msg.actor_steps, 'return': msg.episode_return, 'length': msg.length,
+            'success': int(msg.success) if self.info.has_success else float('nan'),
+            'ext_steps': msg.ext_steps, 'switched': int(msg.switched)}, self.received)
+
+    # --- learning -------------------------------------------------------------------------
+    def train_step(self):
+        metrics = self.learner.update(self.buffer.sample(self.cfg.agent.td3.batch_size))
+        for k, v in metrics.items():
+            self.window[k].append(v)
+        updates = self.learner.updates
+        if updates % self.weights_every == 0:
+            self.publish_weights()
+        if updates % self.cfg.log_every == 0:
+            now = time.monotonic()
+            t0, u0 = self.rate_mark
+            self.updates_per_second = (updates - u0) / max(1e-9, now - t0)
+            self.rate_mark = (now, updates)
+            self.last_metrics = {k: float(torch.stack(v).mean()) for k, v in self.window.items()}
+            self.window.clear()
+            self.run.log('train', {'env_steps': self.received, 'updates': updates,
+                                   'updates_per_second': self.updates_per_second,
+                                   'beta': self.learner.beta, **self.last_metrics}, updates)
+
+    def evaluate_and_checkpoint(self):
+        if self.cfg.eval_episodes:
+            agent = self.learner.agents[self.learner.spec.evaluated]
+            res = evaluate(self.eval_env, agent, self.cfg.eval_episodes,
+                           self.cfg.agent.td3.gamma, seed=10_000 + self.cfg.seed)
+            if not self.info.has_success:
+                res['success_rate'] = float('nan')
+            self.run.log('evaluations', {'env_steps': self.received,
+                                         'updates': self.learner.updates, **res}, self.received)
+            msg = EvaluationResult(env_steps=self.received, policy_version=self.version,
+                                   episodes=res['episodes'], mean_return=res['mean_return'],
+                                   std_return=res['std_return'],
+                                   success_rate=res['success_rate'],
+                                   mean_length=res['mean_length'])
+            msg.stamp = self.get_clock().now().to_msg()
+            self.eval_pub.publish(msg)
+        self.save_checkpoint()
+
+    def save_checkpoint(self):
+        self.run.save_checkpoint({'env_steps': self.received, 'learner': self.learner.state_dict(),
+                                  'config': to_dict(self.cfg), 'run_id': self.run_id})
+
+    def finish(self):
+        """The budget is spent: final evaluation and checkpoint, then no more updates."""
+        if self.cfg.eval_every == 0 or self.received % self.cfg.eval_every != 0:
+            self.evaluate_and_checkpoint()
+        self.publish_weights()
+        self.done = True
+        self.get_logger().info(f'budget of {self.cfg.steps} steps reached after '
+                               f'{self.learner.updates} updates')
+
+    # --- data out -------------------------------------------------------------------------
+    def publish_weights(self):
+        self.version += 1
+        packet = pack(self.learner.actors(), self.version)
+        msg = weights_fields(packet, PolicyWeights(learner_updates=self.learner.updates,
+                                                   run_id=self.run_id))
+        msg.stamp = self.get_clock().now().to_msg()
+        self.weights_pub.publish(msg)
+
+    def publish_status(self):
+        m = self.last_metrics
+        msg = LearnerStatus(run_id=self.run_id, done=self.done,
+                            transitions_received=self.received,
+                            transitions_rejected=self.reject.total,
+                            updates=self.learner.updates, trained_steps=self.received,
+                            weights_version=self.version, beta=self.learner.beta,
+                            ext_critic_loss=m.get('ext/critic_loss', float('nan')),
+                            int_critic_loss=m.get('int/critic_loss', float('nan')),
+                            intrinsic_loss=m.get('intrinsic_loss', float('nan')),
+                            intrinsic_reward_mean=m.get('intrinsic_reward', float('nan')),
+                            updates_per_second=self.updates_per_second,
+                            transitions_lost=self.lost)
+        msg.actor_ids = list(self.processed)
+        msg.actor_processed_steps = list(self.processed.values())
+        msg.stamp = self.get_clock().now().to_msg()
+        self.status_pub.publish(msg)
+
+    def close(self):
+        if not self.done:
+            self.save_checkpoint()   # Ctrl-C: keep what was learned
+        self.run.close()
+
+
+def main(args=None):
+    return run_node(LearnerNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

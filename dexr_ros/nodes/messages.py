@@ -1,0 +1,92 @@
+"""The message border: numpy <-> dexr_msgs conversion and validation, in one place.
+
+Float arrays cross without per-element Python copies: array('f').frombytes on send and
+np.frombuffer on receipt (DESIGN.md: ~1 ms and ~15 us for 1M floats, against 75 ms for a list).
+Every check raises Rejected with a reason the node logs (throttled) and counts.
+"""
+from array import array
+
+import numpy as np
+
+PHASES = (0, 1)
+
+
+class Rejected(ValueError):
+    """A message refused at the border; str() is the reason."""
+
+
+def to_f32(values):
+    """A float32[] field value from any array-like, copied once in C."""
+    out = array('f')
+    out.frombytes(np.ascontiguousarray(values, dtype=np.float32).tobytes())
+    return out
+
+
+def from_f32(field):
+    """A read-only float32 view of a received float32[] field (no copy)."""
+    return np.frombuffer(field, dtype=np.float32)
+
+
+def finite_vector(field, length, what):
+    v = from_f32(field)
+    if v.shape[0] != length:
+        raise Rejected(f'{what} has {v.shape[0]} values, expected {length}')
+    if not np.isfinite(v).all():
+        raise Rejected(f'{what} contains NaN or inf')
+    return v
+
+
+def check_action(msg, act_dim, max_action):
+    a = finite_vector(msg.action, act_dim, 'action')
+    if (np.abs(a) > max_action * (1 + 1e-5) + 1e-6).any():
+        raise Rejected(f'action outside the bounds +-{np.round(max_action, 3).tolist()}')
+    if msg.phase not in PHASES:
+        raise Rejected(f'unknown phase {msg.phase}')
+    return a
+
+
+def check_observation(msg, obs_dim):
+    return finite_vector(msg.observation, obs_dim, 'observation')
+
+
+def check_transition(msg, obs_dim, act_dim):
+    obs = finite_vector(msg.observation, obs_dim, 'observation')
+    nxt = finite_vector(msg.next_observation, obs_dim, 'next_observation')
+    act = finite_vector(msg.action, act_dim, 'action')
+    if not np.isfinite(msg.reward):
+        raise Rejected('reward is NaN or inf')
+    if msg.phase not in PHASES:
+        raise Rejected(f'unknown phase {msg.phase}')
+    if msg.actor_steps < 1:
+        raise Rejected('actor_steps must count from 1')
+    return obs, act, float(msg.reward), nxt
+
+
+def weights_fields(packet, msg):
+    """Fill a PolicyWeights message from a serialization.WeightsPacket."""
+    msg.version = packet.version
+    msg.names = list(packet.names)
+    msg.ranks = [int(r) for r in packet.ranks]
+    msg.dims = [int(d) for d in packet.dims]
+    msg.data = to_f32(packet.data)
+    msg.checksum = packet.checksum
+    return msg
+
+
+class RejectCounter:
+    """Counts refusals by reason and logs each reason at most every few seconds."""
+
+    def __init__(self, logger, period=5.0):
+        self.logger = logger
+        self.period = period
+        self.counts = {}
+
+    def __call__(self, what, reason):
+        key = f'{what}: {reason}'
+        self.counts[key] = self.counts.get(key, 0) + 1
+        self.logger.warning(f'refused {key} (x{self.counts[key]})',
+                            throttle_duration_sec=self.period)
+
+    @property
+    def total(self):
+        return sum(self.counts.values())

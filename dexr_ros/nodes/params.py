@@ -1,0 +1,81 @@
+"""Declaring parameters with descriptors, and accepting what `ros2 param set` really sends.
+
+`ros2 param set /learner beta 10000` parses the value as YAML and sends an integer; `1e-3`
+arrives as a string. A pre-set callback turns both into a double for double parameters, so the
+descriptor's range check and the node's validation then see a float. Validation (refuse with a
+reason) runs in the on-set callback; state changes happen in the post-set callback only.
+"""
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                ParameterType, SetParametersResult)
+from rclpy.parameter import Parameter
+
+
+def float_param(node, name, default, description, low=None, high=None, read_only=False):
+    rng = []
+    if low is not None or high is not None:
+        rng = [FloatingPointRange(from_value=float(-1e308 if low is None else low),
+                                  to_value=float(1e308 if high is None else high), step=0.0)]
+    desc = ParameterDescriptor(type=ParameterType.PARAMETER_DOUBLE, description=description,
+                               floating_point_range=rng, read_only=read_only)
+    return node.declare_parameter(name, float(default), desc).value
+
+
+def int_param(node, name, default, description, low=None, high=None, read_only=True):
+    rng = []
+    if low is not None or high is not None:
+        rng = [IntegerRange(from_value=int(-2 ** 62 if low is None else low),
+                            to_value=int(2 ** 62 if high is None else high), step=0)]
+    desc = ParameterDescriptor(type=ParameterType.PARAMETER_INTEGER, description=description,
+                               integer_range=rng, read_only=read_only)
+    return node.declare_parameter(name, int(default), desc).value
+
+
+def str_param(node, name, default, description, choices=None, read_only=True):
+    text = description + (f' (one of: {", ".join(choices)})' if choices else '')
+    desc = ParameterDescriptor(type=ParameterType.PARAMETER_STRING, description=text,
+                               read_only=read_only)
+    value = node.declare_parameter(name, str(default), desc).value
+    if choices and value not in choices:
+        raise ValueError(f'parameter {name}={value!r} is not one of {", ".join(choices)}')
+    return value
+
+
+def int_list_param(node, name, default, description, read_only=True):
+    desc = ParameterDescriptor(type=ParameterType.PARAMETER_INTEGER_ARRAY,
+                               description=description, read_only=read_only)
+    return [int(v) for v in node.declare_parameter(name, list(default), desc).value]
+
+
+def coerce_numbers_to_double(node):
+    """Install the pre-set callback that lets a double parameter take 10000 or '1e-3'."""
+
+    def pre_set(parameters):
+        out = []
+        for p in parameters:
+            declared = node.has_parameter(p.name) and \
+                node.get_parameter(p.name).type_ == Parameter.Type.DOUBLE
+            if declared and p.type_ == Parameter.Type.INTEGER:
+                p = Parameter(p.name, Parameter.Type.DOUBLE, float(p.value))
+            elif declared and p.type_ == Parameter.Type.STRING:
+                try:
+                    p = Parameter(p.name, Parameter.Type.DOUBLE, float(p.value))
+                except ValueError:
+                    pass  # left a string: the type check refuses it with rclpy's reason
+            out.append(p)
+        return out
+
+    node.add_pre_set_parameters_callback(pre_set)
+
+
+def refuse(reason):
+    return SetParametersResult(successful=False, reason=reason)
+
+
+def accept():
+    return SetParametersResult(successful=True)
+
+
+def bool_param(node, name, default, description, read_only=True):
+    desc = ParameterDescriptor(type=ParameterType.PARAMETER_BOOL, description=description,
+                               read_only=read_only)
+    return bool(node.declare_parameter(name, bool(default), desc).value)

@@ -1,0 +1,141 @@
+"""policy node: the ext and int actors; picks who acts each step (DEXR's stochastic switch).
+
+It answers each Observation with an Action carrying the phase and the weights version used,
+through the core's ActingPolicy (the same code the in-process runner collects with). New
+weights are loaded only after the manifest, shapes, checksum and a newer version are checked;
+otherwise the old ones stay. Parameters truncation_p, truncation_p_final and truncation_decay
+can be changed at runtime; a change applies from the next step (setting p resets it).
+"""
+import numpy as np
+import torch
+from dexr_msgs.msg import Action, Observation, PolicyWeights
+from rclpy.node import Node
+
+from ..core.collection import ActingPolicy, make_actors
+from ..core.config import ALGORITHMS, TruncationConfig
+from ..core.serialization import WeightsError, from_manifest, unpack_into
+from ..core.tasks import TASK_IDS, task_spaces
+from ..core.truncation import TruncationSchedule
+from . import qos
+from .messages import Rejected, RejectCounter, check_observation, to_f32
+from .params import (accept, coerce_numbers_to_double, float_param, int_list_param, int_param,
+                     refuse, str_param)
+from .spin import run_node
+
+SCHEDULE_PARAMS = ('truncation_p', 'truncation_p_final', 'truncation_decay')
+
+
+class PolicyNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__('policy', **kwargs)
+        coerce_numbers_to_double(self)
+        self.task = str_param(self, 'task', 'PointMaze-MediumUMaze', 'task id', TASK_IDS)
+        self.algorithm = str_param(self, 'algorithm', 'dexr', 'who acts and learns', ALGORITHMS)
+        self.actor_id = int_param(self, 'actor_id', 0, 'id of this actor pair', 0, 2 ** 31)
+        hidden = int_list_param(self, 'hidden', [256, 256], 'actor MLP widths')
+        seed = int_param(self, 'seed', 0, 'seed of the switch and the noise', 0)
+        start_steps = int_param(self, 'start_steps', 5000, 'uniformly random actions first '
+                                '(this actor)', 0)
+        expl_noise = float_param(self, 'expl_noise', 0.1, 'Gaussian collection noise x '
+                                 'max_action (TD3)', 0.0, 10.0, read_only=True)
+        trunc = TruncationConfig(
+            float_param(self, 'truncation_p', 0.01, 'DEXR: probability of handing over to int '
+                        'before each step; setting it resets p (A.1: 1 - gamma)', 0.0, 1.0),
+            float_param(self, 'truncation_p_final', 0.01, 'floor of p (A.1: 1/H)', 0.0, 1.0),
+            float_param(self, 'truncation_decay', 1.0, 'p <- max(p_final, p * decay) after '
+                        'each episode', 1e-9, 1.0)).validate()
+        self.add_on_set_parameters_callback(self.validate_params)
+        self.add_post_set_parameters_callback(self.apply_params)
+
+        obs_dim, act_dim, max_action = task_spaces(self.task)
+        self.obs_dim = obs_dim
+        torch.manual_seed(seed)
+        self.actors = make_actors(self.algorithm, obs_dim, act_dim, max_action, tuple(hidden))
+        self.policy = ActingPolicy(self.algorithm, self.actors, TruncationSchedule(trunc),
+                                   max_action, expl_noise, start_steps,
+                                   seed=seed + 7919 * self.actor_id)
+        self.version, self.run_id = 0, ''
+        self.episode = None           # episode currently being acted in
+        self.last_key, self.last_action = None, None
+        self.reject = RejectCounter(self.get_logger())
+
+        self.action_pub = self.create_publisher(Action, 'action', qos.STEP)
+        self.create_subscription(Observation, 'observation', self.on_observation, qos.STEP)
+        self.create_subscription(PolicyWeights, 'policy_weights', self.on_weights, qos.WEIGHTS)
+        self.get_logger().info(f'policy {self.actor_id}: {self.algorithm} on {self.task}, '
+                               f'p={trunc.truncation_p}')
+
+    # --- parameters: validate in on-set, change state in post-set --------------------------
+    def validate_params(self, params):
+        values = {p.name: p.value for p in params if p.name in SCHEDULE_PARAMS}
+        if values:
+            s = self.policy.schedule
+            try:
+                TruncationConfig(values.get('truncation_p', s.p),
+                                 values.get('truncation_p_final', s.p_final),
+                                 values.get('truncation_decay', s.decay)).validate()
+            except (ValueError, TypeError) as e:
+                return refuse(str(e))
+        return accept()
+
+    def apply_params(self, params):
+        values = {p.name: p.value for p in params if p.name in SCHEDULE_PARAMS}
+        if values:
+            self.policy.schedule.set(**values)
+            self.get_logger().info('truncation schedule now ' + ', '.join(
+                f'{k}={v:g}' for k, v in self.policy.schedule.state_dict().items()))
+
+    # --- the step protocol -------------------------------------------------------------------
+    def on_observation(self, msg):
+        if msg.actor_id != self.actor_id:
+            return self.reject('observation', f'for actor {msg.actor_id}, this is '
+                               f'{self.actor_id}')
+        key = (msg.episode, msg.step)
+        if key == self.last_key:
+            # The sim re-sent it (our action may have been lost): answer the same again.
+            return self.action_pub.publish(self.last_action)
+        try:
+            obs = check_observation(msg, self.obs_dim)
+        except Rejected as e:
+            return self.reject('observation', str(e))
+        if msg.episode != self.episode:
+            if self.episode is not None:
+                self.policy.end_episode()
+            self.policy.begin_episode()
+            self.episode = msg.episode
+        action, phase = self.policy.step(obs)
+        out = Action(actor_id=self.actor_id, episode=msg.episode, step=msg.step,
+                     phase=int(phase), policy_version=self.version)
+        out.stamp = self.get_clock().now().to_msg()
+        out.action = to_f32(action)
+        self.last_key, self.last_action = key, out
+        self.action_pub.publish(out)
+
+    def on_weights(self, msg):
+        if msg.run_id == self.run_id and msg.version <= self.version:
+            return self.reject('weights', f'version {msg.version} is not newer than '
+                               f'{self.version}')
+        try:
+            packet = from_manifest(msg.version, msg.names, msg.ranks, msg.dims,
+                                   np.frombuffer(msg.data, np.float32), msg.checksum)
+            unpack_into(packet, self.actors)
+        except WeightsError as e:
+            return self.reject('weights', str(e))
+        if msg.run_id != self.run_id and self.run_id:
+            self.get_logger().warning(f'learner run changed ({self.run_id} -> {msg.run_id})')
+        self.version, self.run_id = int(msg.version), msg.run_id
+        if msg.learner_updates > 0:
+            # Trained weights: a restarted policy must not redo the random warm-up.
+            self.policy.steps = max(self.policy.steps, self.policy.start_steps)
+
+    def close(self):
+        pass
+
+
+def main(args=None):
+    torch.set_num_threads(1)
+    return run_node(PolicyNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

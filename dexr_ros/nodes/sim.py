@@ -1,0 +1,156 @@
+"""sim node: owns one task env; publishes observations, steps on actions, publishes transitions.
+
+Step protocol: publish Observation(episode, step) -> receive the Action for that same step ->
+step the env -> publish the Transition (with the action's phase and policy version) -> if the
+episode ended, publish an EpisodeSummary and reset -> offer the next Observation. Lockstep: the
+next observation waits until the learner has processed this actor's transitions up to
+`max_lag` steps behind. Anything lost is re-sent after `resend_period` seconds (observations
+while waiting for an action; the last transition while waiting for the learner), and both
+receivers treat repeats as repeats, so neither a lost message nor a restarted node stalls it.
+"""
+import time
+
+import numpy as np
+import torch
+from dexr_msgs.msg import Action, EpisodeSummary, LearnerStatus, Observation, Transition
+from rclpy.node import Node
+
+from ..core.tasks import TASK_IDS, make_task, task_info
+from . import qos
+from .messages import Rejected, RejectCounter, check_action, to_f32
+from .params import bool_param, float_param, int_param, str_param
+from .spin import run_node
+
+
+class SimNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__('sim', **kwargs)
+        self.task = str_param(self, 'task', 'PointMaze-MediumUMaze', 'task id', TASK_IDS)
+        self.actor_id = int_param(self, 'actor_id', 0, 'id of this actor pair', 0, 2 ** 31)
+        seed = int_param(self, 'seed', 0, 'env seed (offset by actor_id)', 0)
+        self.max_lag = int_param(self, 'max_lag', 4, 'lockstep: env steps the actor may run '
+                                 'ahead of what the learner has processed', 0)
+        self.lockstep = bool_param(self, 'lockstep', True, 'wait for the learner (max_lag)')
+        self.resend_period = float_param(self, 'resend_period', 1.0, 'seconds before a '
+                                         'message that got no answer is sent again', 0.05, 60.0,
+                                         read_only=True)
+        self.env = make_task(self.task)
+        self.has_success = task_info(self.task).has_success
+        self.act_dim = self.env.action_space.shape[0]
+        self.max_action = self.env.action_space.high.astype(np.float32)
+        self.reject = RejectCounter(self.get_logger())
+
+        self.obs_pub = self.create_publisher(Observation, 'observation', qos.STEP)
+        self.transition_pub = self.create_publisher(Transition, 'transition', qos.TRANSITION)
+        self.episode_pub = self.create_publisher(EpisodeSummary, 'episode', qos.EVENTS)
+        self.create_subscription(Action, 'action', self.on_action, qos.STEP)
+        self.create_subscription(LearnerStatus, 'learner_status', self.on_status, qos.STATUS)
+        self.create_timer(min(0.25, self.resend_period / 2), self.on_timer)
+
+        self.obs, _ = self.env.reset(seed=seed + 1000 * self.actor_id)
+        self.episode, self.step, self.actor_steps = 0, 0, 0
+        self.processed = 0              # this actor's transitions the learner has processed
+        self.awaiting_action = False
+        self.blocked_since = None
+        self.last_sent = 0.0
+        self.last_transition = None
+        self._reset_episode_stats()
+        self.get_logger().info(f'sim {self.actor_id}: {self.task}, lockstep '
+                               f'{"max_lag=%d" % self.max_lag if self.lockstep else "off"}')
+        self.offer_observation()
+
+    def _reset_episode_stats(self):
+        self.ep_return, self.ep_len, self.ep_success = 0.0, 0, False
+        self.ext_steps, self.int_acted = 0, False
+
+    def _stamp(self, msg):
+        msg.stamp = self.get_clock().now().to_msg()
+        return msg
+
+    def _observation_msg(self):
+        msg = Observation(actor_id=self.actor_id, episode=self.episode, step=self.step)
+        msg.observation = to_f32(self.obs)
+        return self._stamp(msg)
+
+    def offer_observation(self):
+        """Publish the pending observation, unless lockstep says the learner is too far behind."""
+        if self.lockstep and self.actor_steps - self.processed > self.max_lag:
+            if self.blocked_since is None:
+                self.blocked_since = time.monotonic()
+            return
+        self.blocked_since = None
+        self.obs_pub.publish(self._observation_msg())
+        self.awaiting_action = True
+        self.last_sent = time.monotonic()
+
+    def on_action(self, msg):
+        if msg.actor_id != self.actor_id:
+            return self.reject('action', f'for actor {msg.actor_id}, this is {self.actor_id}')
+        if not self.awaiting_action or (msg.episode, msg.step) != (self.episode, self.step):
+            return  # an answer to a re-sent observation that was already acted on: a repeat
+        try:
+            action = check_action(msg, self.act_dim, self.max_action)
+        except Rejected as e:
+            return self.reject('action', str(e))
+        self.awaiting_action = False
+        next_obs, reward, terminated, truncated, info = self.env.step(action)
+        self.actor_steps += 1
+        t = Transition(actor_id=self.actor_id, episode=self.episode, step=self.step,
+                       actor_steps=self.actor_steps, reward=float(reward),
+                       terminated=bool(terminated), truncated=bool(truncated),
+                       phase=msg.phase, policy_version=msg.policy_version)
+        t.observation = to_f32(self.obs)
+        t.action = to_f32(action)
+        t.next_observation = to_f32(next_obs)
+        self.last_transition = self._stamp(t)
+        self.transition_pub.publish(t)
+
+        self.ep_return += float(reward)
+        self.ep_len += 1
+        self.ep_success = self.ep_success or bool(info.get('success', False))
+        if msg.phase == Action.PHASE_EXT and not self.int_acted:
+            self.ext_steps += 1
+        self.int_acted = self.int_acted or msg.phase == Action.PHASE_INT
+        if terminated or truncated:
+            self.episode_pub.publish(self._stamp(EpisodeSummary(
+                actor_id=self.actor_id, episode=self.episode, actor_steps=self.actor_steps,
+                episode_return=self.ep_return, length=self.ep_len,
+                success=self.ep_success and self.has_success, ext_steps=self.ext_steps,
+                switched=self.int_acted)))
+            self.obs, _ = self.env.reset()
+            self.episode += 1
+            self.step = 0
+            self._reset_episode_stats()
+        else:
+            self.obs = next_obs
+            self.step += 1
+        self.offer_observation()
+
+    def on_status(self, msg):
+        for actor_id, steps in zip(msg.actor_ids, msg.actor_processed_steps):
+            if actor_id == self.actor_id:
+                self.processed = int(steps)
+        if self.blocked_since is not None:
+            self.offer_observation()
+
+    def on_timer(self):
+        now = time.monotonic()
+        if self.awaiting_action and now - self.last_sent > self.resend_period:
+            self.obs_pub.publish(self._observation_msg())      # the policy may have missed it
+            self.last_sent = now
+        if self.blocked_since is not None and self.last_transition is not None \
+                and now - self.blocked_since > self.resend_period:
+            self.transition_pub.publish(self.last_transition)  # the learner may have restarted
+            self.blocked_since = now
+
+    def close(self):
+        self.env.close()
+
+
+def main(args=None):
+    torch.set_num_threads(1)
+    return run_node(SimNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
