@@ -59,6 +59,9 @@ def test_schedule_decays_to_its_floor_and_can_be_reset():
     assert seen[3:] == [0.001] * 3
     schedule.set(truncation_p=0.2)
     assert schedule.p == 0.2 and schedule.p_final == 0.001
+    schedule.set(truncation_p=0.0)
+    schedule.end_episode()
+    assert schedule.p == 0.0      # decay never raises p to the floor
 
 
 @pytest.mark.parametrize('kwargs', [{'truncation_p': 1.5}, {'truncation_p': -0.1},

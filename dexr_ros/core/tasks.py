@@ -157,19 +157,22 @@ def _gymnasium_robotics():
     return gymnasium_robotics
 
 
-def make_task(task_id):
-    """A fresh gymnasium env for a registered task id (seed it with reset(seed=...))."""
+def make_task(task_id, horizon=HORIZON):
+    """A fresh gymnasium env for a registered task id (seed it with reset(seed=...)).
+
+    `horizon` is the paper's 1000 unless a test or a smoke run asks for shorter episodes.
+    """
     info = _parse(task_id)
     if info.family == 'PointMaze':
         gym.register_envs(_gymnasium_robotics())
         env = gym.make('PointMaze_UMaze-v3', maze_map=MAZES[task_id[len('PointMaze-'):]],
                        reward_type='sparse', continuing_task=False, reset_target=False,
-                       max_episode_steps=HORIZON)
+                       max_episode_steps=horizon)
         return HiddenGoalPointMaze(env)
     if info.sparse:
-        env = gym.make(f'{info.family}-v5', max_episode_steps=HORIZON)
+        env = gym.make(f'{info.family}-v5', max_episode_steps=horizon)
         return Float32Observation(SparseForwardReward(env, SPARSE_THRESHOLDS[info.family]))
-    return Float32Observation(gym.make(f'{info.family}-v5', max_episode_steps=HORIZON))
+    return Float32Observation(gym.make(f'{info.family}-v5', max_episode_steps=horizon))
 
 
 def paper_truncation(task_id):

@@ -24,7 +24,9 @@ class TruncationSchedule:
             new.truncation_decay
 
     def end_episode(self):
-        self.p = max(self.p_final, self.p * self.decay)
+        # Decay toward the floor, never up to it: a p set below the floor stays where it is.
+        if self.p > self.p_final:
+            self.p = max(self.p_final, self.p * self.decay)
 
     def state_dict(self):
         return {'truncation_p': self.p, 'truncation_p_final': self.p_final,

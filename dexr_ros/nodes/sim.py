@@ -34,11 +34,13 @@ class SimNode(Node):
         self.resend_period = float_param(self, 'resend_period', 1.0, 'seconds before a '
                                          'message that got no answer is sent again', 0.05, 60.0,
                                          read_only=True)
-        self.env = make_task(self.task)
+        horizon = int_param(self, 'horizon', 1000, 'episode length limit (paper: 1000)', 1)
+        self.env = make_task(self.task, horizon)
         self.has_success = task_info(self.task).has_success
         self.act_dim = self.env.action_space.shape[0]
         self.max_action = self.env.action_space.high.astype(np.float32)
         self.reject = RejectCounter(self.get_logger())
+        self.repeats = 0
 
         self.obs_pub = self.create_publisher(Observation, 'observation', qos.STEP)
         self.transition_pub = self.create_publisher(Transition, 'transition', qos.TRANSITION)
@@ -86,12 +88,13 @@ class SimNode(Node):
     def on_action(self, msg):
         if msg.actor_id != self.actor_id:
             return self.reject('action', f'for actor {msg.actor_id}, this is {self.actor_id}')
-        if not self.awaiting_action or (msg.episode, msg.step) != (self.episode, self.step):
-            return  # an answer to a re-sent observation that was already acted on: a repeat
         try:
             action = check_action(msg, self.act_dim, self.max_action)
         except Rejected as e:
             return self.reject('action', str(e))
+        if not self.awaiting_action or (msg.episode, msg.step) != (self.episode, self.step):
+            self.repeats += 1  # an answer to a re-sent observation already acted on
+            return
         self.awaiting_action = False
         next_obs, reward, terminated, truncated, info = self.env.step(action)
         self.actor_steps += 1

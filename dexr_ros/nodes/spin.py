@@ -2,6 +2,7 @@
 import sys
 
 import rclpy
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 
 
@@ -14,8 +15,9 @@ def run_node(factory, args=None):
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except ValueError as e:   # a bad parameter: one line that says which, not a traceback
-        print(f'error: {e}', file=sys.stderr)
+    except (ValueError, ParameterException) as e:
+        # A bad parameter: one line that says which, not a traceback.
+        print(f'error: {type(e).__name__}: {e}', file=sys.stderr, flush=True)
         code = 2
     finally:
         if node is not None:

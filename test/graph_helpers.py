@@ -1,0 +1,40 @@
+"""Build the three nodes in one process on a test's private context, and talk to them."""
+from rcl_interfaces.srv import SetParameters
+from rclpy.parameter import Parameter
+
+TASK = 'PointMaze-MediumUMaze'
+
+
+def overrides(values):
+    return [Parameter(k, value=v) for k, v in values.items()]
+
+
+def make_graph(context, executor, run_dir, horizon=40, learner_extra=None, policy_extra=None):
+    """learner + sim + policy with tiny nets and short episodes, all on `executor`."""
+    from dexr_ros.nodes.learner import LearnerNode
+    from dexr_ros.nodes.policy import PolicyNode
+    from dexr_ros.nodes.sim import SimNode
+    common = {'task': TASK, 'seed': 0}
+    learner = LearnerNode(context=context, parameter_overrides=overrides({
+        **common, 'algorithm': 'dexr', 'hidden': [16, 16], 'batch_size': 16, 'steps': 0,
+        'start_steps': 20, 'eval_every': 0, 'weights_every': 5, 'log_every': 20,
+        'run_dir': str(run_dir), **(learner_extra or {})}))
+    policy = PolicyNode(context=context, parameter_overrides=overrides({
+        **common, 'algorithm': 'dexr', 'hidden': [16, 16], 'start_steps': 10,
+        'truncation_p': 0.1, **(policy_extra or {})}))
+    sim = SimNode(context=context, parameter_overrides=overrides({
+        **common, 'horizon': horizon, 'max_lag': 2, 'resend_period': 0.5}))
+    for node in (learner, policy, sim):
+        executor.add_node(node)
+    return learner, policy, sim
+
+
+def set_param(client_node, executor, spin_until, node_name, name, value, ptype=None):
+    """Call /<node>/set_parameters (what `ros2 param set` does); returns the SetParametersResult."""
+    client = client_node.create_client(SetParameters, f'/{node_name}/set_parameters')
+    spin_until(client.service_is_ready, 10.0, f'{node_name}/set_parameters')
+    param = Parameter(name, ptype, value) if ptype is not None else Parameter(name, value=value)
+    future = client.call_async(SetParameters.Request(parameters=[param.to_parameter_msg()]))
+    spin_until(future.done, 10.0, f'answer of {node_name}/set_parameters')
+    client_node.destroy_client(client)
+    return future.result().results[0]

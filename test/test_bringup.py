@@ -1,0 +1,81 @@
+"""The bringup end to end in a subprocess: a short run trains, pushes weights and exits cleanly."""
+import csv
+import subprocess
+import sys
+import time
+
+import pytest
+import yaml
+from dexr_msgs.msg import Action, LearnerStatus
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+from dexr_ros.runio import load_checkpoint
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+
+def processes_mentioning(text):
+    out = subprocess.run(['ps', '-eo', 'pid,args'], capture_output=True, text=True).stdout
+    return [line for line in out.splitlines() if text in line and 'ps -eo' not in line]
+
+
+def write_config(path, sim_extra=None):
+    path.write_text(yaml.safe_dump({
+        'learner': {'ros__parameters': {'task': 'PointMaze-MediumUMaze', 'algorithm': 'dexr',
+                                        'hidden': [16, 16], 'batch_size': 32, 'steps': 400,
+                                        'start_steps': 100, 'eval_every': 200,
+                                        'eval_episodes': 1, 'weights_every': 20,
+                                        'log_every': 50, 'threads': 1}},
+        'policy': {'ros__parameters': {'truncation_p': 0.05}},
+        'sim': {'ros__parameters': {'horizon': 60, 'max_lag': 2, **(sim_extra or {})}}}))
+
+
+def test_short_run_trains_pushes_weights_and_exits_clean(tmp_path, ros_context, executor,
+                                                         spin_until):
+    import rclpy
+    config, out = tmp_path / 'config.yaml', tmp_path / 'run'
+    write_config(config)
+    probe = rclpy.create_node('probe', context=ros_context)
+    executor.add_node(probe)
+    versions, statuses = [], []
+    probe.create_subscription(Action, '/action', lambda m: versions.append(m.policy_version),
+                              100)
+    probe.create_subscription(LearnerStatus, '/learner_status', statuses.append, QoSProfile(
+        depth=1, reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    proc = subprocess.Popen([sys.executable, '-m', 'dexr_ros.bringup', '--config', str(config),
+                             '--out', str(out), '--no-progress'],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        spin_until(lambda: proc.poll() is not None, 240.0, 'the bringup to finish')
+        output = proc.stdout.read()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, output[-3000:]
+    assert '[bringup] done' in output
+    assert not processes_mentioning(str(out)), 'a node process outlived the bringup'
+
+    assert statuses[-1].done and statuses[-1].trained_steps == 400
+    assert statuses[-1].updates == 300                    # one update per step after warm-up
+    assert versions and versions == sorted(versions)      # the policy's version only rises
+    assert versions[-1] >= 10                             # 300 updates / weights_every 20
+    ckpt = load_checkpoint(out / 'checkpoint.pt')
+    assert ckpt['env_steps'] == 400 and ckpt['learner']['updates'] == 300
+    episodes = list(csv.DictReader(open(out / 'episodes.csv')))
+    assert len(episodes) >= 5 and {'ext_steps', 'switched', 'return'} <= set(episodes[0])
+    assert [int(r['env_steps']) for r in csv.DictReader(open(out / 'evaluations.csv'))] == \
+        [200, 400]
+
+
+def test_a_dying_child_is_named_and_the_rest_stopped(tmp_path, ros_domain_id):
+    config, out = tmp_path / 'config.yaml', tmp_path / 'run'
+    write_config(config, sim_extra={'horizon': 0})        # out of range: the sim refuses it
+    start = time.monotonic()
+    proc = subprocess.run([sys.executable, '-m', 'dexr_ros.bringup', '--config', str(config),
+                           '--out', str(out), '--no-progress'],
+                          capture_output=True, text=True, timeout=180)
+    assert proc.returncode == 1
+    assert 'sim exited with code 2' in proc.stderr and 'horizon' in proc.stderr
+    assert time.monotonic() - start < 120
+    assert not processes_mentioning(str(out))

@@ -1,0 +1,107 @@
+"""Forged inputs are refused, counted and logged, and the graph keeps running."""
+import dataclasses
+
+import numpy as np
+import pytest
+import rclpy
+from dexr_msgs.msg import Action, LearnerStatus, PolicyWeights, Transition
+
+from dexr_ros.core.serialization import compute_checksum, pack
+from dexr_ros.nodes import qos
+from dexr_ros.nodes.messages import to_f32, weights_fields
+from graph_helpers import make_graph
+
+pytestmark = pytest.mark.ros
+
+
+@pytest.fixture
+def graph(ros_context, executor, tmp_path):
+    nodes = make_graph(ros_context, executor, tmp_path / 'run',
+                       learner_extra={'weights_every': 1000})
+    forger = rclpy.create_node('forger', context=ros_context)
+    executor.add_node(forger)
+    actions = []
+    forger.create_subscription(Action, 'action', actions.append, 100)
+    yield nodes, forger, actions
+    for node in (*nodes, forger):
+        if hasattr(node, 'close'):
+            node.close()
+        node.destroy_node()
+
+
+def keeps_running(actions, spin_until, more=30):
+    n = len(actions)
+    spin_until(lambda: len(actions) >= n + more, 30.0, f'{more} more actions')
+
+
+def test_bad_actions_are_refused_and_stepping_goes_on(graph, spin_until):
+    (learner, policy, sim), forger, actions = graph
+    pub = forger.create_publisher(Action, 'action', 10)
+    spin_until(lambda: len(actions) > 5, 30.0, 'the graph to run')
+    steps_before = sim.actor_steps
+    for bad in ([0.1], [np.nan, 0.0], [np.inf, 0.0], [50.0, 0.0]):
+        msg = Action(actor_id=0, episode=sim.episode, step=sim.step, phase=0)
+        msg.action = to_f32(bad)
+        pub.publish(msg)
+    spin_until(lambda: sim.reject.total >= 4, 20.0, 'the sim to refuse 4 forged actions')
+    reasons = ' '.join(sim.reject.counts)
+    assert 'expected 2' in reasons and 'NaN or inf' in reasons and 'bounds' in reasons
+    keeps_running(actions, spin_until)
+    assert sim.actor_steps > steps_before
+
+
+def test_forged_weights_are_refused_and_the_old_ones_kept(graph, spin_until):
+    (learner, policy, sim), forger, actions = graph
+    spin_until(lambda: policy.version >= 1, 20.0, 'the initial weights')
+    pub = forger.create_publisher(PolicyWeights, 'policy_weights', qos.WEIGHTS)
+    good = pack(learner.learner.actors(), version=policy.version + 100)
+    before = {k: v.clone() for k, v in policy.actors['ext'].state_dict().items()}
+
+    def send(packet):
+        # One at a time: the weights topic keeps only the latest message (depth 1).
+        n = policy.reject.total
+        pub.publish(weights_fields(packet, PolicyWeights(run_id=policy.run_id)))
+        spin_until(lambda: policy.reject.total > n or policy.version == packet.version, 20.0,
+                   'the policy to judge the packet')
+
+    bad_data = good.data.copy()
+    bad_data[0] += 1.0
+    send(dataclasses.replace(good, data=bad_data))                      # bad checksum
+    small = pack({k: type(a)(a.net[0].in_features, a.net[-1].out_features, (8, 8),
+                             a.max_action.numpy()) for k, a in policy.actors.items()},
+                 version=policy.version + 101)
+    send(small)                                                          # wrong shapes
+    old = dataclasses.replace(good, version=policy.version)
+    send(dataclasses.replace(old, checksum=compute_checksum(
+        old.version, old.names, old.shapes, old.data)))                  # not newer
+    spin_until(lambda: policy.reject.total >= 3, 20.0, 'three refusals')
+    reasons = ' '.join(policy.reject.counts)
+    assert 'checksum' in reasons and 'shape' in reasons and 'not newer' in reasons
+    after = policy.actors['ext'].state_dict()
+    assert all(np.array_equal(before[k], after[k]) for k in before)
+    keeps_running(actions, spin_until)
+    # A well-formed newer packet is still accepted afterwards.
+    send(good)
+    assert policy.version == good.version
+
+
+def test_bad_transitions_are_refused_and_counted(graph, executor, spin_until):
+    (learner, policy, sim), forger, actions = graph
+    statuses = []
+    forger.create_subscription(LearnerStatus, 'learner_status', statuses.append, 10)
+    pub = forger.create_publisher(Transition, 'transition', 10)
+    spin_until(lambda: len(actions) > 5, 30.0, 'the graph to run')
+    msg = Transition(actor_id=99, actor_steps=1, reward=float('nan'))
+    msg.observation = to_f32(np.zeros(4))
+    msg.next_observation = to_f32(np.zeros(4))
+    msg.action = to_f32(np.zeros(2))
+    pub.publish(msg)
+    msg2 = Transition(actor_id=98, actor_steps=1, reward=0.0)
+    msg2.observation = to_f32(np.zeros(3))
+    msg2.next_observation = to_f32(np.zeros(4))
+    msg2.action = to_f32(np.zeros(2))
+    pub.publish(msg2)
+    spin_until(lambda: statuses and statuses[-1].transitions_rejected >= 2, 20.0,
+               'two rejected transitions in the status')
+    assert 99 not in learner.processed and 98 not in learner.processed
+    keeps_running(actions, spin_until)

@@ -1,0 +1,80 @@
+"""Runtime parameters through the set_parameters service, as `ros2 param set` sends them."""
+import pytest
+import rclpy
+from dexr_msgs.msg import Action, LearnerStatus
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+from graph_helpers import make_graph, set_param
+
+pytestmark = pytest.mark.ros
+
+
+@pytest.fixture
+def graph(ros_context, executor, tmp_path):
+    nodes = make_graph(ros_context, executor, tmp_path / 'run')
+    probe = rclpy.create_node('probe', context=ros_context)
+    executor.add_node(probe)
+    actions, statuses = [], []
+    probe.create_subscription(Action, 'action', actions.append, 100)
+    probe.create_subscription(LearnerStatus, 'learner_status', statuses.append, QoSProfile(
+        depth=1, reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    yield nodes, probe, actions, statuses
+    for node in (*nodes, probe):
+        node.close() if hasattr(node, 'close') else None
+        node.destroy_node()
+
+
+def next_episode_phases(actions, spin_until, horizon=40):
+    """The phases of every step of the first episode that starts after this call."""
+    start = len(actions)
+    spin_until(lambda: any(a.step == 0 for a in actions[start:]), 30.0, 'a new episode')
+    first = next(i for i in range(start, len(actions)) if actions[i].step == 0)
+    episode = actions[first].episode
+    spin_until(lambda: any(a.episode == episode + 1 for a in actions[first:]), 30.0,
+               'the end of that episode')
+    steps = {a.step: a.phase for a in actions[first:] if a.episode == episode}
+    assert sorted(steps) == list(range(horizon))
+    return set(steps.values())
+
+
+def test_truncation_p_one_gives_int_and_zero_gives_ext(graph, executor, spin_until):
+    (learner, policy, sim), probe, actions, _ = graph
+    result = set_param(probe, executor, spin_until, 'policy', 'truncation_p', 1.0)
+    assert result.successful, result.reason
+    assert next_episode_phases(actions, spin_until) == {Action.PHASE_INT}
+    assert set_param(probe, executor, spin_until, 'policy', 'truncation_decay', 1.0).successful
+    assert set_param(probe, executor, spin_until, 'policy', 'truncation_p', 0.0).successful
+    assert next_episode_phases(actions, spin_until) == {Action.PHASE_EXT}
+
+
+def test_out_of_range_values_are_refused_with_a_reason(graph, executor, spin_until):
+    (learner, policy, sim), probe, _, _ = graph
+    for node, name, value in (('policy', 'truncation_p', 1.5), ('policy', 'truncation_decay', 0.0),
+                              ('policy', 'truncation_p_final', -0.5), ('learner', 'beta', -1.0)):
+        result = set_param(probe, executor, spin_until, node, name, value)
+        assert not result.successful and result.reason, (name, value)
+    assert policy.policy.schedule.p == 0.1 and policy.get_parameter('truncation_p').value == 0.1
+    assert learner.learner.beta == 1.0
+    result = set_param(probe, executor, spin_until, 'learner', 'algorithm', 'td3')
+    assert not result.successful and 'read-only' in result.reason
+    assert learner.get_parameter('algorithm').value == 'dexr'
+
+
+def test_beta_change_is_reported_and_takes_what_users_type(graph, executor, spin_until):
+    (learner, policy, sim), probe, _, statuses = graph
+    # `ros2 param set /learner beta 10000` sends an integer...
+    result = set_param(probe, executor, spin_until, 'learner', 'beta', 10000,
+                       Parameter.Type.INTEGER)
+    assert result.successful, result.reason
+    spin_until(lambda: statuses and statuses[-1].beta == 10000.0, 20.0, 'beta in the status')
+    assert learner.get_parameter('beta').value == 10000.0
+    # ...and `1e-3` arrives as a string.
+    result = set_param(probe, executor, spin_until, 'learner', 'beta', '1e-3',
+                       Parameter.Type.STRING)
+    assert result.successful, result.reason
+    spin_until(lambda: statuses[-1].beta == 0.001, 20.0, 'beta 0.001 in the status')
+    result = set_param(probe, executor, spin_until, 'learner', 'beta', 'lots',
+                       Parameter.Type.STRING)
+    assert not result.successful and learner.learner.beta == 0.001
