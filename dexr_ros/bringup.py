@@ -94,7 +94,9 @@ def resolve_params(args):
     params['policy']['algorithm'] = learner['algorithm']
     if 'hidden' in learner:
         params['policy']['hidden'] = learner['hidden']
-    params['policy']['start_steps'] = int(math.ceil(learner['start_steps'] / args.actors))
+    # The warm-up is counted over all actors; each policy takes its share (unless set).
+    params['policy'].setdefault('start_steps',
+                                int(math.ceil(learner['start_steps'] / args.actors)))
     out = Path(args.out or f"runs/ros-{learner['task']}-{learner['algorithm']}-s{learner['seed']}")
     learner['run_dir'] = str(out)
     return params, out

@@ -1,0 +1,174 @@
+"""The ROS graph's overhead: env steps/s through sim+policy+learner processes against the
+in-process loop with the same policy, and the weights-to-action latency.
+
+    python -m dexr_ros.benchmarks.graph [--task PointMaze-MediumUMaze] [--steps 3000]
+
+Both sides use the same actors ((256, 256), dexr) and no learning (the learner only stores
+transitions and reports status, so lockstep still applies). Numbers, not asserts.
+"""
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+import yaml
+
+from ..core.collection import ActingPolicy, make_actors
+from ..core.config import TruncationConfig
+from ..core.serialization import pack
+from ..core.tasks import make_task
+from ..core.truncation import TruncationSchedule
+
+
+def in_process_steps_per_second(task, steps, hidden):
+    torch.set_num_threads(1)
+    env = make_task(task)
+    high = env.action_space.high.astype(np.float32)
+    actors = make_actors('dexr', env.observation_space.shape[0], env.action_space.shape[0],
+                         high, hidden)
+    policy = ActingPolicy('dexr', actors, TruncationSchedule(TruncationConfig()), high)
+    obs, _ = env.reset(seed=0)
+    policy.begin_episode()
+    start = time.perf_counter()
+    for _ in range(steps):
+        action, _ = policy.step(obs)
+        obs, _, term, trunc, _ = env.step(action)
+        if term or trunc:
+            policy.end_episode()
+            obs, _ = env.reset()
+            policy.begin_episode()
+    return steps / (time.perf_counter() - start)
+
+
+def graph_steps_per_second(task, steps, hidden, max_lag, workdir):
+    """Run the bringup with no learning; time the learner's processed count from 10% to 100%."""
+    import rclpy
+    from dexr_msgs.msg import LearnerStatus
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    config = workdir / 'graph.yaml'
+    config.write_text(yaml.safe_dump({
+        'learner': {'ros__parameters': {'task': task, 'algorithm': 'dexr', 'hidden': hidden,
+                                        'steps': steps, 'start_steps': steps + 1,
+                                        'eval_every': 0, 'eval_episodes': 0, 'threads': 1}},
+        'policy': {'ros__parameters': {'start_steps': 0}},
+        'sim': {'ros__parameters': {'max_lag': max_lag}}}))
+    rclpy.init()
+    node = rclpy.create_node('bench_graph')
+    marks = {}
+
+    def on_status(msg):
+        for frac in (0.1, 1.0):
+            if msg.trained_steps >= frac * steps and frac not in marks:
+                marks[frac] = (time.perf_counter(), msg.trained_steps)
+
+    node.create_subscription(LearnerStatus, '/learner_status', on_status, QoSProfile(
+        depth=1, reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    proc = subprocess.Popen([sys.executable, '-m', 'dexr_ros.bringup', '--config', str(config),
+                             '--out', str(workdir / 'graph_run'), '--no-progress'],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        while proc.poll() is None or 1.0 not in marks:
+            rclpy.spin_once(node, timeout_sec=0.05)
+            if proc.poll() is not None and 1.0 not in marks:
+                break
+    finally:
+        proc.wait(timeout=120)
+        node.destroy_node()
+        rclpy.try_shutdown()
+    if 0.1 not in marks or 1.0 not in marks:
+        raise RuntimeError(f'the graph run did not finish (exit code {proc.returncode})')
+    (t0, s0), (t1, s1) = marks[0.1], marks[1.0]
+    return (s1 - s0) / (t1 - t0)
+
+
+def weights_latency(task, hidden, repeats=20):
+    """A policy node process; this process plays sim and learner: publish weights version v,
+    then time until the first action that carries v."""
+    import rclpy
+    from dexr_msgs.msg import Action, Observation, PolicyWeights
+
+    from ..core.tasks import task_spaces
+    from ..nodes import qos
+    from ..nodes.messages import to_f32, weights_fields
+    obs_dim, act_dim, high = task_spaces(task)
+    params = Path(tempfile.mkdtemp()) / 'policy.yaml'
+    params.write_text(yaml.safe_dump({'/**': {'ros__parameters': {
+        'task': task, 'algorithm': 'dexr', 'hidden': hidden, 'start_steps': 0}}}))
+    proc = subprocess.Popen([sys.executable, '-m', 'dexr_ros.nodes.policy', '--ros-args',
+                             '--params-file', str(params)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    rclpy.init()
+    node = rclpy.create_node('bench_latency')
+    obs_pub = node.create_publisher(Observation, 'observation', qos.STEP)
+    w_pub = node.create_publisher(PolicyWeights, 'policy_weights', qos.WEIGHTS)
+    state = {'step': 0, 'seen': {}}
+    actors = make_actors('dexr', obs_dim, act_dim, high, tuple(hidden))
+
+    def send_obs():
+        msg = Observation(actor_id=0, episode=0, step=state['step'])
+        msg.observation = to_f32(np.zeros(obs_dim))
+        obs_pub.publish(msg)
+
+    def on_action(msg):
+        state['seen'].setdefault(msg.policy_version, time.perf_counter())
+        if msg.step == state['step']:
+            state['step'] += 1
+            send_obs()
+
+    node.create_subscription(Action, 'action', on_action, qos.STEP)
+    latencies, pack_ms = [], []
+    try:
+        deadline = time.monotonic() + 60
+        while not state['seen'] and time.monotonic() < deadline:  # wait for the node
+            send_obs()
+            rclpy.spin_once(node, timeout_sec=0.2)
+        for version in range(1, repeats + 1):
+            t0 = time.perf_counter()
+            packet = pack(actors, version)
+            msg = weights_fields(packet, PolicyWeights(run_id='bench', learner_updates=0))
+            pack_ms.append(1000 * (time.perf_counter() - t0))
+            t_pub = time.perf_counter()
+            w_pub.publish(msg)
+            while version not in state['seen']:
+                rclpy.spin_once(node, timeout_sec=0.01)
+            latencies.append(1000 * (state['seen'][version] - t_pub))
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+        proc.terminate()
+        proc.wait(timeout=30)
+    n_floats = msg.data.__len__()
+    return latencies, pack_ms, n_floats
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    p.add_argument('--task', default='PointMaze-MediumUMaze')
+    p.add_argument('--steps', type=int, default=3000)
+    p.add_argument('--max-lag', type=int, default=4)
+    args = p.parse_args(argv)
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    os.environ.setdefault('ROS_DOMAIN_ID', str(150 + os.getpid() % 50))
+    hidden = [256, 256]
+    with tempfile.TemporaryDirectory() as tmp:
+        inproc = in_process_steps_per_second(args.task, args.steps, tuple(hidden))
+        graph = graph_steps_per_second(args.task, args.steps, hidden, args.max_lag, Path(tmp))
+    print(f'task {args.task}, dexr actors (256, 256), no learning, {args.steps} steps')
+    print(f'in-process collection:        {inproc:8.0f} env steps/s')
+    print(f'ROS graph (lockstep, lag {args.max_lag}):  {graph:8.0f} env steps/s')
+    print(f'graph / in-process:           {graph / inproc:8.3f}')
+    lat, pack_ms, n = weights_latency(args.task, hidden)
+    print(f'weights ({n} floats, {4 * n / 1e6:.2f} MB): pack {statistics.median(pack_ms):.2f} '
+          f'ms; publish -> first action using them: median {statistics.median(lat):.2f} ms, '
+          f'max {max(lat):.2f} ms over {len(lat)}')
+
+
+if __name__ == '__main__':
+    main()
