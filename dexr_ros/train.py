@@ -82,6 +82,13 @@ class Trainer:
                                   'schedule': self.schedule.state_dict(),
                                   'config': to_dict(self.cfg)})
 
+    def _save_visits(self):
+        """Where the collected data went (Figure 4a): x, y of every stored transition and who
+        acted, in collection order."""
+        n = len(self.buffer)
+        np.savez_compressed(self.run.path / 'visits.npz', xy=self.buffer.obs[:n, :2],
+                            phase=self.buffer.phase[:n])
+
     def train(self):
         cfg, env = self.cfg, self.env
         obs, _ = env.reset(seed=cfg.seed)
@@ -146,6 +153,8 @@ class Trainer:
             bar.close()
         final = self._evaluate(cfg.steps) if cfg.eval_episodes else {}
         self._checkpoint(cfg.steps)
+        if self.info.family == 'PointMaze':
+            self._save_visits()
         self.run.close()
         return {'env_steps': cfg.steps, 'episodes': self.episodes,
                 'wall_seconds': time.monotonic() - start, 'final_eval': final}
