@@ -15,7 +15,7 @@ import numpy as np
 import torch
 import yaml
 
-from .core.algorithms import Learner
+from .core.algorithms import make_learner
 from .core.collection import ActingPolicy
 from .core.config import (ALGORITHMS, INTRINSIC_MODELS, AgentConfig, RunConfig, from_dict,
                           replace, to_dict)
@@ -35,7 +35,7 @@ def build_learner(cfg, env):
     high = env.action_space.high.astype(np.float32)
     if not np.allclose(env.action_space.low, -high):
         raise ValueError('only action spaces symmetric about 0 are supported')
-    return Learner(env.observation_space.shape[0], env.action_space.shape[0], high, cfg.agent)
+    return make_learner(env.observation_space.shape[0], env.action_space.shape[0], high, cfg.agent)
 
 
 class Trainer:
@@ -100,7 +100,10 @@ class Trainer:
             from tqdm import tqdm
             bar = tqdm(total=cfg.steps, unit='step', dynamic_ncols=True, file=sys.stderr)
         start = time.monotonic()
+        learning_start = None
         for t in range(cfg.steps):
+            if t == cfg.start_steps:
+                learning_start = time.monotonic()
             action, phase = self.policy.step(obs)
             next_obs, reward, terminated, truncated, info = env.step(action)
             self.buffer.add(obs, action, reward, next_obs, terminated, phase)
@@ -151,13 +154,19 @@ class Trainer:
                     bar.set_postfix(post, refresh=False)
         if bar is not None:
             bar.close()
+        end = time.monotonic()
+        learning = {}
+        if learning_start is not None and end > learning_start:
+            # Env steps per second once every step is followed by an update.
+            learning['training_steps_per_second'] = (cfg.steps - cfg.start_steps) / (
+                end - learning_start)
         final = self._evaluate(cfg.steps) if cfg.eval_episodes else {}
         self._checkpoint(cfg.steps)
         if self.info.family == 'PointMaze':
             self._save_visits()
         self.run.close()
         return {'env_steps': cfg.steps, 'episodes': self.episodes,
-                'wall_seconds': time.monotonic() - start, 'final_eval': final}
+                'wall_seconds': time.monotonic() - start, 'final_eval': final, **learning}
 
 
 def build_parser():
@@ -177,6 +186,8 @@ def build_parser():
     p.add_argument('--eval-every', type=int)
     p.add_argument('--eval-episodes', type=int)
     p.add_argument('--hidden', type=int, nargs='+', help='actor/critic widths, e.g. 256 256')
+    p.add_argument('--impl', choices=['fast', 'reference'],
+                   help='learner implementation (default fast; reference is the plain one)')
     p.add_argument('--seed', type=int)
     p.add_argument('--threads', type=int, help='torch threads (0: torch default)')
     p.add_argument('--out', help='run directory (default runs/<task>-<algorithm>-s<seed>)')
@@ -197,6 +208,8 @@ def config_from_args(args):
         agent = replace(agent, algorithm=args.algorithm)
     if args.beta is not None:
         agent = replace(agent, beta=args.beta)
+    if args.impl:
+        agent = replace(agent, impl=args.impl)
     if args.intrinsic:
         agent = replace(agent, intrinsic=replace(agent.intrinsic, model=args.intrinsic))
     if args.hidden:

@@ -11,7 +11,7 @@ import time
 import numpy as np
 import torch
 
-from ..core.algorithms import Learner
+from ..core.algorithms import make_learner
 from ..core.config import AgentConfig, IntrinsicConfig
 from ..core.replay import ReplayBuffer
 from ..core.tasks import make_task
@@ -55,6 +55,8 @@ def main(argv=None):
     p.add_argument('--task', default='Hopper')
     p.add_argument('--seconds', type=float, default=10.0, help='per measurement')
     p.add_argument('--threads', type=int, default=2)
+    p.add_argument('--impl', nargs='+', default=['reference', 'fast'],
+                   choices=['reference', 'fast'])
     args = p.parse_args(argv)
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
@@ -66,16 +68,18 @@ def main(argv=None):
           f'torch {torch.__version__}, {args.threads} threads, {args.seconds:.0f} s each')
     rows = [('td3', None)] + [('dexr', m) for m in ('disagreement', 'icm', 'dynamics')]
     results = {}
-    for algorithm, model in rows:
-        cfg = AgentConfig(algorithm=algorithm, intrinsic=IntrinsicConfig(model=model or
-                                                                          'disagreement'))
-        ups = updates_per_second(Learner(obs_dim, act_dim, high, cfg), buf, args.seconds, 256)
-        results[(algorithm, model)] = ups
-    base = results[('td3', None)]
-    print(f'{"learner":<22}{"updates/s":>12}{"ms/update":>12}{"vs td3":>10}')
-    for (algorithm, model), ups in results.items():
-        name = algorithm + (f'+{model}' if model else '')
-        print(f'{name:<22}{ups:>12.1f}{1000 / ups:>12.2f}{ups / base:>9.2f}x')
+    for impl in args.impl:
+        for algorithm, model in rows:
+            cfg = AgentConfig(algorithm=algorithm, impl=impl,
+                              intrinsic=IntrinsicConfig(model=model or 'disagreement'))
+            learner = make_learner(obs_dim, act_dim, high, cfg)
+            results[(impl, algorithm, model)] = updates_per_second(learner, buf, args.seconds,
+                                                                   256)
+    print(f'{"learner":<32}{"updates/s":>12}{"ms/update":>12}{"vs td3":>10}')
+    for (impl, algorithm, model), ups in results.items():
+        base = results[(impl, 'td3', None)]
+        name = f'{impl} {algorithm}' + (f'+{model}' if model else '')
+        print(f'{name:<32}{ups:>12.1f}{1000 / ups:>12.2f}{ups / base:>9.2f}x')
     cps = collection_steps_per_second(env, args.seconds)
     print(f'collection, no learning (random actions): {cps:.0f} env steps/s')
 

@@ -101,3 +101,11 @@ class Learner:
         """name -> actor module: what the policy side needs (and the weights topic carries)."""
         return {name: agent.actor for name, agent in self.agents.items()}
 
+
+
+def make_learner(obs_dim, act_dim, max_action, cfg):
+    """The learner cfg.impl names: 'fast' (stacked, the default) or 'reference' (plain)."""
+    if cfg.impl == 'reference':
+        return Learner(obs_dim, act_dim, max_action, cfg)
+    from .fast_learner import FastLearner
+    return FastLearner(obs_dim, act_dim, max_action, cfg)

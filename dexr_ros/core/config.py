@@ -4,6 +4,7 @@ from typing import Tuple
 
 ALGORITHMS = ('dexr', 'td3', 'exp', 'derl')
 INTRINSIC_MODELS = ('disagreement', 'icm', 'dynamics')
+IMPLS = ('fast', 'reference')
 
 
 @dataclass(frozen=True)
@@ -58,6 +59,7 @@ class AgentConfig:
 
     algorithm: str = 'dexr'                # one of ALGORITHMS
     beta: float = 1.0                      # intrinsic reward scale (Eq. 7)
+    impl: str = 'fast'                     # 'fast' (stacked networks) or 'reference' (plain)
     td3: TD3Config = field(default_factory=TD3Config)
     intrinsic: IntrinsicConfig = field(default_factory=IntrinsicConfig)
 
@@ -67,6 +69,8 @@ class AgentConfig:
         if self.intrinsic.model not in INTRINSIC_MODELS:
             raise ValueError(f'unknown intrinsic model {self.intrinsic.model!r}; '
                              f'choose from {INTRINSIC_MODELS}')
+        if self.impl not in IMPLS:
+            raise ValueError(f'unknown learner impl {self.impl!r}; choose from {IMPLS}')
         if not (self.beta >= 0.0 and self.beta < float('inf')):
             raise ValueError(f'beta must be a finite number >= 0, got {self.beta}')
         return self

@@ -18,7 +18,7 @@ from dexr_msgs.msg import EpisodeSummary, EvaluationResult, LearnerStatus, Polic
     Transition
 from rclpy.node import Node
 
-from ..core.algorithms import Learner
+from ..core.algorithms import make_learner
 from ..core.config import (ALGORITHMS, INTRINSIC_MODELS, AgentConfig, IntrinsicConfig,
                            RunConfig, TD3Config, to_dict)
 from ..core.evaluation import evaluate
@@ -87,7 +87,7 @@ class LearnerNode(Node):
         obs_dim = self.eval_env.observation_space.shape[0]
         act_dim = self.eval_env.action_space.shape[0]
         self.obs_dim, self.act_dim = obs_dim, act_dim
-        self.learner = Learner(obs_dim, act_dim, self.eval_env.action_space.high.astype(
+        self.learner = make_learner(obs_dim, act_dim, self.eval_env.action_space.high.astype(
             np.float32), self.cfg.agent)
         capacity = min(steps, 1_000_000) if steps else 1_000_000
         self.buffer = ReplayBuffer(obs_dim, act_dim, capacity=max(1, capacity), seed=seed)

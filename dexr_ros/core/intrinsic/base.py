@@ -11,7 +11,10 @@ class IntrinsicModel(torch.nn.Module):
         self.optimizer = None  # built by subclasses once their parameters exist
 
     def _make_optimizer(self):
-        self.optimizer = torch.optim.Adam(self.parameters(), lr=self.cfg.lr)
+        try:  # one fused kernel per step instead of a handful of foreach ops
+            self.optimizer = torch.optim.Adam(self.parameters(), lr=self.cfg.lr, fused=True)
+        except (RuntimeError, TypeError):
+            self.optimizer = torch.optim.Adam(self.parameters(), lr=self.cfg.lr)
 
     def loss(self, obs, action, next_obs):
         raise NotImplementedError

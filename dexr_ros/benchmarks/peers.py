@@ -1,0 +1,137 @@
+"""Training speed against a peer: stable-baselines3 TD3, our td3 and our dexr (each intrinsic
+model), env steps per second with one update per step, on the same task and sizes; and the
+achieved GFLOP/s of our update against a plain matmul of the same shapes (the practical limit).
+
+    python -m dexr_ros.benchmarks.peers [--task Hopper] [--steps 2000] [--threads 2]
+
+stable-baselines3 is an optional benchmark dependency: pip install -r tools/requirements-bench.txt
+Numbers, not asserts.
+"""
+import argparse
+import tempfile
+import time
+
+import numpy as np
+import torch
+
+from ..core.algorithms import make_learner
+from ..core.config import AgentConfig, IntrinsicConfig, RunConfig
+from ..core.tasks import make_task
+from ..train import Trainer
+from .learner import filled_buffer
+
+WARMUP = 1000  # random-action steps before learning, for every contender
+
+
+def sb3_steps_per_second(task, steps, seed=0):
+    try:
+        from stable_baselines3 import TD3
+        from stable_baselines3.common.callbacks import BaseCallback
+    except ImportError:
+        return None
+    marks = {}
+
+    class Clock(BaseCallback):
+        def _on_step(self):
+            if self.num_timesteps == WARMUP + 1:
+                marks['start'] = time.perf_counter()
+            return True
+
+    env = make_task(task)
+    model = TD3('MlpPolicy', env, learning_starts=WARMUP, batch_size=256, train_freq=1,
+                gradient_steps=1, policy_kwargs={'net_arch': [256, 256]}, device='cpu',
+                seed=seed, verbose=0)
+    model.learn(total_timesteps=WARMUP + steps, callback=Clock())
+    return (steps - 1) / (time.perf_counter() - marks['start'])
+
+
+def ours_steps_per_second(task, steps, algorithm, model='disagreement', impl='fast', seed=0):
+    cfg = RunConfig(task=task, steps=WARMUP + steps, seed=seed, start_steps=WARMUP,
+                    eval_every=0, eval_episodes=0, log_every=10 ** 9,
+                    agent=AgentConfig(algorithm=algorithm, impl=impl,
+                                      intrinsic=IntrinsicConfig(model=model)))
+    with tempfile.TemporaryDirectory() as tmp:
+        summary = Trainer(cfg, tmp, progress=False, tensorboard=False).train()
+    return summary['training_steps_per_second']
+
+
+def achieved_gflops(task, algorithm, model, impl, seconds=3.0):
+    """GFLOP/s of learner updates alone (FLOPs counted by torch's FlopCounterMode)."""
+    from torch.utils.flop_counter import FlopCounterMode
+    env = make_task(task)
+    obs_dim, act_dim = env.observation_space.shape[0], env.action_space.shape[0]
+    learner = make_learner(obs_dim, act_dim, env.action_space.high.astype(np.float32),
+                           AgentConfig(algorithm=algorithm, impl=impl,
+                                       intrinsic=IntrinsicConfig(model=model)))
+    buf = filled_buffer(env, 5000)
+    for _ in range(10):
+        learner.update(buf.sample(256))
+    counter = FlopCounterMode(display=False)
+    with counter:
+        for _ in range(2):  # two updates: one with and one without the delayed actor step
+            learner.update(buf.sample(256))
+    flops_per_update = counter.get_total_flops() / 2
+    n, start = 0, time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        learner.update(buf.sample(256))
+        n += 1
+    per_second = n / (time.perf_counter() - start)
+    return flops_per_update / 1e9, flops_per_update * per_second / 1e9
+
+
+def matmul_limit(seconds=2.0):
+    """GFLOP/s of the update's dominant shape, (256 x 256) @ (256 x 256), as mm and as a 4-stack."""
+    out = {}
+    for name, a, b in (('mm', torch.randn(256, 256), torch.randn(256, 256)),
+                       ('bmm x4', torch.randn(4, 256, 256), torch.randn(4, 256, 256))):
+        op = torch.mm if a.dim() == 2 else torch.bmm
+        for _ in range(20):
+            op(a, b)
+        n, start = 0, time.perf_counter()
+        while time.perf_counter() - start < seconds:
+            op(a, b)
+            n += 1
+        flops = 2 * a.numel() * b.shape[-1]
+        out[name] = flops * n / (time.perf_counter() - start) / 1e9
+    return out
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    p.add_argument('--task', default='Hopper')
+    p.add_argument('--steps', type=int, default=2000, help='timed training steps per contender')
+    p.add_argument('--threads', type=int, default=2)
+    p.add_argument('--skip-reference', action='store_true')
+    args = p.parse_args(argv)
+    torch.set_num_threads(args.threads)
+    print(f'task {args.task}, (256, 256) nets, batch 256, 1 update per env step, '
+          f'{args.steps} timed steps after {WARMUP} random ones, {args.threads} threads')
+    rows = []
+    sb3 = sb3_steps_per_second(args.task, args.steps)
+    if sb3 is None:
+        print('stable-baselines3 not installed: pip install -r tools/requirements-bench.txt')
+    else:
+        rows.append(('stable-baselines3 TD3', sb3))
+    impls = ['fast'] if args.skip_reference else ['reference', 'fast']
+    for impl in impls:
+        rows.append((f'{impl} td3', ours_steps_per_second(args.task, args.steps, 'td3',
+                                                          impl=impl)))
+        for model in ('disagreement', 'icm', 'dynamics'):
+            rows.append((f'{impl} dexr+{model}', ours_steps_per_second(
+                args.task, args.steps, 'dexr', model, impl)))
+    print(f'{"trainer":<30}{"env steps/s":>12}{"vs SB3":>9}')
+    for name, sps in rows:
+        ratio = f'{sps / sb3:8.2f}x' if sb3 else '      -'
+        print(f'{name:<30}{sps:>12.1f}{ratio}')
+    limit = matmul_limit()
+    print('matmul limit: ' + ', '.join(f'{k} {v:.0f} GFLOP/s' for k, v in limit.items()))
+    for impl in impls:
+        for algorithm, model in (('td3', 'disagreement'), ('dexr', 'disagreement')):
+            gf, rate = achieved_gflops(args.task, algorithm, model, impl)
+            name = f'{impl} {algorithm}' + ('+' + model if algorithm == 'dexr' else '')
+            print(f'{name:<30} {gf:.2f} GFLOP/update, {rate:6.0f} GFLOP/s = '
+                  f'{rate / limit["mm"]:.0%} of mm, {rate / limit["bmm x4"]:.0%} of bmm x4')
+
+
+if __name__ == '__main__':
+    main()

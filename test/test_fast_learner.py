@@ -1,0 +1,111 @@
+"""The fast (stacked) learner computes what the reference learner computes."""
+import numpy as np
+import pytest
+import torch
+
+from dexr_ros.core.algorithms import Learner, make_learner
+from dexr_ros.core.collection import make_actors
+from dexr_ros.core.config import AgentConfig, IntrinsicConfig, TD3Config
+from dexr_ros.core.fast_learner import FastLearner
+from dexr_ros.core.replay import Batch
+from dexr_ros.core.serialization import pack, unpack_into
+
+OBS, ACT, B = 5, 2, 64
+# float32 with different reduction orders (bmm vs mm): after 20 updates the parameters agree
+# to ~1e-7; 1e-5 leaves room for BLAS differences between machines and still catches any real
+# difference in what is computed (a wrong reward or a missed update moves them by >1e-3).
+ATOL = 1e-5
+
+
+def batches(n=20, seed=1):
+    g = torch.Generator().manual_seed(seed)
+    return [Batch(torch.randn(B, OBS, generator=g), torch.rand(B, ACT, generator=g) * 2 - 1,
+                  torch.rand(B, generator=g), torch.randn(B, OBS, generator=g),
+                  (torch.rand(B, generator=g) > 0.1).float(), torch.zeros(B, dtype=torch.int64))
+            for _ in range(n)]
+
+
+def pair(algorithm, model='disagreement', beta=3.0):
+    torch.manual_seed(0)
+    cfg = AgentConfig(algorithm=algorithm, beta=beta, td3=TD3Config(hidden=(32, 32), batch_size=B),
+                      intrinsic=IntrinsicConfig(model=model, hidden=(32, 32)))
+    ref = Learner(OBS, ACT, np.array([1.0, 0.5], np.float32), cfg)
+    fast = FastLearner(OBS, ACT, np.array([1.0, 0.5], np.float32), cfg)
+    fast.load_reference(ref)
+    return ref, fast
+
+
+def run(learner, data):
+    torch.manual_seed(5)   # the target-smoothing noise draws
+    for batch in data:
+        metrics = learner.update(batch)
+    return metrics
+
+
+def _blank_like(seq):
+    """A new nn.Sequential of the same shape as `seq`, to export a stack member into."""
+    return torch.nn.Sequential(*[torch.nn.Linear(m.in_features, m.out_features)
+                                 if isinstance(m, torch.nn.Linear) else m for m in seq])
+
+
+def _diff(a, b):
+    return max((x - y).abs().max().item() for x, y in zip(a.parameters(), b.parameters()))
+
+
+def max_param_diff(ref, fast):
+    """Largest difference over every actor and critic parameter of every agent."""
+    worst = 0.0
+    for i, name in enumerate(fast.names):
+        agent = ref.agents[name]
+        pairs = [(fast.actor, i, agent.actor.net), (fast.critic, 2 * i, agent.critic.q1),
+                 (fast.critic, 2 * i + 1, agent.critic.q2),
+                 (fast.critic_target, 2 * i, agent.critic_target.q1),
+                 (fast.actor_target, i, agent.actor_target.net)]
+        for stack, member, reference in pairs:
+            out = _blank_like(reference)
+            stack.export_member(member, out)
+            worst = max(worst, _diff(reference, out))
+    return worst
+
+
+@pytest.mark.parametrize('algorithm', ['td3', 'exp', 'derl', 'dexr'])
+def test_same_parameters_after_n_updates(algorithm):
+    ref, fast = pair(algorithm)
+    data = batches()
+    m_ref, m_fast = run(ref, data), run(fast, data)
+    assert max_param_diff(ref, fast) < ATOL
+    for key in m_ref:
+        assert m_fast[key].item() == pytest.approx(m_ref[key].item(), rel=1e-4, abs=1e-6), key
+
+
+@pytest.mark.parametrize('model', ['icm', 'dynamics'])
+def test_same_parameters_with_each_intrinsic_model(model):
+    ref, fast = pair('dexr', model)
+    data = batches()
+    run(ref, data), run(fast, data)
+    assert max_param_diff(ref, fast) < ATOL
+
+
+def test_the_comparison_can_fail():
+    # A different beta changes the int agent: the check above must see it.
+    ref, _ = pair('dexr', beta=3.0)
+    _, fast = pair('dexr', beta=30.0)
+    data = batches()
+    run(ref, data), run(fast, data)
+    assert max_param_diff(ref, fast) > 1e-3
+
+
+def test_fast_actors_travel_in_the_reference_format_and_checkpoint_round_trips():
+    _, fast = pair('dexr')
+    run(fast, batches(4))
+    policy_side = make_actors('dexr', OBS, ACT, np.array([1.0, 0.5], np.float32), (32, 32))
+    unpack_into(pack(fast.actors(), version=3), policy_side)
+    obs = torch.randn(7, OBS)
+    for name in ('ext', 'int'):
+        assert torch.equal(policy_side[name](obs), fast.actors()[name](obs))
+    state = fast.state_dict()
+    torch.manual_seed(9)
+    other = make_learner(OBS, ACT, np.array([1.0, 0.5], np.float32), fast.cfg)
+    other.load_state_dict(state)
+    assert torch.equal(other.actors()['int'](obs), fast.actors()['int'](obs))
+    assert other.updates == fast.updates == 4
