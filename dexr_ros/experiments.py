@@ -1,0 +1,177 @@
+"""Run a grid of in-process training runs in parallel, resume it, and aggregate it.
+
+    python -m dexr_ros.experiments run config/experiments/small.yaml [--workers 2]
+    python -m dexr_ros.experiments figures runs/grid-small
+
+A grid file lists cells (tasks x algorithms x intrinsic models x beta x truncation schedules)
+and a budget; every combination runs once per seed in its own run directory
+<root>/<task>/<variant>/s<seed>. A run that finished wrote summary.json and is never redone, so
+an interrupted grid resumes where it stopped; a run without summary.json is started afresh.
+"""
+import argparse
+import itertools
+import json
+import os
+import shutil
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+
+import yaml
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    task: str
+    algorithm: str
+    intrinsic: str
+    beta: float
+    seed: int
+    steps: int
+    truncation: tuple = None      # (p, p_final, decay); None: the task's A.5 schedule
+    start_steps: int = 5000
+    eval_every: int = 5000
+    eval_episodes: int = 5
+    hidden: tuple = (256, 256)
+    impl: str = 'fast'
+
+    @property
+    def variant(self):
+        if self.algorithm == 'td3':
+            name = 'td3'
+        else:
+            name = f'{self.algorithm}-{self.intrinsic}-b{self.beta:g}'
+        if self.truncation is not None and self.algorithm == 'dexr':
+            p, p_final, decay = self.truncation
+            name += f'-p{p:g}-f{p_final:g}-d{decay:g}'
+        return name
+
+    def directory(self, root):
+        return Path(root) / self.task / self.variant / f's{self.seed}'
+
+
+def _as_list(value, default):
+    if value is None:
+        return list(default)
+    return list(value) if isinstance(value, (list, tuple)) else [value]
+
+
+def expand_grid(grid):
+    """Every RunSpec of a grid dict (the YAML file), td3 once regardless of beta/intrinsic."""
+    seeds = _as_list(grid.get('seeds'), [0])
+    budgets = grid.get('budget', {})
+    common = {k: grid[k] for k in ('start_steps', 'eval_every', 'eval_episodes', 'impl')
+              if k in grid}
+    if 'hidden' in grid:
+        common['hidden'] = tuple(grid['hidden'])
+    specs, seen = [], set()
+    for cell in grid.get('cells', []):
+        unknown = set(cell) - {'tasks', 'algorithms', 'intrinsic', 'beta', 'truncation'}
+        if unknown:
+            raise ValueError(f'unknown keys in a grid cell: {sorted(unknown)}')
+        truncs = [tuple(t) for t in cell.get('truncation', [])] or [None]
+        for task, alg, model, beta, trunc, seed in itertools.product(
+                _as_list(cell.get('tasks'), []), _as_list(cell.get('algorithms'), ['dexr']),
+                _as_list(cell.get('intrinsic'), ['disagreement']),
+                _as_list(cell.get('beta'), [1.0]), truncs, seeds):
+            family = 'PointMaze' if task.startswith('PointMaze') else 'locomotion'
+            steps = int(budgets.get(task, budgets.get(family, grid.get('steps', 100_000))))
+            if alg == 'td3':
+                model, beta = 'disagreement', 0.0
+            spec = RunSpec(task, alg, model, float(beta), int(seed), steps,
+                           trunc if alg == 'dexr' else None, **common)
+            if spec not in seen:
+                seen.add(spec)
+                specs.append(spec)
+    return specs
+
+
+def run_one(spec, root):
+    """Train one RunSpec in this process (a worker); returns its summary."""
+    from .core.config import AgentConfig, IntrinsicConfig, RunConfig, TD3Config, TruncationConfig
+    from .core.tasks import paper_truncation
+    from .train import Trainer
+    trunc = paper_truncation(spec.task) if spec.truncation is None else \
+        TruncationConfig(*spec.truncation)
+    cfg = RunConfig(task=spec.task, steps=spec.steps, seed=spec.seed,
+                    start_steps=spec.start_steps, eval_every=spec.eval_every,
+                    eval_episodes=spec.eval_episodes, threads=1, truncation=trunc,
+                    agent=AgentConfig(algorithm=spec.algorithm, beta=spec.beta, impl=spec.impl,
+                                      td3=TD3Config(hidden=spec.hidden),
+                                      intrinsic=IntrinsicConfig(model=spec.intrinsic)))
+    out = spec.directory(root)
+    if out.exists():
+        shutil.rmtree(out)       # an unfinished run starts again from scratch
+    summary = Trainer(cfg, out, progress=False).train()
+    summary.update({'task': spec.task, 'algorithm': spec.algorithm,
+                    'intrinsic': spec.intrinsic, 'beta': spec.beta, 'seed': spec.seed,
+                    'variant': spec.variant, 'truncation': spec.truncation})
+    tmp = out / 'summary.json.tmp'
+    tmp.write_text(json.dumps(summary, indent=1))
+    os.replace(tmp, out / 'summary.json')   # written last: its presence means "finished"
+    return summary
+
+
+def is_finished(spec, root):
+    return (spec.directory(root) / 'summary.json').is_file()
+
+
+def run_grid(grid_path, root=None, workers=None):
+    grid = yaml.safe_load(Path(grid_path).read_text())
+    root = Path(root or grid.get('root') or f'runs/grid-{Path(grid_path).stem}')
+    specs = expand_grid(grid)
+    todo = [s for s in specs if not is_finished(s, root)]
+    workers = workers or max(1, min(len(todo), os.cpu_count() or 1))
+    print(f'[experiments] {len(specs)} runs in {root}: {len(specs) - len(todo)} finished, '
+          f'{len(todo)} to run on {workers} worker(s)', flush=True)
+    root.mkdir(parents=True, exist_ok=True)
+    (root / 'grid.yaml').write_text(yaml.safe_dump(grid, sort_keys=False))
+    start = time.monotonic()
+    failures = []
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        futures = {pool.submit(run_one, s, root): s for s in todo}
+        for i, fut in enumerate(as_completed(futures), 1):
+            spec = futures[fut]
+            try:
+                res = fut.result()
+                final = res.get('final_eval', {})
+                print(f'[experiments] {i}/{len(todo)} {spec.task} {spec.variant} s{spec.seed}: '
+                      f"return {final.get('mean_return', float('nan')):.3f}, "
+                      f"success {final.get('success_rate', float('nan')):.2f} "
+                      f'({time.monotonic() - start:.0f} s elapsed)', flush=True)
+            except Exception as e:  # noqa: BLE001 - report every failed run, keep the rest
+                failures.append((spec, e))
+                print(f'[experiments] FAILED {spec.task} {spec.variant} s{spec.seed}: {e}',
+                      file=sys.stderr, flush=True)
+    return root, failures
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog='python -m dexr_ros.experiments',
+                                 description=__doc__.split('\n')[0])
+    sub = ap.add_subparsers(dest='cmd', required=True)
+    r = sub.add_parser('run', help='run (or resume) a grid, then draw its figures')
+    r.add_argument('grid', help='grid YAML, e.g. config/experiments/small.yaml')
+    r.add_argument('--root', help='where the run directories go (default runs/grid-<name>)')
+    r.add_argument('--workers', type=int, help='parallel runs (default: number of cores)')
+    r.add_argument('--no-figures', action='store_true')
+    f = sub.add_parser('figures', help='aggregate run directories and draw the figures')
+    f.add_argument('root')
+    f.add_argument('--out', help='figure directory (default <root>/figures)')
+    args = ap.parse_args(argv)
+    from . import figures
+    if args.cmd == 'run':
+        root, failures = run_grid(args.grid, args.root, args.workers)
+        if not args.no_figures:
+            for path in figures.make_all(root):
+                print(f'[experiments] wrote {path}')
+        return 1 if failures else 0
+    for path in figures.make_all(Path(args.root), args.out):
+        print(f'[experiments] wrote {path}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,430 @@
+"""Figures and tables from run directories (the experiments' aggregate step), as PNG + Markdown.
+
+Each figure mirrors one of the paper's: learning curves (Fig. 3/5/8), PointMaze visitation of
+the collected data (Fig. 4a), exploitation rollouts over the maze (Fig. 7), Q estimate vs the
+observed return and the Bellman error (Fig. 9), sensitivity to the truncation schedule (Fig. 10)
+and final score against beta.
+"""
+import csv
+import json
+
+from collections import defaultdict
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+COLORS = {'dexr': 'tab:red', 'derl': 'tab:green', 'exp': 'tab:blue', 'td3': 'tab:gray'}
+
+
+@dataclass
+class Run:
+    path: Path
+    task: str
+    algorithm: str
+    intrinsic: str
+    beta: float
+    seed: int
+    truncation: tuple
+    evals: dict = field(default_factory=dict)
+    train: dict = field(default_factory=dict)
+
+    @property
+    def is_maze(self):
+        return self.task.startswith('PointMaze')
+
+    @property
+    def label(self):
+        return 'td3' if self.algorithm == 'td3' else f'{self.algorithm} ({self.intrinsic})'
+
+    def score_key(self):
+        return 'success_rate' if self.is_maze else 'mean_return'
+
+    def final_score(self):
+        values = self.evals.get(self.score_key())
+        return float(values[-1]) if values is not None and len(values) else float('nan')
+
+
+def _read_csv(path):
+    if not path.is_file():
+        return {}
+    with open(path) as f:
+        rows = list(csv.DictReader(f))
+    out = defaultdict(list)
+    for row in rows:
+        for k, v in row.items():
+            try:
+                out[k].append(float(v))
+            except (TypeError, ValueError):
+                out[k].append(float('nan'))
+    return {k: np.asarray(v) for k, v in out.items()}
+
+
+def load_runs(root):
+    """Every finished run under root (a directory with summary.json and config.yaml)."""
+    runs = []
+    for summary in sorted(Path(root).rglob('summary.json')):
+        path = summary.parent
+        cfg = yaml.safe_load((path / 'config.yaml').read_text())
+        meta = json.loads(summary.read_text())
+        agent, trunc = cfg['agent'], cfg['truncation']
+        explicit = meta.get('truncation')
+        runs.append(Run(path=path, task=cfg['task'], algorithm=agent['algorithm'],
+                        intrinsic=agent['intrinsic']['model'], beta=float(agent['beta']),
+                        seed=int(cfg['seed']),
+                        truncation=tuple(explicit) if explicit else (
+                            trunc['truncation_p'], trunc['truncation_p_final'],
+                            trunc['truncation_decay']),
+                        evals=_dedup_last(_read_csv(path / 'evaluations.csv')),
+                        train=_read_csv(path / 'train.csv')))
+    return runs
+
+
+def _dedup_last(evals):
+    """The runner logs the final evaluation twice at the last step; keep one row per step."""
+    if 'env_steps' not in evals:
+        return evals
+    steps = evals['env_steps']
+    keep = np.ones(steps.size, bool)
+    keep[:-1] = steps[1:] != steps[:-1]
+    return {k: v[keep] for k, v in evals.items()}
+
+
+def _plt():
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def _band(ax, runs, key, label, color, style='-'):
+    """Mean and +-1 std over seeds of one metric against env steps."""
+    curves = [(r.evals['env_steps'], r.evals[key]) for r in runs if key in r.evals]
+    if not curves:
+        return
+    n = min(len(c[0]) for c in curves)
+    x = curves[0][0][:n]
+    ys = np.stack([c[1][:n] for c in curves])
+    mean, sd = np.nanmean(ys, 0), np.nanstd(ys, 0)
+    ax.plot(x, mean, style, color=color, label=f'{label} (n={len(curves)})')
+    ax.fill_between(x, mean - sd, mean + sd, color=color, alpha=0.15)
+
+
+def _main_runs(runs):
+    """Runs on the task's default truncation schedule (not part of a truncation sweep)."""
+    by_task = defaultdict(list)
+    for r in runs:
+        by_task[r.task].append(r)
+    out = []
+    for task, group in by_task.items():
+        dexr_truncs = [r.truncation for r in group if r.algorithm == 'dexr']
+        common = max(set(dexr_truncs), key=dexr_truncs.count) if dexr_truncs else None
+        out += [r for r in group if r.algorithm != 'dexr' or r.truncation == common]
+    return out
+
+
+def learning_curves(runs, out):
+    """One figure per beta level: a panel per task, a line per algorithm (Fig. 3 / 5 / 8)."""
+    plt = _plt()
+    runs = _main_runs(runs)
+    tasks = sorted({r.task for r in runs})
+    betas = sorted({r.beta for r in runs if r.algorithm != 'td3'}) or [0.0]
+    paths = []
+    for beta in betas:
+        fig, axes = plt.subplots(1, len(tasks), figsize=(4.2 * len(tasks), 3.6), squeeze=False)
+        for ax, task in zip(axes[0], tasks):
+            groups = defaultdict(list)
+            for r in runs:
+                if r.task == task and (r.algorithm == 'td3' or r.beta == beta):
+                    groups[(r.algorithm, r.label)].append(r)
+            for (alg, label), group in sorted(groups.items()):
+                _band(ax, group, group[0].score_key(), label, COLORS.get(alg, 'k'))
+            maze = task.startswith('PointMaze')
+            ax.set(title=task, xlabel='env steps',
+                   ylabel='evaluation success rate' if maze else 'evaluation return')
+            if maze:
+                ax.set_ylim(-0.05, 1.05)
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=7)
+        fig.suptitle(f'Deterministic exploitation policy, beta = {beta:g} (mean +- sd over seeds)')
+        fig.tight_layout()
+        path = out / f'learning_curves_beta{beta:g}.png'
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        paths.append(path)
+    return paths
+
+
+def _maze_geometry(task):
+    from .core.tasks import MAZES
+    grid = MAZES[task[len('PointMaze-'):]]
+    rows, cols = len(grid), len(grid[0])
+    return grid, rows, cols
+
+
+def _draw_walls(ax, task):
+    grid, rows, cols = _maze_geometry(task)
+    import matplotlib.patches as patches
+    for i, row in enumerate(grid):
+        for j, cell in enumerate(row):
+            x, y = j - cols / 2, rows / 2 - i - 1       # gymnasium-robotics cell centres +- 0.5
+            if cell == 1:
+                ax.add_patch(patches.Rectangle((x, y), 1, 1, color='0.25'))
+            elif cell in ('r', 'g'):
+                ax.plot(x + 0.5, y + 0.5, 'o', color='lime' if cell == 'r' else 'red', ms=9,
+                        mec='k')
+    ax.set_xlim(-cols / 2, cols / 2)
+    ax.set_ylim(-rows / 2, rows / 2)
+    ax.set_aspect('equal')
+    ax.set_xticks([])
+    ax.set_yticks([])
+
+
+def visitation_heatmaps(runs, out):
+    """Where each algorithm's collected data went, per PointMaze layout (Fig. 4a)."""
+    plt = _plt()
+    from matplotlib.colors import LogNorm
+    runs = _main_runs(runs)
+    paths = []
+    for task in sorted({r.task for r in runs if r.is_maze}):
+        picks = []
+        for alg in ('dexr', 'td3', 'derl', 'exp'):
+            cands = [r for r in runs if r.task == task and r.algorithm == alg
+                     and (r.path / 'visits.npz').is_file()]
+            if cands:
+                beta = max(r.beta for r in cands)
+                picks.append(min((r for r in cands if r.beta == beta), key=lambda r: r.seed))
+        if not picks:
+            continue
+        _, rows, cols = _maze_geometry(task)
+        fig, axes = plt.subplots(1, len(picks), figsize=(3.4 * len(picks), 3.6), squeeze=False)
+        for ax, r in zip(axes[0], picks):
+            xy = np.load(r.path / 'visits.npz')['xy']
+            h = ax.hist2d(xy[:, 0], xy[:, 1], bins=[cols * 8, rows * 8],
+                          range=[[-cols / 2, cols / 2], [-rows / 2, rows / 2]], norm=LogNorm(),
+                          cmap='viridis')
+            _draw_walls(ax, task)
+            beta = '' if r.algorithm == 'td3' else f', beta {r.beta:g}'
+            ax.set_title(f'{r.algorithm}{beta}: {len(xy)} steps', fontsize=9)
+        fig.colorbar(h[3], ax=axes[0].tolist(), label='visits (log)', shrink=0.8)
+        fig.suptitle(f'{task}: state visitation of the collected data (seed {picks[0].seed})')
+        path = out / f'visitation_{task}.png'
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        paths.append(path)
+    return paths
+
+
+def _rollout_paths(run, episodes=3):
+    """Deterministic rollouts of a run's evaluated actor, from its checkpoint."""
+    import torch
+
+    from .core.algorithms import make_learner
+    from .core.config import RunConfig, from_dict
+    from .core.tasks import make_task
+    from .runio import load_checkpoint
+    ckpt = load_checkpoint(run.path / 'checkpoint.pt')
+    cfg = from_dict(RunConfig, ckpt['config'])
+    env = make_task(cfg.task)
+    high = env.action_space.high.astype(np.float32)
+    learner = make_learner(env.observation_space.shape[0], env.action_space.shape[0], high,
+                           cfg.agent)
+    learner.load_state_dict(ckpt['learner'])
+    actor = learner.actors()[learner.spec.evaluated]
+    paths = []
+    for i in range(episodes):
+        obs, _ = env.reset(seed=20_000 + i)
+        xy, done = [obs[:2].copy()], False
+        while not done:
+            with torch.no_grad():
+                action = actor(torch.as_tensor(obs).unsqueeze(0))[0].numpy()
+            obs, _, term, trunc, _ = env.step(action)
+            xy.append(obs[:2].copy())
+            done = term or trunc
+        paths.append((np.asarray(xy), bool(term)))
+    return paths
+
+
+def exploitation_rollouts(runs, out):
+    """The exploitation policy drawn over the maze, a row per beta (Fig. 7)."""
+    plt = _plt()
+    runs = _main_runs(runs)
+    paths = []
+    for task in sorted({r.task for r in runs if r.is_maze}):
+        betas = sorted({r.beta for r in runs if r.task == task and r.algorithm != 'td3'}) or [0]
+        algs = [a for a in ('dexr', 'derl', 'exp', 'td3')
+                if any(r.task == task and r.algorithm == a for r in runs)]
+        fig, axes = plt.subplots(len(betas), len(algs), figsize=(3.2 * len(algs),
+                                                                 3.3 * len(betas)),
+                                 squeeze=False)
+        for bi, beta in enumerate(betas):
+            for ai, alg in enumerate(algs):
+                ax = axes[bi][ai]
+                cands = [r for r in runs if r.task == task and r.algorithm == alg
+                         and (alg == 'td3' or r.beta == beta)
+                         and (r.path / 'checkpoint.pt').is_file()]
+                _draw_walls(ax, task)
+                if not cands:
+                    continue
+                r = min(cands, key=lambda r: r.seed)
+                for xy, reached in _rollout_paths(r):
+                    ax.plot(xy[:, 0], xy[:, 1], '-', lw=1.2, color=COLORS.get(alg, 'k'),
+                            alpha=0.9 if reached else 0.5)
+                ax.set_title(f'{alg}' + ('' if alg == 'td3' else f', beta {beta:g}'), fontsize=9)
+        fig.suptitle(f'{task}: deterministic exploitation rollouts at the end of training')
+        fig.tight_layout()
+        path = out / f'rollouts_{task}.png'
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        paths.append(path)
+    return paths
+
+
+def q_and_bellman(runs, out):
+    """Q(s0, pi(s0)) against the observed discounted return, and the critic loss (Fig. 9)."""
+    plt = _plt()
+    runs = _main_runs(runs)
+    paths = []
+    for task in sorted({r.task for r in runs}):
+        group = [r for r in runs if r.task == task]
+        beta = max([r.beta for r in group if r.algorithm != 'td3'] or [0.0])
+        fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
+        for alg in ('dexr', 'derl', 'exp', 'td3'):
+            sel = [r for r in group if r.algorithm == alg and (alg == 'td3' or r.beta == beta)]
+            if not sel:
+                continue
+            color = COLORS[alg]
+            _band(axes[0], sel, 'q_estimate', f'{alg}: Q estimate', color, '-')
+            _band(axes[0], sel, 'discounted_return', f'{alg}: observed', color, ':')
+            agent = 'int' if alg == 'exp' else 'ext'
+            key = f'{agent}/critic_loss'
+            losses = [(r.train['env_steps'], r.train[key]) for r in sel if key in r.train]
+            if losses:
+                n = min(len(x) for x, _ in losses)
+                ys = np.stack([y[:n] for _, y in losses])
+                axes[1].plot(losses[0][0][:n], ys.mean(0), color=color, label=alg)
+        axes[0].set(xlabel='env steps', ylabel='discounted value at s0',
+                    title='Q estimate (solid) vs observed discounted return (dotted)')
+        axes[1].set(xlabel='env steps', ylabel='critic loss (Bellman error)', yscale='log',
+                    title='Bellman error of the evaluated agent')
+        for ax in axes:
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=7)
+        fig.suptitle(f'{task}, beta = {beta:g}')
+        fig.tight_layout()
+        path = out / f'q_bellman_{task}.png'
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        paths.append(path)
+    return paths
+
+
+def truncation_sensitivity(runs, out):
+    """Final score of dexr per truncation schedule, with exp at the same beta (Fig. 10)."""
+    plt = _plt()
+    paths = []
+    for task in sorted({r.task for r in runs}):
+        dexr = [r for r in runs if r.task == task and r.algorithm == 'dexr']
+        schedules = sorted({r.truncation for r in dexr})
+        if len(schedules) < 2:
+            continue
+        betas = sorted({r.beta for r in dexr})
+        fig, ax = plt.subplots(figsize=(1.6 + 1.3 * len(schedules), 3.8))
+        width = 0.8 / len(betas)
+        for bi, beta in enumerate(betas):
+            means, sds = [], []
+            for sch in schedules:
+                vals = [r.final_score() for r in dexr if r.truncation == sch and r.beta == beta]
+                means.append(np.nanmean(vals))
+                sds.append(np.nanstd(vals))
+            xs = np.arange(len(schedules)) + bi * width
+            ax.bar(xs, means, width, yerr=sds, label=f'dexr, beta {beta:g}', alpha=0.8)
+            exp = [r.final_score() for r in runs
+                   if r.task == task and r.algorithm == 'exp' and r.beta == beta]
+            if exp:
+                ax.axhline(np.nanmean(exp), ls='--', color=f'C{bi}', lw=1,
+                           label=f'exp, beta {beta:g}')
+        ax.set_xticks(np.arange(len(schedules)) + width * (len(betas) - 1) / 2)
+        ax.set_xticklabels([f'p={p:g}\nfloor={f:g}\ndecay={d:g}' for p, f, d in schedules],
+                           fontsize=7)
+        maze = task.startswith('PointMaze')
+        ax.set(ylabel='final success rate' if maze else 'final return',
+               title=f'{task}: DEXR vs truncation schedule')
+        ax.legend(fontsize=7)
+        ax.grid(alpha=0.3, axis='y')
+        fig.tight_layout()
+        path = out / f'truncation_{task}.png'
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        paths.append(path)
+    return paths
+
+
+def beta_sensitivity(runs, out):
+    """Final score against beta, a line per algorithm, a panel per task."""
+    plt = _plt()
+    runs = _main_runs(runs)
+    tasks = sorted({r.task for r in runs})
+    fig, axes = plt.subplots(1, len(tasks), figsize=(4 * len(tasks), 3.4), squeeze=False)
+    for ax, task in zip(axes[0], tasks):
+        group = [r for r in runs if r.task == task]
+        betas = sorted({r.beta for r in group if r.algorithm != 'td3'})
+        for alg in ('dexr', 'derl', 'exp'):
+            pts = [(b, [r.final_score() for r in group if r.algorithm == alg and r.beta == b])
+                   for b in betas]
+            pts = [(b, v) for b, v in pts if v]
+            if pts:
+                bs = [b for b, _ in pts]
+                ax.errorbar(bs, [np.nanmean(v) for _, v in pts],
+                            yerr=[np.nanstd(v) for _, v in pts], marker='o', capsize=3,
+                            color=COLORS[alg], label=alg)
+        td3 = [r.final_score() for r in group if r.algorithm == 'td3']
+        if td3:
+            ax.axhline(np.nanmean(td3), color=COLORS['td3'], ls='--', label='td3')
+        if betas and min(betas) > 0:
+            ax.set_xscale('log')
+        maze = task.startswith('PointMaze')
+        ax.set(title=task, xlabel='beta', ylabel='final success rate' if maze else 'final return')
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.suptitle('Sensitivity to the intrinsic reward scale (mean +- sd over seeds)')
+    fig.tight_layout()
+    path = out / 'beta_sensitivity.png'
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return [path]
+
+
+def final_table(runs, out):
+    """Markdown table of final scores, mean +- std over seeds, per task and variant."""
+    rows = defaultdict(list)
+    for r in runs:
+        trunc = '' if r.algorithm != 'dexr' else ' p={:g}/{:g}/{:g}'.format(*r.truncation)
+        name = r.label + ('' if r.algorithm == 'td3' else f', beta {r.beta:g}') + trunc
+        rows[(r.task, name)].append(r.final_score())
+    lines = ['| task | algorithm | final score (success rate or return) | seeds |',
+             '|---|---|---|---|']
+    for (task, name), vals in sorted(rows.items()):
+        v = np.asarray(vals, float)
+        lines.append(f'| {task} | {name} | {np.nanmean(v):.3f} +- {np.nanstd(v):.3f} | '
+                     f'{len(v)} |')
+    path = out / 'final_scores.md'
+    path.write_text('\n'.join(lines) + '\n')
+    return [path]
+
+
+def make_all(root, out=None):
+    root = Path(root)
+    out = Path(out) if out else root / 'figures'
+    out.mkdir(parents=True, exist_ok=True)
+    runs = load_runs(root)
+    if not runs:
+        raise SystemExit(f'no finished runs (summary.json) under {root}')
+    paths = []
+    for fn in (learning_curves, visitation_heatmaps, exploitation_rollouts, q_and_bellman,
+               truncation_sensitivity, beta_sensitivity, final_table):
+        paths += fn(runs, out)
+    return paths
+
+

@@ -1,0 +1,67 @@
+"""The experiments tool: a tiny grid runs in worker processes, resumes, and draws every figure."""
+import json
+
+import pytest
+import yaml
+
+from dexr_ros import experiments, figures
+
+pytestmark = pytest.mark.slow
+
+TINY = {
+    'seeds': [0],
+    'budget': {'PointMaze': 300, 'locomotion': 300},
+    'start_steps': 100, 'eval_every': 150, 'eval_episodes': 1, 'hidden': [8, 8],
+    'cells': [
+        {'tasks': ['PointMaze-MediumUMaze'], 'algorithms': ['td3', 'dexr', 'exp', 'derl'],
+         'intrinsic': ['disagreement'], 'beta': [1, 100]},
+        {'tasks': ['Hopper'], 'algorithms': ['td3', 'exp'], 'beta': [1]},
+        {'tasks': ['Hopper'], 'algorithms': ['dexr'], 'beta': [1],
+         'truncation': [[0.01, 0.001, 0.999], [0.1, 0.01, 0.99]]},
+    ],
+}
+
+
+def test_grid_expansion_counts_td3_once_and_names_variants():
+    specs = experiments.expand_grid(TINY)
+    variants = sorted((s.task, s.variant) for s in specs)
+    assert len(specs) == 7 + 2 + 2
+    assert variants.count(('PointMaze-MediumUMaze', 'td3')) == 1
+    assert ('Hopper', 'dexr-disagreement-b1-p0.1-f0.01-d0.99') in variants
+    with pytest.raises(ValueError, match='unknown keys'):
+        experiments.expand_grid({'cells': [{'tasks': ['Hopper'], 'betas': [1]}]})
+
+
+def test_tiny_grid_runs_resumes_and_draws_every_figure(tmp_path, capsys):
+    grid = tmp_path / 'tiny.yaml'
+    grid.write_text(yaml.safe_dump(TINY))
+    root = tmp_path / 'grid'
+    root_, failures = experiments.run_grid(grid, root, workers=2)
+    assert not failures
+    specs = experiments.expand_grid(TINY)
+    assert all(experiments.is_finished(s, root) for s in specs)
+
+    # Interrupt: one run lost its summary (it was killed before the end) -> only it reruns.
+    victim = specs[3].directory(root)
+    (victim / 'summary.json').unlink()
+    stamps = {s: (s.directory(root) / 'summary.json').stat().st_mtime_ns
+              for s in specs if s != specs[3]}
+    capsys.readouterr()
+    experiments.run_grid(grid, root, workers=1)
+    assert f'{len(specs) - 1} finished, 1 to run' in capsys.readouterr().out
+    assert (victim / 'summary.json').is_file()
+    assert all((s.directory(root) / 'summary.json').stat().st_mtime_ns == t
+               for s, t in stamps.items())
+    assert json.loads((victim / 'summary.json').read_text())['variant'] == specs[3].variant
+
+    paths = figures.make_all(root, tmp_path / 'figs')
+    names = sorted(p.name for p in paths)
+    for expected in ('learning_curves_beta1.png', 'learning_curves_beta100.png',
+                     'visitation_PointMaze-MediumUMaze.png', 'rollouts_PointMaze-MediumUMaze.png',
+                     'q_bellman_Hopper.png', 'q_bellman_PointMaze-MediumUMaze.png',
+                     'truncation_Hopper.png', 'beta_sensitivity.png', 'final_scores.md'):
+        assert expected in names
+    for p in paths:
+        assert p.stat().st_size > 1000 or p.suffix == '.md', p
+    table = (tmp_path / 'figs' / 'final_scores.md').read_text()
+    assert 'dexr (disagreement), beta 100' in table and '| Hopper | td3 |' in table
