@@ -36,6 +36,7 @@ class RunSpec:
     eval_episodes: int = 5
     hidden: tuple = (256, 256)
     impl: str = 'fast'
+    via_ros: bool = False         # train through the ROS graph (bringup) instead of in-process
 
     @property
     def variant(self):
@@ -46,7 +47,7 @@ class RunSpec:
         if self.truncation is not None and self.algorithm == 'dexr':
             p, p_final, decay = self.truncation
             name += f'-p{p:g}-f{p_final:g}-d{decay:g}'
-        return name
+        return name + ('-ros' if self.via_ros else '')
 
     def directory(self, root):
         return Path(root) / self.task / self.variant / f's{self.seed}'
@@ -68,7 +69,8 @@ def expand_grid(grid):
         common['hidden'] = tuple(grid['hidden'])
     specs, seen = [], set()
     for cell in grid.get('cells', []):
-        unknown = set(cell) - {'tasks', 'algorithms', 'intrinsic', 'beta', 'truncation'}
+        unknown = set(cell) - {'tasks', 'algorithms', 'intrinsic', 'beta', 'truncation',
+                               'via_ros'}
         if unknown:
             raise ValueError(f'unknown keys in a grid cell: {sorted(unknown)}')
         truncs = [tuple(t) for t in cell.get('truncation', [])] or [None]
@@ -81,11 +83,44 @@ def expand_grid(grid):
             if alg == 'td3':
                 model, beta = 'disagreement', 0.0
             spec = RunSpec(task, alg, model, float(beta), int(seed), steps,
-                           trunc if alg == 'dexr' else None, **common)
+                           trunc if alg == 'dexr' else None, **common,
+                           via_ros=bool(cell.get('via_ros', False)))
             if spec not in seen:
                 seen.add(spec)
                 specs.append(spec)
     return specs
+
+
+def run_via_ros(spec, out, trunc):
+    """Train one RunSpec through the ROS graph: the bringup, its three node processes."""
+    import subprocess
+    out.mkdir(parents=True, exist_ok=True)
+    config = out / 'bringup.yaml'
+    config.write_text(yaml.safe_dump({
+        'learner': {'ros__parameters': {
+            'task': spec.task, 'algorithm': spec.algorithm, 'intrinsic': spec.intrinsic,
+            'beta': spec.beta, 'hidden': list(spec.hidden), 'steps': spec.steps,
+            'seed': spec.seed, 'start_steps': spec.start_steps, 'eval_every': spec.eval_every,
+            'eval_episodes': spec.eval_episodes, 'threads': 1}},
+        'policy': {'ros__parameters': {'truncation_p': trunc.truncation_p,
+                                       'truncation_p_final': trunc.truncation_p_final,
+                                       'truncation_decay': trunc.truncation_decay}},
+        'sim': {'ros__parameters': {}}}))
+    # Its own ROS domain, discovery on this machine only: parallel cells never meet.
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+               ROS_DOMAIN_ID=str(160 + os.getpid() % 60))
+    start = time.monotonic()
+    with open(out / 'bringup.log', 'w') as log:
+        code = subprocess.call([sys.executable, '-m', 'dexr_ros.bringup', '--config',
+                                str(config), '--out', str(out), '--no-progress'],
+                               stdout=log, stderr=subprocess.STDOUT, env=env)
+    if code != 0:
+        raise RuntimeError(f'bringup exited with {code}; see {out / "bringup.log"}')
+    from .figures import _dedup_last, _read_csv
+    evals = _dedup_last(_read_csv(out / 'evaluations.csv'))
+    final = {k: float(v[-1]) for k, v in evals.items()} if evals else {}
+    return {'env_steps': spec.steps, 'wall_seconds': time.monotonic() - start,
+            'final_eval': final}
 
 
 def run_one(spec, root):
@@ -104,10 +139,14 @@ def run_one(spec, root):
     out = spec.directory(root)
     if out.exists():
         shutil.rmtree(out)       # an unfinished run starts again from scratch
-    summary = Trainer(cfg, out, progress=False).train()
+    if spec.via_ros:
+        summary = run_via_ros(spec, out, trunc)
+    else:
+        summary = Trainer(cfg, out, progress=False).train()
     summary.update({'task': spec.task, 'algorithm': spec.algorithm,
                     'intrinsic': spec.intrinsic, 'beta': spec.beta, 'seed': spec.seed,
-                    'variant': spec.variant, 'truncation': spec.truncation})
+                    'variant': spec.variant, 'truncation': spec.truncation,
+                    'via_ros': spec.via_ros})
     tmp = out / 'summary.json.tmp'
     tmp.write_text(json.dumps(summary, indent=1))
     os.replace(tmp, out / 'summary.json')   # written last: its presence means "finished"

@@ -27,6 +27,7 @@ class Run:
     beta: float
     seed: int
     truncation: tuple
+    via_ros: bool = False
     evals: dict = field(default_factory=dict)
     train: dict = field(default_factory=dict)
 
@@ -36,7 +37,8 @@ class Run:
 
     @property
     def label(self):
-        return 'td3' if self.algorithm == 'td3' else f'{self.algorithm} ({self.intrinsic})'
+        name = 'td3' if self.algorithm == 'td3' else f'{self.algorithm} ({self.intrinsic})'
+        return name + (' via ROS' if self.via_ros else '')
 
     def score_key(self):
         return 'success_rate' if self.is_maze else 'mean_return'
@@ -72,7 +74,7 @@ def load_runs(root):
         explicit = meta.get('truncation')
         runs.append(Run(path=path, task=cfg['task'], algorithm=agent['algorithm'],
                         intrinsic=agent['intrinsic']['model'], beta=float(agent['beta']),
-                        seed=int(cfg['seed']),
+                        seed=int(cfg['seed']), via_ros=bool(meta.get('via_ros', False)),
                         truncation=tuple(explicit) if explicit else (
                             trunc['truncation_p'], trunc['truncation_p_final'],
                             trunc['truncation_decay']),
@@ -111,11 +113,13 @@ def _band(ax, runs, key, label, color, style='-'):
     ax.fill_between(x, mean - sd, mean + sd, color=color, alpha=0.15)
 
 
-def _main_runs(runs):
-    """Runs on the task's default truncation schedule (not part of a truncation sweep)."""
+def _main_runs(runs, include_ros=False):
+    """Runs on the task's default truncation schedule (not part of a truncation sweep); runs
+    through the ROS graph only where asked (they are compared, never pooled with the rest)."""
     by_task = defaultdict(list)
     for r in runs:
-        by_task[r.task].append(r)
+        if include_ros or not r.via_ros:
+            by_task[r.task].append(r)
     out = []
     for task, group in by_task.items():
         dexr_truncs = [r.truncation for r in group if r.algorithm == 'dexr']
@@ -127,7 +131,7 @@ def _main_runs(runs):
 def learning_curves(runs, out):
     """One figure per beta level: a panel per task, a line per algorithm (Fig. 3 / 5 / 8)."""
     plt = _plt()
-    runs = _main_runs(runs)
+    runs = _main_runs(runs, include_ros=True)
     tasks = sorted({r.task for r in runs})
     betas = sorted({r.beta for r in runs if r.algorithm != 'td3'}) or [0.0]
     paths = []
@@ -139,7 +143,8 @@ def learning_curves(runs, out):
                 if r.task == task and (r.algorithm == 'td3' or r.beta == beta):
                     groups[(r.algorithm, r.label)].append(r)
             for (alg, label), group in sorted(groups.items()):
-                _band(ax, group, group[0].score_key(), label, COLORS.get(alg, 'k'))
+                _band(ax, group, group[0].score_key(), label, COLORS.get(alg, 'k'),
+                      '--' if group[0].via_ros else '-')
             maze = task.startswith('PointMaze')
             ax.set(title=task, xlabel='env steps',
                    ylabel='evaluation success rate' if maze else 'evaluation return')
@@ -325,7 +330,7 @@ def truncation_sensitivity(runs, out):
     plt = _plt()
     paths = []
     for task in sorted({r.task for r in runs}):
-        dexr = [r for r in runs if r.task == task and r.algorithm == 'dexr']
+        dexr = [r for r in runs if r.task == task and r.algorithm == 'dexr' and not r.via_ros]
         schedules = sorted({r.truncation for r in dexr})
         if len(schedules) < 2:
             continue
@@ -340,8 +345,8 @@ def truncation_sensitivity(runs, out):
                 sds.append(np.nanstd(vals))
             xs = np.arange(len(schedules)) + bi * width
             ax.bar(xs, means, width, yerr=sds, label=f'dexr, beta {beta:g}', alpha=0.8)
-            exp = [r.final_score() for r in runs
-                   if r.task == task and r.algorithm == 'exp' and r.beta == beta]
+            exp = [r.final_score() for r in runs if r.task == task and r.algorithm == 'exp'
+                   and r.beta == beta and not r.via_ros]
             if exp:
                 ax.axhline(np.nanmean(exp), ls='--', color=f'C{bi}', lw=1,
                            label=f'exp, beta {beta:g}')
