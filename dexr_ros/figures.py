@@ -93,6 +93,11 @@ def _dedup_last(evals):
     return {k: v[keep] for k, v in evals.items()}
 
 
+def _legend(ax, **kw):
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(**kw)
+
+
 def _plt():
     import matplotlib
     matplotlib.use('Agg')
@@ -151,7 +156,7 @@ def learning_curves(runs, out):
             if maze:
                 ax.set_ylim(-0.05, 1.05)
             ax.grid(alpha=0.3)
-            ax.legend(fontsize=7)
+            _legend(ax, fontsize=7)
         fig.suptitle(f'Deterministic exploitation policy, beta = {beta:g} (mean +- sd over seeds)')
         fig.tight_layout()
         path = out / f'learning_curves_beta{beta:g}.png'
@@ -315,7 +320,7 @@ def q_and_bellman(runs, out):
                     title='Bellman error of the evaluated agent')
         for ax in axes:
             ax.grid(alpha=0.3)
-            ax.legend(fontsize=7)
+            _legend(ax, fontsize=7)
         fig.suptitle(f'{task}, beta = {beta:g}')
         fig.tight_layout()
         path = out / f'q_bellman_{task}.png'
@@ -356,7 +361,7 @@ def truncation_sensitivity(runs, out):
         maze = task.startswith('PointMaze')
         ax.set(ylabel='final success rate' if maze else 'final return',
                title=f'{task}: DEXR vs truncation schedule')
-        ax.legend(fontsize=7)
+        _legend(ax, fontsize=7)
         ax.grid(alpha=0.3, axis='y')
         fig.tight_layout()
         path = out / f'truncation_{task}.png'
@@ -392,7 +397,7 @@ def beta_sensitivity(runs, out):
         maze = task.startswith('PointMaze')
         ax.set(title=task, xlabel='beta', ylabel='final success rate' if maze else 'final return')
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
+        _legend(ax, fontsize=7)
     fig.suptitle('Sensitivity to the intrinsic reward scale (mean +- sd over seeds)')
     fig.tight_layout()
     path = out / 'beta_sensitivity.png'

@@ -160,7 +160,10 @@ class Trainer:
             # Env steps per second once every step is followed by an update.
             learning['training_steps_per_second'] = (cfg.steps - cfg.start_steps) / (
                 end - learning_start)
-        final = self._evaluate(cfg.steps) if cfg.eval_episodes else {}
+        if cfg.eval_every and cfg.steps % cfg.eval_every == 0 and self.last_eval:
+            final = self.last_eval            # the loop has just evaluated this very step
+        else:
+            final = self._evaluate(cfg.steps) if cfg.eval_episodes else {}
         self._checkpoint(cfg.steps)
         if self.info.family == 'PointMaze':
             self._save_visits()

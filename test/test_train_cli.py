@@ -29,7 +29,7 @@ def test_tiny_dexr_run_writes_metrics_and_checkpoint(tmp_path):
     assert len(episodes) >= 1
     assert {'return', 'success', 'ext_steps', 'switched', 'truncation_p'} <= set(episodes[0])
     evals = list(csv.DictReader(open(out / 'evaluations.csv')))
-    assert [int(r['env_steps']) for r in evals] == [600, 1200, 1200]
+    assert [int(r['env_steps']) for r in evals] == [600, 1200]
     assert {'mean_return', 'success_rate', 'q_estimate', 'discounted_return'} <= set(evals[0])
     train = list(csv.DictReader(open(out / 'train.csv')))
     assert {'ext/critic_loss', 'int/critic_loss', 'intrinsic_reward', 'intrinsic_loss'} \
@@ -38,7 +38,7 @@ def test_tiny_dexr_run_writes_metrics_and_checkpoint(tmp_path):
 
     ckpt = load_checkpoint(out / 'checkpoint.pt')
     assert ckpt['env_steps'] == 1200
-    assert set(ckpt['learner']['agents']) == {'ext', 'int'}
+    assert ckpt['learner']['names'] == ['ext', 'int']       # the fast learner's stacks
     assert ckpt['learner']['updates'] == 1000
 
 
