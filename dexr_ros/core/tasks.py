@@ -12,9 +12,10 @@ jittered by gymnasium-robotics' usual +-0.25 cell noise. Maps, row 0 at the top:
 
 Sparse locomotion (A.3): the v5 env without its healthy reward, control cost or contact cost;
 the reward is 1 on each step whose forward speed (info['x_velocity']) exceeds a threshold, and
-the env still terminates when unhealthy. Thresholds (m/s): well above what a uniformly random
-policy reaches in a step, so reward arrives only once the agent has learned to move forward;
-low enough that a TD3 agent reaches them early in training (see SPARSE_THRESHOLDS).
+the env still terminates when unhealthy. The paper gives no thresholds; ours (m/s) are above
+what a uniformly random policy reaches in more than 1.5% of its steps, so reward arrives only
+once the agent moves forward on purpose, and below the speed of a trained gait (see
+SPARSE_THRESHOLDS for the measured rates).
 """
 from dataclasses import dataclass
 
@@ -65,8 +66,12 @@ MAZES = {
 }
 
 LOCOMOTION = ('Hopper', 'Walker2d', 'HalfCheetah', 'Ant', 'Humanoid')
-SPARSE_THRESHOLDS = {'Hopper': 1.0, 'Walker2d': 1.0, 'HalfCheetah': 2.0, 'Ant': 1.0,
-                     'Humanoid': 0.5}
+# Forward speed (m/s) a step must exceed to pay 1. A uniformly random policy exceeds them in
+# 1.4% (Hopper), 0% (Walker2d), 0.03% (HalfCheetah), 0.4% (Ant) and 0% (Humanoid) of 4000
+# steps (seed 0): reward is rare until the agent moves forward on purpose, while a walking or
+# running gait (Hopper/Walker2d ~1-3 m/s, HalfCheetah 5+, Ant 2-5 once trained) clears them.
+SPARSE_THRESHOLDS = {'Hopper': 1.0, 'Walker2d': 1.0, 'HalfCheetah': 2.0, 'Ant': 2.0,
+                     'Humanoid': 1.0}
 # A.5: (initial, final) truncation probability of each task.
 PAPER_TRUNCATION = {
     'PointMaze': (0.01, 0.01),
