@@ -17,8 +17,7 @@ import yaml
 
 from .core.algorithms import make_learner
 from .core.collection import ActingPolicy
-from .core.config import (ALGORITHMS, INTRINSIC_MODELS, AgentConfig, RunConfig, from_dict,
-                          replace, to_dict)
+from .core.config import ALGORITHMS, INTRINSIC_MODELS, RunConfig, from_dict, replace, to_dict
 from .core.evaluation import evaluate
 from .core.replay import ReplayBuffer
 from .core.tasks import TASK_IDS, make_task, paper_truncation, task_info
@@ -173,7 +172,8 @@ class Trainer:
 
 
 def build_parser():
-    p = argparse.ArgumentParser(prog='python -m dexr_ros.train', description=__doc__.split('\n')[0])
+    p = argparse.ArgumentParser(prog='python -m dexr_ros.train',
+                                description=__doc__.split('\n')[0])
     p.add_argument('--config', help='YAML file with RunConfig fields (flags override it)')
     p.add_argument('--task', help=f'one of {", ".join(TASK_IDS)}')
     p.add_argument('--algorithm', choices=ALGORITHMS)
@@ -203,8 +203,8 @@ def config_from_args(args):
     if args.config:
         with open(args.config) as f:
             cfg = from_dict(RunConfig, yaml.safe_load(f))
-    top = {k: getattr(args, k) for k in ('task', 'steps', 'seed', 'start_steps', 'eval_every',
-                                          'eval_episodes', 'threads') if getattr(args, k) is not None}
+    names = ('task', 'steps', 'seed', 'start_steps', 'eval_every', 'eval_episodes', 'threads')
+    top = {k: getattr(args, k) for k in names if getattr(args, k) is not None}
     cfg = replace(cfg, **top)
     agent = cfg.agent
     if args.algorithm:

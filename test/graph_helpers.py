@@ -30,7 +30,7 @@ def make_graph(context, executor, run_dir, horizon=40, learner_extra=None, polic
 
 
 def set_param(client_node, executor, spin_until, node_name, name, value, ptype=None):
-    """Call /<node>/set_parameters (what `ros2 param set` does); returns the SetParametersResult."""
+    """Call /<node>/set_parameters (what `ros2 param set` does); returns its result."""
     client = client_node.create_client(SetParameters, f'/{node_name}/set_parameters')
     spin_until(client.service_is_ready, 10.0, f'{node_name}/set_parameters')
     param = Parameter(name, ptype, value) if ptype is not None else Parameter(name, value=value)

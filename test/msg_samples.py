@@ -87,7 +87,7 @@ def build_samples():
 
 
 def differences(expected, received, prefix=''):
-    """Names of the fields of `received` that differ from `expected` (recursing into sub-messages)."""
+    """Fields of `received` that differ from `expected`, recursing into sub-messages."""
     diffs = []
     for field in expected.get_fields_and_field_types():
         a, b = getattr(expected, field), getattr(received, field)

@@ -9,7 +9,7 @@ from dexr_ros.core.lsvi_ucb import DexrLsviUcb, theoretical_beta
 
 def visited(agent):
     """(h, s, a) triples in the agent's data."""
-    S, A = agent.mdp.n_states, agent.mdp.n_actions
+    A = agent.mdp.n_actions
     out = set()
     for h, phis in enumerate(agent.data_phi):
         for phi in phis:

@@ -1,4 +1,4 @@
-"""DEXR's switch: the ext prefix is Geometric(p); td3/derl/exp never switch; the schedule decays."""
+"""DEXR's switch: ext prefix ~ Geometric(p); td3/derl/exp never switch; the schedule decays."""
 import numpy as np
 import pytest
 

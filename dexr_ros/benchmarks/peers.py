@@ -80,7 +80,7 @@ def achieved_gflops(task, algorithm, model, impl, seconds=3.0):
 
 
 def matmul_limit(seconds=2.0):
-    """GFLOP/s of the update's dominant shape, (256 x 256) @ (256 x 256), as mm and as a 4-stack."""
+    """GFLOP/s of the update's dominant shape, (256 x 256) @ (256 x 256): mm and 4-stack bmm."""
     out = {}
     for name, a, b in (('mm', torch.randn(256, 256), torch.randn(256, 256)),
                        ('bmm x4', torch.randn(4, 256, 256), torch.randn(4, 256, 256))):

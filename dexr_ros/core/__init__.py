@@ -1,1 +1,1 @@
-"""The algorithm core: agents, replay, intrinsic models, truncation, tasks, serialisation. No ROS."""
+"""The algorithm core: agents, replay, intrinsic models, truncation, tasks, weights. No ROS."""

@@ -1,6 +1,7 @@
 """Which agents each algorithm has, which reward each learns from, and the learner step."""
 from dataclasses import dataclass
 
+from .config import validated_beta
 from .intrinsic import make_intrinsic
 from .replay import PHASE_EXT, PHASE_INT
 from .td3 import TD3Agent
@@ -8,7 +9,7 @@ from .td3 import TD3Agent
 
 @dataclass(frozen=True)
 class AlgorithmSpec:
-    agents: tuple           # agent names: 'ext' learns from r (Eq. 6), 'int' from r + beta*b (Eq. 7)
+    agents: tuple           # 'ext' learns from r (Eq. 6), 'int' from r + beta * b (Eq. 7)
     evaluated: str          # the deterministic actor rolled out in evaluation
 
     @property
@@ -52,10 +53,7 @@ class Learner:
         self.updates = 0
 
     def set_beta(self, beta):
-        beta = float(beta)
-        if not (beta >= 0.0 and beta < float('inf')):
-            raise ValueError(f'beta must be a finite number >= 0, got {beta}')
-        self.beta = beta
+        self.beta = validated_beta(beta)
 
     def update(self, batch):
         """One gradient step of every agent and the intrinsic model; returns detached metrics."""

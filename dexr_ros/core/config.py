@@ -1,10 +1,18 @@
-"""Frozen, documented configuration of every core component (one source for CLI, YAML and nodes)."""
+"""Frozen, documented configuration of every core component (for the CLI, YAML and nodes)."""
 from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Tuple
 
 ALGORITHMS = ('dexr', 'td3', 'exp', 'derl')
 INTRINSIC_MODELS = ('disagreement', 'icm', 'dynamics')
 IMPLS = ('fast', 'reference')
+
+
+def validated_beta(beta):
+    """beta as a float, or ValueError: it scales the intrinsic reward (Eq. 7), finite and >= 0."""
+    beta = float(beta)
+    if not (beta >= 0.0 and beta < float('inf')):
+        raise ValueError(f'beta must be a finite number >= 0, got {beta}')
+    return beta
 
 
 @dataclass(frozen=True)
@@ -47,7 +55,8 @@ class TruncationConfig:
         if not 0.0 <= self.truncation_p <= 1.0:
             raise ValueError(f'truncation_p must be in [0, 1], got {self.truncation_p}')
         if not 0.0 <= self.truncation_p_final <= 1.0:
-            raise ValueError(f'truncation_p_final must be in [0, 1], got {self.truncation_p_final}')
+            raise ValueError('truncation_p_final must be in [0, 1], '
+                             f'got {self.truncation_p_final}')
         if not 0.0 < self.truncation_decay <= 1.0:
             raise ValueError(f'truncation_decay must be in (0, 1], got {self.truncation_decay}')
         return self
@@ -71,8 +80,7 @@ class AgentConfig:
                              f'choose from {INTRINSIC_MODELS}')
         if self.impl not in IMPLS:
             raise ValueError(f'unknown learner impl {self.impl!r}; choose from {IMPLS}')
-        if not (self.beta >= 0.0 and self.beta < float('inf')):
-            raise ValueError(f'beta must be a finite number >= 0, got {self.beta}')
+        validated_beta(self.beta)
         return self
 
 
@@ -132,5 +140,6 @@ def from_dict(cls, data):
     return cls(**kwargs)
 
 
-__all__ = ['ALGORITHMS', 'INTRINSIC_MODELS', 'TD3Config', 'IntrinsicConfig', 'TruncationConfig',
+__all__ = ['validated_beta', 'ALGORITHMS', 'INTRINSIC_MODELS', 'IMPLS', 'TD3Config',
+           'IntrinsicConfig', 'TruncationConfig',
            'AgentConfig', 'RunConfig', 'to_dict', 'from_dict', 'replace']

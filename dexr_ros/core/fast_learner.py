@@ -9,6 +9,7 @@ reference; tests check the parameters after N updates against algorithms.Learner
 import torch
 
 from .algorithms import spec_of
+from .config import validated_beta
 from .intrinsic import make_intrinsic
 from .networks import Actor, TwinCritic
 from .stacked import StackedMLP
@@ -30,12 +31,9 @@ class AgentView:
         self.max_action = learner.max_action
 
     @torch.no_grad()
-    def act(self, obs, noise_scale=0.0, generator=None):
-        a = self.actor(torch.as_tensor(obs, dtype=torch.float32).unsqueeze(0))[0]
-        if noise_scale > 0.0:
-            eps = torch.randn(a.shape, generator=generator)
-            a = (a + noise_scale * self.max_action * eps).clamp(-self.max_action, self.max_action)
-        return a.numpy()
+    def act(self, obs):
+        """The deterministic action (collection noise is ActingPolicy's job)."""
+        return self.actor(torch.as_tensor(obs, dtype=torch.float32).unsqueeze(0))[0].numpy()
 
     @torch.no_grad()
     def q_value(self, obs, action):
@@ -80,10 +78,7 @@ class FastLearner:
         self.updates = 0
 
     def set_beta(self, beta):
-        beta = float(beta)
-        if not (beta >= 0.0 and beta < float('inf')):
-            raise ValueError(f'beta must be a finite number >= 0, got {beta}')
-        self.beta = beta
+        self.beta = validated_beta(beta)
 
     def actors(self):
         return self.actor_modules

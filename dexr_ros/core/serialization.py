@@ -45,7 +45,7 @@ def compute_checksum(version, names, shapes, data):
 
 
 def _named_tensors(modules):
-    """(name, tensor) of every parameter and buffer, prefixed by the module's key: 'ext/net.0.weight'."""
+    """(name, tensor) of every parameter and buffer, named by module key: 'ext/net.0.weight'."""
     out = []
     for key in sorted(modules):
         for name, t in modules[key].state_dict().items():

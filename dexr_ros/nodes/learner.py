@@ -6,7 +6,6 @@ update-to-data ratio is the paper's 1 however many actors feed it. Actor weights
 `weights_every` updates on a transient-local topic; a LearnerStatus after every transition
 tells each sim how far the learner has got (lockstep). `beta` can be changed at runtime.
 """
-import math
 import time
 import uuid
 from collections import defaultdict
@@ -20,7 +19,7 @@ from rclpy.node import Node
 
 from ..core.algorithms import make_learner
 from ..core.config import (ALGORITHMS, INTRINSIC_MODELS, AgentConfig, IntrinsicConfig,
-                           RunConfig, TD3Config, to_dict)
+                           RunConfig, TD3Config, to_dict, validated_beta)
 from ..core.evaluation import evaluate
 from ..core.replay import ReplayBuffer
 from ..core.serialization import pack
@@ -122,9 +121,11 @@ class LearnerNode(Node):
     # --- parameters ---------------------------------------------------------------------
     def validate_params(self, params):
         for p in params:
-            if p.name == 'beta' and not (isinstance(p.value, float) and math.isfinite(p.value)
-                                         and p.value >= 0.0):
-                return refuse(f'beta must be a finite number >= 0, got {p.value!r}')
+            if p.name == 'beta':
+                try:
+                    validated_beta(p.value)
+                except (TypeError, ValueError) as e:
+                    return refuse(str(e))
         return accept()
 
     def apply_params(self, params):
