@@ -1,10 +1,10 @@
-# The grid behind docs/results.md, sized for this 2-core machine (about 75 minutes with 2
+# The grid behind docs/results.md, sized for this 2-core machine (about an hour with 2
 # workers). Paper: Section 5.1, A.2-A.5. Deviations for the budget, all stated in the results:
-# (64, 64) networks instead of A.4.1's (256, 256); 40k (PointMaze) / 25k (locomotion) env steps
-# instead of ~1M; one seed per cell. TD3's hyperparameters are otherwise the paper's; the
+# (64, 64) networks instead of A.4.1's (256, 256); 40k env steps on Medium-UMaze, 25k on the
+# other layouts and 20k on locomotion instead of ~1M; one seed per cell. TD3's hyperparameters are otherwise the paper's; the
 # truncation schedule is A.5's unless a cell lists others.
 seeds: [0]
-budget: {PointMaze: 40000, locomotion: 25000}
+budget: {PointMaze-MediumUMaze: 40000, PointMaze: 25000, locomotion: 20000}
 start_steps: 5000
 eval_every: 5000
 eval_episodes: 5
