@@ -16,7 +16,7 @@ learner:
     eval_episodes: 5
     log_every: 1000
     weights_every: 10
-    threads: 1
+    threads: 2                   # the learner does the arithmetic; sim and policy are light
 policy:
   ros__parameters:
     truncation_p: 0.01           # A.5, PointMaze: initial 0.01 = 1 - gamma
