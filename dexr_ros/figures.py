@@ -47,6 +47,14 @@ class Run:
         values = self.evals.get(self.score_key())
         return float(values[-1]) if values is not None and len(values) else float('nan')
 
+    def mean_score(self):
+        """Mean over all evaluations after the warm-up: the normalised area under the curve."""
+        values = self.evals.get(self.score_key())
+        steps = self.evals.get('env_steps')
+        if values is None or not len(values):
+            return float('nan')
+        return float(np.nanmean(values[steps > steps.min()] if len(values) > 1 else values))
+
 
 def _read_csv(path):
     if not path.is_file():
@@ -412,13 +420,15 @@ def final_table(runs, out):
     for r in runs:
         trunc = '' if r.algorithm != 'dexr' else ' p={:g}/{:g}/{:g}'.format(*r.truncation)
         name = r.label + ('' if r.algorithm == 'td3' else f', beta {r.beta:g}') + trunc
-        rows[(r.task, name)].append(r.final_score())
-    lines = ['| task | algorithm | final score (success rate or return) | seeds |',
-             '|---|---|---|---|']
+        steps = int(r.evals['env_steps'].max()) if 'env_steps' in r.evals else 0
+        rows[(r.task, name)].append((r.final_score(), r.mean_score(), steps))
+    lines = ['| task | algorithm | env steps | final score | mean over evaluations | seeds |',
+             '|---|---|---|---|---|---|']
     for (task, name), vals in sorted(rows.items()):
-        v = np.asarray(vals, float)
-        lines.append(f'| {task} | {name} | {np.nanmean(v):.3f} +- {np.nanstd(v):.3f} | '
-                     f'{len(v)} |')
+        final, mean = (np.asarray([v[i] for v in vals], float) for i in (0, 1))
+        lines.append(f'| {task} | {name} | {vals[0][2]} | {np.nanmean(final):.3f} +- '
+                     f'{np.nanstd(final):.3f} | {np.nanmean(mean):.3f} +- {np.nanstd(mean):.3f} '
+                     f'| {len(vals)} |')
     path = out / 'final_scores.md'
     path.write_text('\n'.join(lines) + '\n')
     return [path]
