@@ -79,3 +79,34 @@ def test_a_dying_child_is_named_and_the_rest_stopped(tmp_path, ros_domain_id):
     assert 'sim exited with code 2' in proc.stderr and 'horizon' in proc.stderr
     assert time.monotonic() - start < 120
     assert not processes_mentioning(str(out))
+
+
+def test_two_actor_pairs_feed_one_learner(tmp_path, ros_context, executor, spin_until):
+    import rclpy
+    config, out = tmp_path / 'config.yaml', tmp_path / 'run'
+    write_config(config)
+    probe = rclpy.create_node('probe', context=ros_context)
+    executor.add_node(probe)
+    statuses, actions = [], {0: 0, 1: 0}
+    probe.create_subscription(LearnerStatus, '/learner_status', statuses.append, QoSProfile(
+        depth=1, reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    for i in (0, 1):   # each pair talks in its own namespace
+        probe.create_subscription(Action, f'/actor_{i}/action',
+                                  lambda m, i=i: actions.__setitem__(i, actions[i] + 1), 100)
+    proc = subprocess.Popen([sys.executable, '-m', 'dexr_ros.bringup', '--config', str(config),
+                             '--out', str(out), '--no-progress', '--actors', '2'],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        spin_until(lambda: proc.poll() is not None, 240.0, 'the bringup to finish')
+        output = proc.stdout.read()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, output[-3000:]
+    last = statuses[-1]
+    assert last.done and last.trained_steps == 400 and last.updates == 300
+    assert sorted(last.actor_ids) == [0, 1]
+    assert sum(last.actor_processed_steps) == 400      # both pairs' steps, one learner
+    assert min(actions.values()) > 100
+    assert not processes_mentioning(str(out))

@@ -146,11 +146,11 @@ class LearnerNode(Node):
             obs, action, reward, next_obs = check_transition(msg, self.obs_dim, self.act_dim)
         except Rejected as e:
             return self.reject('transition', str(e))
+        if self.done:
+            return  # budget spent: unacknowledged, so lockstep holds the actors where they are
         if last is not None and msg.actor_steps > last + 1:
             self.lost += int(msg.actor_steps - last - 1)
         self.processed[actor] = int(msg.actor_steps)
-        if self.done:
-            return self.publish_status()
         self.buffer.add(obs, action, reward, next_obs, msg.terminated, msg.phase)
         self.received += 1
         if self.received > self.cfg.start_steps:
