@@ -434,6 +434,37 @@ def final_table(runs, out):
     return [path]
 
 
+def coverage_table(runs, out):
+    """PointMaze exploration: share of the free maze visited, and goal hits while collecting."""
+    lines = ['| task | algorithm | free area visited | collection episodes that reached the goal |',
+             '|---|---|---|---|']
+    any_rows = False
+    for r in sorted(_main_runs(runs), key=lambda r: (r.task, r.algorithm, r.beta, r.seed)):
+        if not r.is_maze or not (r.path / 'visits.npz').is_file():
+            continue
+        grid, rows, cols = _maze_geometry(r.task)
+        xy = np.load(r.path / 'visits.npz')['xy']
+        bins = 4   # quarter-cell bins
+        ix = np.clip(((xy[:, 0] + cols / 2) * bins).astype(int), 0, cols * bins - 1)
+        iy = np.clip(((rows / 2 - xy[:, 1]) * bins).astype(int), 0, rows * bins - 1)
+        free = np.kron(np.array([[c != 1 for c in row] for row in grid]), np.ones((bins, bins)))
+        seen = np.zeros_like(free, bool)
+        seen[iy, ix] = True
+        share = (seen & free.astype(bool)).sum() / free.sum()
+        eps = _read_csv(r.path / 'episodes.csv')
+        hits = int(np.nansum(eps.get('success', np.zeros(0))))
+        n = len(eps.get('success', []))
+        beta = '' if r.algorithm == 'td3' else f', beta {r.beta:g}'
+        lines.append(f'| {r.task} | {r.algorithm}{beta} (seed {r.seed}) | {share:.0%} | '
+                     f'{hits} of {n} |')
+        any_rows = True
+    if not any_rows:
+        return []
+    path = out / 'coverage.md'
+    path.write_text('\n'.join(lines) + '\n')
+    return [path]
+
+
 def make_all(root, out=None):
     root = Path(root)
     out = Path(out) if out else root / 'figures'
@@ -443,7 +474,7 @@ def make_all(root, out=None):
         raise SystemExit(f'no finished runs (summary.json) under {root}')
     paths = []
     for fn in (learning_curves, visitation_heatmaps, exploitation_rollouts, q_and_bellman,
-               truncation_sensitivity, beta_sensitivity, final_table):
+               truncation_sensitivity, beta_sensitivity, final_table, coverage_table):
         paths += fn(runs, out)
     return paths
 

@@ -59,7 +59,8 @@ def test_tiny_grid_runs_resumes_and_draws_every_figure(tmp_path, capsys):
     for expected in ('learning_curves_beta1.png', 'learning_curves_beta100.png',
                      'visitation_PointMaze-MediumUMaze.png', 'rollouts_PointMaze-MediumUMaze.png',
                      'q_bellman_Hopper.png', 'q_bellman_PointMaze-MediumUMaze.png',
-                     'truncation_Hopper.png', 'beta_sensitivity.png', 'final_scores.md'):
+                     'truncation_Hopper.png', 'beta_sensitivity.png', 'final_scores.md',
+                     'coverage.md'):
         assert expected in names
     for p in paths:
         assert p.stat().st_size > 1000 or p.suffix == '.md', p
