@@ -436,7 +436,7 @@ def final_table(runs, out):
 
 def coverage_table(runs, out):
     """PointMaze exploration: share of the free maze visited, and goal hits while collecting."""
-    lines = ['| task | algorithm | free area visited | collection episodes that reached the goal |',
+    lines = ['| task | algorithm | free area visited | collection episodes reaching the goal |',
              '|---|---|---|---|']
     any_rows = False
     for r in sorted(_main_runs(runs), key=lambda r: (r.task, r.algorithm, r.beta, r.seed)):
