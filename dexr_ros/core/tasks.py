@@ -8,7 +8,10 @@ jittered by gymnasium-robotics' usual +-0.25 cell noise. Maps, row 0 at the top:
 - Medium-UMaze: a 5x5 room split by a wall from the left; start bottom-left, goal top-left.
 - Large-UMaze: the same U at 7x7 with 3-cell corridors.
 - Medium-Maze / Large-Maze: gymnasium-robotics' MEDIUM_MAZE / LARGE_MAZE (the D4RL maze2d
-  maps) with D4RL's far corners: start (1, 1), goal (6, 6) and (7, 10).
+  maps), start (1, 1), goal (1, 6) and (5, 10) (row, column). Not D4RL's far corners (6, 6)
+  and (7, 10): a constant push toward the bottom right slides along the walls into those in
+  2 of 3 episodes, which makes them no test of exploration. With these goals no constant
+  action in 16 directions reaches the goal (test_tasks checks 8).
 
 Sparse locomotion (A.3): the v5 env without its healthy reward, control cost or contact cost;
 the reward is 1 on each step whose forward speed (info['x_velocity']) exceeds a threshold, and
@@ -46,12 +49,12 @@ MAZES = {
         [1, 1, 1, 1, 1, 1, 1, 1, 1]],
     'MediumMaze': [
         [1, 1, 1, 1, 1, 1, 1, 1],
-        [1, R, 0, 1, 1, 0, 0, 1],
+        [1, R, 0, 1, 1, 0, G, 1],
         [1, 0, 0, 1, 0, 0, 0, 1],
         [1, 1, 0, 0, 0, 1, 1, 1],
         [1, 0, 0, 1, 0, 0, 0, 1],
         [1, 0, 1, 0, 0, 1, 0, 1],
-        [1, 0, 0, 0, 1, 0, G, 1],
+        [1, 0, 0, 0, 1, 0, 0, 1],
         [1, 1, 1, 1, 1, 1, 1, 1]],
     'LargeMaze': [
         [1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1],
@@ -59,9 +62,9 @@ MAZES = {
         [1, 0, 1, 1, 0, 1, 0, 1, 0, 1, 0, 1],
         [1, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 1],
         [1, 0, 1, 1, 1, 1, 0, 1, 1, 1, 0, 1],
-        [1, 0, 0, 1, 0, 1, 0, 0, 0, 0, 0, 1],
+        [1, 0, 0, 1, 0, 1, 0, 0, 0, 0, G, 1],
         [1, 1, 0, 1, 0, 1, 0, 1, 0, 1, 1, 1],
-        [1, 0, 0, 1, 0, 0, 0, 1, 0, 0, G, 1],
+        [1, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1],
         [1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1]],
 }
 
