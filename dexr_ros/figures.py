@@ -149,8 +149,11 @@ def learning_curves(runs, out):
     betas = sorted({r.beta for r in runs if r.algorithm != 'td3'}) or [0.0]
     paths = []
     for beta in betas:
-        fig, axes = plt.subplots(1, len(tasks), figsize=(4.2 * len(tasks), 3.6), squeeze=False)
-        for ax, task in zip(axes[0], tasks):
+        # Only the tasks this beta was run on (td3 has no beta and joins every panel).
+        shown = [t for t in tasks if any(r.task == t and r.beta == beta and r.algorithm != 'td3'
+                                         for r in runs)] or tasks
+        fig, axes = plt.subplots(1, len(shown), figsize=(4.2 * len(shown), 3.6), squeeze=False)
+        for ax, task in zip(axes[0], shown):
             groups = defaultdict(list)
             for r in runs:
                 if r.task == task and (r.algorithm == 'td3' or r.beta == beta):
