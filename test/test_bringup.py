@@ -107,6 +107,9 @@ def test_two_actor_pairs_feed_one_learner(tmp_path, ros_context, executor, spin_
     last = statuses[-1]
     assert last.done and last.trained_steps == 400 and last.updates == 300
     assert sorted(last.actor_ids) == [0, 1]
-    assert sum(last.actor_processed_steps) == 400      # both pairs' steps, one learner
+    # Both pairs' steps reached one learner: every step is trained on or counted as lost (a
+    # sim may step before the learner has subscribed).
+    assert sum(last.actor_processed_steps) == 400 + last.transitions_lost
+    assert last.transitions_lost <= 2 * 3                # at most max_lag + 1 per actor
     assert min(actions.values()) > 100
     assert not processes_mentioning(str(out))

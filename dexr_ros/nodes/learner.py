@@ -148,8 +148,9 @@ class LearnerNode(Node):
             return self.reject('transition', str(e))
         if self.done:
             return  # budget spent: unacknowledged, so lockstep holds the actors where they are
-        if last is not None and msg.actor_steps > last + 1:
-            self.lost += int(msg.actor_steps - last - 1)
+        # A gap in an actor's step counter is data that never arrived (e.g. the first steps of a
+        # sim that started before this learner subscribed): count it, do not wait for it.
+        self.lost += int(msg.actor_steps - (last or 0) - 1)
         self.processed[actor] = int(msg.actor_steps)
         self.buffer.add(obs, action, reward, next_obs, msg.terminated, msg.phase)
         self.received += 1
