@@ -19,6 +19,23 @@ def processes_mentioning(text):
     return [line for line in out.splitlines() if text in line and 'ps -eo' not in line]
 
 
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def run_bringup(spin_until, config, out, *extra):
+    """Run the bringup to its end while the test's executor spins; returns (code, output)."""
+    proc = subprocess.Popen([sys.executable, '-m', 'dexr_ros.bringup', '--config', str(config),
+                             '--out', str(out), '--no-progress', *extra],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        spin_until(lambda: proc.poll() is not None, 240.0, 'the bringup to finish')
+        return proc.returncode, proc.stdout.read()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+
+
 def write_config(path, sim_extra=None):
     path.write_text(yaml.safe_dump({
         'learner': {'ros__parameters': {'task': 'PointMaze-MediumUMaze', 'algorithm': 'dexr',
@@ -40,19 +57,9 @@ def test_short_run_trains_pushes_weights_and_exits_clean(tmp_path, ros_context, 
     versions, statuses = [], []
     probe.create_subscription(Action, '/action', lambda m: versions.append(m.policy_version),
                               100)
-    probe.create_subscription(LearnerStatus, '/learner_status', statuses.append, QoSProfile(
-        depth=1, reliability=ReliabilityPolicy.RELIABLE,
-        durability=DurabilityPolicy.TRANSIENT_LOCAL))
-    proc = subprocess.Popen([sys.executable, '-m', 'dexr_ros.bringup', '--config', str(config),
-                             '--out', str(out), '--no-progress'],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    try:
-        spin_until(lambda: proc.poll() is not None, 240.0, 'the bringup to finish')
-        output = proc.stdout.read()
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    assert proc.returncode == 0, output[-3000:]
+    probe.create_subscription(LearnerStatus, '/learner_status', statuses.append, LATCHED)
+    code, output = run_bringup(spin_until, config, out)
+    assert code == 0, output[-3000:]
     assert '[bringup] done' in output
     assert not processes_mentioning(str(out)), 'a node process outlived the bringup'
 
@@ -88,22 +95,12 @@ def test_two_actor_pairs_feed_one_learner(tmp_path, ros_context, executor, spin_
     probe = rclpy.create_node('probe', context=ros_context)
     executor.add_node(probe)
     statuses, actions = [], {0: 0, 1: 0}
-    probe.create_subscription(LearnerStatus, '/learner_status', statuses.append, QoSProfile(
-        depth=1, reliability=ReliabilityPolicy.RELIABLE,
-        durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    probe.create_subscription(LearnerStatus, '/learner_status', statuses.append, LATCHED)
     for i in (0, 1):   # each pair talks in its own namespace
         probe.create_subscription(Action, f'/actor_{i}/action',
                                   lambda m, i=i: actions.__setitem__(i, actions[i] + 1), 100)
-    proc = subprocess.Popen([sys.executable, '-m', 'dexr_ros.bringup', '--config', str(config),
-                             '--out', str(out), '--no-progress', '--actors', '2'],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    try:
-        spin_until(lambda: proc.poll() is not None, 240.0, 'the bringup to finish')
-        output = proc.stdout.read()
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    assert proc.returncode == 0, output[-3000:]
+    code, output = run_bringup(spin_until, config, out, '--actors', '2')
+    assert code == 0, output[-3000:]
     last = statuses[-1]
     assert last.done and last.trained_steps == 400 and last.updates == 300
     assert sorted(last.actor_ids) == [0, 1]

@@ -1,4 +1,4 @@
-"""The task registry: spaces, the hidden goal, sparse rewards, and mazes no constant push solves."""
+"""Task registry: spaces, the hidden goal, sparse rewards, mazes no constant push solves."""
 import numpy as np
 import pytest
 
