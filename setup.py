@@ -23,7 +23,11 @@ setup(
     entry_points={
         'console_scripts': [
             'bringup = dexr_ros.bringup:main',
+            'learner = dexr_ros.nodes.learner:main',
+            'sim = dexr_ros.nodes.sim:main',
+            'policy = dexr_ros.nodes.policy:main',
             'train = dexr_ros.train:main',
+            'experiments = dexr_ros.experiments:main',
         ],
     },
 )

@@ -73,4 +73,5 @@ def test_colcon_builds_both_packages(tmp_path):
     assert (share / 'package.xml').is_file()
     assert sorted(p.name for p in (share / 'config').glob('*.yaml')) == \
         sorted(p.name for p in (REPO / 'config').glob('*.yaml'))
-    assert (install / 'dexr_ros' / 'lib' / 'dexr_ros' / 'bringup').is_file()
+    for entry in ('bringup', 'learner', 'sim', 'policy', 'train'):   # `ros2 run dexr_ros <x>`
+        assert (install / 'dexr_ros' / 'lib' / 'dexr_ros' / entry).is_file(), entry
