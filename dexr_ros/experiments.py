@@ -70,14 +70,14 @@ def expand_grid(grid):
     specs, seen = [], set()
     for cell in grid.get('cells', []):
         unknown = set(cell) - {'tasks', 'algorithms', 'intrinsic', 'beta', 'truncation',
-                               'via_ros'}
+                               'via_ros', 'seeds'}
         if unknown:
             raise ValueError(f'unknown keys in a grid cell: {sorted(unknown)}')
         truncs = [tuple(t) for t in cell.get('truncation', [])] or [None]
         for task, alg, model, beta, trunc, seed in itertools.product(
                 _as_list(cell.get('tasks'), []), _as_list(cell.get('algorithms'), ['dexr']),
                 _as_list(cell.get('intrinsic'), ['disagreement']),
-                _as_list(cell.get('beta'), [1.0]), truncs, seeds):
+                _as_list(cell.get('beta'), [1.0]), truncs, _as_list(cell.get('seeds'), seeds)):
             family = 'PointMaze' if task.startswith('PointMaze') else 'locomotion'
             steps = int(budgets.get(task, budgets.get(family, grid.get('steps', 100_000))))
             if alg == 'td3':

@@ -25,6 +25,12 @@ cells:
     algorithms: [td3, dexr, exp, derl]
     intrinsic: [disagreement]
     beta: [1, 1000]
+  # A second seed where learning had started, for the beta-insensitivity comparison.
+  - tasks: [Hopper]
+    algorithms: [td3, dexr, exp, derl]
+    intrinsic: [disagreement]
+    beta: [1, 1000]
+    seeds: [1]
   # Truncation schedule sensitivity (Fig. 10): two schedules besides A.5's.
   - tasks: [Hopper]
     algorithms: [dexr]
