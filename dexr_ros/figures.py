@@ -7,7 +7,6 @@ and final score against beta.
 """
 import csv
 import json
-
 from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path

@@ -58,7 +58,6 @@ class Trainer:
         self.policy = ActingPolicy(cfg.agent.algorithm, self.learner.actors(), self.schedule,
                                    self.env.action_space.high, cfg.agent.td3.expl_noise,
                                    cfg.start_steps, seed=cfg.seed + 1)
-        self.selector = self.policy.selector
         self.run = RunDirectory(out_dir, to_dict(cfg), tensorboard=tensorboard)
         self.progress = progress
         self.episodes = 0
@@ -122,7 +121,8 @@ class Trainer:
                     'env_steps': t + 1, 'episode': self.episodes, 'return': ep_return,
                     'length': ep_len,
                     'success': int(ep_success) if self.info.has_success else float('nan'),
-                    'ext_steps': self.selector.ext_steps, 'switched': int(self.selector.switched),
+                    'ext_steps': self.policy.selector.ext_steps,
+                    'switched': int(self.policy.selector.switched),
                     'truncation_p': self.schedule.p}, t + 1)
                 self.policy.end_episode()
                 obs, _ = env.reset()

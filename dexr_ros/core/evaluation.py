@@ -2,7 +2,6 @@
 import numpy as np
 
 
-
 def evaluate(env, agent, episodes, gamma, seed):
     """Roll out agent.actor without noise; returns means over episodes.
 

@@ -28,7 +28,6 @@ class AgentView:
     def __init__(self, learner, index):
         self.learner, self.index = learner, index
         self.actor = learner.actor_modules[learner.names[index]]
-        self.max_action = learner.max_action
 
     @torch.no_grad()
     def act(self, obs):
