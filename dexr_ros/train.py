@@ -9,135 +9,247 @@ import math
 import sys
 import time
 from collections import defaultdict
+from dataclasses import fields
 from pathlib import Path
 
 import numpy as np
 import torch
 import yaml
 
-from .core.algorithms import make_learner
-from .core.collection import ActingPolicy
+from .core.algorithms import ReferenceAsPopulation
+from .core.collection import PopulationActing
 from .core.config import ALGORITHMS, INTRINSIC_MODELS, RunConfig, from_dict, replace, to_dict
-from .core.evaluation import evaluate
-from .core.replay import ReplayBuffer
+from .core.evaluation import evaluate_members
+from .core.population import PRECISIONS, PopulationLearner, network_bytes_estimate
+from .core.replay import PopulationReplay, buffer_bytes
 from .core.tasks import TASK_IDS, make_task, paper_truncation, task_info
 from .core.truncation import TruncationSchedule
 from .runio import RunDirectory
 
 
-def seed_everything(seed):
-    np.random.seed(seed)
-    torch.manual_seed(seed)
+def run_streams(seed, device='cpu'):
+    """A run's independent random streams, spawned from SeedSequence(seed): network init,
+    target-smoothing noise, replay sampling, DEXR's switch, exploration noise. No stream is
+    shared between two uses, nor between runs with different seeds."""
+    init, noise, sampler, switch, explore = np.random.SeedSequence(seed).spawn(5)
+
+    def torch_gen(ss):
+        g = torch.Generator(device=device)
+        g.manual_seed(int(ss.generate_state(1, np.uint64)[0] >> np.uint64(1)))
+        return g
+    return {'init': torch_gen(init), 'noise': torch_gen(noise),
+            'sampler': np.random.default_rng(sampler), 'switch': np.random.default_rng(switch),
+            'explore': np.random.default_rng(explore)}
 
 
-def build_learner(cfg, env):
-    high = env.action_space.high.astype(np.float32)
-    if not np.allclose(env.action_space.low, -high):
-        raise ValueError('only action spaces symmetric about 0 are supported')
-    return make_learner(env.observation_space.shape[0], env.action_space.shape[0], high, cfg.agent)
+# Members may differ in these (and in agent.beta); everything else is the population's shape.
+MEMBER_FIELDS = ('seed', 'truncation')
 
 
-class Trainer:
-    """Collect with the algorithm's phase logic, train every step, evaluate every N steps."""
+def check_population(cfgs):
+    """Refuse, with one line, a population whose members are not runs of one shape."""
+    if len(cfgs) == 0:
+        raise ValueError('a population needs at least one member (K = 0)')
+    shape = [replace(c, seed=0, truncation=cfgs[0].truncation,
+                     agent=replace(c.agent, beta=0.0)) for c in cfgs]
+    for i, c in enumerate(shape):
+        c.validate()
+        if c != shape[0]:
+            diff = [f.name for f in fields(c) if getattr(c, f.name) != getattr(shape[0], f.name)]
+            raise ValueError(f'population members must share their shape: member {i} differs '
+                             f'from member 0 in {", ".join(diff)}')
+    for i, c in enumerate(cfgs):
+        c.validate()        # beta < 0, a bad schedule: refused here, member by member
 
-    def __init__(self, cfg, out_dir, progress=True, tensorboard=True):
-        self.cfg = cfg.validate()
-        if cfg.threads > 0:
-            torch.set_num_threads(cfg.threads)
-        seed_everything(cfg.seed)
-        self.info = task_info(cfg.task)
-        self.env = make_task(cfg.task)
-        self.eval_env = make_task(cfg.task)
-        self.env.action_space.seed(cfg.seed)
-        self.learner = build_learner(cfg, self.env)
-        obs_dim, act_dim = self.env.observation_space.shape[0], self.env.action_space.shape[0]
-        self.buffer = ReplayBuffer(obs_dim, act_dim, capacity=max(1, min(cfg.steps, 1_000_000)),
-                                   seed=cfg.seed)
-        self.schedule = TruncationSchedule(cfg.truncation)
-        # The same acting code as the policy node, on the learner's own actor modules.
-        self.policy = ActingPolicy(cfg.agent.algorithm, self.learner.actors(), self.schedule,
-                                   self.env.action_space.high, cfg.agent.td3.expl_noise,
-                                   cfg.start_steps, seed=cfg.seed + 1)
-        self.run = RunDirectory(out_dir, to_dict(cfg), tensorboard=tensorboard)
+
+def _mem_available():
+    try:
+        with open('/proc/meminfo') as f:
+            for line in f:
+                if line.startswith('MemAvailable:'):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return None
+
+
+def population_memory(cfgs, obs_dim, act_dim):
+    """(bytes needed, bytes available or None): replay buffers plus networks."""
+    cfg, k = cfgs[0], len(cfgs)
+    need = buffer_bytes(k, obs_dim, act_dim, max(1, min(cfg.steps, 1_000_000))) \
+        + network_bytes_estimate(obs_dim, act_dim, cfg.agent, k)
+    return need, _mem_available()
+
+
+def check_memory(cfgs, obs_dim, act_dim, say=print):
+    need, avail = population_memory(cfgs, obs_dim, act_dim)
+    gib = 2 ** 30
+    msg = f'{len(cfgs)} member(s): replay + networks need about {need / gib:.2f} GiB'
+    if avail is not None:
+        msg += f' of {avail / gib:.1f} GiB available'
+    if avail is not None and need > 0.9 * avail:
+        raise MemoryError(f'population does not fit in memory: {msg}; use fewer members '
+                          'or a smaller step budget')
+    say(msg)
+    return need
+
+
+class PopulationTrainer:
+    """K independent runs of one shape (seeds x beta x truncation schedules) in one process.
+
+    Each member has its own env, buffer, streams, schedule, evaluation, run directory and
+    checkpoint; their networks train as one stacked computation (PopulationLearner). A
+    population of one is the single run (Trainer).
+    """
+
+    def __init__(self, cfgs, out_dirs, progress=True, tensorboard=True, precision='fp32',
+                 device='cpu', say=None):
+        cfgs = list(cfgs)
+        check_population(cfgs)
+        if len(out_dirs) != len(cfgs):
+            raise ValueError(f'{len(out_dirs)} run directories for {len(cfgs)} members')
+        if device != 'cpu' and not torch.cuda.is_available():
+            raise ValueError(f'device {device!r} asked for, but torch sees no GPU')
+        self.cfgs, self.cfg, self.k = cfgs, cfgs[0], len(cfgs)
+        if self.cfg.threads > 0:
+            torch.set_num_threads(self.cfg.threads)
+        self.info = task_info(self.cfg.task)
+        self.envs = [make_task(c.task) for c in cfgs]
+        self.eval_envs = [make_task(c.task) for c in cfgs]
+        env = self.envs[0]
+        high = env.action_space.high.astype(np.float32)
+        if not np.allclose(env.action_space.low, -high):
+            raise ValueError('only action spaces symmetric about 0 are supported')
+        obs_dim, act_dim = env.observation_space.shape[0], env.action_space.shape[0]
+        check_memory(cfgs, obs_dim, act_dim, say or (lambda m: None))
+        streams = [run_streams(c.seed, device) for c in cfgs]
+        self.device = device
+        if self.cfg.agent.impl == 'reference':
+            if self.k > 1 or precision != 'fp32' or device != 'cpu':
+                raise ValueError('the reference learner trains one fp32 run on the CPU; use '
+                                 '--impl fast for populations, bf16 or cuda')
+            self.learner = ReferenceAsPopulation(obs_dim, act_dim, high, self.cfg.agent,
+                                                 self.cfg.seed)
+        else:
+            self.learner = PopulationLearner(
+                obs_dim, act_dim, high, [c.agent for c in cfgs],
+                generators=[s['init'] for s in streams],
+                noise_generators=[s['noise'] for s in streams], precision=precision,
+                device=device)
+        self.buffer = PopulationReplay(self.k, obs_dim, act_dim,
+                                       max(1, min(self.cfg.steps, 1_000_000)),
+                                       [s['sampler'] for s in streams])
+        self.schedules = [TruncationSchedule(c.truncation) for c in cfgs]
+        self.acting = PopulationActing(self.learner, self.schedules, high,
+                                       self.cfg.agent.td3.expl_noise, self.cfg.start_steps,
+                                       [s['switch'] for s in streams],
+                                       [s['explore'] for s in streams])
+        extra = {'precision': precision, 'device': device, 'population': self.k}
+        self.runs = [RunDirectory(out, {**to_dict(c), **extra}, tensorboard=tensorboard)
+                     for c, out in zip(cfgs, out_dirs)]
         self.progress = progress
-        self.episodes = 0
+        self.episodes = [0] * self.k
         self.last_eval = None
 
     def _evaluate(self, t):
-        agent = self.learner.agents[self.learner.spec.evaluated]
-        res = evaluate(self.eval_env, agent, self.cfg.eval_episodes, self.cfg.agent.td3.gamma,
-                       seed=10_000 + self.cfg.seed)
-        row = {'env_steps': t, 'updates': self.learner.updates, **res}
-        if not self.info.has_success:
-            row['success_rate'] = float('nan')
-        self.run.log('evaluations', row, t)
-        self.last_eval = row
-        return row
+        lrn = self.learner
+        agent = lrn.names.index(lrn.spec.evaluated)
+        results = evaluate_members(
+            self.eval_envs, lambda obs: lrn.act(obs, [agent] * self.k),
+            lambda obs, a: lrn.q_value(obs, a, agent).cpu().numpy(),
+            self.cfg.eval_episodes, self.cfg.agent.td3.gamma,
+            [10_000 + c.seed for c in self.cfgs])
+        rows = []
+        for run, res in zip(self.runs, results):
+            row = {'env_steps': t, 'updates': lrn.updates, **res}
+            if not self.info.has_success:
+                row['success_rate'] = float('nan')
+            run.log('evaluations', row, t)
+            rows.append(row)
+        self.last_eval = rows
+        return rows
 
     def _checkpoint(self, t):
-        self.run.save_checkpoint({'env_steps': t, 'episodes': self.episodes,
-                                  'learner': self.learner.state_dict(),
-                                  'schedule': self.schedule.state_dict(),
-                                  'config': to_dict(self.cfg)})
+        for k, (run, cfg) in enumerate(zip(self.runs, self.cfgs)):
+            run.save_checkpoint({'env_steps': t, 'episodes': self.episodes[k],
+                                 'learner': self.learner.member_state_dict(k),
+                                 'schedule': self.schedules[k].state_dict(),
+                                 'config': to_dict(cfg)})
 
     def _save_visits(self):
         """Where the collected data went (Figure 4a): x, y of every stored transition and who
         acted, in collection order."""
         n = len(self.buffer)
-        np.savez_compressed(self.run.path / 'visits.npz', xy=self.buffer.obs[:n, :2],
-                            phase=self.buffer.phase[:n])
+        for k, run in enumerate(self.runs):
+            np.savez_compressed(run.path / 'visits.npz', xy=self.buffer.obs[k, :n, :2],
+                                phase=self.buffer.phase[k, :n])
+
+    def _log_episode(self, k, t, ep_return, ep_len, ep_success):
+        sel = self.acting.selectors[k]
+        self.episodes[k] += 1
+        self.runs[k].log('episodes', {
+            'env_steps': t + 1, 'episode': self.episodes[k], 'return': ep_return,
+            'length': ep_len,
+            'success': int(ep_success) if self.info.has_success else float('nan'),
+            'ext_steps': sel.ext_steps, 'switched': int(sel.switched),
+            'truncation_p': self.schedules[k].p}, t + 1)
 
     def train(self):
-        cfg, env = self.cfg, self.env
-        obs, _ = env.reset(seed=cfg.seed)
-        self.policy.begin_episode()
-        ep_return, ep_len, ep_success = 0.0, 0, False
+        cfg, envs, k = self.cfg, self.envs, self.k
+        obs = np.stack([env.reset(seed=c.seed)[0] for env, c in zip(envs, self.cfgs)])
+        for m in range(k):
+            self.acting.begin_episode(m)
+        ep_return, ep_len = np.zeros(k), np.zeros(k, np.int64)
+        ep_success = np.zeros(k, bool)
+        next_obs, rewards = np.empty_like(obs), np.zeros(k, np.float32)
+        terms, dones = np.zeros(k, bool), np.zeros(k, bool)
         window = defaultdict(list)
         bar = None
         if self.progress:
             from tqdm import tqdm
             bar = tqdm(total=cfg.steps, unit='step', dynamic_ncols=True, file=sys.stderr)
-        start = time.monotonic()
+        start = window_start = time.monotonic()
         learning_start = None
         for t in range(cfg.steps):
             if t == cfg.start_steps:
                 learning_start = time.monotonic()
-            action, phase = self.policy.step(obs)
-            next_obs, reward, terminated, truncated, info = env.step(action)
-            self.buffer.add(obs, action, reward, next_obs, terminated, phase)
-            ep_return += reward
+            actions, phases = self.acting.step(obs)
+            for m, env in enumerate(envs):
+                o, r, term, trunc, info = env.step(actions[m])
+                next_obs[m], rewards[m], terms[m], dones[m] = o, r, term, term or trunc
+                ep_success[m] |= bool(info.get('success', False))
+            self.buffer.add(obs, actions, rewards, next_obs, terms, phases)
+            ep_return += rewards
             ep_len += 1
-            ep_success = ep_success or bool(info.get('success', False))
-            obs = next_obs
+            obs[:] = next_obs
 
             if t >= cfg.start_steps:
-                batch = self.buffer.sample(cfg.agent.td3.batch_size)
+                batch = self.buffer.sample(cfg.agent.td3.batch_size, self.device)
                 for key, value in self.learner.update(batch).items():
                     window[key].append(value)
 
-            if terminated or truncated:
-                self.episodes += 1
-                self.run.log('episodes', {
-                    'env_steps': t + 1, 'episode': self.episodes, 'return': ep_return,
-                    'length': ep_len,
-                    'success': int(ep_success) if self.info.has_success else float('nan'),
-                    'ext_steps': self.policy.selector.ext_steps,
-                    'switched': int(self.policy.selector.switched),
-                    'truncation_p': self.schedule.p}, t + 1)
-                self.policy.end_episode()
-                obs, _ = env.reset()
-                self.policy.begin_episode()
-                ep_return, ep_len, ep_success = 0.0, 0, False
+            for m in np.flatnonzero(dones):
+                self._log_episode(m, t, float(ep_return[m]), int(ep_len[m]), ep_success[m])
+                self.acting.end_episode(m)
+                obs[m] = envs[m].reset()[0]
+                self.acting.begin_episode(m)
+                ep_return[m], ep_len[m], ep_success[m] = 0.0, 0, False
 
             if cfg.log_every and (t + 1) % cfg.log_every == 0 and window:
-                # One host sync per key per log window, not per step.
-                row = {'env_steps': t + 1, 'updates': self.learner.updates,
-                       'steps_per_second': (t + 1) / max(1e-9, time.monotonic() - start),
-                       'beta': self.learner.beta}
-                row.update({k: float(torch.stack(v).mean()) for k, v in sorted(window.items())})
-                row.update({f'buffer_{k}': v for k, v in self.buffer.phase_counts().items()})
-                self.run.log('train', row, t + 1)
+                now = time.monotonic()
+                # One host sync per key per log window, not per step. steps_per_second is
+                # each member's rate over this window (the learner node's is windowed too).
+                means = {key: torch.stack(v).mean(dim=0).cpu() for key, v in window.items()}
+                rate = cfg.log_every / max(1e-9, now - window_start)
+                for m, run in enumerate(self.runs):
+                    row = {'env_steps': t + 1, 'updates': self.learner.updates,
+                           'steps_per_second': rate, 'beta': float(self.learner.betas[m])}
+                    row.update({key: float(v[m]) for key, v in sorted(means.items())})
+                    row.update({f'buffer_{key}': v
+                                for key, v in self.buffer.phase_counts(m).items()})
+                    run.log('train', row, t + 1)
                 window.clear()
+                window_start = now
 
             if cfg.eval_every and (t + 1) % cfg.eval_every == 0:
                 self._evaluate(t + 1)
@@ -145,30 +257,45 @@ class Trainer:
             if bar is not None:
                 bar.update(1)
                 if (t + 1) % 500 == 0:
-                    post = {'ep': self.episodes, 'p': f'{self.schedule.p:.4f}'}
+                    post = {'ep': sum(self.episodes), 'p': f'{self.schedules[0].p:.4f}'}
                     if self.last_eval:
-                        post['eval_ret'] = f"{self.last_eval['mean_return']:.2f}"
+                        post['eval_ret'] = '{:.2f}'.format(
+                            np.mean([r['mean_return'] for r in self.last_eval]))
                         if self.info.has_success:
-                            post['eval_succ'] = f"{self.last_eval['success_rate']:.2f}"
+                            post['eval_succ'] = '{:.2f}'.format(
+                                np.mean([r['success_rate'] for r in self.last_eval]))
                     bar.set_postfix(post, refresh=False)
         if bar is not None:
             bar.close()
         end = time.monotonic()
         learning = {}
         if learning_start is not None and end > learning_start:
-            # Env steps per second once every step is followed by an update.
+            # Env steps per second (of each member) once every step is followed by an update.
             learning['training_steps_per_second'] = (cfg.steps - cfg.start_steps) / (
                 end - learning_start)
         if cfg.eval_every and cfg.steps % cfg.eval_every == 0 and self.last_eval:
-            final = self.last_eval            # the loop has just evaluated this very step
+            finals = self.last_eval            # the loop has just evaluated this very step
         else:
-            final = self._evaluate(cfg.steps) if cfg.eval_episodes else {}
+            finals = self._evaluate(cfg.steps) if cfg.eval_episodes else [{}] * k
         self._checkpoint(cfg.steps)
         if self.info.family == 'PointMaze':
             self._save_visits()
-        self.run.close()
-        return {'env_steps': cfg.steps, 'episodes': self.episodes,
-                'wall_seconds': time.monotonic() - start, 'final_eval': final, **learning}
+        for run in self.runs:
+            run.close()
+        wall = time.monotonic() - start
+        return [{'env_steps': cfg.steps, 'episodes': self.episodes[m], 'wall_seconds': wall,
+                 'final_eval': finals[m], 'population': k, **learning} for m in range(k)]
+
+
+class Trainer(PopulationTrainer):
+    """One run: a population of one (the same code path, so a member equals its single run)."""
+
+    def __init__(self, cfg, out_dir, progress=True, tensorboard=True, precision='fp32',
+                 device='cpu'):
+        super().__init__([cfg], [out_dir], progress, tensorboard, precision, device)
+
+    def train(self):
+        return super().train()[0]
 
 
 def build_parser():
@@ -192,8 +319,16 @@ def build_parser():
     p.add_argument('--impl', choices=['fast', 'reference'],
                    help='learner implementation (default fast; reference is the plain one)')
     p.add_argument('--seed', type=int)
+    p.add_argument('--seeds', type=int, nargs='+',
+                   help='train one member per seed (x --betas) as one population')
+    p.add_argument('--betas', type=float, nargs='+',
+                   help='train one member per beta (x --seeds) as one population')
+    p.add_argument('--precision', choices=PRECISIONS, default='fp32',
+                   help='matmul precision: bf16 keeps fp32 masters, Adam state and losses')
+    p.add_argument('--device', default='cpu', help='cpu (default) or cuda')
     p.add_argument('--threads', type=int, help='torch threads (0: torch default)')
-    p.add_argument('--out', help='run directory (default runs/<task>-<algorithm>-s<seed>)')
+    p.add_argument('--out', help='run directory (default runs/<task>-<algorithm>-s<seed>); '
+                   'for a population, the folder of its members (default runs/)')
     p.add_argument('--no-progress', action='store_true')
     return p
 
@@ -226,23 +361,44 @@ def config_from_args(args):
     return cfg
 
 
+def population_from_args(args, cfg):
+    """(member configs, run directories): the cartesian product of --seeds and --betas."""
+    seeds = args.seeds if args.seeds is not None else [cfg.seed]
+    betas = args.betas if args.betas is not None else [cfg.agent.beta]
+    if len(seeds) == 0 or len(betas) == 0:
+        raise ValueError('a population needs at least one member (K = 0)')
+    cfgs = [replace(cfg, seed=s, agent=replace(cfg.agent, beta=b)).validate()
+            for b in betas for s in seeds]
+    if len(cfgs) == 1:
+        c = cfgs[0]
+        return cfgs, [Path(args.out or f'runs/{c.task}-{c.agent.algorithm}-s{c.seed}')]
+    root = Path(args.out or 'runs')
+    tag = '-b{beta:g}' if len(betas) > 1 else ''
+    dirs = [root / (f'{c.task}-{c.agent.algorithm}' + tag.format(beta=c.agent.beta)
+                    + f'-s{c.seed}') for c in cfgs]
+    return cfgs, dirs
+
+
 def main(argv=None):
     args = build_parser().parse_args(argv)
     try:
         cfg = config_from_args(args)
-    except (ValueError, TypeError, OSError) as e:
+        cfgs, outs = population_from_args(args, cfg)
+        trainer = PopulationTrainer(cfgs, outs, progress=not args.no_progress,
+                                    precision=args.precision, device=args.device,
+                                    say=lambda m: print(f'[population] {m}', flush=True))
+    except (ValueError, TypeError, OSError, MemoryError) as e:
         print(f'error: {e}', file=sys.stderr)
         return 2
-    out = Path(args.out or f'runs/{cfg.task}-{cfg.agent.algorithm}-s{cfg.seed}')
-    summary = Trainer(cfg, out, progress=not args.no_progress).train()
-    final = summary['final_eval']
-    msg = f"done: {summary['env_steps']} steps, {summary['episodes']} episodes in " \
-          f"{summary['wall_seconds']:.0f} s; run directory {out}"
-    if final:
-        msg += f"; final eval return {final['mean_return']:.3f}"
-        if not math.isnan(final['success_rate']):
-            msg += f", success {final['success_rate']:.2f}"
-    print(msg)
+    for summary, out in zip(trainer.train(), outs):
+        final = summary['final_eval']
+        msg = f"done: {summary['env_steps']} steps, {summary['episodes']} episodes in " \
+              f"{summary['wall_seconds']:.0f} s; run directory {out}"
+        if final:
+            msg += f"; final eval return {final['mean_return']:.3f}"
+            if not math.isnan(final['success_rate']):
+                msg += f", success {final['success_rate']:.2f}"
+        print(msg)
     return 0
 
 

@@ -1,6 +1,8 @@
 """Which agents each algorithm has, which reward each learns from, and the learner step."""
 from dataclasses import dataclass
 
+import torch
+
 from .config import validated_beta
 from .intrinsic import make_intrinsic
 from .replay import PHASE_EXT, PHASE_INT
@@ -107,3 +109,41 @@ def make_learner(obs_dim, act_dim, max_action, cfg):
         return Learner(obs_dim, act_dim, max_action, cfg)
     from .fast_learner import FastLearner
     return FastLearner(obs_dim, act_dim, max_action, cfg)
+
+
+class ReferenceAsPopulation:
+    """The reference Learner behind the population interface with K = 1, so the runner can
+    train the plain path (--impl reference) that the fast one is checked against. It draws
+    from torch's global generator, seeded here."""
+
+    members = 1
+
+    def __init__(self, obs_dim, act_dim, max_action, cfg, seed):
+        torch.manual_seed(seed)
+        self.ref = Learner(obs_dim, act_dim, max_action, cfg)
+        self.cfg, self.spec, self.names = cfg, self.ref.spec, list(self.ref.agents)
+
+    @property
+    def updates(self):
+        return self.ref.updates
+
+    @property
+    def betas(self):
+        return torch.tensor([self.ref.beta])
+
+    def update(self, batch):
+        metrics = self.ref.update(type(batch)(*(x[0] for x in batch)))
+        return {key: torch.as_tensor(v).reshape(1) for key, v in metrics.items()}
+
+    @torch.no_grad()
+    def act(self, obs, agent_index):
+        actor = self.ref.agents[self.names[agent_index[0]]].actor
+        return actor(torch.as_tensor(obs, dtype=torch.float32)).numpy()
+
+    @torch.no_grad()
+    def q_value(self, obs, action, agent):
+        agent = self.ref.agents[self.names[agent]]
+        return agent.q_value(torch.as_tensor(obs[0]), torch.as_tensor(action[0]))[None]
+
+    def member_state_dict(self, k):
+        return self.ref.state_dict()

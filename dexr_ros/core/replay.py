@@ -1,4 +1,9 @@
-"""One replay buffer shared by both agents; each transition records which policy acted."""
+"""One replay buffer shared by both agents; each transition records which policy acted.
+
+PopulationReplay holds K members' buffers as [K, capacity, dim] float32 arrays (members step
+in lockstep, so they share one write pointer); member k samples with its own generator.
+ReplayBuffer is a population of one with [B, ...] batches.
+"""
 from typing import NamedTuple
 
 import numpy as np
@@ -20,51 +25,90 @@ class Batch(NamedTuple):
         return Batch(*(x[:n] for x in self))
 
 
-class ReplayBuffer:
-    """Fixed-capacity ring buffer of numpy arrays, sampled uniformly."""
+def buffer_bytes(members, obs_dim, act_dim, capacity):
+    """Bytes of a PopulationReplay: obs, next_obs, action, reward, not_done (float32) and the
+    phase byte per transition."""
+    return int(members) * int(capacity) * ((2 * obs_dim + act_dim + 2) * 4 + 1)
 
-    def __init__(self, obs_dim, act_dim, capacity=1_000_000, seed=0):
-        self.capacity = int(capacity)
-        self.obs = np.zeros((self.capacity, obs_dim), np.float32)
-        self.action = np.zeros((self.capacity, act_dim), np.float32)
-        self.reward = np.zeros(self.capacity, np.float32)
-        self.next_obs = np.zeros((self.capacity, obs_dim), np.float32)
-        self.not_done = np.zeros(self.capacity, np.float32)
-        self.phase = np.zeros(self.capacity, np.uint8)
+
+class PopulationReplay:
+    """K fixed-capacity ring buffers of numpy arrays, each sampled uniformly by its member."""
+
+    def __init__(self, members, obs_dim, act_dim, capacity, rngs):
+        if len(rngs) != members:
+            raise ValueError(f'{len(rngs)} samplers for {members} members')
+        self.members, self.capacity = int(members), int(capacity)
+        k, c = self.members, self.capacity
+        # np.zeros maps zero pages lazily: memory is only taken as the buffers fill.
+        self.obs = np.zeros((k, c, obs_dim), np.float32)
+        self.action = np.zeros((k, c, act_dim), np.float32)
+        self.reward = np.zeros((k, c), np.float32)
+        self.next_obs = np.zeros((k, c, obs_dim), np.float32)
+        self.not_done = np.zeros((k, c), np.float32)
+        self.phase = np.zeros((k, c), np.uint8)
         self.size = 0
         self.ptr = 0
-        self.rng = np.random.default_rng(seed)
+        self.rngs = list(rngs)
+        self._rows = np.arange(k)[:, None]
 
     def __len__(self):
         return self.size
 
     def add(self, obs, action, reward, next_obs, terminated, phase):
+        """One transition per member: [K, ...] arrays (or sequences) in member order."""
         i = self.ptr
-        self.obs[i] = obs
-        self.action[i] = action
-        self.reward[i] = reward
-        self.next_obs[i] = next_obs
-        self.not_done[i] = 0.0 if terminated else 1.0
-        self.phase[i] = phase
+        self.obs[:, i] = obs
+        self.action[:, i] = action
+        self.reward[:, i] = reward
+        self.next_obs[:, i] = next_obs
+        self.not_done[:, i] = 1.0 - np.asarray(terminated, np.float32)
+        self.phase[:, i] = phase
         self.ptr = (i + 1) % self.capacity
         self.size = min(self.size + 1, self.capacity)
 
-    def sample(self, batch_size):
+    def sample(self, batch_size, device=None):
+        """[K, B, ...] tensors; member k's indices from member k's generator."""
         if self.size == 0:
             raise ValueError('cannot sample from an empty replay buffer')
-        idx = self.rng.integers(0, self.size, size=batch_size)
-        return Batch(torch.from_numpy(self.obs[idx]), torch.from_numpy(self.action[idx]),
-                     torch.from_numpy(self.reward[idx]), torch.from_numpy(self.next_obs[idx]),
-                     torch.from_numpy(self.not_done[idx]),
-                     torch.from_numpy(self.phase[idx].astype(np.int64)))
+        idx = np.stack([rng.integers(0, self.size, size=batch_size) for rng in self.rngs])
+        r = self._rows
+        batch = Batch(torch.from_numpy(self.obs[r, idx]), torch.from_numpy(self.action[r, idx]),
+                      torch.from_numpy(self.reward[r, idx]),
+                      torch.from_numpy(self.next_obs[r, idx]),
+                      torch.from_numpy(self.not_done[r, idx]),
+                      torch.from_numpy(self.phase[r, idx].astype(np.int64)))
+        if device is not None and torch.device(device).type != 'cpu':
+            batch = Batch(*(x.to(device, non_blocking=True) for x in batch))
+        return batch
 
-    def phase_counts(self):
-        p = self.phase[:self.size]
+    def phase_counts(self, k=0):
+        p = self.phase[k, :self.size]
         return {'ext': int((p == PHASE_EXT).sum()), 'int': int((p == PHASE_INT).sum())}
 
-    def state_dict(self):
+    def member_state_dict(self, k):
         n = self.size
-        return {'obs': self.obs[:n].copy(), 'action': self.action[:n].copy(),
-                'reward': self.reward[:n].copy(), 'next_obs': self.next_obs[:n].copy(),
-                'not_done': self.not_done[:n].copy(), 'phase': self.phase[:n].copy(),
+        return {'obs': self.obs[k, :n].copy(), 'action': self.action[k, :n].copy(),
+                'reward': self.reward[k, :n].copy(), 'next_obs': self.next_obs[k, :n].copy(),
+                'not_done': self.not_done[k, :n].copy(), 'phase': self.phase[k, :n].copy(),
                 'ptr': self.ptr}
+
+
+class ReplayBuffer(PopulationReplay):
+    """One run's buffer: the interface of the learner node ([B, ...] batches)."""
+
+    def __init__(self, obs_dim, act_dim, capacity=1_000_000, seed=0, rng=None):
+        super().__init__(1, obs_dim, act_dim, capacity,
+                         [rng if rng is not None else np.random.default_rng(seed)])
+
+    @property
+    def rng(self):
+        return self.rngs[0]
+
+    def add(self, obs, action, reward, next_obs, terminated, phase):
+        super().add(obs, action, reward, next_obs, [terminated], phase)
+
+    def sample(self, batch_size, device=None):
+        return Batch(*(x[0] for x in super().sample(batch_size, device)))
+
+    def state_dict(self):
+        return self.member_state_dict(0)

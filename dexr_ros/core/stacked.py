@@ -1,8 +1,9 @@
 """K independent MLPs evaluated as one: each layer a batched matmul over stacked weights.
 
 Used by the fast learner (the four critics of dexr as one ensemble of four, the two actors as
-one of two) and by the Disagreement ensemble. Layer k of member m is exactly nn.Linear's
-x @ W.T + b with W = weight[m].T, so members import from and export to the reference modules.
+one of two), by populations (K runs x those stacks) and by the intrinsic models. Layer k of
+member m is exactly nn.Linear's x @ W.T + b with W = weight[m].T, so members import from and
+export to the reference modules.
 """
 import torch
 from torch import nn
@@ -15,14 +16,21 @@ class StackedLinear(nn.Module):
         super().__init__()
         self.weight = nn.Parameter(torch.empty(k, in_dim, out_dim))
         self.bias = nn.Parameter(torch.empty(k, 1, out_dim))
-        bound = 1.0 / in_dim ** 0.5  # nn.Linear's default init, per member
-        nn.init.uniform_(self.weight, -bound, bound)
-        nn.init.uniform_(self.bias, -bound, bound)
+        self.reset_members(range(k))
 
-    def forward(self, x, members=None):
+    @torch.no_grad()
+    def reset_members(self, members, generator=None):
+        """nn.Linear's default init, member by member, each from `generator` if given."""
+        bound = 1.0 / self.weight.shape[1] ** 0.5
+        for m in members:
+            self.weight[m].uniform_(-bound, bound, generator=generator)
+            self.bias[m].uniform_(-bound, bound, generator=generator)
+
+    def forward(self, x, members=None, weights=None):
+        w, b = weights if weights is not None else (self.weight, self.bias)
         if members is None:
-            return torch.baddbmm(self.bias, x, self.weight)
-        return torch.baddbmm(self.bias[members], x, self.weight[members])
+            return torch.baddbmm(b, x, w)
+        return torch.baddbmm(b[members], x, w[members])
 
 
 class StackedMLP(nn.Module):
@@ -34,19 +42,26 @@ class StackedMLP(nn.Module):
         self.layers = nn.ModuleList(StackedLinear(k, a, b) for a, b in zip(dims[:-1], dims[1:]))
         self.k = k
 
-    def forward(self, x, members=None):
+    def forward(self, x, members=None, weights=None):
+        """x [K, N, in] -> [K, N, out]; `weights` replaces the parameters (a low-precision
+        copy: pairs of (weight, bias) per layer)."""
         last = len(self.layers) - 1
         for i, layer in enumerate(self.layers):
-            x = layer(x, members)
+            x = layer(x, members, None if weights is None else weights[i])
             if i < last:
                 x = torch.relu(x)
         return x
 
+    def reset_members(self, members, generator=None):
+        """Re-initialise the given members, layer by layer, from `generator` (one stream)."""
+        for m in members:
+            for layer in self.layers:
+                layer.reset_members([m], generator)
+
     @torch.no_grad()
-    def load_members(self, mlps):
-        """Copy K reference MLPs (nn.Sequential from networks.mlp) into the stack."""
-        assert len(mlps) == self.k
-        for m, seq in enumerate(mlps):
+    def load_members(self, mlps, start=0):
+        """Copy reference MLPs (nn.Sequential from networks.mlp) into members start, ..."""
+        for m, seq in enumerate(mlps, start):
             linears = [mod for mod in seq if isinstance(mod, nn.Linear)]
             for layer, lin in zip(self.layers, linears):
                 layer.weight[m].copy_(lin.weight.T)
@@ -59,3 +74,36 @@ class StackedMLP(nn.Module):
         for layer, lin in zip(self.layers, linears):
             lin.weight.copy_(layer.weight[m].T)
             lin.bias.copy_(layer.bias[m, 0])
+
+
+class LowPrecisionCopy:
+    """bf16 copies of a stack's weights, kept in step with the fp32 masters (--precision bf16).
+
+    Forward passes run on the copies (bf16 matmuls, fp32 results); backward leaves bf16
+    gradients on the copies, which push_grads() hands to the fp32 masters for the optimizer.
+    refresh() after every change of the masters (optimizer step, polyak) keeps them in step.
+    """
+
+    def __init__(self, stack, dtype=torch.bfloat16):
+        self.stack, self.dtype = stack, dtype
+        self.masters = list(stack.parameters())
+        self.copies = [p.detach().to(dtype).requires_grad_(p.requires_grad)
+                       for p in self.masters]
+        self.pairs = list(zip(self.copies[0::2], self.copies[1::2]))
+
+    def __call__(self, x, members=None):
+        return self.stack(x.to(self.dtype), members, weights=self.pairs).float()
+
+    @torch.no_grad()
+    def refresh(self):
+        torch._foreach_copy_(self.copies, self.masters)
+
+    def zero_grad(self):
+        for c in self.copies:
+            c.grad = None
+
+    @torch.no_grad()
+    def push_grads(self):
+        for master, copy in zip(self.masters, self.copies):
+            master.grad = None if copy.grad is None else copy.grad.float()
+            copy.grad = None

@@ -41,12 +41,12 @@ class PhaseSelector:
     Geometric(p) on {0, 1, ...}. derl and exp: int always. td3: ext always.
     """
 
-    def __init__(self, algorithm, schedule, seed=0):
+    def __init__(self, algorithm, schedule, seed=0, rng=None):
         if algorithm not in ('dexr', 'td3', 'exp', 'derl'):
             raise ValueError(f'unknown algorithm {algorithm!r}')
         self.algorithm = algorithm
         self.schedule = schedule
-        self.rng = np.random.default_rng(seed)
+        self.rng = rng if rng is not None else np.random.default_rng(seed)
         self.phase = PHASE_EXT
         self.ext_steps = 0
         self.switched = False

@@ -13,24 +13,29 @@ class Disagreement(IntrinsicModel):
     irreducible noise in the dynamics.
     """
 
-    def __init__(self, obs_dim, act_dim, cfg):
-        super().__init__(cfg)
-        self.k = cfg.ensemble_size
-        self.ensemble = StackedMLP(self.k, obs_dim + act_dim, cfg.hidden, obs_dim)
-        self._make_optimizer()
+    def __init__(self, obs_dim, act_dim, cfg, members=1, generators=None, precision='fp32'):
+        super().__init__(cfg, members)
+        self.k = self.slots_per_member = cfg.ensemble_size
+        self.ensemble = StackedMLP(self.members * self.k, obs_dim + act_dim, cfg.hidden, obs_dim)
+        self._finish(generators, precision)
+
+    def stacks(self):
+        return {'ensemble': self.ensemble}
 
     def _predictions(self, obs, action):
+        p, n = obs.shape[:2]
         x = torch.cat([obs, action], dim=-1)
-        return self.ensemble(x.unsqueeze(0).expand(self.k, -1, -1))   # [K, N, obs_dim]
+        x = x.unsqueeze(1).expand(p, self.k, n, x.shape[-1]).reshape(p * self.k, n, -1)
+        return self.net('ensemble')(x).view(p, self.k, n, -1)     # [P, K, N, obs_dim]
 
-    def loss(self, obs, action, next_obs):
+    def member_losses(self, obs, action, next_obs):
         pred = self._predictions(obs, action)
-        return (pred - (next_obs - obs).unsqueeze(0)).pow(2).mean(dim=(1, 2)).sum()
+        err = (pred - (next_obs - obs).unsqueeze(1)).pow(2).mean(dim=(2, 3))   # [P, K]
+        return err.sum(dim=1)
 
-    @torch.no_grad()
-    def reward(self, obs, action, next_obs):
+    def member_rewards(self, obs, action, next_obs):
         pred = self._predictions(obs, action)
-        # Unbiased variance over members, written out: torch.var over a size-K leading dim
-        # takes a slow reduction path on CPU (~0.4 ms for K=5, batch 256).
-        dev = pred - pred.mean(dim=0, keepdim=True)
-        return dev.pow(2).sum(dim=0).mean(dim=-1) / (self.k - 1)
+        # Unbiased variance over members, written out: torch.var over a size-K dim takes a
+        # slow reduction path on CPU (~0.4 ms for K=5, batch 256).
+        dev = pred - pred.mean(dim=1, keepdim=True)
+        return dev.pow(2).sum(dim=1).mean(dim=-1) / (self.k - 1)

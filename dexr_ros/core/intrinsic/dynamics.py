@@ -1,7 +1,7 @@
 """Dynamics prediction error (Stadie et al. 2015): b = || f(s, a) - s' ||^2 / dim."""
 import torch
 
-from ..networks import mlp
+from ..stacked import StackedMLP
 from .base import IntrinsicModel
 
 
@@ -12,18 +12,20 @@ class Dynamics(IntrinsicModel):
     MuJoCo states the state itself serves (predicting s' - s, which is the learnable part).
     """
 
-    def __init__(self, obs_dim, act_dim, cfg):
-        super().__init__(cfg)
-        self.forward_model = mlp(obs_dim + act_dim, cfg.hidden, obs_dim)
-        self._make_optimizer()
+    def __init__(self, obs_dim, act_dim, cfg, members=1, generators=None, precision='fp32'):
+        super().__init__(cfg, members)
+        self.forward_model = StackedMLP(self.members, obs_dim + act_dim, cfg.hidden, obs_dim)
+        self._finish(generators, precision)
+
+    def stacks(self):
+        return {'forward_model': self.forward_model}
 
     def _error(self, obs, action, next_obs):
-        pred = self.forward_model(torch.cat([obs, action], dim=-1))
-        return (pred - (next_obs - obs)).pow(2).mean(dim=-1)
+        pred = self.net('forward_model')(torch.cat([obs, action], dim=-1))
+        return (pred - (next_obs - obs)).pow(2).mean(dim=-1)          # [P, N]
 
-    def loss(self, obs, action, next_obs):
-        return self._error(obs, action, next_obs).mean()
+    def member_losses(self, obs, action, next_obs):
+        return self._error(obs, action, next_obs).mean(dim=1)
 
-    @torch.no_grad()
-    def reward(self, obs, action, next_obs):
+    def member_rewards(self, obs, action, next_obs):
         return self._error(obs, action, next_obs)

@@ -1,7 +1,7 @@
 """Intrinsic Curiosity Module (Pathak et al. 2017): forward error in a learned feature space."""
 import torch
 
-from ..networks import mlp
+from ..stacked import StackedMLP
 from .base import IntrinsicModel
 
 
@@ -14,27 +14,31 @@ class ICM(IntrinsicModel):
     forward task trivial; they are shaped by the inverse model, as in the paper.
     """
 
-    def __init__(self, obs_dim, act_dim, cfg):
-        super().__init__(cfg)
-        f = cfg.feature_dim
-        self.encoder = mlp(obs_dim, cfg.hidden, f)
-        self.inverse_model = mlp(2 * f, cfg.hidden, act_dim)
-        self.forward_model = mlp(f + act_dim, cfg.hidden, f)
-        self._make_optimizer()
+    def __init__(self, obs_dim, act_dim, cfg, members=1, generators=None, precision='fp32'):
+        super().__init__(cfg, members)
+        f, p = cfg.feature_dim, self.members
+        self.encoder = StackedMLP(p, obs_dim, cfg.hidden, f)
+        self.inverse_model = StackedMLP(p, 2 * f, cfg.hidden, act_dim)
+        self.forward_model = StackedMLP(p, f + act_dim, cfg.hidden, f)
+        self._finish(generators, precision)
+
+    def stacks(self):
+        return {'encoder': self.encoder, 'inverse_model': self.inverse_model,
+                'forward_model': self.forward_model}
 
     def _terms(self, obs, action, next_obs):
-        phi, phi_next = self.encoder(obs), self.encoder(next_obs)
-        pred_action = self.inverse_model(torch.cat([phi, phi_next], dim=-1))
-        pred_next = self.forward_model(torch.cat([phi, action], dim=-1))
-        forward_err = 0.5 * (pred_next - phi_next.detach()).pow(2).sum(dim=-1)
+        enc = self.net('encoder')
+        phi, phi_next = enc(obs), enc(next_obs)
+        pred_action = self.net('inverse_model')(torch.cat([phi, phi_next], dim=-1))
+        pred_next = self.net('forward_model')(torch.cat([phi, action], dim=-1))
+        forward_err = 0.5 * (pred_next - phi_next.detach()).pow(2).sum(dim=-1)   # [P, N]
         inverse_err = (pred_action - action).pow(2).mean(dim=-1)
         return forward_err, inverse_err
 
-    def loss(self, obs, action, next_obs):
+    def member_losses(self, obs, action, next_obs):
         forward_err, inverse_err = self._terms(obs, action, next_obs)
         w = self.cfg.icm_forward_weight
-        return (1.0 - w) * inverse_err.mean() + w * forward_err.mean()
+        return (1.0 - w) * inverse_err.mean(dim=1) + w * forward_err.mean(dim=1)
 
-    @torch.no_grad()
-    def reward(self, obs, action, next_obs):
+    def member_rewards(self, obs, action, next_obs):
         return self._terms(obs, action, next_obs)[0]
