@@ -11,7 +11,7 @@ learner:
     batch_size: 256              # A.4.1
     steps: 50000
     seed: 0
-    start_steps: 5000
+    # start_steps: TD3's own per task when not set (A.1): 1000 here, 10000 on HalfCheetah/Ant
     eval_every: 5000
     eval_episodes: 5
     log_every: 1000
@@ -19,9 +19,8 @@ learner:
     threads: 2                   # the learner does the arithmetic; sim and policy are light
 policy:
   ros__parameters:
-    truncation_p: 0.01           # A.5, PointMaze: initial 0.01 = 1 - gamma
-    truncation_p_final: 0.01     # A.5, PointMaze: final 0.01
-    truncation_decay: 1.0
+    # truncation_p, truncation_p_final, truncation_decay: the task's A.5 schedule when not set
+    # (PointMaze: 0.01 -> 0.01; Hopper: 0.01 -> 0.001, decaying over the budget)
     expl_noise: 0.1              # TD3 collection noise
 sim:
   ros__parameters:

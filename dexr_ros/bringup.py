@@ -7,8 +7,8 @@ when there are several). Each gets its own section of the params file. Progress 
 the learner's status; the run ends when the learner reports its step budget spent, or on
 Ctrl-C: every child is stopped in order (actors first, then the learner, which writes the final
 checkpoint) and the exit code is 0. If a child dies, the bringup says which and why, stops the
-rest and exits 1. It imports neither the core nor the nodes' internals: only rclpy and the
-message types, to watch progress.
+rest and exits 1. It imports neither the core's models nor the nodes' internals: only rclpy,
+the message types (to watch progress) and the core's plain config tables (per-task defaults).
 """
 import argparse
 import copy
@@ -21,6 +21,8 @@ import time
 from pathlib import Path
 
 import yaml
+
+from .core.config import paper_start_steps, paper_truncation
 
 NODE_MODULES = {'learner': 'dexr_ros.nodes.learner', 'sim': 'dexr_ros.nodes.sim',
                 'policy': 'dexr_ros.nodes.policy'}
@@ -86,7 +88,16 @@ def resolve_params(args):
     learner.setdefault('algorithm', 'dexr')
     learner.setdefault('seed', 0)
     learner.setdefault('steps', 50000)
-    learner.setdefault('start_steps', 5000)
+    # Defaults the paper fixes per task: TD3's warm-up (A.1) and A.5's truncation schedule,
+    # decaying over the budget (core/config.py says how).
+    learner.setdefault('start_steps', paper_start_steps(learner['task']))
+    try:
+        trunc = paper_truncation(learner['task'], learner['steps'])
+    except ValueError:
+        trunc = None     # an unknown task: the learner node names it and refuses
+    if trunc is not None:
+        for name in ('truncation_p', 'truncation_p_final', 'truncation_decay'):
+            params['policy'].setdefault(name, getattr(trunc, name))
     # What the actors must agree on with the learner comes from the learner's section.
     for name in ('sim', 'policy'):
         params[name]['task'] = learner['task']

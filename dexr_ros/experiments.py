@@ -5,8 +5,12 @@
 
 A grid file lists cells (tasks x algorithms x intrinsic models x beta x truncation schedules)
 and a budget; every combination runs once per seed in its own run directory
-<root>/<task>/<variant>/s<seed>. A run that finished wrote summary.json and is never redone, so
-an interrupted grid resumes where it stopped; a run without summary.json is started afresh.
+<root>/<task>/<variant>/s<seed>. With `population: K` in the grid file, runs of one shape
+(task, algorithm, intrinsic, sizes, budget) train K at a time as one population job
+(dexr_ros.train.PopulationTrainer); `precision: bf16` runs their matmuls in bf16. A run
+that finished wrote summary.json and is never redone, so an interrupted grid resumes where it
+stopped (a job re-runs only its unfinished members); a run without summary.json is started
+afresh.
 """
 import argparse
 import itertools
@@ -21,6 +25,8 @@ from pathlib import Path
 
 import yaml
 
+from .core.config import paper_start_steps
+
 
 @dataclass(frozen=True)
 class RunSpec:
@@ -31,7 +37,7 @@ class RunSpec:
     seed: int
     steps: int
     truncation: tuple = None      # (p, p_final, decay); None: the task's A.5 schedule
-    start_steps: int = 5000
+    start_steps: int = 1000       # the grid's, or TD3's own for the task (A.1)
     eval_every: int = 5000
     eval_episodes: int = 5
     hidden: tuple = (256, 256)
@@ -82,8 +88,10 @@ def expand_grid(grid):
             steps = int(budgets.get(task, budgets.get(family, grid.get('steps', 100_000))))
             if alg == 'td3':
                 model, beta = 'disagreement', 0.0
+            extra = dict(common)
+            extra.setdefault('start_steps', paper_start_steps(task))
             spec = RunSpec(task, alg, model, float(beta), int(seed), steps,
-                           trunc if alg == 'dexr' else None, **common,
+                           trunc if alg == 'dexr' else None, **extra,
                            via_ros=bool(cell.get('via_ros', False)))
             if spec not in seen:
                 seen.add(spec)
@@ -123,26 +131,20 @@ def run_via_ros(spec, out, trunc):
             'final_eval': final}
 
 
-def run_one(spec, root):
-    """Train one RunSpec in this process (a worker); returns its summary."""
+def _run_config(spec):
     from .core.config import AgentConfig, IntrinsicConfig, RunConfig, TD3Config, TruncationConfig
     from .core.tasks import paper_truncation
-    from .train import Trainer
-    trunc = paper_truncation(spec.task) if spec.truncation is None else \
+    trunc = paper_truncation(spec.task, spec.steps) if spec.truncation is None else \
         TruncationConfig(*spec.truncation)
-    cfg = RunConfig(task=spec.task, steps=spec.steps, seed=spec.seed,
-                    start_steps=spec.start_steps, eval_every=spec.eval_every,
-                    eval_episodes=spec.eval_episodes, threads=1, truncation=trunc,
-                    agent=AgentConfig(algorithm=spec.algorithm, beta=spec.beta, impl=spec.impl,
-                                      td3=TD3Config(hidden=spec.hidden),
-                                      intrinsic=IntrinsicConfig(model=spec.intrinsic)))
-    out = spec.directory(root)
-    if out.exists():
-        shutil.rmtree(out)       # an unfinished run starts again from scratch
-    if spec.via_ros:
-        summary = run_via_ros(spec, out, trunc)
-    else:
-        summary = Trainer(cfg, out, progress=False).train()
+    return RunConfig(task=spec.task, steps=spec.steps, seed=spec.seed,
+                     start_steps=spec.start_steps, eval_every=spec.eval_every,
+                     eval_episodes=spec.eval_episodes, threads=1, truncation=trunc,
+                     agent=AgentConfig(algorithm=spec.algorithm, beta=spec.beta,
+                                       impl=spec.impl, td3=TD3Config(hidden=spec.hidden),
+                                       intrinsic=IntrinsicConfig(model=spec.intrinsic)))
+
+
+def _finish(spec, out, summary):
     summary.update({'task': spec.task, 'algorithm': spec.algorithm,
                     'intrinsic': spec.intrinsic, 'beta': spec.beta, 'seed': spec.seed,
                     'variant': spec.variant, 'truncation': spec.truncation,
@@ -151,6 +153,50 @@ def run_one(spec, root):
     tmp.write_text(json.dumps(summary, indent=1))
     os.replace(tmp, out / 'summary.json')   # written last: its presence means "finished"
     return summary
+
+
+def run_one(spec, root):
+    """Train one RunSpec in this process (a worker); returns its summary."""
+    return run_job((spec,), root)[0]
+
+
+def run_job(specs, root, precision='fp32'):
+    """Train one job (a population of RunSpecs of one shape, or one via_ros run) in this
+    process (a worker); returns the members' summaries."""
+    from .train import PopulationTrainer
+    outs = [s.directory(root) for s in specs]
+    for out in outs:
+        if out.exists():
+            shutil.rmtree(out)       # an unfinished run starts again from scratch
+    if specs[0].via_ros:
+        spec, cfg = specs[0], _run_config(specs[0])
+        return [_finish(spec, outs[0], run_via_ros(spec, outs[0], cfg.truncation))]
+    trainer = PopulationTrainer([_run_config(s) for s in specs], outs, progress=False,
+                                precision=precision)
+    return [_finish(s, out, summary) for s, out, summary in zip(specs, outs, trainer.train())]
+
+
+def shape_of(spec):
+    """What members of one population job must share (they may differ in seed, beta and
+    truncation schedule)."""
+    return (spec.task, spec.algorithm, spec.intrinsic, spec.hidden, spec.steps,
+            spec.start_steps, spec.eval_every, spec.eval_episodes, spec.impl)
+
+
+def pack_jobs(specs, population=1):
+    """Group runs of one shape into population jobs of at most `population` members;
+    via_ros runs and the reference learner stay jobs of one."""
+    if population < 1:
+        raise ValueError(f'population must be >= 1, got {population}')
+    jobs, groups = [], {}
+    for spec in specs:
+        if spec.via_ros or spec.impl == 'reference' or population == 1:
+            jobs.append((spec,))
+        else:
+            groups.setdefault(shape_of(spec), []).append(spec)
+    for group in groups.values():
+        jobs.extend(tuple(group[i:i + population]) for i in range(0, len(group), population))
+    return jobs
 
 
 def is_finished(spec, root):
@@ -162,28 +208,35 @@ def run_grid(grid_path, root=None, workers=None):
     root = Path(root or grid.get('root') or f'runs/grid-{Path(grid_path).stem}')
     specs = expand_grid(grid)
     todo = [s for s in specs if not is_finished(s, root)]
-    workers = workers or max(1, min(len(todo), os.cpu_count() or 1))
+    jobs = pack_jobs(todo, int(grid.get('population', 1)))
+    precision = grid.get('precision', 'fp32')
+    workers = workers or max(1, min(len(jobs), os.cpu_count() or 1))
     print(f'[experiments] {len(specs)} runs in {root}: {len(specs) - len(todo)} finished, '
-          f'{len(todo)} to run on {workers} worker(s)', flush=True)
+          f'{len(todo)} to run as {len(jobs)} job(s) on {workers} worker(s)', flush=True)
     root.mkdir(parents=True, exist_ok=True)
     (root / 'grid.yaml').write_text(yaml.safe_dump(grid, sort_keys=False))
     start = time.monotonic()
     failures = []
     with ProcessPoolExecutor(max_workers=workers) as pool:
-        futures = {pool.submit(run_one, s, root): s for s in todo}
-        for i, fut in enumerate(as_completed(futures), 1):
-            spec = futures[fut]
+        futures = {pool.submit(run_job, job, root, precision): job for job in jobs}
+        done = 0
+        for fut in as_completed(futures):
+            job = futures[fut]
             try:
-                res = fut.result()
+                results = fut.result()
+            except Exception as e:  # noqa: BLE001 - report every failed job, keep the rest
+                failures.extend((spec, e) for spec in job)
+                for spec in job:
+                    print(f'[experiments] FAILED {spec.task} {spec.variant} s{spec.seed}: {e}',
+                          file=sys.stderr, flush=True)
+                continue
+            for spec, res in zip(job, results):
+                done += 1
                 final = res.get('final_eval', {})
-                print(f'[experiments] {i}/{len(todo)} {spec.task} {spec.variant} s{spec.seed}: '
-                      f"return {final.get('mean_return', float('nan')):.3f}, "
+                print(f'[experiments] {done}/{len(todo)} {spec.task} {spec.variant} '
+                      f"s{spec.seed}: return {final.get('mean_return', float('nan')):.3f}, "
                       f"success {final.get('success_rate', float('nan')):.2f} "
                       f'({time.monotonic() - start:.0f} s elapsed)', flush=True)
-            except Exception as e:  # noqa: BLE001 - report every failed run, keep the rest
-                failures.append((spec, e))
-                print(f'[experiments] FAILED {spec.task} {spec.variant} s{spec.seed}: {e}',
-                      file=sys.stderr, flush=True)
     return root, failures
 
 

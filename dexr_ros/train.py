@@ -22,7 +22,7 @@ from .core.config import ALGORITHMS, INTRINSIC_MODELS, RunConfig, from_dict, rep
 from .core.evaluation import evaluate_members
 from .core.population import PRECISIONS, PopulationLearner, network_bytes_estimate
 from .core.replay import PopulationReplay, buffer_bytes
-from .core.tasks import TASK_IDS, make_task, paper_truncation, task_info
+from .core.tasks import TASK_IDS, make_task, paper_start_steps, paper_truncation, task_info
 from .core.truncation import TruncationSchedule
 from .runio import RunDirectory
 
@@ -243,7 +243,7 @@ class PopulationTrainer:
                 rate = cfg.log_every / max(1e-9, now - window_start)
                 for m, run in enumerate(self.runs):
                     row = {'env_steps': t + 1, 'updates': self.learner.updates,
-                           'steps_per_second': rate, 'beta': float(self.learner.betas[m])}
+                           'steps_per_second': rate, 'beta': self.learner.beta_values[m]}
                     row.update({key: float(v[m]) for key, v in sorted(means.items())})
                     row.update({f'buffer_{key}': v
                                 for key, v in self.buffer.phase_counts(m).items()})
@@ -310,9 +310,11 @@ def build_parser():
     p.add_argument('--truncation-p-final', type=float, help='floor of p')
     p.add_argument('--truncation-decay', type=float, help='per-episode multiplicative decay of p')
     p.add_argument('--paper-truncation', action='store_true',
-                   help="use the task's A.5 truncation schedule")
+                   help="use the task's A.5 truncation schedule even if --config sets one "
+                   '(the default otherwise)')
     p.add_argument('--steps', type=int, help='env step budget')
-    p.add_argument('--start-steps', type=int, help='uniformly random actions first')
+    p.add_argument('--start-steps', type=int, help='uniformly random actions first (default: '
+                   "TD3's own, 10k on HalfCheetah/Ant, 1k elsewhere)")
     p.add_argument('--eval-every', type=int)
     p.add_argument('--eval-episodes', type=int)
     p.add_argument('--hidden', type=int, nargs='+', help='actor/critic widths, e.g. 256 256')
@@ -334,13 +336,20 @@ def build_parser():
 
 
 def config_from_args(args):
-    cfg = RunConfig()
+    """The run's config: RunConfig defaults < the --config file < flags. Where neither the file
+    nor a flag sets them, the truncation schedule is the task's A.5 one (decaying over the
+    budget) and the warm-up TD3's own for the task (A.1)."""
+    cfg, given = RunConfig(), {}
     if args.config:
         with open(args.config) as f:
-            cfg = from_dict(RunConfig, yaml.safe_load(f))
+            given = yaml.safe_load(f) or {}
+        cfg = from_dict(RunConfig, given)
     names = ('task', 'steps', 'seed', 'start_steps', 'eval_every', 'eval_episodes', 'threads')
     top = {k: getattr(args, k) for k in names if getattr(args, k) is not None}
     cfg = replace(cfg, **top)
+    task_info(cfg.task)  # refuses an unknown task id with the list of known ones
+    if 'start_steps' not in top and 'start_steps' not in given:
+        cfg = replace(cfg, start_steps=paper_start_steps(cfg.task))
     agent = cfg.agent
     if args.algorithm:
         agent = replace(agent, algorithm=args.algorithm)
@@ -352,13 +361,13 @@ def config_from_args(args):
         agent = replace(agent, intrinsic=replace(agent.intrinsic, model=args.intrinsic))
     if args.hidden:
         agent = replace(agent, td3=replace(agent.td3, hidden=tuple(args.hidden)))
-    trunc = paper_truncation(cfg.task) if args.paper_truncation else cfg.truncation
+    trunc = cfg.truncation
+    if args.paper_truncation or 'truncation' not in given:
+        trunc = paper_truncation(cfg.task, cfg.steps)
     for name in ('truncation_p', 'truncation_p_final', 'truncation_decay'):
         if getattr(args, name) is not None:
             trunc = replace(trunc, **{name: getattr(args, name)})
-    cfg = replace(cfg, agent=agent, truncation=trunc).validate()
-    task_info(cfg.task)  # refuses an unknown task id with the list of known ones
-    return cfg
+    return replace(cfg, agent=agent, truncation=trunc).validate()
 
 
 def population_from_args(args, cfg):

@@ -35,3 +35,21 @@ def test_paper_truncation_table():
     assert (hopper.truncation_p, hopper.truncation_p_final) == (0.01, 0.001)
     assert hopper.truncation_decay < 1.0
     assert paper_truncation('Ant').truncation_decay == 1.0
+
+
+def test_paper_truncation_decays_to_the_floor_over_the_budget():
+    from dexr_ros.core.truncation import TruncationSchedule
+    cfg = paper_truncation('Hopper', steps=100_000)     # 100 full-length episodes
+    schedule = TruncationSchedule(cfg)
+    for _ in range(99):
+        schedule.end_episode()
+    assert schedule.p > cfg.truncation_p_final
+    schedule.end_episode()
+    assert schedule.p == pytest.approx(cfg.truncation_p_final, rel=1e-3)
+    assert paper_truncation('SparseHopper', steps=100_000).truncation_decay == 1.0
+
+
+def test_start_steps_are_td3s_own():
+    from dexr_ros.core.config import paper_start_steps
+    assert paper_start_steps('HalfCheetah') == paper_start_steps('SparseAnt') == 10_000
+    assert paper_start_steps('Hopper') == paper_start_steps('PointMaze-LargeUMaze') == 1_000

@@ -12,6 +12,7 @@ TINY = {
     'seeds': [0],
     'budget': {'PointMaze': 300, 'locomotion': 300},
     'start_steps': 100, 'eval_every': 150, 'eval_episodes': 1, 'hidden': [8, 8],
+    'population': 3,
     'cells': [
         {'tasks': ['PointMaze-MediumUMaze'], 'algorithms': ['td3', 'dexr', 'exp', 'derl'],
          'intrinsic': ['disagreement'], 'beta': [1, 100]},
@@ -30,6 +31,25 @@ def test_grid_expansion_counts_td3_once_and_names_variants():
     assert ('Hopper', 'dexr-disagreement-b1-p0.1-f0.01-d0.99') in variants
     with pytest.raises(ValueError, match='unknown keys'):
         experiments.expand_grid({'cells': [{'tasks': ['Hopper'], 'betas': [1]}]})
+
+
+def test_runs_of_one_shape_pack_into_population_jobs():
+    specs = experiments.expand_grid(TINY)
+    jobs = experiments.pack_jobs(specs, 3)
+    flat = [s for job in jobs for s in job]
+    assert len(flat) == len(specs) and set(flat) == set(specs)       # every run, once
+    assert max(len(job) for job in jobs) == 3
+    for job in jobs:
+        assert len({experiments.shape_of(s) for s in job}) == 1         # one shape per job
+    # dexr on PointMaze: beta 1 and 100 share a shape -> one job of two members.
+    maze_dexr = [j for j in jobs if j[0].task == 'PointMaze-MediumUMaze'
+                 and j[0].algorithm == 'dexr']
+    assert [len(j) for j in maze_dexr] == [2]
+    assert all(len(j) == 1 for j in experiments.pack_jobs(specs, 1))
+    ros = experiments.RunSpec('Hopper', 'dexr', 'disagreement', 1.0, 0, 300, via_ros=True)
+    assert experiments.pack_jobs([ros, ros], 4) == [(ros,), (ros,)]
+    with pytest.raises(ValueError, match='population must be >= 1'):
+        experiments.pack_jobs(specs, 0)
 
 
 def test_tiny_grid_runs_resumes_and_draws_every_figure(tmp_path, capsys):

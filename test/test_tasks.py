@@ -45,3 +45,21 @@ def test_every_registered_task_builds():
         obs, _ = env.reset(seed=0)
         assert obs.dtype == np.float32 and obs.shape == env.observation_space.shape
         env.close()
+
+
+@pytest.mark.parametrize('layout', sorted(MAZES))
+def test_the_goal_is_pinned_to_its_cell_centre_while_the_start_varies(layout):
+    env = make_task(f'PointMaze-{layout}')
+    maze = env.unwrapped.maze
+    centre = maze.unique_goal_locations[0]
+    goals, starts = [], []
+    for seed in range(6):
+        obs, _ = env.reset(seed=seed)
+        goals.append(env.unwrapped.goal.copy())
+        starts.append(obs[:2].copy())
+    assert np.allclose(goals, centre, atol=0.0)           # gymnasium-robotics jitters it
+    # Success is judged against the pinned goal (the point on the centre succeeds).
+    env.reset(seed=1)
+    env.unwrapped.point_env.set_state(centre.copy(), np.zeros(2))
+    assert env.step(np.zeros(2, np.float32))[4]['success']
+    assert np.ptp(np.asarray(starts), axis=0).max() > 0.05        # the start still varies

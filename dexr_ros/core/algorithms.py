@@ -128,8 +128,8 @@ class ReferenceAsPopulation:
         return self.ref.updates
 
     @property
-    def betas(self):
-        return torch.tensor([self.ref.beta])
+    def beta_values(self):
+        return [self.ref.beta]
 
     def update(self, batch):
         metrics = self.ref.update(type(batch)(*(x[0] for x in batch)))

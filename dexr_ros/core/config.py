@@ -7,6 +7,56 @@ INTRINSIC_MODELS = ('disagreement', 'icm', 'dynamics')
 IMPLS = ('fast', 'reference')
 
 
+# A.5: (initial, final) truncation probability of each task.
+PAPER_TRUNCATION = {
+    'PointMaze': (0.01, 0.01),
+    'Hopper': (0.01, 0.001), 'Walker2d': (0.01, 0.001), 'HalfCheetah': (0.01, 0.001),
+    'Ant': (0.001, 0.001), 'Humanoid': (0.001, 0.001),
+    'SparseHopper': (0.01, 0.01), 'SparseWalker2d': (0.01, 0.01),
+    'SparseHalfCheetah': (0.01, 0.001), 'SparseAnt': (0.01, 0.01),
+    'SparseHumanoid': (0.01, 0.01),
+}
+# Per-episode decay where A.5 has p_final < p_initial and no budget is given. With a budget,
+# paper_truncation spreads the decay over it instead (see there).
+DEFAULT_DECAY = 0.999
+EPISODE_HORIZON = 1000
+# A.1: the original TD3 hyperparameters; the TD3 paper (Fujimoto et al. 2018, Sec. 6.1) starts
+# with 10k uniformly random steps on HalfCheetah and Ant and 1k on the other tasks.
+PAPER_START_STEPS = {'HalfCheetah': 10_000, 'Ant': 10_000}
+DEFAULT_START_STEPS = 1_000
+
+
+def _task_key(task_id):
+    return 'PointMaze' if task_id.startswith('PointMaze') else task_id
+
+
+def paper_start_steps(task_id):
+    """Random-action warm-up of a task (A.1: TD3's own values)."""
+    body = _task_key(task_id)
+    body = body[len('Sparse'):] if body.startswith('Sparse') else body
+    return PAPER_START_STEPS.get(body, DEFAULT_START_STEPS)
+
+
+def paper_truncation(task_id, steps=None):
+    """A.5's truncation schedule of a task, as a TruncationConfig.
+
+    A.5 gives the initial and final p, not the decay rate. Where p_final < p_initial the
+    decay is per episode, chosen so that p reaches p_final after steps / H full-length
+    episodes, i.e. by the end of the budget if every episode ran the whole horizon H = 1000
+    and sooner where episodes end early (the agent falls). Without a budget: DEFAULT_DECAY.
+    """
+    try:
+        p0, p1 = PAPER_TRUNCATION[_task_key(task_id)]
+    except KeyError:
+        raise ValueError(f'no A.5 truncation schedule for task {task_id!r}')
+    if p1 >= p0:
+        return TruncationConfig(p0, p1, 1.0)
+    if steps is None:
+        return TruncationConfig(p0, p1, DEFAULT_DECAY)
+    episodes = max(1.0, steps / EPISODE_HORIZON)
+    return TruncationConfig(p0, p1, round(float((p1 / p0) ** (1.0 / episodes)), 6))
+
+
 def validated_beta(beta):
     """beta as a float, or ValueError: it scales the intrinsic reward (Eq. 7), finite and >= 0."""
     beta = float(beta)
@@ -140,6 +190,7 @@ def from_dict(cls, data):
     return cls(**kwargs)
 
 
-__all__ = ['validated_beta', 'ALGORITHMS', 'INTRINSIC_MODELS', 'IMPLS', 'TD3Config',
+__all__ = ['validated_beta', 'paper_truncation', 'paper_start_steps', 'PAPER_TRUNCATION',
+           'ALGORITHMS', 'INTRINSIC_MODELS', 'IMPLS', 'TD3Config',
            'IntrinsicConfig', 'TruncationConfig',
            'AgentConfig', 'RunConfig', 'to_dict', 'from_dict', 'replace']

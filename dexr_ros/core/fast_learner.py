@@ -46,7 +46,7 @@ class FastLearner(PopulationLearner):
 
     @property
     def beta(self):
-        return float(self.betas[0])
+        return self.beta_values[0]
 
     def actors(self):
         return self.actor_modules

@@ -11,7 +11,6 @@ The single-run fast learner (fast_learner.py) is this class with K = 1.
 Precision 'bf16' runs every matmul on bf16 copies of the weights (LowPrecisionCopy) while the
 masters, Adam state, losses and targets stay fp32.
 """
-import numpy as np
 import torch
 
 from .algorithms import spec_of
@@ -72,7 +71,10 @@ class PopulationLearner:
         n = self.n = len(self.names)
         self.device = torch.device(device)
         self.precision = precision
-        self.betas = torch.tensor([validated_beta(c.beta) for c in cfgs], device=self.device)
+        # float32 for the arithmetic (as a Python float times a float32 tensor is), the
+        # values as given for reports (0.001 is not exactly a float32).
+        self.beta_values = [validated_beta(c.beta) for c in cfgs]
+        self.betas = torch.tensor(self.beta_values, device=self.device)
         self.max_action = torch.as_tensor(max_action, dtype=torch.float32, device=self.device)
         self.actor = StackedMLP(k * n, obs_dim, td3.hidden, act_dim)
         self.critic = StackedMLP(2 * k * n, obs_dim + act_dim, td3.hidden, 1)
@@ -115,10 +117,9 @@ class PopulationLearner:
 
     def set_beta(self, beta, member=None):
         beta = validated_beta(beta)
-        if member is None:
-            self.betas.fill_(beta)
-        else:
-            self.betas[member] = beta
+        for m in range(self.members) if member is None else [member]:
+            self.beta_values[m] = beta
+            self.betas[m] = beta
 
     # --- the update --------------------------------------------------------------------------
     def _per_agent(self, x):
@@ -241,7 +242,7 @@ class PopulationLearner:
 
     # --- checkpoints: member k in the single-run (K = 1) format ----------------------------
     def member_state_dict(self, k):
-        state = {'impl': 'fast', 'names': self.names, 'beta': float(self.betas[k]),
+        state = {'impl': 'fast', 'names': self.names, 'beta': self.beta_values[k],
                  'updates': self.updates}
         for key in ('actor', 'critic', 'actor_target', 'critic_target', 'actor_opt',
                     'critic_opt'):

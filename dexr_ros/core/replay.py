@@ -93,22 +93,40 @@ class PopulationReplay:
                 'ptr': self.ptr}
 
 
-class ReplayBuffer(PopulationReplay):
-    """One run's buffer: the interface of the learner node ([B, ...] batches)."""
+class ReplayBuffer:
+    """One run's buffer (the learner node's): a population of one, with [N, ...] views of its
+    arrays and [B, ...] batches."""
 
     def __init__(self, obs_dim, act_dim, capacity=1_000_000, seed=0, rng=None):
-        super().__init__(1, obs_dim, act_dim, capacity,
-                         [rng if rng is not None else np.random.default_rng(seed)])
+        self.pop = PopulationReplay(1, obs_dim, act_dim, capacity,
+                                    [rng if rng is not None else np.random.default_rng(seed)])
+        self.capacity = self.pop.capacity
+        for name in ('obs', 'action', 'reward', 'next_obs', 'not_done', 'phase'):
+            setattr(self, name, getattr(self.pop, name)[0])     # views, no copies
+
+    @property
+    def size(self):
+        return self.pop.size
+
+    @property
+    def ptr(self):
+        return self.pop.ptr
 
     @property
     def rng(self):
-        return self.rngs[0]
+        return self.pop.rngs[0]
+
+    def __len__(self):
+        return self.pop.size
 
     def add(self, obs, action, reward, next_obs, terminated, phase):
-        super().add(obs, action, reward, next_obs, [terminated], phase)
+        self.pop.add(obs, action, reward, next_obs, [terminated], phase)
 
     def sample(self, batch_size, device=None):
-        return Batch(*(x[0] for x in super().sample(batch_size, device)))
+        return Batch(*(x[0] for x in self.pop.sample(batch_size, device)))
+
+    def phase_counts(self):
+        return self.pop.phase_counts(0)
 
     def state_dict(self):
-        return self.member_state_dict(0)
+        return self.pop.member_state_dict(0)

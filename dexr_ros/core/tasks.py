@@ -25,7 +25,8 @@ from dataclasses import dataclass
 import gymnasium as gym
 import numpy as np
 
-from .config import TruncationConfig
+from .config import (PAPER_TRUNCATION, paper_start_steps,  # noqa: F401 (re-exported)
+                     paper_truncation)
 
 R, G = 'r', 'g'
 MAZES = {
@@ -75,28 +76,27 @@ LOCOMOTION = ('Hopper', 'Walker2d', 'HalfCheetah', 'Ant', 'Humanoid')
 # running gait (Hopper/Walker2d ~1-3 m/s, HalfCheetah 5+, Ant 2-5 once trained) clears them.
 SPARSE_THRESHOLDS = {'Hopper': 1.0, 'Walker2d': 1.0, 'HalfCheetah': 2.0, 'Ant': 2.0,
                      'Humanoid': 1.0}
-# A.5: (initial, final) truncation probability of each task.
-PAPER_TRUNCATION = {
-    'PointMaze': (0.01, 0.01),
-    'Hopper': (0.01, 0.001), 'Walker2d': (0.01, 0.001), 'HalfCheetah': (0.01, 0.001),
-    'Ant': (0.001, 0.001), 'Humanoid': (0.001, 0.001),
-    'SparseHopper': (0.01, 0.01), 'SparseWalker2d': (0.01, 0.01),
-    'SparseHalfCheetah': (0.01, 0.001), 'SparseAnt': (0.01, 0.01),
-    'SparseHumanoid': (0.01, 0.01),
-}
 HORIZON = 1000
-# Per-episode decay used where A.5 has p_final < p_initial: with ~1000-step episodes p reaches
-# the floor after log(10)/-log(0.999) ~ 2300 episodes, about 2M steps; shorter budgets stop
-# part way, which keeps p near 1 - gamma as the paper starts.
-DEFAULT_DECAY = 0.999
 
 
 class HiddenGoalPointMaze(gym.ObservationWrapper):
-    """PointMaze observing position and velocity only; success stays in info."""
+    """PointMaze observing position and velocity only; success stays in info.
+
+    The goal is pinned to the centre of its cell at every reset: gymnasium-robotics adds up
+    to 0.25 cell of uniform noise per axis to the goal as well as to the start, and the paper
+    varies only the start (A.2).
+    """
 
     def __init__(self, env):
         super().__init__(env)
         self.observation_space = env.observation_space['observation']
+
+    def reset(self, **kwargs):
+        obs, info = self.env.reset(**kwargs)
+        maze_env = self.env.unwrapped
+        maze_env.goal = maze_env.maze.unique_goal_locations[0].copy()
+        maze_env.update_target_site_pos()
+        return self.observation(obs), info
 
     def observation(self, obs):
         return obs['observation'].astype(np.float32)
@@ -181,15 +181,6 @@ def make_task(task_id, horizon=HORIZON):
         env = gym.make(f'{info.family}-v5', max_episode_steps=horizon)
         return Float32Observation(SparseForwardReward(env, SPARSE_THRESHOLDS[info.family]))
     return Float32Observation(gym.make(f'{info.family}-v5', max_episode_steps=horizon))
-
-
-def paper_truncation(task_id):
-    """A.5's truncation schedule of a task, as a TruncationConfig."""
-    info = _parse(task_id)
-    key = 'PointMaze' if info.family == 'PointMaze' else (
-        ('Sparse' if info.sparse else '') + info.family)
-    p0, p1 = PAPER_TRUNCATION[key]
-    return TruncationConfig(p0, p1, 1.0 if p1 >= p0 else DEFAULT_DECAY)
 
 
 def task_spaces(task_id):
