@@ -38,7 +38,9 @@ def test_runs_of_one_shape_pack_into_population_jobs():
     jobs = experiments.pack_jobs(specs, 3)
     flat = [s for job in jobs for s in job]
     assert len(flat) == len(specs) and set(flat) == set(specs)       # every run, once
-    assert max(len(job) for job in jobs) == 3
+    assert max(len(job) for job in jobs) <= 3
+    four = [experiments.RunSpec('Hopper', 'exp', 'icm', 1.0, seed, 300) for seed in range(4)]
+    assert [len(j) for j in experiments.pack_jobs(four, 3)] == [3, 1]     # capped at K
     for job in jobs:
         assert len({experiments.shape_of(s) for s in job}) == 1         # one shape per job
     # dexr on PointMaze: beta 1 and 100 share a shape -> one job of two members.
