@@ -20,12 +20,16 @@ import shutil
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import yaml
 
 from .core.config import paper_start_steps
+
+
+# Algorithms without an intrinsic reward; sb3_td3 is stable-baselines3's TD3, the peer of ours.
+NO_INTRINSIC = ('td3', 'sb3_td3')
 
 
 @dataclass(frozen=True)
@@ -46,8 +50,8 @@ class RunSpec:
 
     @property
     def variant(self):
-        if self.algorithm == 'td3':
-            name = 'td3'
+        if self.algorithm in NO_INTRINSIC:
+            name = self.algorithm
         else:
             name = f'{self.algorithm}-{self.intrinsic}-b{self.beta:g}'
         if self.truncation is not None and self.algorithm == 'dexr':
@@ -86,7 +90,7 @@ def expand_grid(grid):
                 _as_list(cell.get('beta'), [1.0]), truncs, _as_list(cell.get('seeds'), seeds)):
             family = 'PointMaze' if task.startswith('PointMaze') else 'locomotion'
             steps = int(budgets.get(task, budgets.get(family, grid.get('steps', 100_000))))
-            if alg == 'td3':
+            if alg in NO_INTRINSIC:
                 model, beta = 'disagreement', 0.0
             extra = dict(common)
             extra.setdefault('start_steps', paper_start_steps(task))
@@ -171,6 +175,11 @@ def run_job(specs, root, precision='fp32'):
     if specs[0].via_ros:
         spec, cfg = specs[0], _run_config(specs[0])
         return [_finish(spec, outs[0], run_via_ros(spec, outs[0], cfg.truncation))]
+    if specs[0].algorithm == 'sb3_td3':
+        from .peer_td3 import train_sb3_td3
+        spec = specs[0]
+        cfg = _run_config(replace(spec, algorithm='td3'))
+        return [_finish(spec, outs[0], train_sb3_td3(cfg, outs[0]))]
     trainer = PopulationTrainer([_run_config(s) for s in specs], outs, progress=False,
                                 precision=precision)
     return [_finish(s, out, summary) for s, out, summary in zip(specs, outs, trainer.train())]
@@ -190,7 +199,8 @@ def pack_jobs(specs, population=1):
         raise ValueError(f'population must be >= 1, got {population}')
     jobs, groups = [], {}
     for spec in specs:
-        if spec.via_ros or spec.impl == 'reference' or population == 1:
+        if spec.via_ros or spec.impl == 'reference' or spec.algorithm == 'sb3_td3' \
+                or population == 1:
             jobs.append((spec,))
         else:
             groups.setdefault(shape_of(spec), []).append(spec)
@@ -208,7 +218,8 @@ def run_grid(grid_path, root=None, workers=None):
     root = Path(root or grid.get('root') or f'runs/grid-{Path(grid_path).stem}')
     specs = expand_grid(grid)
     todo = [s for s in specs if not is_finished(s, root)]
-    jobs = pack_jobs(todo, int(grid.get('population', 1)))
+    # Largest jobs first, so that a population does not start last and run alone.
+    jobs = sorted(pack_jobs(todo, int(grid.get('population', 1))), key=len, reverse=True)
     precision = grid.get('precision', 'fp32')
     workers = workers or max(1, min(len(jobs), os.cpu_count() or 1))
     print(f'[experiments] {len(specs)} runs in {root}: {len(specs) - len(todo)} finished, '
