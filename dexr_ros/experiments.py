@@ -175,6 +175,11 @@ def run_job(specs, root, precision='fp32'):
     if specs[0].via_ros:
         spec, cfg = specs[0], _run_config(specs[0])
         return [_finish(spec, outs[0], run_via_ros(spec, outs[0], cfg.truncation))]
+    if specs[0].algorithm == 'eipo':
+        from .onpolicy import EipoTrainer
+        spec = specs[0]
+        summary = EipoTrainer(_run_config(spec), outs[0], progress=False).train()
+        return [_finish(spec, outs[0], summary)]
     if specs[0].algorithm == 'sb3_td3':
         from .peer_td3 import train_sb3_td3
         spec = specs[0]
@@ -199,7 +204,7 @@ def pack_jobs(specs, population=1):
         raise ValueError(f'population must be >= 1, got {population}')
     jobs, groups = [], {}
     for spec in specs:
-        if spec.via_ros or spec.impl == 'reference' or spec.algorithm == 'sb3_td3' \
+        if spec.via_ros or spec.impl == 'reference' or spec.algorithm in ('sb3_td3', 'eipo') \
                 or population == 1:
             jobs.append((spec,))
         else:

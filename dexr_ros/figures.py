@@ -14,7 +14,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-COLORS = {'dexr': 'tab:red', 'derl': 'tab:green', 'exp': 'tab:blue', 'td3': 'tab:gray'}
+COLORS = {'dexr': 'tab:red', 'derl': 'tab:green', 'exp': 'tab:blue', 'td3': 'tab:gray',
+          'eipo': 'gold', 'sb3_td3': 'black'}   # the paper draws EIPO in yellow
 
 
 @dataclass
@@ -209,7 +210,7 @@ def visitation_heatmaps(runs, out):
     paths = []
     for task in sorted({r.task for r in runs if r.is_maze}):
         picks = []
-        for alg in ('dexr', 'td3', 'derl', 'exp'):
+        for alg in ('dexr', 'td3', 'derl', 'exp', 'eipo'):
             cands = [r for r in runs if r.task == task and r.algorithm == alg
                      and (r.path / 'visits.npz').is_file()]
             if cands:
@@ -310,7 +311,7 @@ def q_and_bellman(runs, out):
         group = [r for r in runs if r.task == task]
         beta = max([r.beta for r in group if r.algorithm != 'td3'] or [0.0])
         fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
-        for alg in ('dexr', 'derl', 'exp', 'td3'):
+        for alg in ('dexr', 'derl', 'exp', 'eipo', 'td3'):
             sel = [r for r in group if r.algorithm == alg and (alg == 'td3' or r.beta == beta)]
             if not sel:
                 continue
@@ -390,7 +391,7 @@ def beta_sensitivity(runs, out):
     for ax, task in zip(axes[0], tasks):
         group = [r for r in runs if r.task == task]
         betas = sorted({r.beta for r in group if r.algorithm != 'td3'})
-        for alg in ('dexr', 'derl', 'exp'):
+        for alg in ('dexr', 'derl', 'exp', 'eipo'):
             pts = [(b, [r.final_score() for r in group if r.algorithm == alg and r.beta == b])
                    for b in betas]
             pts = [(b, v) for b, v in pts if v]

@@ -18,7 +18,8 @@ import yaml
 
 from .core.algorithms import ReferenceAsPopulation
 from .core.collection import PopulationActing
-from .core.config import ALGORITHMS, INTRINSIC_MODELS, RunConfig, from_dict, replace, to_dict
+from .core.config import (ALGORITHMS, INTRINSIC_MODELS, ON_POLICY, RunConfig, from_dict, replace,
+                          to_dict)
 from .core.evaluation import evaluate_members
 from .core.population import PRECISIONS, PopulationLearner, network_bytes_estimate
 from .core.replay import PopulationReplay, buffer_bytes
@@ -388,18 +389,44 @@ def population_from_args(args, cfg):
     return cfgs, dirs
 
 
+def eipo_trainer(args, cfgs, outs):
+    """EIPO's runner, refusing or naming what does not apply to it (one line each)."""
+    from .onpolicy import EipoTrainer
+    if len(cfgs) > 1:
+        raise ValueError('eipo trains one run at a time: give one --seeds / --betas value '
+                         '(populations stack the TD3 family)')
+    if args.precision != 'fp32' or args.device != 'cpu' or args.impl:
+        raise ValueError('eipo has no --precision, --device or --impl choice (fp32 on the CPU)')
+    ignored = [f'--{n.replace("_", "-")}' for n in ('truncation_p', 'truncation_p_final',
+                                                    'truncation_decay', 'paper_truncation')
+               if getattr(args, n) not in (None, False)]
+    if ignored:
+        print(f'note: eipo has no truncation schedule; {", ".join(ignored)} ignored',
+              file=sys.stderr)
+    return EipoTrainer(cfgs[0], outs[0], progress=not args.no_progress)
+
+
+def _train(trainer):
+    if isinstance(trainer, list):      # eipo: one trainer
+        return [trainer[0].train()]
+    return trainer.train()
+
+
 def main(argv=None):
     args = build_parser().parse_args(argv)
     try:
         cfg = config_from_args(args)
         cfgs, outs = population_from_args(args, cfg)
-        trainer = PopulationTrainer(cfgs, outs, progress=not args.no_progress,
-                                    precision=args.precision, device=args.device,
-                                    say=lambda m: print(f'[population] {m}', flush=True))
+        if cfg.agent.algorithm in ON_POLICY:
+            summaries = [eipo_trainer(args, cfgs, outs)]
+        else:
+            summaries = PopulationTrainer(
+                cfgs, outs, progress=not args.no_progress, precision=args.precision,
+                device=args.device, say=lambda m: print(f'[population] {m}', flush=True))
     except (ValueError, TypeError, OSError, MemoryError) as e:
         print(f'error: {e}', file=sys.stderr)
         return 2
-    for summary, out in zip(trainer.train(), outs):
+    for summary, out in zip(_train(summaries), outs):
         final = summary['final_eval']
         msg = f"done: {summary['env_steps']} steps, {summary['episodes']} episodes in " \
               f"{summary['wall_seconds']:.0f} s; run directory {out}"

@@ -2,7 +2,9 @@
 from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Tuple
 
-ALGORITHMS = ('dexr', 'td3', 'exp', 'derl')
+ALGORITHMS = ('dexr', 'td3', 'exp', 'derl', 'eipo')
+ON_POLICY = ('eipo',)                      # PPO-based: core/eipo.py, not the TD3 family
+OFF_POLICY = ('dexr', 'td3', 'exp', 'derl')  # the TD3 family (the ROS graph trains these)
 INTRINSIC_MODELS = ('disagreement', 'icm', 'dynamics')
 IMPLS = ('fast', 'reference')
 
@@ -113,6 +115,35 @@ class TruncationConfig:
 
 
 @dataclass(frozen=True)
+class EipoConfig:
+    """EIPO on PPO for continuous actions (Chen et al. 2022; paper A.1, A.4.2)."""
+
+    hidden: Tuple[int, ...] = (64, 64)     # value and actor MLPs, ReLU (A.4.2)
+    lr: float = 3e-4                       # Adam, policies and values (A.4.2)
+    num_envs: int = 32                     # A.4.2
+    num_steps: int = 32                    # rollout length per env (A.4.2)
+    minibatch: int = 64                    # A.4.2 "batch size"
+    epochs: int = 10                       # A.4.2
+    gamma: float = 0.99
+    gae_lambda: float = 0.95               # EIPO's and PPO's default
+    clip: float = 0.2                      # PPO's MuJoCo ratio clip
+    value_coef: float = 0.5
+    entropy_coef: float = 0.0              # PPO's MuJoCo setting
+    max_grad_norm: float = 0.5
+    alpha: float = 0.5                     # initial multiplier (official run: 0.5)
+    alpha_lr: float = 0.005                # official run
+    alpha_grad_clip: float = 0.05          # official run: -alpha_clip=g-0.05,0.05
+
+    def validate(self):
+        for name in ('num_envs', 'num_steps', 'minibatch', 'epochs'):
+            if getattr(self, name) < 1:
+                raise ValueError(f'eipo.{name} must be >= 1, got {getattr(self, name)}')
+        if not 0.0 < self.clip < 1.0:
+            raise ValueError(f'eipo.clip must be in (0, 1), got {self.clip}')
+        return self
+
+
+@dataclass(frozen=True)
 class AgentConfig:
     """Which algorithm, with which intrinsic model and scale, on which networks."""
 
@@ -121,6 +152,7 @@ class AgentConfig:
     impl: str = 'fast'                     # 'fast' (stacked networks) or 'reference' (plain)
     td3: TD3Config = field(default_factory=TD3Config)
     intrinsic: IntrinsicConfig = field(default_factory=IntrinsicConfig)
+    eipo: EipoConfig = field(default_factory=EipoConfig)
 
     def validate(self):
         if self.algorithm not in ALGORITHMS:
@@ -131,6 +163,7 @@ class AgentConfig:
         if self.impl not in IMPLS:
             raise ValueError(f'unknown learner impl {self.impl!r}; choose from {IMPLS}')
         validated_beta(self.beta)
+        self.eipo.validate()
         return self
 
 
@@ -192,5 +225,6 @@ def from_dict(cls, data):
 
 __all__ = ['validated_beta', 'paper_truncation', 'paper_start_steps', 'PAPER_TRUNCATION',
            'ALGORITHMS', 'INTRINSIC_MODELS', 'IMPLS', 'TD3Config',
-           'IntrinsicConfig', 'TruncationConfig',
+           'IntrinsicConfig', 'TruncationConfig', 'EipoConfig', 'ON_POLICY',
+           'OFF_POLICY',
            'AgentConfig', 'RunConfig', 'to_dict', 'from_dict', 'replace']

@@ -18,7 +18,7 @@ from dexr_msgs.msg import EpisodeSummary, EvaluationResult, LearnerStatus, Polic
 from rclpy.node import Node
 
 from ..core.algorithms import make_learner
-from ..core.config import (ALGORITHMS, INTRINSIC_MODELS, AgentConfig, IntrinsicConfig,
+from ..core.config import (OFF_POLICY, INTRINSIC_MODELS, AgentConfig, IntrinsicConfig,
                            RunConfig, TD3Config, to_dict, validated_beta)
 from ..core.evaluation import evaluate
 from ..core.replay import ReplayBuffer
@@ -47,7 +47,7 @@ class LearnerNode(Node):
         coerce_numbers_to_double(self)
         d = RunConfig()
         task = str_param(self, 'task', d.task, 'task id', TASK_IDS)
-        algorithm = str_param(self, 'algorithm', d.agent.algorithm, 'algorithm', ALGORITHMS)
+        algorithm = str_param(self, 'algorithm', d.agent.algorithm, 'algorithm', OFF_POLICY)
         intrinsic = str_param(self, 'intrinsic', d.agent.intrinsic.model,
                               'intrinsic reward model', INTRINSIC_MODELS)
         beta = float_param(self, 'beta', d.agent.beta, 'intrinsic reward scale in the int '

@@ -12,7 +12,7 @@ from dexr_msgs.msg import Action, Observation, PolicyWeights
 from rclpy.node import Node
 
 from ..core.collection import ActingPolicy, make_actors
-from ..core.config import ALGORITHMS, TruncationConfig
+from ..core.config import OFF_POLICY, TruncationConfig
 from ..core.serialization import WeightsError, from_manifest, unpack_into
 from ..core.tasks import TASK_IDS, task_spaces
 from ..core.truncation import TruncationSchedule
@@ -30,7 +30,7 @@ class PolicyNode(Node):
         super().__init__('policy', **kwargs)
         coerce_numbers_to_double(self)
         self.task = str_param(self, 'task', 'PointMaze-MediumUMaze', 'task id', TASK_IDS)
-        self.algorithm = str_param(self, 'algorithm', 'dexr', 'who acts and learns', ALGORITHMS)
+        self.algorithm = str_param(self, 'algorithm', 'dexr', 'who acts and learns', OFF_POLICY)
         self.actor_id = int_param(self, 'actor_id', 0, 'id of this actor pair', 0, 2 ** 31)
         hidden = int_list_param(self, 'hidden', [256, 256], 'actor MLP widths')
         seed = int_param(self, 'seed', 0, 'seed of the switch and the noise', 0)
