@@ -109,3 +109,40 @@ def test_fast_actors_travel_in_the_reference_format_and_checkpoint_round_trips()
     other.load_state_dict(state)
     assert torch.equal(other.actors()['int'](obs), fast.actors()['int'](obs))
     assert other.updates == fast.updates == 4
+
+
+def _moments(opt, param):
+    st = opt.state[param]
+    return st['exp_avg'], st['exp_avg_sq']
+
+
+@pytest.mark.parametrize('model', ['disagreement', 'icm', 'dynamics'])
+def test_adam_moments_both_targets_and_the_intrinsic_model_match(model):
+    ref, fast = pair('dexr', model)
+    data = batches()
+    run(ref, data), run(fast, data)
+    for i, name in enumerate(fast.names):
+        agent = ref.agents[name]
+        # critic_target.q2 too (member 2i + 1), which the parameter check above leaves out
+        out = _blank_like(agent.critic_target.q2)
+        fast.critic_target.export_member(2 * i + 1, out)
+        assert _diff(agent.critic_target.q2, out) < ATOL
+        pairs = [(agent.critic_opt, fast.critic_opt, q, fast.critic, 2 * i + j)
+                 for j, q in enumerate((agent.critic.q1, agent.critic.q2))]
+        pairs.append((agent.actor_opt, fast.actor_opt, agent.actor.net, fast.actor, i))
+        for ref_opt, fast_opt, seq, stack, member in pairs:
+            linears = [m for m in seq if isinstance(m, torch.nn.Linear)]
+            for lin, layer in zip(linears, stack.layers):
+                for ref_p, fast_p, transpose in ((lin.weight, layer.weight, True),
+                                                 (lin.bias, layer.bias, False)):
+                    for r, f in zip(_moments(ref_opt, ref_p), _moments(fast_opt, fast_p)):
+                        f = f[member].T if transpose else f[member, 0]
+                        torch.testing.assert_close(f, r, rtol=1e-4, atol=1e-6)
+    # The intrinsic model: the same class on both sides; parameters and Adam state agree.
+    for (k, a), b in zip(ref.intrinsic.state_dict().items(),
+                         fast.intrinsic.state_dict().values()):
+        assert (a - b).abs().max().item() < ATOL, k
+    ra, fa = ref.intrinsic.optimizer.state_dict(), fast.intrinsic.optimizer.state_dict()
+    for pid, st in ra['state'].items():
+        for key in ('exp_avg', 'exp_avg_sq'):
+            torch.testing.assert_close(fa['state'][pid][key], st[key], rtol=1e-4, atol=1e-6)
