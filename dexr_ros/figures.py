@@ -80,7 +80,9 @@ def load_runs(root):
         meta = json.loads(summary.read_text())
         agent, trunc = cfg['agent'], cfg['truncation']
         explicit = meta.get('truncation')
-        runs.append(Run(path=path, task=cfg['task'], algorithm=agent['algorithm'],
+        # The grid's name for the algorithm (sb3_td3 trains from a td3 config).
+        runs.append(Run(path=path, task=cfg['task'],
+                        algorithm=meta.get('algorithm', agent['algorithm']),
                         intrinsic=agent['intrinsic']['model'], beta=float(agent['beta']),
                         seed=int(cfg['seed']), via_ros=bool(meta.get('via_ros', False)),
                         truncation=tuple(explicit) if explicit else (

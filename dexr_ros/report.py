@@ -1,0 +1,159 @@
+"""The evidence page: docs/results.md's tables, figures and kept CSVs, rebuilt from grid roots.
+
+    python -m dexr_ros.report runs/evidence-td3 [more roots] [--docs docs]
+
+For every finished run it reads evaluations.csv and computes the final score (the last
+evaluation) and the mean over evaluations (after the first); per cell (task, algorithm,
+intrinsic, beta) it reports the mean over seeds with a 95% percentile-bootstrap interval
+(10,000 resamples of the seeds, fixed generator). It copies the small per-run CSVs to
+<docs>/results/data/<root name>/<task>/<variant>/s<seed>/ so the page can be redrawn without
+re-running, draws learning curves with seed bands, and writes <docs>/results/tables.md plus the
+claims the runs can answer. Numbers are traceable: every row names its grid root and runs.
+"""
+import argparse
+import shutil
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+from .figures import COLORS, _plt, load_runs
+
+KEPT = ('evaluations.csv', 'episodes.csv', 'train.csv', 'config.yaml', 'summary.json')
+
+
+def bootstrap_ci(values, n=10_000, level=0.95, seed=0):
+    """(mean, low, high) of the mean of `values`, percentile bootstrap over them."""
+    v = np.asarray([x for x in values if np.isfinite(x)], np.float64)
+    if v.size == 0:
+        return float('nan'), float('nan'), float('nan')
+    if v.size == 1:
+        return float(v[0]), float(v[0]), float(v[0])
+    rng = np.random.default_rng(seed)
+    means = v[rng.integers(0, v.size, (n, v.size))].mean(axis=1)
+    lo, hi = np.quantile(means, [(1 - level) / 2, (1 + level) / 2])
+    return float(v.mean()), float(lo), float(hi)
+
+
+def fmt_ci(ci, digits=1):
+    m, lo, hi = ci
+    return f'{m:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]'
+
+
+def cell_of(run):
+    name = run.algorithm if run.algorithm in ('td3', 'sb3_td3') else \
+        f'{run.algorithm} ({run.intrinsic}), beta {run.beta:g}'
+    return run.task, name + (' via ROS' if run.via_ros else '')
+
+
+def cells(runs):
+    out = defaultdict(list)
+    for r in runs:
+        out[cell_of(r)].append(r)
+    return dict(sorted(out.items()))
+
+
+def keep_data(root, runs, data_dir):
+    """Copy each run's small CSVs next to the page (no checkpoints, no TensorBoard)."""
+    root = Path(root)
+    for r in runs:
+        dest = data_dir / root.name / r.path.relative_to(root)
+        dest.mkdir(parents=True, exist_ok=True)
+        for name in KEPT:
+            if (r.path / name).is_file():
+                shutil.copy2(r.path / name, dest / name)
+
+
+def table(groups, root_name):
+    lines = [f'Runs: `{root_name}`. Mean over seeds with a 95% bootstrap interval.', '',
+             '| task | algorithm | n | final | mean over evaluations | final per seed |',
+             '|---|---|---|---|---|---|']
+    for (task, name), rs in groups.items():
+        rs = sorted(rs, key=lambda r: r.seed)
+        finals = [r.final_score() for r in rs]
+        means = [r.mean_score() for r in rs]
+        per_seed = ', '.join(f's{r.seed} {f:.0f}' for r, f in zip(rs, finals))
+        lines.append(f'| {task} | {name} | {len(rs)} | {fmt_ci(bootstrap_ci(finals))} | '
+                     f'{fmt_ci(bootstrap_ci(means))} | {per_seed} |')
+    return '\n'.join(lines)
+
+
+def curves(groups, path, title):
+    """Mean and 95% bootstrap band over seeds of each cell's evaluation curve."""
+    plt = _plt()
+    tasks = sorted({t for t, _ in groups})
+    fig, axes = plt.subplots(1, len(tasks), figsize=(5 * len(tasks), 3.6), squeeze=False)
+    for ax, task in zip(axes[0], tasks):
+        for (t, name), rs in groups.items():
+            if t != task:
+                continue
+            key = rs[0].score_key()
+            n = min(len(r.evals.get(key, [])) for r in rs)
+            if n == 0:
+                continue
+            x = rs[0].evals['env_steps'][:n]
+            ys = np.stack([r.evals[key][:n] for r in rs])
+            cis = np.array([bootstrap_ci(ys[:, j]) for j in range(n)])
+            color = COLORS.get(rs[0].algorithm, None)
+            ax.plot(x, cis[:, 0], color=color, label=f'{name} (n={len(rs)})')
+            ax.fill_between(x, cis[:, 1], cis[:, 2], color=color, alpha=0.2)
+        ax.set(title=task, xlabel='env steps', ylabel=key.replace('_', ' '))
+        ax.legend(fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def td3_sanity_claim(groups):
+    """Our td3's mean final return inside the 95% interval of SB3's TD3 (evidence step 1)."""
+    ours = {t: rs for (t, name), rs in groups.items() if name == 'td3'}
+    peer = {t: rs for (t, name), rs in groups.items() if name == 'sb3_td3'}
+    rows = []
+    for task in sorted(set(ours) & set(peer)):
+        m, _, _ = bootstrap_ci([r.final_score() for r in ours[task]])
+        pm, lo, hi = bootstrap_ci([r.final_score() for r in peer[task]])
+        holds = lo <= m <= hi
+        rows.append(f'| our td3 matches stable-baselines3 TD3 on {task} (same hyperparameters) '
+                    f'| - (A.1: TD3 as the backbone) | ours {m:.0f}, SB3 {pm:.0f} '
+                    f'[{lo:.0f}, {hi:.0f}] (n={len(ours[task])}, {len(peer[task])}) | '
+                    f'{"yes" if holds else "no"}: our mean is '
+                    f'{"inside" if holds else "outside"} the peer\'s 95% interval |')
+    return rows
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog='python -m dexr_ros.report',
+                                 description=__doc__.split('\n')[0])
+    ap.add_argument('roots', nargs='+', help='grid roots (runs/<grid>) to report on')
+    ap.add_argument('--docs', default='docs', help='where results/ goes (default docs)')
+    args = ap.parse_args(argv)
+    out = Path(args.docs) / 'results'
+    data = out / 'data'
+    sections, claims = [], []
+    for root in map(Path, args.roots):
+        runs = load_runs(root)
+        if not runs:
+            print(f'error: no finished runs under {root}', file=sys.stderr)
+            return 2
+        keep_data(root, runs, data)
+        groups = cells(runs)
+        fig = curves(groups, out / f'{root.name}.png', f'{root.name}: evaluation return')
+        sections.append(f'## {root.name}\n\n{table(groups, root.name)}\n\n'
+                        f'![{root.name}]({fig.relative_to(out)})\n')
+        claims += td3_sanity_claim(groups)
+        print(f'[report] {root}: {len(runs)} runs in {len(groups)} cells; wrote {fig}')
+    page = ['# Evidence tables (generated by `python -m dexr_ros.report`)', '', *sections]
+    if claims:
+        page += ['## Claims these runs answer', '',
+                 '| claim | paper | our result (95% interval) | holds here? |',
+                 '|---|---|---|---|', *claims, '']
+    (out / 'tables.md').write_text('\n'.join(page))
+    print(f'[report] wrote {out / "tables.md"} and the CSVs under {data}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
