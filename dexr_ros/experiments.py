@@ -137,8 +137,9 @@ def run_via_ros(spec, out, trunc):
 
 def _run_config(spec):
     from .core.config import AgentConfig, IntrinsicConfig, RunConfig, TD3Config, TruncationConfig
-    from .core.tasks import paper_truncation
-    trunc = paper_truncation(spec.task, spec.steps) if spec.truncation is None else \
+    from .core.tasks import paper_truncation, task_info
+    trunc = paper_truncation(spec.task, spec.steps, task_info(spec.task).horizon) \
+        if spec.truncation is None else \
         TruncationConfig(*spec.truncation)
     return RunConfig(task=spec.task, steps=spec.steps, seed=spec.seed,
                      start_steps=spec.start_steps, eval_every=spec.eval_every,

@@ -303,7 +303,8 @@ def build_parser():
     p = argparse.ArgumentParser(prog='python -m dexr_ros.train',
                                 description=__doc__.split('\n')[0])
     p.add_argument('--config', help='YAML file with RunConfig fields (flags override it)')
-    p.add_argument('--task', help=f'one of {", ".join(TASK_IDS)}')
+    p.add_argument('--task', help=f'one of {", ".join(TASK_IDS)}; or gym:<EnvId> (a gymnasium '
+                   'env with Box spaces) or <module>:<callable> returning one')
     p.add_argument('--algorithm', choices=ALGORITHMS)
     p.add_argument('--intrinsic', choices=INTRINSIC_MODELS)
     p.add_argument('--beta', type=float, help='intrinsic reward scale (Eq. 7)')
@@ -364,7 +365,7 @@ def config_from_args(args):
         agent = replace(agent, td3=replace(agent.td3, hidden=tuple(args.hidden)))
     trunc = cfg.truncation
     if args.paper_truncation or 'truncation' not in given:
-        trunc = paper_truncation(cfg.task, cfg.steps)
+        trunc = paper_truncation(cfg.task, cfg.steps, task_info(cfg.task).horizon)
     for name in ('truncation_p', 'truncation_p_final', 'truncation_decay'):
         if getattr(args, name) is not None:
             trunc = replace(trunc, **{name: getattr(args, name)})

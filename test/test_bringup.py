@@ -77,7 +77,7 @@ def test_short_run_trains_pushes_weights_and_exits_clean(tmp_path, ros_context, 
 
 def test_a_dying_child_is_named_and_the_rest_stopped(tmp_path, ros_domain_id):
     config, out = tmp_path / 'config.yaml', tmp_path / 'run'
-    write_config(config, sim_extra={'horizon': 0})        # out of range: the sim refuses it
+    write_config(config, sim_extra={'horizon': -1})       # out of range: the sim refuses it
     start = time.monotonic()
     proc = subprocess.run([sys.executable, '-m', 'dexr_ros.bringup', '--config', str(config),
                            '--out', str(out), '--no-progress'],
@@ -110,4 +110,18 @@ def test_two_actor_pairs_feed_one_learner(tmp_path, ros_context, executor, spin_
     assert last.transitions_lost <= 2 * 3                # at most max_lag + 1 per actor
     assert min(last.actor_processed_steps) > 50         # both pairs did real work
     assert min(actions.values()) > 0                     # each in its own namespace
+    assert not processes_mentioning(str(out))
+
+
+def test_a_gymnasium_env_trains_through_the_graph(tmp_path, ros_domain_id):
+    config, out = tmp_path / 'config.yaml', tmp_path / 'run'
+    write_config(config, sim_extra={'horizon': 0})        # 0: the env's own 200 steps
+    proc = subprocess.run([sys.executable, '-m', 'dexr_ros.bringup', '--config', str(config),
+                           '--out', str(out), '--no-progress', '--task', 'gym:Pendulum-v1'],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    ckpt = load_checkpoint(out / 'checkpoint.pt')
+    assert ckpt['env_steps'] == 400 and ckpt['learner']['updates'] == 300
+    episodes = list(csv.DictReader(open(out / 'episodes.csv')))
+    assert [int(r['length']) for r in episodes] == [200, 200]
     assert not processes_mentioning(str(out))

@@ -1,4 +1,5 @@
 """Task registry: spaces, the hidden goal, sparse rewards, mazes no constant push solves."""
+import re
 import numpy as np
 import pytest
 
@@ -63,3 +64,42 @@ def test_the_goal_is_pinned_to_its_cell_centre_while_the_start_varies(layout):
     env.unwrapped.point_env.set_state(centre.copy(), np.zeros(2))
     assert env.step(np.zeros(2, np.float32))[4]['success']
     assert np.ptp(np.asarray(starts), axis=0).max() > 0.05        # the start still varies
+
+
+def test_any_gymnasium_box_env_is_a_task_with_its_own_spaces_and_horizon():
+    info = task_info('gym:Pendulum-v1')
+    assert info.family == 'external' and info.horizon == 200 and not info.has_success
+    env = make_task('gym:Pendulum-v1')
+    obs, _ = env.reset(seed=0)
+    assert obs.dtype == np.float32 and obs.shape == (3,)
+    assert env.action_space.high.tolist() == [2.0]
+    steps, done = 0, False
+    while not done:
+        _, _, term, trunc, _ = env.step(env.action_space.sample())
+        steps, done = steps + 1, term or trunc
+    assert steps == 200                                   # the env's own time limit
+    assert task_info('gym:InvertedPendulum-v5').horizon == 1000
+
+
+def test_a_users_factory_is_a_task_and_asymmetric_bounds_are_rescaled():
+    env = make_task('user_envs:make_drift', horizon=7)
+    obs, _ = env.reset(seed=0)
+    assert obs.dtype == np.float32
+    assert env.action_space.low.tolist() == [-1.0] and env.action_space.high.tolist() == [1.0]
+    env.step(np.array([-1.0], np.float32))
+    assert env.unwrapped.last_action == pytest.approx(0.0)           # -1 -> the env's low, 0
+    for _ in range(5):
+        _, _, _, trunc, _ = env.step(np.zeros(1, np.float32))
+    assert env.step(np.zeros(1, np.float32))[3]                      # horizon 7 truncates
+
+
+@pytest.mark.parametrize('task,reason', [
+    ('gym:CartPole-v1', 'action space is Discrete(2)'),
+    ('user_envs:make_dict_env', 'observation space is Dict'),
+    ('gym:NoSuchEnv-v0', 'gymnasium cannot make'),
+    ('user_envs:nothing_here', 'cannot find nothing_here'),
+    ('NoSuchTask', 'unknown task'),
+])
+def test_tasks_that_cannot_be_trained_are_refused_with_one_line(task, reason):
+    with pytest.raises(ValueError, match=re.escape(reason)):
+        task_info(task)

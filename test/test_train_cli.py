@@ -51,3 +51,34 @@ def test_bad_arguments_are_refused_with_a_reason(tmp_path):
                            '--out', str(tmp_path / 'r')],
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2 and 'truncation_p must be in [0, 1]' in proc.stderr
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('task', ['gym:Pendulum-v1', 'user_envs:make_drift'])
+def test_a_gymnasium_env_or_a_users_factory_trains(tmp_path, task):
+    import os
+    from pathlib import Path
+    out = tmp_path / 'run'
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).parent))   # user_envs importable
+    proc = subprocess.run([sys.executable, '-m', 'dexr_ros.train', '--task', task,
+                           '--algorithm', 'dexr', '--steps', '450', '--start-steps', '100',
+                           '--eval-every', '450', '--eval-episodes', '1', '--hidden', '8', '8',
+                           '--threads', '1', '--no-progress', '--out', str(out)],
+                          capture_output=True, text=True, timeout=600, env=env)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    config = yaml.safe_load((out / 'config.yaml').read_text())
+    assert config['task'] == task
+    # A.1's rule for a task without an A.5 entry: 1 - gamma, toward 1/H
+    horizon = 200 if task.startswith('gym:') else 1000
+    assert config['truncation']['truncation_p_final'] == pytest.approx(min(0.01, 1 / horizon))
+    assert load_checkpoint(out / 'checkpoint.pt')['learner']['updates'] == 350
+
+
+def test_a_discrete_env_is_refused_with_one_line(tmp_path):
+    proc = subprocess.run([sys.executable, '-m', 'dexr_ros.train', '--task', 'gym:CartPole-v1',
+                           '--steps', '10', '--out', str(tmp_path / 'r')],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines()[-1] == (
+        "error: task 'gym:CartPole-v1': its action space is Discrete(2); dexr_ros trains on "
+        'flat Box observation and action spaces')

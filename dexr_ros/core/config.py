@@ -39,7 +39,7 @@ def paper_start_steps(task_id):
     return PAPER_START_STEPS.get(body, DEFAULT_START_STEPS)
 
 
-def paper_truncation(task_id, steps=None):
+def paper_truncation(task_id, steps=None, horizon=None):
     """A.5's truncation schedule of a task, as a TruncationConfig.
 
     A.5 gives the initial and final p, not the decay rate. Where p_final < p_initial the
@@ -47,15 +47,20 @@ def paper_truncation(task_id, steps=None):
     episodes, i.e. by the end of the budget if every episode ran the whole horizon H = 1000
     and sooner where episodes end early (the agent falls). Without a budget: DEFAULT_DECAY.
     """
-    try:
-        p0, p1 = PAPER_TRUNCATION[_task_key(task_id)]
-    except KeyError:
-        raise ValueError(f'no A.5 truncation schedule for task {task_id!r}')
+    if ':' in task_id:
+        # A task of the user's (gym:<EnvId>, module:callable): A.1's rule, 1 - gamma
+        # decaying toward 1/H (H = 1000 unless told).
+        p0, p1 = 0.01, min(0.01, 1.0 / (horizon or EPISODE_HORIZON))
+    else:
+        try:
+            p0, p1 = PAPER_TRUNCATION[_task_key(task_id)]
+        except KeyError:
+            raise ValueError(f'no A.5 truncation schedule for task {task_id!r}')
     if p1 >= p0:
         return TruncationConfig(p0, p1, 1.0)
     if steps is None:
         return TruncationConfig(p0, p1, DEFAULT_DECAY)
-    episodes = max(1.0, steps / EPISODE_HORIZON)
+    episodes = max(1.0, steps / (horizon or EPISODE_HORIZON))
     return TruncationConfig(p0, p1, round(float((p1 / p0) ** (1.0 / episodes)), 6))
 
 

@@ -20,6 +20,7 @@ what a uniformly random policy reaches in more than 1.5% of its steps, so reward
 once the agent moves forward on purpose, and below the speed of a trained gait (see
 SPARSE_THRESHOLDS for the measured rates).
 """
+import functools
 from dataclasses import dataclass
 
 import gymnasium as gym
@@ -135,7 +136,65 @@ class TaskInfo:
     horizon: int = HORIZON
 
 
+EXTERNAL_HELP = ('a registered task, gym:<EnvId> (any gymnasium env with Box observation and '
+                 'action spaces) or <module>:<callable> returning such an env')
+
+
+def _is_external(task_id):
+    return ':' in task_id
+
+
+def _external_env(task_id):
+    """The env behind gym:<EnvId> or <module>:<callable>, as gymnasium builds it."""
+    kind, _, name = task_id.partition(':')
+    if not name:
+        raise ValueError(f'task {task_id!r}: nothing after the colon; use {EXTERNAL_HELP}')
+    if kind == 'gym':
+        try:
+            return gym.make(name)
+        except gym.error.Error as e:
+            raise ValueError(f'task {task_id!r}: gymnasium cannot make {name!r} ({e})') from None
+    import importlib
+    try:
+        factory = getattr(importlib.import_module(kind), name)
+    except (ImportError, AttributeError) as e:
+        raise ValueError(f'task {task_id!r}: cannot find {name} in module {kind} ({e})') from None
+    env = factory()
+    if not isinstance(env, gym.Env):
+        raise ValueError(f'task {task_id!r}: {kind}.{name}() returned {type(env).__name__}, '
+                         'not a gymnasium.Env')
+    return env
+
+
+def _check_spaces(task_id, env):
+    obs, act = env.observation_space, env.action_space
+    for what, space in (('observation', obs), ('action', act)):
+        if not isinstance(space, gym.spaces.Box) or len(space.shape) != 1:
+            raise ValueError(f'task {task_id!r}: its {what} space is {space}; dexr_ros trains '
+                             'on flat Box observation and action spaces')
+    if not (np.all(np.isfinite(act.low)) and np.all(np.isfinite(act.high))):
+        raise ValueError(f'task {task_id!r}: its action space {act} has infinite bounds')
+
+
+def _external_horizon(env):
+    spec = getattr(env, 'spec', None)
+    return int(spec.max_episode_steps) if spec and spec.max_episode_steps else HORIZON
+
+
+@functools.lru_cache(maxsize=64)
+def _external_info(task_id):
+    env = _external_env(task_id)
+    try:
+        _check_spaces(task_id, env)
+        return TaskInfo(task_id, 'external', sparse=False, has_success=False,
+                        horizon=_external_horizon(env))
+    finally:
+        env.close()
+
+
 def _parse(task_id):
+    if _is_external(task_id):
+        return _external_info(task_id)
     if task_id.startswith('PointMaze-'):
         layout = task_id[len('PointMaze-'):]
         if layout in MAZES:
@@ -143,7 +202,8 @@ def _parse(task_id):
     body = task_id[len('Sparse'):] if task_id.startswith('Sparse') else task_id
     if body in LOCOMOTION:
         return TaskInfo(task_id, body, sparse=task_id.startswith('Sparse'), has_success=False)
-    raise ValueError(f'unknown task {task_id!r}; choose from {", ".join(TASK_IDS)}')
+    raise ValueError(f'unknown task {task_id!r}; choose from {", ".join(TASK_IDS)}, or give '
+                     f'{EXTERNAL_HELP}')
 
 
 TASK_IDS = tuple([f'PointMaze-{m}' for m in MAZES] + list(LOCOMOTION)
@@ -165,12 +225,24 @@ def _gymnasium_robotics():
     return gymnasium_robotics
 
 
-def make_task(task_id, horizon=HORIZON):
-    """A fresh gymnasium env for a registered task id (seed it with reset(seed=...)).
+def make_task(task_id, horizon=None):
+    """A fresh gymnasium env for a task id (seed it with reset(seed=...)).
 
-    `horizon` is the paper's 1000 unless a test or a smoke run asks for shorter episodes.
+    `horizon` is the task's own (the paper's 1000 for ours, the env's time limit for gym:
+    and factory tasks) unless a test or a smoke run asks for shorter episodes. External envs
+    with asymmetric action bounds are rescaled to [-1, 1] (the agents act symmetrically).
     """
     info = _parse(task_id)
+    if info.family == 'external':
+        env = _external_env(task_id)
+        act = env.action_space
+        if not np.allclose(act.low, -act.high):
+            env = gym.wrappers.RescaleAction(env, -1.0, 1.0)
+        if horizon is not None or getattr(env, 'spec', None) is None \
+                or not env.spec.max_episode_steps:
+            env = gym.wrappers.TimeLimit(env, horizon or info.horizon)
+        return Float32Observation(env)
+    horizon = horizon or HORIZON
     if info.family == 'PointMaze':
         gym.register_envs(_gymnasium_robotics())
         env = gym.make('PointMaze_UMaze-v3', maze_map=MAZES[task_id[len('PointMaze-'):]],

@@ -23,12 +23,12 @@ from ..core.config import (OFF_POLICY, INTRINSIC_MODELS, AgentConfig, IntrinsicC
 from ..core.evaluation import evaluate
 from ..core.replay import ReplayBuffer
 from ..core.serialization import pack
-from ..core.tasks import TASK_IDS, make_task, task_info
+from ..core.tasks import make_task, task_info
 from ..runio import RunDirectory
 from . import qos
 from .messages import Rejected, RejectCounter, check_transition, weights_fields
 from .params import (accept, coerce_numbers_to_double, float_param, int_list_param, int_param,
-                     refuse, str_param)
+                     refuse, str_param, task_param)
 from .spin import run_node
 
 # ROS parameter name -> RunConfig field path (names match the core's config where they can).
@@ -46,7 +46,7 @@ class LearnerNode(Node):
         super().__init__('learner', **kwargs)
         coerce_numbers_to_double(self)
         d = RunConfig()
-        task = str_param(self, 'task', d.task, 'task id', TASK_IDS)
+        task = task_param(self, d.task)
         algorithm = str_param(self, 'algorithm', d.agent.algorithm, 'algorithm', OFF_POLICY)
         intrinsic = str_param(self, 'intrinsic', d.agent.intrinsic.model,
                               'intrinsic reward model', INTRINSIC_MODELS)

@@ -40,6 +40,15 @@ def str_param(node, name, default, description, choices=None, read_only=True):
     return value
 
 
+def task_param(node, default='PointMaze-MediumUMaze'):
+    """The read-only 'task' parameter: a registered task id, gym:<EnvId> or module:callable,
+    refused (ValueError, with the reason) if the core cannot build it."""
+    from ..core.tasks import EXTERNAL_HELP, task_info
+    value = str_param(node, 'task', default, f'task id: {EXTERNAL_HELP}')
+    task_info(value)
+    return value
+
+
 def int_list_param(node, name, default, description, read_only=True):
     desc = ParameterDescriptor(type=ParameterType.PARAMETER_INTEGER_ARRAY,
                                description=description, read_only=read_only)

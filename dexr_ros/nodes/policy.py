@@ -14,12 +14,12 @@ from rclpy.node import Node
 from ..core.collection import ActingPolicy, make_actors
 from ..core.config import OFF_POLICY, TruncationConfig
 from ..core.serialization import WeightsError, from_manifest, unpack_into
-from ..core.tasks import TASK_IDS, task_spaces
+from ..core.tasks import task_spaces
 from ..core.truncation import TruncationSchedule
 from . import qos
 from .messages import Rejected, RejectCounter, check_observation, to_f32
 from .params import (accept, coerce_numbers_to_double, float_param, int_list_param, int_param,
-                     refuse, str_param)
+                     refuse, str_param, task_param)
 from .spin import run_node
 
 SCHEDULE_PARAMS = ('truncation_p', 'truncation_p_final', 'truncation_decay')
@@ -29,7 +29,7 @@ class PolicyNode(Node):
     def __init__(self, **kwargs):
         super().__init__('policy', **kwargs)
         coerce_numbers_to_double(self)
-        self.task = str_param(self, 'task', 'PointMaze-MediumUMaze', 'task id', TASK_IDS)
+        self.task = task_param(self)
         self.algorithm = str_param(self, 'algorithm', 'dexr', 'who acts and learns', OFF_POLICY)
         self.actor_id = int_param(self, 'actor_id', 0, 'id of this actor pair', 0, 2 ** 31)
         hidden = int_list_param(self, 'hidden', [256, 256], 'actor MLP widths')

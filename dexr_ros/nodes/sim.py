@@ -15,17 +15,17 @@ import torch
 from dexr_msgs.msg import Action, EpisodeSummary, LearnerStatus, Observation, Transition
 from rclpy.node import Node
 
-from ..core.tasks import TASK_IDS, make_task, task_info
+from ..core.tasks import make_task, task_info
 from . import qos
 from .messages import Rejected, RejectCounter, check_action, to_f32
-from .params import bool_param, float_param, int_param, str_param
+from .params import task_param, bool_param, float_param, int_param
 from .spin import run_node
 
 
 class SimNode(Node):
     def __init__(self, **kwargs):
         super().__init__('sim', **kwargs)
-        self.task = str_param(self, 'task', 'PointMaze-MediumUMaze', 'task id', TASK_IDS)
+        self.task = task_param(self)
         self.actor_id = int_param(self, 'actor_id', 0, 'id of this actor pair', 0, 2 ** 31)
         seed = int_param(self, 'seed', 0, 'env seed (offset by actor_id)', 0)
         self.max_lag = int_param(self, 'max_lag', 4, 'lockstep: env steps the actor may run '
@@ -34,8 +34,9 @@ class SimNode(Node):
         self.resend_period = float_param(self, 'resend_period', 1.0, 'seconds before a '
                                          'message that got no answer is sent again', 0.05, 60.0,
                                          read_only=True)
-        horizon = int_param(self, 'horizon', 1000, 'episode length limit (paper: 1000)', 1)
-        self.env = make_task(self.task, horizon)
+        horizon = int_param(self, 'horizon', 0, 'episode length limit (0: the task\'s own, '
+                            'the paper\'s 1000 for its tasks)', 0)
+        self.env = make_task(self.task, horizon or None)
         self.has_success = task_info(self.task).has_success
         self.act_dim = self.env.action_space.shape[0]
         self.max_action = self.env.action_space.high.astype(np.float32)
