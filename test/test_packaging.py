@@ -3,6 +3,7 @@ import os
 import re
 import shutil
 import subprocess
+from pathlib import Path
 import sys
 import xml.etree.ElementTree as ET
 
@@ -73,5 +74,12 @@ def test_colcon_builds_both_packages(tmp_path):
     assert (share / 'package.xml').is_file()
     assert sorted(p.name for p in (share / 'config').glob('*.yaml')) == \
         sorted(p.name for p in (REPO / 'config').glob('*.yaml'))
-    for entry in ('bringup', 'learner', 'sim', 'policy', 'train'):   # `ros2 run dexr_ros <x>`
+    for entry in ('bringup', 'learner', 'sim', 'policy', 'train', 'ctl'):  # ros2 run dexr_ros x
         assert (install / 'dexr_ros' / 'lib' / 'dexr_ros' / entry).is_file(), entry
+
+
+def test_scripts_on_path_do_not_take_generic_names():
+    bin_dir = Path(VENV) / 'bin'
+    for name in ('bringup', 'learner', 'sim', 'policy', 'train', 'experiments', 'ctl'):
+        assert (bin_dir / f'dexr-{name}').is_file(), name
+        assert not (bin_dir / name).exists(), f'{name} would shadow other tools on PATH'
