@@ -48,7 +48,7 @@ def build_parser():
         description='Train DEXR (or a baseline) as a graph of rclpy nodes: sim, policy, learner.')
     p.add_argument('--config', help=f'ROS params-file YAML (default: {default_config_path()})')
     p.add_argument('--task', help='task id, e.g. PointMaze-MediumUMaze, Hopper, SparseHopper')
-    p.add_argument('--algorithm', choices=['dexr', 'td3', 'exp', 'derl'])
+    p.add_argument('--algorithm', choices=['dexr', 'td3', 'exp', 'derl', 'eipo'])
     p.add_argument('--intrinsic', choices=['disagreement', 'icm', 'dynamics'])
     p.add_argument('--beta', type=float, help='intrinsic reward scale (Eq. 7)')
     p.add_argument('--steps', type=int, help='env step budget, all actors together')
@@ -84,6 +84,9 @@ def resolve_params(args):
             learner[key] = value
     if args.actors < 1:
         raise SystemExit('error: --actors must be >= 1')
+    if learner.get('algorithm') == 'eipo':
+        raise SystemExit('error: eipo through the ROS graph (an on-policy learner) is not built '
+                         'yet; train it in-process: python -m dexr_ros.train --algorithm eipo')
     learner.setdefault('task', 'PointMaze-MediumUMaze')
     learner.setdefault('algorithm', 'dexr')
     learner.setdefault('seed', 0)
