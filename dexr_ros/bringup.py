@@ -116,6 +116,24 @@ def resolve_params(args):
     return params, out
 
 
+PR_SET_PDEATHSIG = 1
+STOP_SIGNALS = {signal.SIGINT: 0, signal.SIGTERM: 0, signal.SIGHUP: 128 + signal.SIGHUP}
+
+
+def _die_with_parent(parent_pid):
+    """preexec_fn: the child gets SIGINT (a clean stop: the learner writes its checkpoint)
+    when the bringup dies, even by SIGKILL, so no node is ever left training on its own."""
+    def preexec():
+        try:
+            import ctypes
+            ctypes.CDLL('libc.so.6', use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGINT)
+        except (OSError, AttributeError):
+            pass                      # not Linux: the bringup's own stop still applies
+        if os.getppid() != parent_pid:
+            os._exit(1)               # the bringup died before prctl took effect
+    return preexec
+
+
 class Child:
     def __init__(self, name, cmd, log_path, env):
         self.name = name
@@ -124,7 +142,8 @@ class Child:
         # Own session: the terminal's Ctrl-C reaches the bringup only, which stops children
         # in order (actors before the learner).
         self.proc = subprocess.Popen(cmd, stdout=self.log, stderr=subprocess.STDOUT, env=env,
-                                     start_new_session=True)
+                                     start_new_session=True,
+                                     preexec_fn=_die_with_parent(os.getpid()))
 
     def alive(self):
         return self.proc.poll() is None
@@ -188,7 +207,10 @@ class Monitor:
         import rclpy
         from dexr_msgs.msg import EpisodeSummary, EvaluationResult, LearnerStatus
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-        rclpy.init()
+        from rclpy.signals import SignalHandlerOptions
+        # The bringup handles SIGINT/SIGTERM/SIGHUP itself (supervise): rclpy's handlers
+        # would shut the context down under it and leave the children running.
+        rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
         self.rclpy = rclpy
         self.node = rclpy.create_node('bringup')
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -218,10 +240,20 @@ class Monitor:
         self.rclpy.try_shutdown()
 
 
-def supervise(children, monitor, steps, progress):
-    """Run until done, Ctrl-C or a child's death. Returns (reason, dead child or None)."""
-    stop = {'flag': False}
-    previous = signal.signal(signal.SIGINT, lambda *_: stop.update(flag=True))
+def catch_stop_signals():
+    """SIGINT, SIGTERM and SIGHUP all ask for a clean stop; returns the state they set."""
+    stop = {'signal': None}
+
+    def handler(signum, _frame):
+        if stop['signal'] is None:
+            stop['signal'] = signum
+    for signum in STOP_SIGNALS:
+        signal.signal(signum, handler)
+    return stop
+
+
+def supervise(children, monitor, steps, progress, stop):
+    """Run until done, a stop signal or a child's death. Returns (reason, dead child)."""
     bar = None
     if progress:
         from tqdm import tqdm
@@ -233,8 +265,8 @@ def supervise(children, monitor, steps, progress):
             for child in children:
                 if not child.alive():
                     return 'died', child
-            if stop['flag']:
-                return 'interrupted', None
+            if stop['signal'] is not None:
+                return f'stopped by {signal.Signals(stop["signal"]).name}', None
             s = monitor.status
             if s is None:
                 continue
@@ -254,7 +286,6 @@ def supervise(children, monitor, steps, progress):
             if s.done:
                 return 'done', None
     finally:
-        signal.signal(signal.SIGINT, previous)
         if bar is not None:
             bar.close()
 
@@ -279,21 +310,28 @@ def main(argv=None):
     learner = params['learner']
     print(f"[bringup] {learner['algorithm']} on {learner['task']}: {learner['steps']} steps, "
           f'{args.actors} actor(s); run directory {out}', flush=True)
-    monitor = Monitor()
-    children = start_children(params, out, args.actors)
+    stop = catch_stop_signals()   # before any child exists: no signal can orphan one
+    children = []
     try:
-        reason, dead = supervise(children, monitor, learner['steps'], not args.no_progress)
+        monitor = Monitor()
+        children = start_children(params, out, args.actors)
+        try:
+            reason, dead = supervise(children, monitor, learner['steps'],
+                                     not args.no_progress, stop)
+        finally:
+            monitor.close()
     finally:
-        monitor.close()
+        if sys.exc_info()[0] is not None:
+            stop_children(children)   # an error of the bringup's own: stop, then report it
     if reason == 'died':
         code = dead.proc.returncode
         print(f'[bringup] {dead.name} exited with code {code}; stopping the others. '
               f'Last lines of {dead.log_path}:\n{dead.tail()}', file=sys.stderr, flush=True)
-    stop_children(children)
+    stop_children(children)   # further stop signals are absorbed by the handler meanwhile
     if reason == 'died':
         return 1
     print(f'[bringup] {reason}: all nodes stopped; checkpoint and metrics in {out}', flush=True)
-    return 0
+    return STOP_SIGNALS.get(stop['signal'], 0)
 
 
 if __name__ == '__main__':

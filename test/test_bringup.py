@@ -15,8 +15,21 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 
 def processes_mentioning(text):
-    out = subprocess.run(['ps', '-eo', 'pid,args'], capture_output=True, text=True).stdout
-    return [line for line in out.splitlines() if text in line and 'ps -eo' not in line]
+    """Command lines of live processes that contain `text`, read from /proc (ps truncates
+    its lines to $COLUMNS, which the test runner may set narrow)."""
+    import os
+    found = []
+    for pid in filter(str.isdigit, os.listdir('/proc')):
+        try:
+            with open(f'/proc/{pid}/cmdline', 'rb') as f:
+                cmd = f.read().replace(b'\0', b' ').decode(errors='replace')
+            with open(f'/proc/{pid}/stat') as f:
+                state = f.read().rsplit(')', 1)[1].split()[0]
+        except OSError:
+            continue
+        if text in cmd and state != 'Z' and int(pid) != os.getpid():
+            found.append(f'{pid} {cmd}')
+    return found
 
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
