@@ -101,6 +101,7 @@ def resolve_params(args):
     if trunc is not None:
         for name in ('truncation_p', 'truncation_p_final', 'truncation_decay'):
             params['policy'].setdefault(name, getattr(trunc, name))
+    learner['actors'] = args.actors       # transitions from any other actor id are refused
     # What the actors must agree on with the learner comes from the learner's section.
     for name in ('sim', 'policy'):
         params[name]['task'] = learner['task']

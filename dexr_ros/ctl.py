@@ -118,12 +118,15 @@ class Ctl:
 
     def status(self, once=False, interval=1.0):
         """Print the learner's status as it arrives (once: the first, then return)."""
+        from diagnostic_msgs.msg import DiagnosticArray
         from dexr_msgs.msg import LearnerStatus
 
         from .nodes import qos
-        seen = []
+        seen, diags = [], {}
         self.node.create_subscription(LearnerStatus, '/learner_status', seen.append,
                                       qos.STATUS)
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', lambda m: diags.update(
+            {st.hardware_id: st for st in m.status}), 50)
         deadline = time.monotonic() + self.timeout
         shown = 0
         while True:
@@ -131,6 +134,9 @@ class Ctl:
             if len(seen) > shown:
                 shown = len(seen)
                 print(format_status(seen[-1]), flush=True)
+                for name, st in sorted(diags.items()):
+                    kv = ', '.join(f'{v.key}={v.value}' for v in st.values)
+                    print(f'  {name}: {st.message}; {kv}', flush=True)
                 if once:
                     return seen[-1]
                 deadline = time.monotonic() + max(self.timeout, 10 * interval)
@@ -164,7 +170,8 @@ def build_parser():
     s.add_argument('node')
     s.add_argument('name')
     s.add_argument('value', help='read as YAML, as ros2 param set does')
-    st = sub.add_parser('status', help="the learner's status, refreshed as it is published")
+    st = sub.add_parser('status', help="the learner's status and every node's /diagnostics, "
+                        'refreshed as they are published')
     st.add_argument('--once', action='store_true', help='print one status and exit')
     return p
 

@@ -105,3 +105,30 @@ def test_bad_transitions_are_refused_and_counted(graph, executor, spin_until):
                'two rejected transitions in the status')
     assert 99 not in learner.processed and 98 not in learner.processed
     keeps_running(actions, spin_until)
+
+
+def _transition(actor_id, actor_steps):
+    msg = Transition(actor_id=actor_id, actor_steps=actor_steps, reward=0.0)
+    msg.observation = to_f32(np.zeros(4))
+    msg.next_observation = to_f32(np.zeros(4))
+    msg.action = to_f32(np.zeros(2))
+    return msg
+
+
+def test_a_far_future_step_and_an_unknown_actor_are_refused_and_training_goes_on(
+        graph, spin_until):
+    (learner, policy, sim), forger, actions = graph
+    pub = forger.create_publisher(Transition, 'transition', 10)
+    spin_until(lambda: learner.learner.updates > 5, 60.0, 'training to start')
+    # 1: a well-formed transition for the real actor 0, 100000 steps ahead.
+    pub.publish(_transition(0, int(learner.processed[0]) + 100_000))
+    # 5: a well-formed transition from an actor id this run never started.
+    pub.publish(_transition(5, 1))
+    spin_until(lambda: learner.reject.total >= 2, 20.0, 'both refused')
+    reasons = ' '.join(learner.reject.counts)
+    assert 'jumped from step' in reasons and 'actor id 5 is not one of' in reasons
+    assert 5 not in learner.processed and learner.lost <= 3
+    updates = learner.learner.updates
+    keeps_running(actions, spin_until)
+    spin_until(lambda: learner.learner.updates > updates + 20, 30.0, 'training to go on')
+    assert learner.processed[0] < 100_000

@@ -26,6 +26,7 @@ from ..core.serialization import pack
 from ..core.tasks import make_task, task_info
 from ..runio import RunDirectory
 from . import qos
+from .diagnostics import Diagnostics
 from .messages import Rejected, RejectCounter, check_transition, weights_fields
 from .params import (accept, coerce_numbers_to_double, float_param, int_list_param, int_param,
                      refuse, str_param, task_param)
@@ -67,6 +68,12 @@ class LearnerNode(Node):
         self.weights_every = int_param(self, 'weights_every', 10, 'publish actor weights every '
                                        'N updates', 1)
         run_dir = str_param(self, 'run_dir', 'runs/ros', 'run directory')
+        actors = int_param(self, 'actors', 1, 'actor pairs of this run: transitions from other '
+                           'actor ids are refused', 1, 4096)
+        self.actor_ids = range(actors)
+        self.max_step_jump = int_param(
+            self, 'max_step_jump', 100, "largest gap in an actor's step counter taken as lost "
+            'data; a bigger jump is refused (lockstep keeps real gaps within max_lag + 1)', 1)
         self.add_on_set_parameters_callback(self.validate_params)
         self.add_post_set_parameters_callback(self.apply_params)
 
@@ -112,6 +119,12 @@ class LearnerNode(Node):
         self.create_subscription(Transition, 'transition', self.on_transition, qos.TRANSITION)
         self.create_subscription(EpisodeSummary, 'episode', self.on_episode, qos.EVENTS)
         self.create_timer(1.0, self.publish_status)   # keeps idle actors informed
+        self.diagnostics = Diagnostics(self, lambda: {
+            'run id': self.run_id, 'received': self.received, 'lost': self.lost,
+            'duplicates': self.duplicates, 'updates': self.learner.updates,
+            'updates/s': self.updates_per_second, 'weights version': self.version,
+            'beta': self.learner.beta, 'done': self.done,
+            'actors': ' '.join(f'{a}:{s}' for a, s in self.processed.items())}, self.reject)
         self.publish_weights()
         self.publish_status()
         self.get_logger().info(f'learner {self.run_id}: {algorithm}'
@@ -138,6 +151,9 @@ class LearnerNode(Node):
     # --- data in --------------------------------------------------------------------------
     def on_transition(self, msg):
         actor = int(msg.actor_id)
+        if actor not in self.actor_ids:
+            return self.reject('transition', f'actor id {actor} is not one of this run\'s '
+                               f'{len(self.actor_ids)} actor(s)')
         last = self.processed.get(actor)
         if last is not None and msg.actor_steps <= last:
             self.duplicates += 1            # a re-send after a slow answer: already have it
@@ -148,6 +164,12 @@ class LearnerNode(Node):
             return self.reject('transition', str(e))
         if self.done:
             return  # budget spent: unacknowledged, so lockstep holds the actors where they are
+        if msg.actor_steps - (last or 0) - 1 > self.max_step_jump:
+            # Not progress: a forged or broken counter would otherwise release lockstep and
+            # count as lost the steps it skipped.
+            return self.reject('transition', f'actor {actor} jumped from step {last or 0} to '
+                               f'{msg.actor_steps} (more than max_step_jump='
+                               f'{self.max_step_jump})')
         # A gap in an actor's step counter is data that never arrived (e.g. the first steps of a
         # sim that started before this learner subscribed): count it, do not wait for it.
         self.lost += int(msg.actor_steps - (last or 0) - 1)

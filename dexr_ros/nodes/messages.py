@@ -74,18 +74,23 @@ def weights_fields(packet, msg):
 
 
 class RejectCounter:
-    """Counts refusals by reason and logs each reason at most every few seconds."""
+    """Counts refusals by reason and logs each reason at most every few seconds (per reason,
+    so a second kind of refusal in the same window is not hidden behind the first)."""
 
     def __init__(self, logger, period=5.0):
         self.logger = logger
         self.period = period
         self.counts = {}
+        self.logged = {}
 
     def __call__(self, what, reason):
+        import time
         key = f'{what}: {reason}'
         self.counts[key] = self.counts.get(key, 0) + 1
-        self.logger.warning(f'refused {key} (x{self.counts[key]})',
-                            throttle_duration_sec=self.period)
+        now = time.monotonic()
+        if now - self.logged.get(key, -1e9) >= self.period:
+            self.logged[key] = now
+            self.logger.warning(f'refused {key} (x{self.counts[key]})')
 
     @property
     def total(self):

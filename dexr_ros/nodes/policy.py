@@ -17,6 +17,7 @@ from ..core.serialization import WeightsError, from_manifest, unpack_into
 from ..core.tasks import task_spaces
 from ..core.truncation import TruncationSchedule
 from . import qos
+from .diagnostics import Diagnostics
 from .messages import Rejected, RejectCounter, check_observation, to_f32
 from .params import (accept, coerce_numbers_to_double, float_param, int_list_param, int_param,
                      refuse, str_param, task_param)
@@ -62,6 +63,13 @@ class PolicyNode(Node):
         self.action_pub = self.create_publisher(Action, 'action', qos.STEP)
         self.create_subscription(Observation, 'observation', self.on_observation, qos.STEP)
         self.create_subscription(PolicyWeights, 'policy_weights', self.on_weights, qos.WEIGHTS)
+        # The current p (decayed since it was last set) is here, not in the parameter.
+        self.diagnostics = Diagnostics(self, lambda: {
+            'actor id': self.actor_id, 'weights version': self.version,
+            'actions': self.policy.steps, 'truncation p (current)': self.policy.schedule.p,
+            'truncation p final': self.policy.schedule.p_final,
+            'truncation decay': self.policy.schedule.decay,
+            'episode': -1 if self.episode is None else self.episode}, self.reject)
         self.get_logger().info(f'policy {self.actor_id}: {self.algorithm} on {self.task}, '
                                f'p={trunc.truncation_p}')
 

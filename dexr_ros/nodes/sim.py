@@ -17,6 +17,7 @@ from rclpy.node import Node
 
 from ..core.tasks import make_task, task_info
 from . import qos
+from .diagnostics import Diagnostics
 from .messages import Rejected, RejectCounter, check_action, to_f32
 from .params import task_param, bool_param, float_param, int_param
 from .spin import run_node
@@ -49,6 +50,12 @@ class SimNode(Node):
         self.create_subscription(Action, 'action', self.on_action, qos.STEP)
         self.create_subscription(LearnerStatus, 'learner_status', self.on_status, qos.STATUS)
         self.create_timer(min(0.25, self.resend_period / 2), self.on_timer)
+        self.diagnostics = Diagnostics(self, lambda: {
+            'actor id': self.actor_id, 'actor steps': self.actor_steps,
+            'episode': self.episode, 'learner processed': self.processed,
+            'lag': self.actor_steps - self.processed,
+            'blocked by lockstep': self.blocked_since is not None,
+            'stale actions (answers to re-sent observations)': self.repeats}, self.reject)
 
         self.obs, _ = self.env.reset(seed=seed + 1000 * self.actor_id)
         self.episode, self.step, self.actor_steps = 0, 0, 0

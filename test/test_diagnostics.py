@@ -1,0 +1,48 @@
+"""Every node reports its state on /diagnostics (diagnostic_msgs/DiagnosticArray)."""
+import numpy as np
+import pytest
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from dexr_msgs.msg import Transition
+
+from dexr_ros.nodes.messages import to_f32
+from graph_helpers import make_graph
+
+pytestmark = pytest.mark.ros
+
+
+def test_state_refusals_per_reason_and_the_current_p(ros_context, executor, spin_until,
+                                                     tmp_path):
+    nodes = make_graph(ros_context, executor, tmp_path / 'run',
+                       policy_extra={'truncation_decay': 0.5, 'truncation_p_final': 0.001})
+    learner, policy, sim = nodes
+    probe = rclpy.create_node('probe', context=ros_context)
+    executor.add_node(probe)
+    latest = {}
+    probe.create_subscription(DiagnosticArray, '/diagnostics', lambda m: latest.update(
+        {s.hardware_id: s for s in m.status}), 50)
+    try:
+        spin_until(lambda: {'/learner', '/policy', '/sim'} <= set(latest), 20.0,
+                   'diagnostics from all three nodes')
+        spin_until(lambda: policy.policy.schedule.p < 0.1, 60.0, 'an episode (p decays)')
+        bad = Transition(actor_id=7, actor_steps=1, reward=0.0)
+        bad.observation, bad.next_observation = to_f32(np.zeros(4)), to_f32(np.zeros(4))
+        bad.action = to_f32(np.zeros(2))
+        probe.create_publisher(Transition, 'transition', 10).publish(bad)
+
+        def values(name):
+            return {kv.key: kv.value for kv in latest[name].values}
+        spin_until(lambda: any('actor id 7' in k for k in values('/learner')), 20.0,
+                   'the refusal in the learner diagnostics')
+        lv = values('/learner')
+        assert int(lv['received']) > 0 and int(lv['refused']) >= 1 and 'lost' in lv
+        assert latest['/learner'].level in (DiagnosticStatus.OK, DiagnosticStatus.WARN)
+        spin_until(lambda: float(values('/policy')['truncation p (current)']) < 0.1, 20.0,
+                   'the decayed p in the policy diagnostics')
+        # The parameter says what was set; the diagnostics say where the schedule is now.
+        assert policy.get_parameter('truncation_p').value == 0.1
+        assert int(values('/sim')['actor steps']) > 0 and 'lag' in values('/sim')
+    finally:
+        for node in (*nodes, probe):
+            node.close() if hasattr(node, 'close') else None
+            node.destroy_node()
