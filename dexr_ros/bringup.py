@@ -204,9 +204,11 @@ def start_children(params, out, actors):
 class Monitor:
     """A small rclpy node that watches learner status, evaluations and episodes."""
 
-    def __init__(self):
+    def __init__(self, signer):
         import rclpy
         from dexr_msgs.msg import EpisodeSummary, EvaluationResult, LearnerStatus
+
+        from .nodes.auth import AuthError
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
         from rclpy.signals import SignalHandlerOptions
         # The bringup handles SIGINT/SIGTERM/SIGHUP itself (supervise): rclpy's handlers
@@ -220,9 +222,24 @@ class Monitor:
         self.status = None
         self.last_eval = None
         self.episodes = 0
-        self.node.create_subscription(LearnerStatus, '/learner_status', self._on_status, latched)
-        self.node.create_subscription(EvaluationResult, '/evaluation', self._on_eval, events)
-        self.node.create_subscription(EpisodeSummary, '/episode', self._on_episode, events)
+        self.refused = 0
+
+        def verified(callback):
+            # A forged status could say "done" and end the run: only the learner's count.
+            def on_message(msg):
+                try:
+                    signer.check(msg)
+                except AuthError:
+                    self.refused += 1
+                    return
+                callback(msg)
+            return on_message
+        self.node.create_subscription(LearnerStatus, '/learner_status',
+                                      verified(self._on_status), latched)
+        self.node.create_subscription(EvaluationResult, '/evaluation', verified(self._on_eval),
+                                      events)
+        self.node.create_subscription(EpisodeSummary, '/episode', verified(self._on_episode),
+                                      events)
 
     def _on_status(self, msg):
         self.status = msg
@@ -312,9 +329,15 @@ def main(argv=None):
     print(f"[bringup] {learner['algorithm']} on {learner['task']}: {learner['steps']} steps, "
           f'{args.actors} actor(s); run directory {out}', flush=True)
     stop = catch_stop_signals()   # before any child exists: no signal can orphan one
+    # The run's secret: a 0600 file in the run directory, named in each node's parameters
+    # (the key itself never goes into a params file or onto a topic).
+    from .nodes.auth import Signer, create_key_file, load_key
+    key_file = create_key_file(out / 'auth.key')
+    for name in params:
+        params[name]['key_file'] = str(key_file.resolve())
     children = []
     try:
-        monitor = Monitor()
+        monitor = Monitor(Signer(load_key(key_file)))
         children = start_children(params, out, args.actors)
         try:
             reason, dead = supervise(children, monitor, learner['steps'],

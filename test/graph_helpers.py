@@ -9,12 +9,15 @@ def overrides(values):
     return [Parameter(k, value=v) for k, v in values.items()]
 
 
-def make_graph(context, executor, run_dir, horizon=40, learner_extra=None, policy_extra=None):
+def make_graph(context, executor, run_dir, horizon=40, learner_extra=None, policy_extra=None,
+               key_file=None):
     """learner + sim + policy with tiny nets and short episodes, all on `executor`."""
     from dexr_ros.nodes.learner import LearnerNode
     from dexr_ros.nodes.policy import PolicyNode
     from dexr_ros.nodes.sim import SimNode
     common = {'task': TASK, 'seed': 0}
+    if key_file is not None:                  # the run's HMAC key: every message signed
+        common['key_file'] = str(key_file)
     learner = LearnerNode(context=context, parameter_overrides=overrides({
         **common, 'algorithm': 'dexr', 'hidden': [16, 16], 'batch_size': 16, 'steps': 0,
         'start_steps': 20, 'eval_every': 0, 'weights_every': 5, 'log_every': 20,

@@ -26,6 +26,7 @@ from ..core.serialization import pack
 from ..core.tasks import make_task, task_info
 from ..runio import RunDirectory
 from . import qos
+from .auth import SignedPublisher, checked, node_signer
 from .diagnostics import Diagnostics
 from .messages import Rejected, RejectCounter, check_transition, weights_fields
 from .params import (accept, coerce_numbers_to_double, float_param, int_list_param, int_param,
@@ -101,6 +102,7 @@ class LearnerNode(Node):
                                                 'weights_every': self.weights_every})
         self.run_id = uuid.uuid4().hex[:12]
         self.reject = RejectCounter(self.get_logger())
+        self.signer = node_signer(self)
 
         self.processed = {}           # actor_id -> last actor_steps processed
         self.received = 0             # accepted transitions, all actors
@@ -113,11 +115,16 @@ class LearnerNode(Node):
         self.rate_mark = (time.monotonic(), 0)
         self.updates_per_second = 0.0
 
-        self.weights_pub = self.create_publisher(PolicyWeights, 'policy_weights', qos.WEIGHTS)
-        self.status_pub = self.create_publisher(LearnerStatus, 'learner_status', qos.STATUS)
-        self.eval_pub = self.create_publisher(EvaluationResult, 'evaluation', qos.EVENTS)
-        self.create_subscription(Transition, 'transition', self.on_transition, qos.TRANSITION)
-        self.create_subscription(EpisodeSummary, 'episode', self.on_episode, qos.EVENTS)
+        self.weights_pub = SignedPublisher(
+            self.create_publisher(PolicyWeights, 'policy_weights', qos.WEIGHTS), self.signer)
+        self.status_pub = SignedPublisher(
+            self.create_publisher(LearnerStatus, 'learner_status', qos.STATUS), self.signer)
+        self.eval_pub = SignedPublisher(
+            self.create_publisher(EvaluationResult, 'evaluation', qos.EVENTS), self.signer)
+        self.create_subscription(Transition, 'transition', checked(
+            self.signer, self.reject, 'transition', self.on_transition), qos.TRANSITION)
+        self.create_subscription(EpisodeSummary, 'episode', checked(
+            self.signer, self.reject, 'episode', self.on_episode), qos.EVENTS)
         self.create_timer(1.0, self.publish_status)   # keeps idle actors informed
         self.diagnostics = Diagnostics(self, lambda: {
             'run id': self.run_id, 'received': self.received, 'lost': self.lost,

@@ -17,6 +17,7 @@ from ..core.serialization import WeightsError, from_manifest, unpack_into
 from ..core.tasks import task_spaces
 from ..core.truncation import TruncationSchedule
 from . import qos
+from .auth import SignedPublisher, checked, node_signer
 from .diagnostics import Diagnostics
 from .messages import Rejected, RejectCounter, check_observation, to_f32
 from .params import (accept, coerce_numbers_to_double, float_param, int_list_param, int_param,
@@ -59,10 +60,14 @@ class PolicyNode(Node):
         self.episode = None           # episode currently being acted in
         self.last_key, self.last_action = None, None
         self.reject = RejectCounter(self.get_logger())
+        self.signer = node_signer(self)
 
-        self.action_pub = self.create_publisher(Action, 'action', qos.STEP)
-        self.create_subscription(Observation, 'observation', self.on_observation, qos.STEP)
-        self.create_subscription(PolicyWeights, 'policy_weights', self.on_weights, qos.WEIGHTS)
+        self.action_pub = SignedPublisher(
+            self.create_publisher(Action, 'action', qos.STEP), self.signer)
+        self.create_subscription(Observation, 'observation', checked(
+            self.signer, self.reject, 'observation', self.on_observation), qos.STEP)
+        self.create_subscription(PolicyWeights, 'policy_weights', checked(
+            self.signer, self.reject, 'policy_weights', self.on_weights), qos.WEIGHTS)
         # The current p (decayed since it was last set) is here, not in the parameter.
         self.diagnostics = Diagnostics(self, lambda: {
             'actor id': self.actor_id, 'weights version': self.version,

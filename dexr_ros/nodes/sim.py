@@ -17,6 +17,7 @@ from rclpy.node import Node
 
 from ..core.tasks import make_task, task_info
 from . import qos
+from .auth import SignedPublisher, checked, node_signer
 from .diagnostics import Diagnostics
 from .messages import Rejected, RejectCounter, check_action, to_f32
 from .params import task_param, bool_param, float_param, int_param
@@ -42,13 +43,19 @@ class SimNode(Node):
         self.act_dim = self.env.action_space.shape[0]
         self.max_action = self.env.action_space.high.astype(np.float32)
         self.reject = RejectCounter(self.get_logger())
+        self.signer = node_signer(self)
         self.repeats = 0
 
-        self.obs_pub = self.create_publisher(Observation, 'observation', qos.STEP)
-        self.transition_pub = self.create_publisher(Transition, 'transition', qos.TRANSITION)
-        self.episode_pub = self.create_publisher(EpisodeSummary, 'episode', qos.EVENTS)
-        self.create_subscription(Action, 'action', self.on_action, qos.STEP)
-        self.create_subscription(LearnerStatus, 'learner_status', self.on_status, qos.STATUS)
+        self.obs_pub = SignedPublisher(
+            self.create_publisher(Observation, 'observation', qos.STEP), self.signer)
+        self.transition_pub = SignedPublisher(
+            self.create_publisher(Transition, 'transition', qos.TRANSITION), self.signer)
+        self.episode_pub = SignedPublisher(
+            self.create_publisher(EpisodeSummary, 'episode', qos.EVENTS), self.signer)
+        self.create_subscription(Action, 'action', checked(
+            self.signer, self.reject, 'action', self.on_action), qos.STEP)
+        self.create_subscription(LearnerStatus, 'learner_status', checked(
+            self.signer, self.reject, 'learner_status', self.on_status), qos.STATUS)
         self.create_timer(min(0.25, self.resend_period / 2), self.on_timer)
         self.diagnostics = Diagnostics(self, lambda: {
             'actor id': self.actor_id, 'actor steps': self.actor_steps,

@@ -8,3 +8,4 @@ uint32 length
 bool success
 uint32 ext_steps        # steps the ext policy acted before the switch (DEXR's prefix length)
 bool switched           # whether control passed to int during the episode
+uint8[] auth_tag        # HMAC-SHA256 of the message with this field empty, under the run's key

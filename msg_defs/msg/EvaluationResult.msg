@@ -7,3 +7,4 @@ float64 mean_return
 float64 std_return
 float64 success_rate
 float64 mean_length
+uint8[] auth_tag        # HMAC-SHA256 of the message with this field empty, under the run's key
