@@ -78,6 +78,7 @@ def test_short_run_trains_pushes_weights_and_exits_clean(tmp_path, ros_context, 
 
     assert statuses[-1].done and statuses[-1].trained_steps == 400
     assert statuses[-1].updates == 300                    # one update per step after warm-up
+    assert statuses[-1].transitions_lost == 0             # the sim waited for the learner
     assert versions and versions == sorted(versions)      # the policy's version only rises
     assert versions[-1] >= 10                             # 300 updates / weights_every 20
     ckpt = load_checkpoint(out / 'checkpoint.pt')

@@ -74,7 +74,15 @@ class SimNode(Node):
         self._reset_episode_stats()
         self.get_logger().info(f'sim {self.actor_id}: {self.task}, lockstep '
                                f'{"max_lag=%d" % self.max_lag if self.lockstep else "off"}')
-        self.offer_observation()
+        # The first step waits until a learner subscribes to the transitions, so a fresh
+        # start loses none of them (on_timer checks).
+        self.started = False
+        self.start_when_heard()
+
+    def start_when_heard(self):
+        if not self.started and self.transition_pub.get_subscription_count() > 0:
+            self.started = True
+            self.offer_observation()
 
     def _reset_episode_stats(self):
         self.ep_return, self.ep_len, self.ep_success = 0.0, 0, False
@@ -152,6 +160,8 @@ class SimNode(Node):
             self.offer_observation()
 
     def on_timer(self):
+        if not self.started:
+            return self.start_when_heard()
         now = time.monotonic()
         if self.awaiting_action and now - self.last_sent > self.resend_period:
             self.obs_pub.publish(self._observation_msg())      # the policy may have missed it

@@ -9,4 +9,4 @@ uint32 step
 float32[] action
 uint8 phase
 uint64 policy_version   # version of the PolicyWeights the acting actor was loaded from (0: initial)
-uint8[] auth_tag        # HMAC-SHA256 of the message with this field empty, under the run's key
+uint8[] auth_tag        # HMAC-SHA256 under the run key of all other fields (docs/protocol.md)

@@ -8,4 +8,4 @@ uint32 length
 bool success
 uint32 ext_steps        # steps the ext policy acted before the switch (DEXR's prefix length)
 bool switched           # whether control passed to int during the episode
-uint8[] auth_tag        # HMAC-SHA256 of the message with this field empty, under the run's key
+uint8[] auth_tag        # HMAC-SHA256 under the run key of all other fields (docs/protocol.md)

@@ -16,4 +16,4 @@ bool terminated
 bool truncated
 uint8 phase
 uint64 policy_version
-uint8[] auth_tag        # HMAC-SHA256 of the message with this field empty, under the run's key
+uint8[] auth_tag        # HMAC-SHA256 under the run key of all other fields (docs/protocol.md)
