@@ -55,7 +55,19 @@ def build_parser():
     p.add_argument('--start-steps', type=int, help='random-action warm-up, all actors together')
     p.add_argument('--hidden', type=int, nargs='+', help='network widths, e.g. 256 256')
     p.add_argument('--seed', type=int)
-    p.add_argument('--actors', type=int, default=1, help='sim+policy pairs (default 1)')
+    p.add_argument('--actors', type=int, default=1,
+                   help='sim+policy pairs (default 1); with --role learner: all the run has, '
+                   'on every host; with --role actors: the ones this host starts')
+    p.add_argument('--role', choices=['all', 'learner', 'actors'], default='all',
+                   help='all (default): the whole graph here; learner: only the learner; '
+                   'actors: only sim+policy pairs, for a learner on another host')
+    p.add_argument('--first-actor', type=int, default=0,
+                   help='--role actors: id of this host\'s first actor (ids first..first+N-1)')
+    p.add_argument('--key-file', help="the run's HMAC key (--role actors: the learner host's "
+                   '<run dir>/auth.key, copied with mode 0600); default: a new one')
+    p.add_argument('--discovery', choices=['localhost', 'subnet'], default='localhost',
+                   help='DDS discovery: this machine only (default) or the local subnet; '
+                   'ROS_STATIC_PEERS in the environment adds peers beyond it')
     p.add_argument('--out', help='run directory (default runs/ros-<task>-<algorithm>-s<seed>)')
     p.add_argument('--no-progress', action='store_true', help='plain log lines, no bar')
     return p
@@ -174,7 +186,7 @@ def write_params_file(path, params):
         yaml.safe_dump({'/**': {'ros__parameters': params}}, f, sort_keys=False)
 
 
-def start_children(params, out, actors):
+def start_children(params, out, actors, role='all', first_actor=0):
     (out / 'params').mkdir(parents=True, exist_ok=True)
     (out / 'logs').mkdir(parents=True, exist_ok=True)
     env = dict(os.environ, PYTHONUNBUFFERED='1')
@@ -191,10 +203,15 @@ def start_children(params, out, actors):
             cmd += ['-r', f'{topic}:=/{topic}']
         children.append(Child(label, cmd, out / 'logs' / f'{label}.log', env))
 
-    launch('learner', 'learner', params['learner'], None)
-    for i in range(actors):
-        ns = f'/actor_{i}' if actors > 1 else None
-        suffix = f'_{i}' if actors > 1 else ''
+    if role in ('all', 'learner'):
+        launch('learner', 'learner', params['learner'], None)
+    if role == 'learner':
+        return children
+    # Actors on other hosts may exist too: a host of --role actors always namespaces its own.
+    named = actors > 1 or role == 'actors'
+    for i in range(first_actor, first_actor + actors):
+        ns = f'/actor_{i}' if named else None
+        suffix = f'_{i}' if named else ''
         for kind in ('sim', 'policy'):
             node_params = dict(params[kind], actor_id=i)
             launch(kind, kind + suffix, node_params, ns)
@@ -308,6 +325,12 @@ def supervise(children, monitor, steps, progress, stop):
             bar.close()
 
 
+def discovery_env(mode):
+    """ROS 2's own discovery variables: localhost-only unless asked (ROS_STATIC_PEERS, if set,
+    passes through to every child)."""
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'SUBNET' if mode == 'subnet' else 'LOCALHOST'
+
+
 def stop_children(children):
     actors = [c for c in children if c.name != 'learner']
     learner = [c for c in children if c.name == 'learner']
@@ -326,19 +349,34 @@ def main(argv=None):
         yaml.safe_dump({k: {'ros__parameters': v} for k, v in copy.deepcopy(params).items()},
                        f, sort_keys=False)
     learner = params['learner']
+    if args.role == 'actors' and not args.key_file:
+        raise SystemExit("error: --role actors needs the learner's key: --key-file <the learner "
+                         "host's run dir>/auth.key (copied with mode 0600)")
+    if args.first_actor < 0 or (args.role != 'actors' and args.first_actor):
+        raise SystemExit('error: --first-actor is for --role actors, and must be >= 0')
+    discovery_env(args.discovery)
     print(f"[bringup] {learner['algorithm']} on {learner['task']}: {learner['steps']} steps, "
-          f'{args.actors} actor(s); run directory {out}', flush=True)
+          f"{args.actors} actor(s), role {args.role}, discovery {args.discovery}"
+          f"{' + ROS_STATIC_PEERS' if os.environ.get('ROS_STATIC_PEERS') else ''}; "
+          f'run directory {out}', flush=True)
     stop = catch_stop_signals()   # before any child exists: no signal can orphan one
     # The run's secret: a 0600 file in the run directory, named in each node's parameters
     # (the key itself never goes into a params file or onto a topic).
-    from .nodes.auth import Signer, create_key_file, load_key
-    key_file = create_key_file(out / 'auth.key')
+    from .nodes.auth import AuthError, Signer, create_key_file, load_key
+    key_file = Path(args.key_file) if args.key_file else create_key_file(out / 'auth.key')
+    try:
+        signer = Signer(load_key(key_file))
+    except AuthError as e:
+        raise SystemExit(f'error: {e}')
+    if args.role == 'learner':
+        print(f'[bringup] actor hosts need this run\'s key: copy {key_file} to them (mode 0600)'
+              ' and start them with --role actors --key-file <it>', flush=True)
     for name in params:
         params[name]['key_file'] = str(key_file.resolve())
     children = []
     try:
-        monitor = Monitor(Signer(load_key(key_file)))
-        children = start_children(params, out, args.actors)
+        monitor = Monitor(signer)
+        children = start_children(params, out, args.actors, args.role, args.first_actor)
         try:
             reason, dead = supervise(children, monitor, learner['steps'],
                                      not args.no_progress, stop)

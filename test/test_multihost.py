@@ -1,0 +1,104 @@
+"""Learner on one host, actors on another: two network namespaces joined by a veth pair, made
+by the test, the nodes talking only over the veth addresses (UDP; no shared memory)."""
+import os
+import shutil
+import subprocess
+import sys
+import time
+
+import pytest
+import yaml
+
+from dexr_ros.runio import load_checkpoint
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+
+def _ip(*args, ns=None, check=True):
+    cmd = (['ip', 'netns', 'exec', ns] if ns else []) + ['ip', *args]
+    return subprocess.run(cmd, capture_output=True, text=True, check=check)
+
+
+def _netns_unavailable():
+    if shutil.which('ip') is None:
+        return 'iproute2 (ip) is not installed'
+    probe = f'dexr_probe_{os.getpid()}'
+    out = subprocess.run(['ip', 'netns', 'add', probe], capture_output=True, text=True)
+    if out.returncode != 0:
+        return f'ip netns add is not permitted here: {out.stderr.strip()}'
+    subprocess.run(['ip', 'netns', 'del', probe], capture_output=True)
+    return None
+
+
+@pytest.fixture
+def two_hosts():
+    reason = _netns_unavailable()
+    if reason:
+        pytest.skip(reason)       # said, never silent: the reason shows in the summary (-ra)
+    tag = os.getpid() % 100000
+    hosts = [(f'dexr_a{tag}', f'dxa{tag}', '10.231.0.1'), (f'dexr_b{tag}', f'dxb{tag}',
+                                                             '10.231.0.2')]
+    try:
+        for ns, _, _ in hosts:
+            subprocess.run(['ip', 'netns', 'add', ns], check=True)
+        _ip('link', 'add', hosts[0][1], 'type', 'veth', 'peer', 'name', hosts[1][1])
+        for ns, dev, addr in hosts:
+            _ip('link', 'set', dev, 'netns', ns)
+            _ip('addr', 'add', f'{addr}/24', 'dev', dev, ns=ns)
+            _ip('link', 'set', dev, 'multicast', 'on', 'up', ns=ns)
+            _ip('link', 'set', 'lo', 'up', ns=ns)
+            _ip('route', 'add', '224.0.0.0/4', 'dev', dev, ns=ns)   # DDS discovery multicast
+        yield hosts
+    finally:
+        for ns, _, _ in hosts:
+            subprocess.run(['ip', 'netns', 'del', ns], capture_output=True)
+
+
+def _bringup(ns, config, out, *args):
+    env = dict(os.environ, FASTDDS_BUILTIN_TRANSPORTS='UDPv4')   # no shared memory
+    env.pop('ROS_STATIC_PEERS', None)
+    return subprocess.Popen(['ip', 'netns', 'exec', ns, sys.executable, '-m',
+                             'dexr_ros.bringup', '--config', str(config), '--out', str(out),
+                             '--no-progress', '--discovery', 'subnet', *args],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            env=env)
+
+
+def test_actors_on_another_host_feed_the_learner_over_the_veth(two_hosts, tmp_path,
+                                                               ros_domain_id):
+    (ns_a, dev_a, _), (ns_b, dev_b, _) = two_hosts
+    config = tmp_path / 'config.yaml'
+    config.write_text(yaml.safe_dump({
+        'learner': {'ros__parameters': {'task': 'PointMaze-MediumUMaze', 'hidden': [16, 16],
+                                        'batch_size': 16, 'steps': 300, 'start_steps': 100,
+                                        'eval_every': 0, 'weights_every': 20, 'log_every': 50,
+                                        'threads': 1}},
+        'sim': {'ros__parameters': {'horizon': 60}}}))
+    out_a, out_b = tmp_path / 'learner_host', tmp_path / 'actor_host'
+    learner = _bringup(ns_a, config, out_a, '--role', 'learner', '--actors', '2')
+    deadline = time.monotonic() + 60
+    while not (out_a / 'auth.key').is_file():
+        assert learner.poll() is None and time.monotonic() < deadline, learner.stdout.read()
+        time.sleep(0.2)
+    # "Copy" the key to the other host: here the same file system, mode 0600 kept.
+    actors = _bringup(ns_b, config, out_b, '--role', 'actors', '--actors', '2',
+                      '--key-file', str(out_a / 'auth.key'))
+    try:
+        learner.wait(timeout=240)
+        actors.wait(timeout=60)
+    finally:
+        for p in (learner, actors):
+            if p.poll() is None:
+                p.kill()
+    out_learner, out_actors = learner.stdout.read(), actors.stdout.read()
+    assert learner.returncode == 0, out_learner[-3000:]
+    assert actors.returncode == 0, out_actors[-3000:]
+    ckpt = load_checkpoint(out_a / 'checkpoint.pt')
+    assert ckpt['env_steps'] == 300 and ckpt['learner']['updates'] == 200
+    assert not (out_a / 'logs' / 'sim.log').exists()          # no actor ran on host a
+    assert not (out_b / 'logs' / 'learner.log').exists()      # no learner on host b
+    # The data crossed the veth: host b sent far more than discovery chatter.
+    sent = int(subprocess.run(['ip', 'netns', 'exec', ns_b, 'cat',
+                               f'/sys/class/net/{dev_b}/statistics/tx_bytes'],
+                              capture_output=True, text=True).stdout)
+    assert sent > 300 * 100, sent
