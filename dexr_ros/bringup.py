@@ -69,6 +69,9 @@ def build_parser():
                    help='DDS discovery: this machine only (default) or the local subnet; '
                    'ROS_STATIC_PEERS in the environment adds peers beyond it')
     p.add_argument('--out', help='run directory (default runs/ros-<task>-<algorithm>-s<seed>)')
+    p.add_argument('--respawn', type=int, default=3,
+                   help='restarts of each dead node before the run is stopped (default 3; a '
+                   'learner restarts from its last checkpoint)')
     p.add_argument('--no-progress', action='store_true', help='plain log lines, no bar')
     return p
 
@@ -149,14 +152,26 @@ def _die_with_parent(parent_pid):
 
 class Child:
     def __init__(self, name, cmd, log_path, env):
-        self.name = name
+        self.name, self.cmd, self.env = name, cmd, env
         self.log_path = log_path
+        self.restarts = 0
         self.log = open(log_path, 'w')
+        self._start()
+
+    def _start(self):
         # Own session: the terminal's Ctrl-C reaches the bringup only, which stops children
         # in order (actors before the learner).
-        self.proc = subprocess.Popen(cmd, stdout=self.log, stderr=subprocess.STDOUT, env=env,
-                                     start_new_session=True,
+        self.proc = subprocess.Popen(self.cmd, stdout=self.log, stderr=subprocess.STDOUT,
+                                     env=self.env, start_new_session=True,
                                      preexec_fn=_die_with_parent(os.getpid()))
+
+    def restart(self, extra_args=()):
+        """Start the same node again (its log goes on in the same file)."""
+        self.restarts += 1
+        self.log.write(f'\n[bringup] restart {self.restarts}\n')
+        self.log.flush()
+        self.cmd = self.cmd + [a for a in extra_args if a not in self.cmd]
+        self._start()
 
     def alive(self):
         return self.proc.poll() is None
@@ -240,6 +255,7 @@ class Monitor:
         self.last_eval = None
         self.episodes = 0
         self.refused = 0
+        self.restarts = 0
 
         def verified(callback):
             # A forged status could say "done" and end the run: only the learner's count.
@@ -287,8 +303,10 @@ def catch_stop_signals():
     return stop
 
 
-def supervise(children, monitor, steps, progress, stop):
-    """Run until done, a stop signal or a child's death. Returns (reason, dead child)."""
+def supervise(children, monitor, steps, progress, stop, respawn=0):
+    """Run until done, a stop signal, or a child's death past `respawn` restarts of it.
+    A dead sim or policy is started again; a dead learner is started again from its last
+    checkpoint (resume:=true). Returns (reason, dead child)."""
     bar = None
     if progress:
         from tqdm import tqdm
@@ -298,8 +316,17 @@ def supervise(children, monitor, steps, progress, stop):
         while True:
             monitor.spin_once(0.1)
             for child in children:
-                if not child.alive():
+                if child.alive():
+                    continue
+                # Code 2 is a node refusing its parameters: starting it again cannot help.
+                if child.restarts >= respawn or child.proc.returncode == 2 \
+                        or (monitor.status and monitor.status.done):
                     return 'died', child
+                print(f'[bringup] {child.name} died with code {child.proc.returncode}; '
+                      f'restart {child.restarts + 1} of {respawn}. Last lines of '
+                      f'{child.log_path}:\n{child.tail(8)}', file=sys.stderr, flush=True)
+                child.restart(['-p', 'resume:=true'] if child.name == 'learner' else ())
+                monitor.restarts += 1
             if stop['signal'] is not None:
                 return f'stopped by {signal.Signals(stop["signal"]).name}', None
             s = monitor.status
@@ -379,7 +406,7 @@ def main(argv=None):
         children = start_children(params, out, args.actors, args.role, args.first_actor)
         try:
             reason, dead = supervise(children, monitor, learner['steps'],
-                                     not args.no_progress, stop)
+                                     not args.no_progress, stop, args.respawn)
         finally:
             monitor.close()
     finally:

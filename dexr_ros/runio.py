@@ -13,19 +13,27 @@ import yaml
 
 
 class CsvLog:
-    """Append rows to a CSV; the header is the first row's keys, later new keys are refused."""
+    """Append rows to a CSV; the header is the first row's keys, later new keys are refused.
+    append=True continues an existing file (a resumed run) under its own header."""
 
-    def __init__(self, path):
+    def __init__(self, path, append=False):
         self.path = Path(path)
         self.fields = None
         self.file = None
+        self.append = append
 
     def write(self, row):
         if self.file is None:
-            self.fields = list(row)
-            self.file = open(self.path, 'w', newline='')
-            self.writer = csv.DictWriter(self.file, self.fields)
-            self.writer.writeheader()
+            if self.append and self.path.is_file() and self.path.stat().st_size:
+                with open(self.path, newline='') as f:
+                    self.fields = next(csv.reader(f))
+                self.file = open(self.path, 'a', newline='')
+                self.writer = csv.DictWriter(self.file, self.fields, extrasaction='ignore')
+            else:
+                self.fields = list(row)
+                self.file = open(self.path, 'w', newline='')
+                self.writer = csv.DictWriter(self.file, self.fields)
+                self.writer.writeheader()
         self.writer.writerow(row)
         self.file.flush()
 
@@ -35,9 +43,10 @@ class CsvLog:
 
 
 class RunDirectory:
-    def __init__(self, path, config_dict, tensorboard=True):
+    def __init__(self, path, config_dict, tensorboard=True, resume=False):
         self.path = Path(path)
         self.path.mkdir(parents=True, exist_ok=True)
+        self.resume = resume
         with open(self.path / 'config.yaml', 'w') as f:
             yaml.safe_dump(config_dict, f, sort_keys=False)
         self.logs = {}
@@ -49,7 +58,7 @@ class RunDirectory:
     def log(self, name, row, step):
         """Write `row` to <name>.csv and each numeric field to TensorBoard as name/field."""
         if name not in self.logs:
-            self.logs[name] = CsvLog(self.path / f'{name}.csv')
+            self.logs[name] = CsvLog(self.path / f'{name}.csv', append=self.resume)
         self.logs[name].write(row)
         if self.tb is not None:
             for key, value in row.items():
@@ -62,11 +71,26 @@ class RunDirectory:
         torch.save(state, tmp)
         os.replace(tmp, self.path / name)
 
+    def save_arrays(self, name, arrays):
+        """Arrays as one uncompressed .npz, replaced atomically: a 1M-transition replay buffer
+        writes at disk speed and loads memory-mapped-fast, with no pickling."""
+        import numpy as np
+        tmp = self.path / (name + '.tmp.npz')
+        np.savez(tmp, **arrays)
+        os.replace(tmp, self.path / name)
+
     def close(self):
         for log in self.logs.values():
             log.close()
         if self.tb is not None:
             self.tb.close()
+
+
+def load_arrays(path):
+    """What save_arrays wrote (allow_pickle=False: plain arrays only)."""
+    import numpy as np
+    with np.load(path, allow_pickle=False) as data:
+        return {k: data[k] for k in data.files}
 
 
 def load_checkpoint(path):

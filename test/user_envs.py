@@ -5,7 +5,7 @@ import numpy as np
 
 class Drift(gym.Env):
     """A point on a line pushed by actions in [0, 2] (asymmetric bounds); reward -|x|."""
-    observation_space = gym.spaces.Box(-10.0, 10.0, (2,), np.float64)
+    observation_space = gym.spaces.Box(-10.0, 10.0, (2,), np.float32)
     action_space = gym.spaces.Box(0.0, 2.0, (1,), np.float32)
 
     def reset(self, seed=None, options=None):

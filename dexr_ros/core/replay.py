@@ -130,3 +130,12 @@ class ReplayBuffer:
 
     def state_dict(self):
         return self.pop.member_state_dict(0)
+
+    def load_state_dict(self, state):
+        """Refill from state_dict() (a resumed learner): same arrays, same write position."""
+        n = len(state['reward'])
+        if n > self.capacity:
+            raise ValueError(f'{n} saved transitions do not fit a buffer of {self.capacity}')
+        for name in ('obs', 'action', 'reward', 'next_obs', 'not_done', 'phase'):
+            getattr(self, name)[:n] = state[name]
+        self.pop.size, self.pop.ptr = n, int(state['ptr']) % self.capacity

@@ -24,13 +24,13 @@ from ..core.evaluation import evaluate
 from ..core.replay import ReplayBuffer
 from ..core.serialization import pack
 from ..core.tasks import make_task, task_info
-from ..runio import RunDirectory
+from ..runio import RunDirectory, load_arrays, load_checkpoint
 from . import qos
 from .auth import SignedPublisher, checked, node_signer
 from .diagnostics import Diagnostics
 from .messages import Rejected, RejectCounter, check_transition, weights_fields
-from .params import (accept, coerce_numbers_to_double, float_param, int_list_param, int_param,
-                     refuse, str_param, task_param)
+from .params import (accept, bool_param, coerce_numbers_to_double, float_param, int_list_param,
+                     int_param, refuse, str_param, task_param)
 from .spin import run_node
 
 # ROS parameter name -> RunConfig field path (names match the core's config where they can).
@@ -72,6 +72,11 @@ class LearnerNode(Node):
         actors = int_param(self, 'actors', 1, 'actor pairs of this run: transitions from other '
                            'actor ids are refused', 1, 4096)
         self.actor_ids = range(actors)
+        resume = bool_param(self, 'resume', False, 'continue from run_dir/checkpoint.pt and '
+                            'replay.npz if they exist (the bringup sets it on a restart)')
+        self.checkpoint_every = int_param(self, 'checkpoint_every', 1000, 'checkpoint (weights, '
+                                          'optimizers, replay, counters) every N transitions '
+                                          '(0: only at evaluations and the end)', 0)
         self.max_step_jump = int_param(
             self, 'max_step_jump', 100, "largest gap in an actor's step counter taken as lost "
             'data; a bigger jump is refused (lockstep keeps real gaps within max_lag + 1)', 1)
@@ -99,7 +104,8 @@ class LearnerNode(Node):
         capacity = min(steps, 1_000_000) if steps else 1_000_000
         self.buffer = ReplayBuffer(obs_dim, act_dim, capacity=max(1, capacity), seed=seed)
         self.run = RunDirectory(Path(run_dir), {**to_dict(self.cfg),
-                                                'weights_every': self.weights_every})
+                                                'weights_every': self.weights_every},
+                                resume=resume)
         self.run_id = uuid.uuid4().hex[:12]
         self.reject = RejectCounter(self.get_logger())
         self.signer = node_signer(self)
@@ -114,6 +120,9 @@ class LearnerNode(Node):
         self.last_metrics = {}
         self.rate_mark = (time.monotonic(), 0)
         self.updates_per_second = 0.0
+        self.unchecked_gap = set()    # actors whose first step after a resume may jump
+        if resume and (Path(run_dir) / 'checkpoint.pt').is_file():
+            self.restore(Path(run_dir))
 
         self.weights_pub = SignedPublisher(
             self.create_publisher(PolicyWeights, 'policy_weights', qos.WEIGHTS), self.signer)
@@ -171,7 +180,8 @@ class LearnerNode(Node):
             return self.reject('transition', str(e))
         if self.done:
             return  # budget spent: unacknowledged, so lockstep holds the actors where they are
-        if msg.actor_steps - (last or 0) - 1 > self.max_step_jump:
+        if msg.actor_steps - (last or 0) - 1 > self.max_step_jump \
+                and actor not in self.unchecked_gap:
             # Not progress: a forged or broken counter would otherwise release lockstep and
             # count as lost the steps it skipped.
             return self.reject('transition', f'actor {actor} jumped from step {last or 0} to '
@@ -180,6 +190,7 @@ class LearnerNode(Node):
         # A gap in an actor's step counter is data that never arrived (e.g. the first steps of a
         # sim that started before this learner subscribed): count it, do not wait for it.
         self.lost += int(msg.actor_steps - (last or 0) - 1)
+        self.unchecked_gap.discard(actor)
         self.processed[actor] = int(msg.actor_steps)
         self.buffer.add(obs, action, reward, next_obs, msg.terminated, msg.phase)
         self.received += 1
@@ -187,6 +198,8 @@ class LearnerNode(Node):
             self.train_step()
         if self.cfg.eval_every and self.received % self.cfg.eval_every == 0:
             self.evaluate_and_checkpoint()
+        elif self.checkpoint_every and self.received % self.checkpoint_every == 0:
+            self.save_checkpoint()
         if self.cfg.steps and self.received >= self.cfg.steps:
             self.finish()
         self.publish_status()
@@ -236,8 +249,31 @@ class LearnerNode(Node):
         self.save_checkpoint()
 
     def save_checkpoint(self):
+        # The replay first: a checkpoint never names more data than is on disk.
+        self.run.save_arrays('replay.npz', self.buffer.state_dict())
         self.run.save_checkpoint({'env_steps': self.received, 'learner': self.learner.state_dict(),
-                                  'config': to_dict(self.cfg), 'run_id': self.run_id})
+                                  'config': to_dict(self.cfg), 'run_id': self.run_id,
+                                  'counters': {'received': self.received, 'lost': self.lost,
+                                               'duplicates': self.duplicates,
+                                               'version': self.version,
+                                               'actor_ids': list(self.processed),
+                                               'actor_steps': list(self.processed.values())}})
+
+    def restore(self, run_dir):
+        """Continue a run from its last checkpoint (a restart after a crash)."""
+        ckpt = load_checkpoint(run_dir / 'checkpoint.pt')
+        self.learner.load_state_dict(ckpt['learner'])
+        c = ckpt['counters']
+        self.received, self.lost, self.duplicates = c['received'], c['lost'], c['duplicates']
+        self.version, self.run_id = c['version'], ckpt['run_id']   # versions keep rising
+        self.processed = dict(zip(c['actor_ids'], c['actor_steps']))
+        if (run_dir / 'replay.npz').is_file():
+            self.buffer.load_state_dict(load_arrays(run_dir / 'replay.npz'))
+        # The actors went on while this learner was down: their next step is a known gap.
+        self.unchecked_gap = set(self.processed)
+        self.rate_mark = (time.monotonic(), self.learner.updates)
+        self.get_logger().info(f'resumed run {self.run_id} at {self.received} transitions, '
+                               f'{self.learner.updates} updates, {len(self.buffer)} in replay')
 
     def finish(self):
         """The budget is spent: final evaluation and checkpoint, then no more updates."""

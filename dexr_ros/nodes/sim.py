@@ -76,13 +76,21 @@ class SimNode(Node):
                                f'{"max_lag=%d" % self.max_lag if self.lockstep else "off"}')
         # The first step waits until a learner subscribes to the transitions, so a fresh
         # start loses none of them (on_timer checks).
-        self.started = False
+        self.started, self.created = False, time.monotonic()
+        self.acknowledged = None     # what the learner last said it has of this actor
         self.start_when_heard()
 
     def start_when_heard(self):
-        if not self.started and self.transition_pub.get_subscription_count() > 0:
-            self.started = True
-            self.offer_observation()
+        if self.started or self.transition_pub.get_subscription_count() == 0:
+            return
+        if self.acknowledged is None and time.monotonic() - self.created < 2 * self.resend_period:
+            return          # a learner that already has this actor's steps says so at once
+        if self.acknowledged:
+            # A restarted sim continues its actor's counter, so its steps are new to the
+            # learner (not duplicates of what the dead process sent).
+            self.actor_steps = self.processed = self.acknowledged
+        self.started = True
+        self.offer_observation()
 
     def _reset_episode_stats(self):
         self.ep_return, self.ep_len, self.ep_success = 0.0, 0, False
@@ -153,9 +161,12 @@ class SimNode(Node):
         self.offer_observation()
 
     def on_status(self, msg):
+        self.acknowledged = self.acknowledged or 0
         for actor_id, steps in zip(msg.actor_ids, msg.actor_processed_steps):
             if actor_id == self.actor_id:
                 self.processed = int(steps)
+                if not self.started:
+                    self.acknowledged = int(steps)
         if self.blocked_since is not None:
             self.offer_observation()
 
