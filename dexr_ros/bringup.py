@@ -69,6 +69,9 @@ def build_parser():
                    help='DDS discovery: this machine only (default) or the local subnet; '
                    'ROS_STATIC_PEERS in the environment adds peers beyond it')
     p.add_argument('--out', help='run directory (default runs/ros-<task>-<algorithm>-s<seed>)')
+    p.add_argument('--resume', metavar='RUN_DIR',
+                   help="continue an interrupted run from RUN_DIR's checkpoint, with its "
+                   'parameters (params/resolved.yaml) and key')
     p.add_argument('--respawn', type=int, default=3,
                    help='restarts of each dead node before the run is stopped (default 3; a '
                    'learner restarts from its last checkpoint)')
@@ -78,6 +81,15 @@ def build_parser():
 
 def resolve_params(args):
     """Per-node parameter dicts from the config file and the command line."""
+    if args.resume:
+        run = Path(args.resume)
+        if not (run / 'checkpoint.pt').is_file():
+            raise SystemExit(f'error: nothing to resume in {run}: it has no checkpoint.pt')
+        args.out = str(run)
+        if not args.config and (run / 'params' / 'resolved.yaml').is_file():
+            args.config = str(run / 'params' / 'resolved.yaml')
+        if not args.key_file and (run / 'auth.key').is_file():
+            args.key_file = str(run / 'auth.key')
     path = Path(args.config) if args.config else default_config_path()
     try:
         raw = yaml.safe_load(path.read_text()) or {}
@@ -117,6 +129,8 @@ def resolve_params(args):
         for name in ('truncation_p', 'truncation_p_final', 'truncation_decay'):
             params['policy'].setdefault(name, getattr(trunc, name))
     learner['actors'] = args.actors       # transitions from any other actor id are refused
+    if args.resume:
+        learner['resume'] = True
     # What the actors must agree on with the learner comes from the learner's section.
     for name in ('sim', 'policy'):
         params[name]['task'] = learner['task']
@@ -376,7 +390,7 @@ def main(argv=None):
         yaml.safe_dump({k: {'ros__parameters': v} for k, v in copy.deepcopy(params).items()},
                        f, sort_keys=False)
     learner = params['learner']
-    if args.role == 'actors' and not args.key_file:
+    if args.role == 'actors' and not args.key_file and not args.resume:
         raise SystemExit("error: --role actors needs the learner's key: --key-file <the learner "
                          "host's run dir>/auth.key (copied with mode 0600)")
     if args.first_actor < 0 or (args.role != 'actors' and args.first_actor):

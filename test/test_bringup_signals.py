@@ -61,3 +61,45 @@ def test_a_killed_bringup_leaves_no_node_training(tmp_path, ros_domain_id):
     proc.wait(timeout=10)
     left = wait_no_processes(out, 20)
     assert not left, left
+
+
+def test_an_interrupted_run_resumes_where_its_checkpoint_left_it(tmp_path, ros_domain_id):
+    import csv
+
+    from dexr_ros.runio import load_arrays, load_checkpoint
+    config, out = tmp_path / 'config.yaml', tmp_path / 'run'
+    config.write_text(yaml.safe_dump({
+        'learner': {'ros__parameters': {'task': 'PointMaze-MediumUMaze', 'hidden': [8, 8],
+                                        'batch_size': 16, 'steps': 1200, 'start_steps': 50,
+                                        'eval_every': 0, 'log_every': 50, 'threads': 1}},
+        'sim': {'ros__parameters': {'horizon': 50}}}))
+    proc = subprocess.Popen([sys.executable, '-m', 'dexr_ros.bringup', '--config', str(config),
+                             '--out', str(out), '--no-progress'],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    deadline = time.monotonic() + 120
+    while not (out / 'episodes.csv').is_file() or len(
+            (out / 'episodes.csv').read_text().splitlines()) < 4:
+        assert proc.poll() is None and time.monotonic() < deadline, proc.stdout.read()[-2000:]
+        time.sleep(0.3)
+    proc.send_signal(signal.SIGINT)
+    assert proc.wait(timeout=90) == 0
+    first = load_checkpoint(out / 'checkpoint.pt')
+    stopped_at = first['env_steps']
+    assert 0 < stopped_at < 1200
+    episodes_before = first['counters']['episodes']
+    assert len(load_arrays(out / 'replay.npz')['reward']) == stopped_at
+
+    resumed = subprocess.run([sys.executable, '-m', 'dexr_ros.bringup', '--resume', str(out),
+                              '--no-progress'], capture_output=True, text=True, timeout=300)
+    assert resumed.returncode == 0, resumed.stdout[-3000:] + resumed.stderr[-2000:]
+    final = load_checkpoint(out / 'checkpoint.pt')
+    assert final['env_steps'] == 1200 and final['learner']['updates'] == 1200 - 50
+    assert final['counters']['version'] > first['counters']['version']
+    assert len(load_arrays(out / 'replay.npz')['reward']) == 1200          # the buffer grew on
+    rows = list(csv.DictReader(open(out / 'episodes.csv')))
+    totals = [int(r['episodes_total']) for r in rows]
+    assert totals == list(range(1, len(totals) + 1))       # one count, across the resume
+    assert totals[-1] > episodes_before
+    log = (out / 'logs' / 'learner.log').read_text()
+    assert f'resumed run {first["run_id"]} at {stopped_at} transitions' in log
+    assert not wait_no_processes(out, 10)

@@ -121,6 +121,7 @@ class LearnerNode(Node):
         self.rate_mark = (time.monotonic(), 0)
         self.updates_per_second = 0.0
         self.unchecked_gap = set()    # actors whose first step after a resume may jump
+        self.episodes = 0
         if resume and (Path(run_dir) / 'checkpoint.pt').is_file():
             self.restore(Path(run_dir))
 
@@ -205,8 +206,10 @@ class LearnerNode(Node):
         self.publish_status()
 
     def on_episode(self, msg):
+        self.episodes += 1             # all actors, across restarts and resumes
         self.run.log('episodes', {
-            'env_steps': self.received, 'actor_id': msg.actor_id, 'episode': msg.episode,
+            'env_steps': self.received, 'episodes_total': self.episodes,
+            'actor_id': msg.actor_id, 'episode': msg.episode,
             'actor_steps': msg.actor_steps, 'return': msg.episode_return, 'length': msg.length,
             'success': int(msg.success) if self.info.has_success else float('nan'),
             'ext_steps': msg.ext_steps, 'switched': int(msg.switched)}, self.received)
@@ -254,6 +257,7 @@ class LearnerNode(Node):
         self.run.save_checkpoint({'env_steps': self.received, 'learner': self.learner.state_dict(),
                                   'config': to_dict(self.cfg), 'run_id': self.run_id,
                                   'counters': {'received': self.received, 'lost': self.lost,
+                                               'episodes': self.episodes,
                                                'duplicates': self.duplicates,
                                                'version': self.version,
                                                'actor_ids': list(self.processed),
@@ -265,6 +269,7 @@ class LearnerNode(Node):
         self.learner.load_state_dict(ckpt['learner'])
         c = ckpt['counters']
         self.received, self.lost, self.duplicates = c['received'], c['lost'], c['duplicates']
+        self.episodes = c.get('episodes', 0)
         self.version, self.run_id = c['version'], ckpt['run_id']   # versions keep rising
         self.processed = dict(zip(c['actor_ids'], c['actor_steps']))
         if (run_dir / 'replay.npz').is_file():
