@@ -71,6 +71,22 @@ class RunDirectory:
         torch.save(state, tmp)
         os.replace(tmp, self.path / name)
 
+    def flush(self):
+        for log in self.logs.values():
+            if log.file is not None:
+                log.file.flush()
+
+    def csv_sizes(self):
+        """Bytes of each CSV now: a resumed run cuts them back to this (no row twice)."""
+        return {p.stem: p.stat().st_size for p in self.path.glob('*.csv')}
+
+    def truncate_csvs(self, sizes):
+        for name, size in sizes.items():
+            path = self.path / f'{name}.csv'
+            if path.is_file() and path.stat().st_size > size:
+                with open(path, 'r+b') as f:
+                    f.truncate(size)
+
     def save_arrays(self, name, arrays):
         """Arrays as one uncompressed .npz, replaced atomically: a 1M-transition replay buffer
         writes at disk speed and loads memory-mapped-fast, with no pickling."""

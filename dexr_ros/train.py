@@ -6,7 +6,9 @@ It is also the baseline that the ROS graph's overhead is measured against.
 """
 import argparse
 import math
+import signal
 import sys
+import threading
 import time
 from collections import defaultdict
 from dataclasses import fields
@@ -23,9 +25,10 @@ from .core.config import (ALGORITHMS, INTRINSIC_MODELS, ON_POLICY, RunConfig, fr
 from .core.evaluation import evaluate_members
 from .core.population import PRECISIONS, PopulationLearner, network_bytes_estimate
 from .core.replay import PopulationReplay, buffer_bytes
-from .core.tasks import TASK_IDS, make_task, paper_start_steps, paper_truncation, task_info
+from .core.tasks import (TASK_IDS, env_state, make_task, paper_start_steps, paper_truncation,
+                         set_env_state, task_info)
 from .core.truncation import TruncationSchedule
-from .runio import RunDirectory
+from .runio import RunDirectory, load_arrays, load_checkpoint
 
 
 def run_streams(seed, device='cpu'):
@@ -104,7 +107,7 @@ class PopulationTrainer:
     """
 
     def __init__(self, cfgs, out_dirs, progress=True, tensorboard=True, precision='fp32',
-                 device='cpu', say=None):
+                 device='cpu', say=None, resume=False):
         cfgs = list(cfgs)
         check_population(cfgs)
         if len(out_dirs) != len(cfgs):
@@ -124,6 +127,9 @@ class PopulationTrainer:
         obs_dim, act_dim = env.observation_space.shape[0], env.action_space.shape[0]
         check_memory(cfgs, obs_dim, act_dim, say or (lambda m: None))
         streams = [run_streams(c.seed, device) for c in cfgs]
+        self.streams = streams
+        self.out_dirs = [Path(d) for d in out_dirs]
+        self.precision = precision
         self.device = device
         if self.cfg.agent.impl == 'reference':
             if self.k > 1 or precision != 'fp32' or device != 'cpu':
@@ -146,11 +152,14 @@ class PopulationTrainer:
                                        [s['switch'] for s in streams],
                                        [s['explore'] for s in streams])
         extra = {'precision': precision, 'device': device, 'population': self.k}
-        self.runs = [RunDirectory(out, {**to_dict(c), **extra}, tensorboard=tensorboard)
+        self.runs = [RunDirectory(out, {**to_dict(c), **extra}, tensorboard=tensorboard,
+                                  resume=resume)
                      for c, out in zip(cfgs, out_dirs)]
         self.progress = progress
         self.episodes = [0] * self.k
         self.last_eval = None
+        self.t = 0                   # the next step; a resumed run starts where it stopped
+        self.obs = None
 
     def _evaluate(self, t):
         lrn = self.learner
@@ -171,11 +180,84 @@ class PopulationTrainer:
         return rows
 
     def _checkpoint(self, t):
+        """Each member's run directory: weights and optimizers, and all a resume needs to
+        continue exactly (replay.npz, generators, the env mid-episode, CSV sizes)."""
+        resumable = self.cfg.agent.impl != 'reference'
         for k, (run, cfg) in enumerate(zip(self.runs, self.cfgs)):
-            run.save_checkpoint({'env_steps': t, 'episodes': self.episodes[k],
-                                 'learner': self.learner.member_state_dict(k),
-                                 'schedule': self.schedules[k].state_dict(),
-                                 'config': to_dict(cfg)})
+            state = {'env_steps': t, 'episodes': self.episodes[k],
+                     'learner': self.learner.member_state_dict(k),
+                     'schedule': self.schedules[k].state_dict(), 'config': to_dict(cfg),
+                     'precision': self.precision}
+            if resumable:
+                run.flush()
+                state['resume'] = self._resume_state(k, t, run)
+                run.save_arrays('replay.npz', self.buffer.member_state_dict(k))
+            run.save_checkpoint(state)
+
+    def _resume_state(self, k, t, run):
+        sel, ex = self.acting.selectors[k], self.acting.explore[k]
+        st = self.streams[k]
+        return {'t': t, 'population': [str(d) for d in self.out_dirs],
+                'noise': st['noise'].get_state(),
+                'rngs': {n: st[n].bit_generator.state for n in ('sampler', 'switch', 'explore')},
+                'selector': {'phase': int(sel.phase), 'ext_steps': sel.ext_steps,
+                             'switched': sel.switched}, 'explore_steps': ex.steps,
+                'env': env_state(self.envs[k]), 'obs': torch.as_tensor(self.obs[k]),
+                'episode': {'return': float(self.ep_return[k]), 'length': int(self.ep_len[k]),
+                            'success': bool(self.ep_success[k])},
+                'csv_sizes': run.csv_sizes(), 'last_eval': self.last_eval_of(k)}
+
+    def last_eval_of(self, k):
+        return None if self.last_eval is None else dict(self.last_eval[k])
+
+    @classmethod
+    def resume(cls, out_dirs, progress=True, tensorboard=True, say=None):
+        """Continue a population (or a single run) from its members' last checkpoints, so
+        that the result equals the uninterrupted run (fp32)."""
+        ckpts = []
+        for d in out_dirs:
+            path = Path(d) / 'checkpoint.pt'
+            if not path.is_file():
+                raise ValueError(f'nothing to resume in {d}: it has no checkpoint.pt')
+            ckpts.append(load_checkpoint(path))
+            if 'resume' not in ckpts[-1]:
+                raise ValueError(f'{d}: its checkpoint has no resume state')
+        members = ckpts[0]['resume']['population']
+        if sorted(members) != sorted(str(d) for d in out_dirs):
+            out_dirs = members                      # one member names its whole population
+            ckpts = [load_checkpoint(Path(d) / 'checkpoint.pt') for d in out_dirs]
+        cfgs = [from_dict(RunConfig, c['config']) for c in ckpts]
+        self = cls(cfgs, out_dirs, progress, tensorboard, ckpts[0].get('precision', 'fp32'),
+                   say=say, resume=True)
+        self.learner.load_member_states([c['learner'] for c in ckpts])
+        for k, (c, run) in enumerate(zip(ckpts, self.runs)):
+            r = c['resume']
+            run.truncate_csvs(r['csv_sizes'])
+            self.streams[k]['noise'].set_state(r['noise'])
+            for n, state in r['rngs'].items():
+                self.streams[k][n].bit_generator.state = state
+            self.schedules[k].set(**c['schedule'])
+            sel = self.acting.selectors[k]
+            sel.phase, sel.ext_steps, sel.switched = (r['selector']['phase'],
+                                                      r['selector']['ext_steps'],
+                                                      r['selector']['switched'])
+            self.acting.explore[k].steps = r['explore_steps']
+            self.episodes[k] = c['episodes']
+            replay = load_arrays(Path(out_dirs[k]) / 'replay.npz')
+            for name in ('obs', 'action', 'reward', 'next_obs', 'not_done', 'phase'):
+                getattr(self.buffer, name)[k, :len(replay['reward'])] = replay[name]
+            self.buffer.size, self.buffer.ptr = len(replay['reward']), int(replay['ptr'])
+            self.envs[k].reset(seed=cfgs[k].seed)
+            set_env_state(self.envs[k], r['env'])
+        r0 = [c['resume'] for c in ckpts]
+        self.t = r0[0]['t']
+        self.obs = np.stack([r['obs'].numpy() for r in r0])
+        self.ep_return = np.array([r['episode']['return'] for r in r0])
+        self.ep_len = np.array([r['episode']['length'] for r in r0], np.int64)
+        self.ep_success = np.array([r['episode']['success'] for r in r0], bool)
+        if all(r['last_eval'] is not None for r in r0):
+            self.last_eval = [r['last_eval'] for r in r0]
+        return self
 
     def _save_visits(self):
         """Where the collected data went (Figure 4a): x, y of every stored transition and who
@@ -195,25 +277,66 @@ class PopulationTrainer:
             'ext_steps': sel.ext_steps, 'switched': int(sel.switched),
             'truncation_p': self.schedules[k].p}, t + 1)
 
-    def train(self):
+    def train(self, stop_after=None):
+        """Train to the budget (or, with stop_after, return None right after the checkpoint
+        of that step, as an interrupted run would have left it)."""
         cfg, envs, k = self.cfg, self.envs, self.k
-        obs = np.stack([env.reset(seed=c.seed)[0] for env, c in zip(envs, self.cfgs)])
-        for m in range(k):
-            self.acting.begin_episode(m)
-        ep_return, ep_len = np.zeros(k), np.zeros(k, np.int64)
-        ep_success = np.zeros(k, bool)
+        if self.obs is None:       # a fresh run (a resumed one has its episodes in flight)
+            self.obs = np.stack([env.reset(seed=c.seed)[0] for env, c in zip(envs, self.cfgs)])
+            for m in range(k):
+                self.acting.begin_episode(m)
+            self.ep_return, self.ep_len = np.zeros(k), np.zeros(k, np.int64)
+            self.ep_success = np.zeros(k, bool)
+        obs, ep_return, ep_len, ep_success = self.obs, self.ep_return, self.ep_len, \
+            self.ep_success
         next_obs, rewards = np.empty_like(obs), np.zeros(k, np.float32)
         terms, dones = np.zeros(k, bool), np.zeros(k, bool)
         window = defaultdict(list)
         bar = None
         if self.progress:
             from tqdm import tqdm
-            bar = tqdm(total=cfg.steps, unit='step', dynamic_ncols=True, file=sys.stderr)
+            bar = tqdm(total=cfg.steps, initial=self.t, unit='step', dynamic_ncols=True,
+                       file=sys.stderr)
         start = window_start = time.monotonic()
         learning_start = None
-        for t in range(cfg.steps):
+        # Ctrl-C is taken at the next step boundary, so the checkpoint it writes is exact.
+        self._interrupted = False
+        previous = None
+        if threading.current_thread() is threading.main_thread():
+            previous = signal.signal(signal.SIGINT,
+                                     lambda *_: setattr(self, '_interrupted', True))
+        try:
+            t = self._loop(cfg, envs, k, obs, ep_return, ep_len, ep_success, next_obs, rewards,
+                           terms, dones, window, bar, window_start, stop_after)
+        except KeyboardInterrupt:
+            if bar is not None:
+                bar.close()
+            # Ctrl-C: everything up to this step is kept, and --resume continues from it.
+            self._checkpoint(self.t)
+            for run in self.runs:
+                run.close()
+            raise
+        finally:
+            if previous is not None:
+                signal.signal(signal.SIGINT, previous)
+        if t is None:
+            for run in self.runs:
+                run.close()
+            return None
+        learning_start = self._learning_start
+        if bar is not None:
+            bar.close()
+        return self._finish(start, learning_start)
+
+    def _loop(self, cfg, envs, k, obs, ep_return, ep_len, ep_success, next_obs, rewards, terms,
+              dones, window, bar, window_start, stop_after):
+        self._learning_start = time.monotonic() if self.t > cfg.start_steps else None
+        for t in range(self.t, cfg.steps):
+            self.t = t
+            if self._interrupted:
+                raise KeyboardInterrupt
             if t == cfg.start_steps:
-                learning_start = time.monotonic()
+                self._learning_start = time.monotonic()
             actions, phases = self.acting.step(obs)
             for m, env in enumerate(envs):
                 o, r, term, trunc, info = env.step(actions[m])
@@ -254,7 +377,10 @@ class PopulationTrainer:
 
             if cfg.eval_every and (t + 1) % cfg.eval_every == 0:
                 self._evaluate(t + 1)
+                self.t = t + 1
                 self._checkpoint(t + 1)
+                if stop_after is not None and t + 1 >= stop_after:
+                    return None
             if bar is not None:
                 bar.update(1)
                 if (t + 1) % 500 == 0:
@@ -266,8 +392,11 @@ class PopulationTrainer:
                             post['eval_succ'] = '{:.2f}'.format(
                                 np.mean([r['success_rate'] for r in self.last_eval]))
                     bar.set_postfix(post, refresh=False)
-        if bar is not None:
-            bar.close()
+        self.t = cfg.steps
+        return cfg.steps
+
+    def _finish(self, start, learning_start):
+        cfg, k = self.cfg, self.k
         end = time.monotonic()
         learning = {}
         if learning_start is not None and end > learning_start:
@@ -333,6 +462,9 @@ def build_parser():
     p.add_argument('--threads', type=int, help='torch threads (0: torch default)')
     p.add_argument('--out', help='run directory (default runs/<task>-<algorithm>-s<seed>); '
                    'for a population, the folder of its members (default runs/)')
+    p.add_argument('--resume', metavar='RUN_DIR',
+                   help='continue an interrupted run (any member of a population resumes all '
+                   'of it) from its last checkpoint; other options are ignored')
     p.add_argument('--no-progress', action='store_true')
     return p
 
@@ -415,6 +547,8 @@ def _train(trainer):
 
 def main(argv=None):
     args = build_parser().parse_args(argv)
+    if args.resume:
+        return resume_main(args)
     try:
         cfg = config_from_args(args)
         cfgs, outs = population_from_args(args, cfg)
@@ -427,7 +561,35 @@ def main(argv=None):
     except (ValueError, TypeError, OSError, MemoryError) as e:
         print(f'error: {e}', file=sys.stderr)
         return 2
-    for summary, out in zip(_train(summaries), outs):
+    try:
+        results = _train(summaries)
+    except KeyboardInterrupt:
+        print(f'interrupted: checkpoint kept; continue with python -m dexr_ros.train --resume '
+              f'{outs[0]}', file=sys.stderr)
+        return 130
+    report(results, outs)
+    return 0
+
+
+def resume_main(args):
+    try:
+        trainer = PopulationTrainer.resume([args.resume], progress=not args.no_progress)
+    except (ValueError, OSError) as e:
+        print(f'error: {e}', file=sys.stderr)
+        return 2
+    print(f'[resume] {trainer.k} member(s) from step {trainer.t}', flush=True)
+    try:
+        results = trainer.train()
+    except KeyboardInterrupt:
+        print(f'interrupted again: checkpoint kept; --resume {args.resume} continues',
+              file=sys.stderr)
+        return 130
+    report(results, trainer.out_dirs)
+    return 0
+
+
+def report(results, outs):
+    for summary, out in zip(results, outs):
         final = summary['final_eval']
         msg = f"done: {summary['env_steps']} steps, {summary['episodes']} episodes in " \
               f"{summary['wall_seconds']:.0f} s; run directory {out}"

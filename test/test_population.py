@@ -35,7 +35,7 @@ def members(algorithm, model):
 
 
 def _rows(path):
-    return list(csv.DictReader(open(path)))
+    return list(csv.DictReader(open(path))) if path.is_file() else []
 
 
 def assert_same_run(a, b, atol=ATOL):
@@ -156,3 +156,31 @@ def test_sixteen_hopper_members_with_full_buffers_fit():
     from dexr_ros.train import population_memory
     need, _ = population_memory([RunConfig(task='Hopper', steps=1_000_000)] * 16, 11, 3)
     assert need < 4 * 2 ** 30
+
+
+@pytest.mark.parametrize('task,algorithm', [('Hopper', 'dexr'),
+                                            ('PointMaze-MediumUMaze', 'derl')])
+def test_an_interrupted_and_resumed_run_equals_the_uninterrupted_one(tmp_path, task, algorithm):
+    from dexr_ros.runio import load_arrays
+    cfgs = [replace(c, task=task, steps=390, eval_every=130, log_every=65)
+            for c in members(algorithm, 'disagreement')[:2]]
+    whole = [tmp_path / f'whole{k}' for k in range(2)]
+    cut = [tmp_path / f'cut{k}' for k in range(2)]
+    PopulationTrainer(cfgs, whole, progress=False, tensorboard=False).train()
+    first = PopulationTrainer(cfgs, cut, progress=False, tensorboard=False)
+    assert first.train(stop_after=130) is None            # "interrupted" after step 130
+    assert load_checkpoint(cut[0] / 'checkpoint.pt')['env_steps'] == 130
+    resumed = PopulationTrainer.resume([cut[1]], progress=False, tensorboard=False)
+    assert resumed.t == 130 and [str(d) for d in resumed.out_dirs] == [str(d) for d in cut]
+    resumed.train()
+    for a, b in zip(whole, cut):
+        assert_same_run(a, b, atol=1e-6)
+        ra, rb = load_arrays(a / 'replay.npz'), load_arrays(b / 'replay.npz')
+        assert all(np.array_equal(ra[k], rb[k]) for k in ra)        # the same data, exactly
+        assert _rows(a / 'evaluations.csv') == _rows(b / 'evaluations.csv')
+        assert _rows(a / 'episodes.csv') == _rows(b / 'episodes.csv')   # no row twice
+
+
+def test_resume_refuses_a_directory_without_a_checkpoint(tmp_path, capsys):
+    assert main(['--resume', str(tmp_path)]) == 2
+    assert 'nothing to resume' in capsys.readouterr().err

@@ -82,3 +82,40 @@ def test_a_discrete_env_is_refused_with_one_line(tmp_path):
     assert proc.stderr.strip().splitlines()[-1] == (
         "error: task 'gym:CartPole-v1': its action space is Discrete(2); dexr_ros trains on "
         'flat Box observation and action spaces')
+
+
+@pytest.mark.slow
+def test_ctrl_c_keeps_a_checkpoint_and_resume_finishes_the_same_run(tmp_path):
+    import signal
+    import time
+
+    import numpy as np
+
+    from dexr_ros.runio import load_arrays
+    base = [sys.executable, '-m', 'dexr_ros.train', '--task', 'PointMaze-MediumUMaze',
+            '--algorithm', 'dexr', '--steps', '1600', '--start-steps', '100',
+            '--eval-every', '800', '--eval-episodes', '1', '--hidden', '8', '8',
+            '--threads', '1', '--no-progress']
+    whole, cut = tmp_path / 'whole', tmp_path / 'cut'
+    assert subprocess.run(base + ['--out', str(whole)], capture_output=True,
+                          timeout=600).returncode == 0
+    proc = subprocess.Popen(base + ['--out', str(cut)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 300
+    while not (cut / 'checkpoint.pt').is_file():          # past the evaluation at 800
+        assert proc.poll() is None and time.monotonic() < deadline
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130 and f'--resume {cut}' in err
+    stopped = load_checkpoint(cut / 'checkpoint.pt')['env_steps']
+    assert 800 <= stopped < 1600
+    resumed = subprocess.run([sys.executable, '-m', 'dexr_ros.train', '--resume', str(cut),
+                              '--no-progress'], capture_output=True, text=True, timeout=600)
+    assert resumed.returncode == 0, resumed.stderr[-2000:]
+    assert f'from step {stopped}' in resumed.stdout
+    a, b = load_arrays(whole / 'replay.npz'), load_arrays(cut / 'replay.npz')
+    assert all(np.array_equal(a[k], b[k]) for k in a)      # Ctrl-C at a step boundary: exact
+    wa, wb = load_checkpoint(whole / 'checkpoint.pt'), load_checkpoint(cut / 'checkpoint.pt')
+    for name, t in wa['learner']['critic'].items():
+        assert (t - wb['learner']['critic'][name]).abs().max().item() < 1e-6, name

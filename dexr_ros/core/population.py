@@ -54,6 +54,19 @@ def _slice_state(state, k, members):
     return state
 
 
+def _merge_states(states):
+    """The inverse of _slice_state: members' states joined along dim 0 (scalars from the
+    first, e.g. Adam's step count, the same for every member of a lockstep population)."""
+    first = states[0]
+    if isinstance(first, dict):
+        return {key: _merge_states([s[key] for s in states]) for key in first}
+    if isinstance(first, list):
+        return [_merge_states([s[i] for s in states]) for i in range(len(first))]
+    if torch.is_tensor(first) and first.dim() > 0:
+        return torch.cat(states, dim=0)
+    return first
+
+
 class PopulationLearner:
     def __init__(self, obs_dim, act_dim, max_action, cfgs, generators=None,
                  noise_generators=None, precision='fp32', device='cpu'):
@@ -252,6 +265,28 @@ class PopulationLearner:
             state['intrinsic_opt'] = _slice_state(self.intrinsic.optimizer.state_dict(), k,
                                                   self.members)
         return state
+
+    def load_member_states(self, states):
+        """Every member from its member_state_dict() (a resumed population)."""
+        if len(states) != self.members:
+            raise ValueError(f'{len(states)} member states for {self.members} members')
+        for key in ('actor', 'critic', 'actor_target', 'critic_target', 'actor_opt',
+                    'critic_opt'):
+            getattr(self, key).load_state_dict(_merge_states([s[key] for s in states]))
+        if self.intrinsic is not None:
+            self.intrinsic.load_state_dict(_merge_states([s['intrinsic'] for s in states]))
+            self.intrinsic.optimizer.load_state_dict(
+                _merge_states([s['intrinsic_opt'] for s in states]))
+            if self.intrinsic.low is not None:
+                for copy in self.intrinsic.low.values():
+                    copy.refresh()
+        for k, s in enumerate(states):
+            self.set_beta(s['beta'], k)
+        self.updates = int(states[0]['updates'])
+        if self.low is not None:
+            for copy in self.low.values():
+                copy.refresh()
+        self._after_actor_step()
 
     def memory_bytes(self):
         """Parameters, targets and Adam moments of the whole population, in bytes."""

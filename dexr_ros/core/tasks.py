@@ -263,3 +263,63 @@ def task_spaces(task_id):
         return env.observation_space.shape[0], env.action_space.shape[0], high
     finally:
         env.close()
+
+
+# --- snapshots of a running episode (an in-process run resumed mid-episode) ----------------
+def _physics(env):
+    u = env.unwrapped
+    if hasattr(u, 'point_env'):
+        return [u.point_env]
+    return [u] if hasattr(u, 'data') and hasattr(u, 'model') else []
+
+
+def _time_limit(env):
+    while env is not None:
+        if isinstance(env, gym.wrappers.TimeLimit):
+            return env
+        env = getattr(env, 'env', None)
+    return None
+
+
+def _rng_owners(env):
+    return [env.unwrapped, *[p for p in _physics(env) if p is not env.unwrapped]]
+
+
+def env_state(env):
+    """What continuing this env's episode exactly needs: MuJoCo's integration state (warm
+    start included), the time-limit counter and the envs' generators. Registered MuJoCo tasks
+    only; plain tensors, ints and dicts (a weights_only checkpoint loads them)."""
+    import mujoco
+    import torch
+    physics = _physics(env)
+    if not physics:
+        raise ValueError(f'cannot snapshot {type(env.unwrapped).__name__} mid-episode (only '
+                         'MuJoCo tasks): resume needs a checkpoint at an episode boundary')
+    spec = mujoco.mjtState.mjSTATE_INTEGRATION
+    states = []
+    for p in physics:
+        arr = np.empty(mujoco.mj_stateSize(p.model, spec))
+        mujoco.mj_getState(p.model, p.data, arr, spec)
+        states.append(torch.as_tensor(arr))
+    limit = _time_limit(env)
+    out = {'physics': states, 'elapsed': None if limit is None else limit._elapsed_steps,
+           'rngs': [o.np_random.bit_generator.state for o in _rng_owners(env)]}
+    if hasattr(env.unwrapped, 'goal'):
+        out['goal'] = torch.as_tensor(np.asarray(env.unwrapped.goal, np.float64))
+    return out
+
+
+def set_env_state(env, state):
+    """Put a reset env back where env_state() found it."""
+    import mujoco
+    spec = mujoco.mjtState.mjSTATE_INTEGRATION
+    for p, arr in zip(_physics(env), state['physics']):
+        mujoco.mj_setState(p.model, p.data, arr.numpy(), spec)
+        mujoco.mj_forward(p.model, p.data)
+    limit = _time_limit(env)
+    if limit is not None and state['elapsed'] is not None:
+        limit._elapsed_steps = int(state['elapsed'])
+    for owner, rng in zip(_rng_owners(env), state['rngs']):
+        owner.np_random.bit_generator.state = rng
+    if 'goal' in state:
+        env.unwrapped.goal = state['goal'].numpy().copy()
