@@ -170,9 +170,13 @@ def run_job(specs, root, precision='fp32'):
     process (a worker); returns the members' summaries."""
     from .train import PopulationTrainer
     outs = [s.directory(root) for s in specs]
+    resumable = _resumable(specs, outs)
+    if resumable is not None:
+        return [_finish(s, out, summary)
+                for s, out, summary in zip(specs, outs, resumable.train())]
     for out in outs:
         if out.exists():
-            shutil.rmtree(out)       # an unfinished run starts again from scratch
+            shutil.rmtree(out)       # an unfinished run without a resumable checkpoint restarts
     if specs[0].via_ros:
         spec, cfg = specs[0], _run_config(specs[0])
         return [_finish(spec, outs[0], run_via_ros(spec, outs[0], cfg.truncation))]
@@ -189,6 +193,25 @@ def run_job(specs, root, precision='fp32'):
     trainer = PopulationTrainer([_run_config(s) for s in specs], outs, progress=False,
                                 precision=precision)
     return [_finish(s, out, summary) for s, out, summary in zip(specs, outs, trainer.train())]
+
+
+def _resumable(specs, outs):
+    """The job's population, continued from its checkpoints, if every member has one from
+    this same job (an interrupted grid goes on where it stopped); else None."""
+    from .runio import load_checkpoint
+    from .train import PopulationTrainer
+    if specs[0].via_ros or specs[0].algorithm in ('sb3_td3', 'eipo'):
+        return None
+    try:
+        members = [load_checkpoint(o / 'checkpoint.pt')['resume']['population'] for o in outs]
+    except (OSError, KeyError, RuntimeError):
+        return None
+    if any(sorted(m) != sorted(str(o) for o in outs) for m in members):
+        return None
+    trainer = PopulationTrainer.resume(outs, progress=False)
+    print(f'[experiments] resuming {len(outs)} run(s) of {specs[0].task} {specs[0].algorithm} '
+          f'from step {trainer.t}', flush=True)
+    return trainer
 
 
 def shape_of(spec):

@@ -88,3 +88,26 @@ def test_tiny_grid_runs_resumes_and_draws_every_figure(tmp_path, capsys):
         assert p.stat().st_size > 1000 or p.suffix == '.md', p
     table = (tmp_path / 'figs' / 'final_scores.md').read_text()
     assert 'dexr (disagreement), beta 100' in table and '| Hopper | td3 |' in table
+
+
+def test_an_interrupted_population_job_resumes_from_its_checkpoint(tmp_path, capfd):
+    from dexr_ros.runio import load_checkpoint
+    from dexr_ros.train import PopulationTrainer
+    grid = {'seeds': [0, 1], 'budget': {'locomotion': 300}, 'start_steps': 100,
+            'eval_every': 150, 'eval_episodes': 1, 'hidden': [8, 8], 'population': 2,
+            'cells': [{'tasks': ['Hopper'], 'algorithms': ['td3']}]}
+    path, root = tmp_path / 'g.yaml', tmp_path / 'grid'
+    path.write_text(yaml.safe_dump(grid))
+    specs = experiments.expand_grid(grid)
+    outs = [s.directory(root) for s in specs]
+    cut = PopulationTrainer([experiments._run_config(s) for s in specs], outs, progress=False)
+    assert cut.train(stop_after=150) is None              # killed after its checkpoint at 150
+    capfd.readouterr()
+    _, failures = experiments.run_grid(path, root, workers=1)
+    assert not failures
+    assert 'resuming 2 run(s) of Hopper td3 from step 150' in capfd.readouterr().out
+    for out in outs:
+        ckpt = load_checkpoint(out / 'checkpoint.pt')
+        assert ckpt['env_steps'] == 300 and ckpt['learner']['updates'] == 200
+        assert [r.split(',')[0] for r in (out / 'evaluations.csv').read_text().split()[1:]] \
+            == ['150', '300']
