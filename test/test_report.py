@@ -49,6 +49,12 @@ def test_report_tables_claim_and_kept_data(tmp_path):
     kept = docs / 'results' / 'data' / 'evidence-td3' / 'Hopper' / 'td3' / 's0'
     assert (kept / 'evaluations.csv').is_file() and not (kept / 'checkpoint.pt').exists()
     assert (docs / 'results' / 'evidence-td3.png').stat().st_size > 1000
+    # The whole page: the claims the runs answer, and the ones they do not, said plainly.
+    report.main([str(root), '--docs', str(docs), '--page', str(docs / 'results.md')])
+    text = (docs / 'results.md').read_text()
+    assert '| our td3 matches stable-baselines3 TD3 on Hopper' in text
+    assert 'DEXR keeps its return as beta grows' in text and 'inconclusive: no runs' in text
+    assert '](results/evidence-td3.png)' in text
 
 
 def test_the_claim_fails_when_our_mean_is_outside_the_peers_interval(tmp_path):
