@@ -78,3 +78,19 @@ def test_beta_change_is_reported_and_takes_what_users_type(graph, executor, spin
     result = set_param(probe, executor, spin_until, 'learner', 'beta', 'lots',
                        Parameter.Type.STRING)
     assert not result.successful and learner.learner.beta == 0.001
+
+
+def test_the_learner_node_trains_in_bf16_when_asked(ros_context, executor, spin_until,
+                                                    tmp_path):
+    nodes = make_graph(ros_context, executor, tmp_path / 'run',
+                       learner_extra={'precision': 'bf16'})
+    learner = nodes[0]
+    try:
+        spin_until(lambda: learner.learner.updates > 10, 60.0, 'bf16 updates')
+        assert learner.learner.low is not None and learner.learner.precision == 'bf16'
+        assert all(p.dtype.is_floating_point and p.dtype.itemsize == 4
+                   for p in learner.learner.critic.parameters())     # fp32 masters
+    finally:
+        for node in nodes:
+            node.close() if hasattr(node, 'close') else None
+            node.destroy_node()

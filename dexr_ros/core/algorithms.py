@@ -103,12 +103,15 @@ class Learner:
 
 
 
-def make_learner(obs_dim, act_dim, max_action, cfg):
-    """The learner cfg.impl names: 'fast' (stacked, the default) or 'reference' (plain)."""
+def make_learner(obs_dim, act_dim, max_action, cfg, precision='fp32'):
+    """The learner cfg.impl names: 'fast' (stacked, the default) or 'reference' (plain);
+    precision 'bf16' (fast only) runs the matmuls on bf16 copies of fp32 masters."""
     if cfg.impl == 'reference':
+        if precision != 'fp32':
+            raise ValueError('the reference learner is fp32 only; use impl fast for bf16')
         return Learner(obs_dim, act_dim, max_action, cfg)
     from .fast_learner import FastLearner
-    return FastLearner(obs_dim, act_dim, max_action, cfg)
+    return FastLearner(obs_dim, act_dim, max_action, cfg, precision=precision)
 
 
 class ReferenceAsPopulation:

@@ -66,6 +66,9 @@ class LearnerNode(Node):
                                   'evaluation', 0)
         log_every = int_param(self, 'log_every', d.log_every, 'updates per train.csv row', 1)
         threads = int_param(self, 'threads', d.threads, 'torch threads (0: default)', 0)
+        precision = str_param(self, 'precision', 'fp32', 'matmul precision (bf16: bf16 copies '
+                              'of fp32 masters; not yet compared for learning, see '
+                              'docs/performance.md)', ('fp32', 'bf16'))
         self.weights_every = int_param(self, 'weights_every', 10, 'publish actor weights every '
                                        'N updates', 1)
         run_dir = str_param(self, 'run_dir', 'runs/ros', 'run directory')
@@ -100,7 +103,7 @@ class LearnerNode(Node):
         act_dim = self.eval_env.action_space.shape[0]
         self.obs_dim, self.act_dim = obs_dim, act_dim
         self.learner = make_learner(obs_dim, act_dim, self.eval_env.action_space.high.astype(
-            np.float32), self.cfg.agent)
+            np.float32), self.cfg.agent, precision)
         capacity = min(steps, 1_000_000) if steps else 1_000_000
         self.buffer = ReplayBuffer(obs_dim, act_dim, capacity=max(1, capacity), seed=seed)
         self.run = RunDirectory(Path(run_dir), {**to_dict(self.cfg),
