@@ -131,6 +131,7 @@ def resolve_params(args):
     learner['actors'] = args.actors       # transitions from any other actor id are refused
     if args.resume:
         learner['resume'] = True
+        params['policy']['resume'] = True
     # What the actors must agree on with the learner comes from the learner's section.
     for name in ('sim', 'policy'):
         params[name]['task'] = learner['task']
@@ -243,6 +244,8 @@ def start_children(params, out, actors, role='all', first_actor=0):
         suffix = f'_{i}' if named else ''
         for kind in ('sim', 'policy'):
             node_params = dict(params[kind], actor_id=i)
+            if kind == 'policy':   # its schedule's decay survives restarts and --resume
+                node_params.setdefault('state_file', str(out / f'policy{suffix}_state.json'))
             launch(kind, kind + suffix, node_params, ns)
     return children
 
@@ -339,7 +342,9 @@ def supervise(children, monitor, steps, progress, stop, respawn=0):
                 print(f'[bringup] {child.name} died with code {child.proc.returncode}; '
                       f'restart {child.restarts + 1} of {respawn}. Last lines of '
                       f'{child.log_path}:\n{child.tail(8)}', file=sys.stderr, flush=True)
-                child.restart(['-p', 'resume:=true'] if child.name == 'learner' else ())
+                # The learner from its checkpoint, a policy with its decayed schedule.
+                child.restart(['-p', 'resume:=true'] if child.name.startswith(('learner',
+                                                                               'policy')) else ())
                 monitor.restarts += 1
             if stop['signal'] is not None:
                 return f'stopped by {signal.Signals(stop["signal"]).name}', None

@@ -72,6 +72,8 @@ def test_an_interrupted_run_resumes_where_its_checkpoint_left_it(tmp_path, ros_d
         'learner': {'ros__parameters': {'task': 'PointMaze-MediumUMaze', 'hidden': [8, 8],
                                         'batch_size': 16, 'steps': 1200, 'start_steps': 50,
                                         'eval_every': 0, 'log_every': 50, 'threads': 1}},
+        'policy': {'ros__parameters': {'truncation_p': 0.5, 'truncation_p_final': 0.01,
+                                       'truncation_decay': 0.5}},
         'sim': {'ros__parameters': {'horizon': 50}}}))
     proc = subprocess.Popen([sys.executable, '-m', 'dexr_ros.bringup', '--config', str(config),
                              '--out', str(out), '--no-progress'],
@@ -88,6 +90,9 @@ def test_an_interrupted_run_resumes_where_its_checkpoint_left_it(tmp_path, ros_d
     assert 0 < stopped_at < 1200
     episodes_before = first['counters']['episodes']
     assert len(load_arrays(out / 'replay.npz')['reward']) == stopped_at
+    import json
+    p_then = json.loads((out / 'policy_state.json').read_text())['truncation_p']
+    assert p_then < 0.5                                    # it had decayed
 
     resumed = subprocess.run([sys.executable, '-m', 'dexr_ros.bringup', '--resume', str(out),
                               '--no-progress'], capture_output=True, text=True, timeout=300)
@@ -102,4 +107,6 @@ def test_an_interrupted_run_resumes_where_its_checkpoint_left_it(tmp_path, ros_d
     assert totals[-1] > episodes_before
     log = (out / 'logs' / 'learner.log').read_text()
     assert f'resumed run {first["run_id"]} at {stopped_at} transitions' in log
+    # The policy's schedule went on from where it stood (not from the initial p).
+    assert 'continuing from' in (out / 'logs' / 'policy.log').read_text()
     assert not wait_no_processes(out, 10)

@@ -20,8 +20,8 @@ from . import qos
 from .auth import SignedPublisher, checked, node_signer
 from .diagnostics import Diagnostics
 from .messages import Rejected, RejectCounter, check_observation, to_f32
-from .params import (accept, coerce_numbers_to_double, float_param, int_list_param, int_param,
-                     refuse, str_param, task_param)
+from .params import (accept, bool_param, coerce_numbers_to_double, float_param, int_list_param,
+                     int_param, refuse, str_param, task_param)
 from .spin import run_node
 
 SCHEDULE_PARAMS = ('truncation_p', 'truncation_p_final', 'truncation_decay')
@@ -46,6 +46,11 @@ class PolicyNode(Node):
             float_param(self, 'truncation_p_final', 0.01, 'floor of p (A.1: 1/H)', 0.0, 1.0),
             float_param(self, 'truncation_decay', 1.0, 'p <- max(p_final, p * decay) after '
                         'each episode', 1e-9, 1.0)).validate()
+        # Where the decayed schedule and the warm-up count are kept across restarts and
+        # --resume (the bringup names a file in the run directory; '' keeps nothing).
+        self.state_file = str_param(self, 'state_file', '', 'JSON file of the current p and '
+                                    'the actions taken, read at start, written on close')
+        self.resume = bool_param(self, 'resume', False, 'continue the schedule from state_file')
         self.add_on_set_parameters_callback(self.validate_params)
         self.add_post_set_parameters_callback(self.apply_params)
 
@@ -56,6 +61,7 @@ class PolicyNode(Node):
         self.policy = ActingPolicy(self.algorithm, self.actors, TruncationSchedule(trunc),
                                    max_action, expl_noise, start_steps,
                                    seed=seed + 7919 * self.actor_id)
+        self._load_state()
         self.version, self.run_id = 0, ''
         self.episode = None           # episode currently being acted in
         self.last_key, self.last_action = None, None
@@ -114,6 +120,7 @@ class PolicyNode(Node):
         if msg.episode != self.episode:
             if self.episode is not None:
                 self.policy.end_episode()
+                self.save_state()
             self.policy.begin_episode()
             self.episode = msg.episode
         action, phase = self.policy.step(obs)
@@ -141,8 +148,36 @@ class PolicyNode(Node):
             # Trained weights: a restarted policy must not redo the random warm-up.
             self.policy.steps = max(self.policy.steps, self.policy.start_steps)
 
+    def _load_state(self):
+        import json
+        import os
+        if not self.resume or not self.state_file or not os.path.isfile(self.state_file):
+            return
+        try:
+            with open(self.state_file) as f:
+                state = json.load(f)
+            self.policy.schedule.set(float(state['truncation_p']),
+                                     float(state['truncation_p_final']),
+                                     float(state['truncation_decay']))
+            self.policy.steps = int(state['actions'])
+        except (OSError, ValueError, KeyError, TypeError) as e:
+            self.get_logger().warning(f'ignoring {self.state_file}: {e}')
+            return
+        self.get_logger().info(f'continuing from {self.state_file}: p={self.policy.schedule.p:g}'
+                               f' after {self.policy.steps} actions')
+
+    def save_state(self):
+        import json
+        import os
+        if not self.state_file:
+            return
+        tmp = self.state_file + '.tmp'
+        with open(tmp, 'w') as f:
+            json.dump({**self.policy.schedule.state_dict(), 'actions': self.policy.steps}, f)
+        os.replace(tmp, self.state_file)
+
     def close(self):
-        pass
+        self.save_state()
 
 
 def main(args=None):
