@@ -86,11 +86,12 @@ class PopulationReplay:
         return {'ext': int((p == PHASE_EXT).sum()), 'int': int((p == PHASE_INT).sum())}
 
     def member_state_dict(self, k):
+        """Member k's stored transitions, as views (no copy: a 1M-transition Humanoid buffer
+        is 2.9 GB), for saving at once."""
         n = self.size
-        return {'obs': self.obs[k, :n].copy(), 'action': self.action[k, :n].copy(),
-                'reward': self.reward[k, :n].copy(), 'next_obs': self.next_obs[k, :n].copy(),
-                'not_done': self.not_done[k, :n].copy(), 'phase': self.phase[k, :n].copy(),
-                'ptr': self.ptr}
+        return {'obs': self.obs[k, :n], 'action': self.action[k, :n],
+                'reward': self.reward[k, :n], 'next_obs': self.next_obs[k, :n],
+                'not_done': self.not_done[k, :n], 'phase': self.phase[k, :n], 'ptr': self.ptr}
 
 
 class ReplayBuffer:

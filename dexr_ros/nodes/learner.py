@@ -77,7 +77,7 @@ class LearnerNode(Node):
         self.actor_ids = range(actors)
         resume = bool_param(self, 'resume', False, 'continue from run_dir/checkpoint.pt and '
                             'replay.npz if they exist (the bringup sets it on a restart)')
-        self.checkpoint_every = int_param(self, 'checkpoint_every', 1000, 'checkpoint (weights, '
+        self.checkpoint_every = int_param(self, 'checkpoint_every', 0, 'checkpoint (weights, '
                                           'optimizers, replay, counters) every N transitions '
                                           '(0: only at evaluations and the end)', 0)
         self.max_step_jump = int_param(
