@@ -183,6 +183,12 @@ class PopulationTrainer:
         """Each member's run directory: weights and optimizers, and all a resume needs to
         continue exactly (replay.npz, generators, the env mid-episode, CSV sizes)."""
         resumable = self.cfg.agent.impl != 'reference'
+        envs = []
+        if resumable:
+            try:
+                envs = [env_state(env) for env in self.envs]
+            except ValueError:
+                resumable = False    # an env we cannot snapshot mid-episode: weights only
         for k, (run, cfg) in enumerate(zip(self.runs, self.cfgs)):
             state = {'env_steps': t, 'episodes': self.episodes[k],
                      'learner': self.learner.member_state_dict(k),
@@ -190,11 +196,11 @@ class PopulationTrainer:
                      'precision': self.precision}
             if resumable:
                 run.flush()
-                state['resume'] = self._resume_state(k, t, run)
+                state['resume'] = self._resume_state(k, t, run, envs[k])
                 run.save_arrays('replay.npz', self.buffer.member_state_dict(k))
             run.save_checkpoint(state)
 
-    def _resume_state(self, k, t, run):
+    def _resume_state(self, k, t, run, env):
         sel, ex = self.acting.selectors[k], self.acting.explore[k]
         st = self.streams[k]
         return {'t': t, 'population': [str(d) for d in self.out_dirs],
@@ -202,7 +208,7 @@ class PopulationTrainer:
                 'rngs': {n: st[n].bit_generator.state for n in ('sampler', 'switch', 'explore')},
                 'selector': {'phase': int(sel.phase), 'ext_steps': sel.ext_steps,
                              'switched': sel.switched}, 'explore_steps': ex.steps,
-                'env': env_state(self.envs[k]), 'obs': torch.as_tensor(self.obs[k]),
+                'env': env, 'obs': torch.as_tensor(self.obs[k]),
                 'episode': {'return': float(self.ep_return[k]), 'length': int(self.ep_len[k]),
                             'success': bool(self.ep_success[k])},
                 'csv_sizes': run.csv_sizes(), 'last_eval': self.last_eval_of(k)}
@@ -221,7 +227,9 @@ class PopulationTrainer:
                 raise ValueError(f'nothing to resume in {d}: it has no checkpoint.pt')
             ckpts.append(load_checkpoint(path))
             if 'resume' not in ckpts[-1]:
-                raise ValueError(f'{d}: its checkpoint has no resume state')
+                raise ValueError(f'{d}: its checkpoint has no resume state (the reference '
+                                 'learner, or an env that cannot be snapshot mid-episode: '
+                                 'only MuJoCo tasks can)')
         members = ckpts[0]['resume']['population']
         if sorted(members) != sorted(str(d) for d in out_dirs):
             out_dirs = members                      # one member names its whole population

@@ -71,7 +71,12 @@ def test_a_gymnasium_env_or_a_users_factory_trains(tmp_path, task):
     # A.1's rule for a task without an A.5 entry: 1 - gamma, toward 1/H
     horizon = 200 if task.startswith('gym:') else 1000
     assert config['truncation']['truncation_p_final'] == pytest.approx(min(0.01, 1 / horizon))
-    assert load_checkpoint(out / 'checkpoint.pt')['learner']['updates'] == 350
+    ckpt = load_checkpoint(out / 'checkpoint.pt')
+    assert ckpt['learner']['updates'] == 350
+    assert 'resume' not in ckpt          # not a MuJoCo env: no mid-episode snapshot
+    resumed = subprocess.run([sys.executable, '-m', 'dexr_ros.train', '--resume', str(out)],
+                             capture_output=True, text=True, timeout=120, env=env)
+    assert resumed.returncode == 2 and 'no resume state' in resumed.stderr
 
 
 def test_a_discrete_env_is_refused_with_one_line(tmp_path):
