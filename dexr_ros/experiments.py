@@ -160,11 +160,6 @@ def _finish(spec, out, summary):
     return summary
 
 
-def run_one(spec, root):
-    """Train one RunSpec in this process (a worker); returns its summary."""
-    return run_job((spec,), root)[0]
-
-
 def run_job(specs, root, precision='fp32'):
     """Train one job (a population of RunSpecs of one shape, or one via_ros run) in this
     process (a worker); returns the members' summaries."""

@@ -306,7 +306,6 @@ class PopulationTrainer:
             bar = tqdm(total=cfg.steps, initial=self.t, unit='step', dynamic_ncols=True,
                        file=sys.stderr)
         start = window_start = time.monotonic()
-        learning_start = None
         # Ctrl-C is taken at the next step boundary, so the checkpoint it writes is exact.
         self._interrupted = False
         previous = None
@@ -331,10 +330,9 @@ class PopulationTrainer:
             for run in self.runs:
                 run.close()
             return None
-        learning_start = self._learning_start
         if bar is not None:
             bar.close()
-        return self._finish(start, learning_start)
+        return self._finish(start, self._learning_start)
 
     def _loop(self, cfg, envs, k, obs, ep_return, ep_len, ep_success, next_obs, rewards, terms,
               dones, window, bar, window_start, stop_after):
@@ -548,8 +546,9 @@ def eipo_trainer(args, cfgs, outs):
 
 
 def _train(trainer):
-    if isinstance(trainer, list):      # eipo: one trainer
-        return [trainer[0].train()]
+    """Summaries, one per member (EIPO's runner trains one run)."""
+    if not isinstance(trainer, PopulationTrainer):
+        return [trainer.train()]
     return trainer.train()
 
 
@@ -561,16 +560,16 @@ def main(argv=None):
         cfg = config_from_args(args)
         cfgs, outs = population_from_args(args, cfg)
         if cfg.agent.algorithm in ON_POLICY:
-            summaries = [eipo_trainer(args, cfgs, outs)]
+            trainer = eipo_trainer(args, cfgs, outs)
         else:
-            summaries = PopulationTrainer(
+            trainer = PopulationTrainer(
                 cfgs, outs, progress=not args.no_progress, precision=args.precision,
                 device=args.device, say=lambda m: print(f'[population] {m}', flush=True))
     except (ValueError, TypeError, OSError, MemoryError) as e:
         print(f'error: {e}', file=sys.stderr)
         return 2
     try:
-        results = _train(summaries)
+        results = _train(trainer)
     except KeyboardInterrupt:
         print(f'interrupted: checkpoint kept; continue with python -m dexr_ros.train --resume '
               f'{outs[0]}', file=sys.stderr)
