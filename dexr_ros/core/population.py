@@ -16,16 +16,10 @@ import torch
 from .algorithms import spec_of
 from .config import validated_beta
 from .intrinsic import make_intrinsic
+from .optim import adam
 from .stacked import LowPrecisionCopy, StackedMLP
 
 PRECISIONS = ('fp32', 'bf16')
-
-
-def _adam(params, lr):
-    try:
-        return torch.optim.Adam(params, lr=lr, fused=True)
-    except (RuntimeError, TypeError):  # a torch without fused CPU Adam
-        return torch.optim.Adam(params, lr=lr, foreach=True)
 
 
 def check_same_shape(cfgs):
@@ -111,8 +105,8 @@ class PopulationLearner:
             module.to(self.device)
         if self.intrinsic is not None:
             self.intrinsic.to(self.device)
-        self.actor_opt = _adam(self.actor.parameters(), td3.lr)
-        self.critic_opt = _adam(self.critic.parameters(), td3.lr)
+        self.actor_opt = adam(self.actor.parameters(), td3.lr)
+        self.critic_opt = adam(self.critic.parameters(), td3.lr)
         if self.intrinsic is not None and self.device.type != 'cpu':
             self.intrinsic._finish(None, precision)   # optimizer over the moved parameters
         self.noise_generators = noise_generators

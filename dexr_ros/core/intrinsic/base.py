@@ -7,14 +7,8 @@ summed, so each member's gradients (and Adam steps) are exactly those of a run o
 """
 import torch
 
+from ..optim import adam
 from ..stacked import LowPrecisionCopy
-
-
-def _adam(params, lr):
-    try:  # one fused kernel per step instead of a handful of foreach ops
-        return torch.optim.Adam(params, lr=lr, fused=True)
-    except (RuntimeError, TypeError):  # a torch without fused CPU Adam
-        return torch.optim.Adam(params, lr=lr, foreach=True)
 
 
 class IntrinsicModel(torch.nn.Module):
@@ -41,7 +35,7 @@ class IntrinsicModel(torch.nn.Module):
             for m, g in enumerate(generators):
                 for stack in self.stacks().values():
                     stack.reset_members(range(m * s, (m + 1) * s), g)
-        self.optimizer = _adam(self.parameters(), self.cfg.lr)
+        self.optimizer = adam(self.parameters(), self.cfg.lr)
         if precision == 'bf16':
             self.low = {name: LowPrecisionCopy(st) for name, st in self.stacks().items()}
 
