@@ -15,6 +15,7 @@ from typing import NamedTuple
 
 import numpy as np
 import torch
+from gymnasium.wrappers.utils import RunningMeanStd as _GymRunningMeanStd
 from torch import nn
 
 from .intrinsic import make_intrinsic
@@ -70,22 +71,13 @@ class GaussianPolicy(nn.Module):
         return self.dist(obs).log_prob(action).sum(-1)
 
 
-class RunningMeanStd:
-    """Mean and variance of a stream of batches (the parallel form of Welford's update)."""
-
-    def __init__(self, shape=()):
-        self.mean, self.var, self.count = np.zeros(shape), np.ones(shape), 1e-4
+class RunningMeanStd(_GymRunningMeanStd):
+    """gymnasium's running mean and variance, with a state a weights_only checkpoint loads."""
 
     def update(self, x):
-        x = np.asarray(x, np.float64).reshape(-1, *self.mean.shape)
-        b_mean, b_var, b = x.mean(0), x.var(0), x.shape[0]
-        delta, total = b_mean - self.mean, self.count + b
-        self.mean = self.mean + delta * b / total
-        m2 = self.var * self.count + b_var * b + delta ** 2 * self.count * b / total
-        self.var = m2 / total
-        self.count = total
+        super().update(np.asarray(x, np.float64).reshape(-1, *self.mean.shape))
 
-    def state_dict(self):   # tensors and floats: a weights_only checkpoint loads them
+    def state_dict(self):
         return {'mean': torch.as_tensor(self.mean), 'var': torch.as_tensor(self.var),
                 'count': float(self.count)}
 
@@ -140,7 +132,7 @@ class EipoLearner:
         self.intrinsic = (make_intrinsic(obs_dim, act_dim, cfg.intrinsic) if use_intrinsic
                           else None)
         self.beta = float(cfg.beta)
-        self.obs_rms = RunningMeanStd((obs_dim,))
+        self.obs_rms = RunningMeanStd(shape=(obs_dim,))
         self.ext_norm = ReturnNormalizer(e.num_envs, e.gamma)
         self.int_norm = ReturnNormalizer(e.num_envs, e.gamma)
         self.alpha = float(e.alpha)
