@@ -237,7 +237,8 @@ def make_task(task_id, horizon=None):
         env = _external_env(task_id)
         act = env.action_space
         if not np.allclose(act.low, -act.high):
-            env = gym.wrappers.RescaleAction(env, -1.0, 1.0)
+            ones = np.ones(act.shape, np.float32)
+            env = gym.wrappers.RescaleAction(env, -ones, ones)
         if horizon is not None or getattr(env, 'spec', None) is None \
                 or not env.spec.max_episode_steps:
             env = gym.wrappers.TimeLimit(env, horizon or info.horizon)
