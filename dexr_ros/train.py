@@ -365,21 +365,12 @@ class PopulationTrainer:
                 self.acting.begin_episode(m)
                 ep_return[m], ep_len[m], ep_success[m] = 0.0, 0, False
 
-            if cfg.log_every and (t + 1) % cfg.log_every == 0 and window:
+            if cfg.log_every and (t + 1) % cfg.log_every == 0:
                 now = time.monotonic()
-                # One host sync per key per log window, not per step. steps_per_second is
-                # each member's rate over this window (the learner node's is windowed too).
-                means = {key: torch.stack(v).mean(dim=0).cpu() for key, v in window.items()}
-                rate = cfg.log_every / max(1e-9, now - window_start)
-                for m, run in enumerate(self.runs):
-                    row = {'env_steps': t + 1, 'updates': self.learner.updates,
-                           'steps_per_second': rate, 'beta': self.learner.beta_values[m]}
-                    row.update({key: float(v[m]) for key, v in sorted(means.items())})
-                    row.update({f'buffer_{key}': v
-                                for key, v in self.buffer.phase_counts(m).items()})
-                    run.log('train', row, t + 1)
-                window.clear()
-                window_start = now
+                if window:
+                    self._log_window(window, t, cfg.log_every / max(1e-9, now - window_start))
+                    window.clear()
+                window_start = now      # every window is log_every steps, warm-up included
 
             if cfg.eval_every and (t + 1) % cfg.eval_every == 0:
                 self._evaluate(t + 1)
@@ -400,6 +391,17 @@ class PopulationTrainer:
                     bar.set_postfix(post, refresh=False)
         self.t = cfg.steps
         return cfg.steps
+
+    def _log_window(self, window, t, rate):
+        # One host sync per key per log window, not per step. steps_per_second is each
+        # member's rate over this window (the learner node's updates/s is windowed too).
+        means = {key: torch.stack(v).mean(dim=0).cpu() for key, v in window.items()}
+        for m, run in enumerate(self.runs):
+            row = {'env_steps': t + 1, 'updates': self.learner.updates,
+                   'steps_per_second': rate, 'beta': self.learner.beta_values[m]}
+            row.update({key: float(v[m]) for key, v in sorted(means.items())})
+            row.update({f'buffer_{key}': v for key, v in self.buffer.phase_counts(m).items()})
+            run.log('train', row, t + 1)
 
     def _finish(self, start, learning_start):
         cfg, k = self.cfg, self.k

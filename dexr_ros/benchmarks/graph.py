@@ -88,6 +88,41 @@ def graph_steps_per_second(task, steps, hidden, max_lag, workdir):
     return (s1 - s0) / (t1 - t0)
 
 
+def _windowed_mean(path, key, skip):
+    import csv
+    rows = list(csv.DictReader(open(path)))[skip:]
+    return sum(float(r[key]) for r in rows) / max(1, len(rows)), len(rows)
+
+
+def learning_rates(task, steps, start_steps, hidden, workdir, seed=0, log_every=500):
+    """The same dexr run (task, seed, budget, warm-up, sizes) in-process and through the
+    bringup; each side's windowed rate over its learning phase: the runner's env steps/s (one
+    update each), the learner node's updates/s. Returns (in-process, graph)."""
+    from ..core.config import AgentConfig, RunConfig, TD3Config
+    from ..train import Trainer
+    cfg = RunConfig(task=task, steps=steps, seed=seed, start_steps=start_steps, eval_every=0,
+                    eval_episodes=0, log_every=log_every, threads=2,
+                    agent=AgentConfig(algorithm='dexr', td3=TD3Config(hidden=tuple(hidden))))
+    Trainer(cfg, workdir / 'inproc', progress=False, tensorboard=False).train()
+    # train.csv has rows for learning windows only, each log_every steps of its own time.
+    inproc, n_in = _windowed_mean(workdir / 'inproc' / 'train.csv', 'steps_per_second', 0)
+    config = workdir / 'learning.yaml'
+    config.write_text(yaml.safe_dump({
+        'learner': {'ros__parameters': {'task': task, 'algorithm': 'dexr', 'hidden': hidden,
+                                        'steps': steps, 'start_steps': start_steps,
+                                        'seed': seed, 'eval_every': 0, 'eval_episodes': 0,
+                                        'log_every': log_every, 'threads': 2}}}))
+    code = subprocess.call([sys.executable, '-m', 'dexr_ros.bringup', '--config', str(config),
+                            '--out', str(workdir / 'graph_learning'), '--no-progress'],
+                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    if code != 0:
+        raise RuntimeError(f'the bringup exited with {code}')
+    # The learner's first window starts at its start-up (warm-up included): skip it.
+    graph, n_g = _windowed_mean(workdir / 'graph_learning' / 'train.csv',
+                                'updates_per_second', 1)
+    return inproc, graph, n_in, n_g
+
+
 def weights_latency(task, hidden, repeats=20):
     """A policy node process; this process plays sim and learner: publish weights version v,
     then time until the first action that carries v."""
@@ -153,10 +188,24 @@ def main(argv=None):
     p.add_argument('--task', default='PointMaze-MediumUMaze')
     p.add_argument('--steps', type=int, default=3000)
     p.add_argument('--max-lag', type=int, default=4)
+    p.add_argument('--learning', action='store_true',
+                   help='compare training speed instead: one dexr run in-process and through '
+                   'the graph (same task, seed and budget; Hopper, 6000 steps, 2000 random)')
     args = p.parse_args(argv)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     os.environ.setdefault('ROS_DOMAIN_ID', str(150 + os.getpid() % 50))
     hidden = [256, 256]
+    if args.learning:
+        task = 'Hopper' if args.task == 'PointMaze-MediumUMaze' else args.task
+        steps = 6000 if args.steps == 3000 else args.steps
+        with tempfile.TemporaryDirectory() as tmp:
+            inproc, graph, n_in, n_g = learning_rates(task, steps, 2000, hidden, Path(tmp))
+        print(f'task {task}, dexr + disagreement, (256, 256), seed 0, {steps} steps, 2000 '
+              f'random, learner 2 threads; windowed rates over the learning phase')
+        print(f'in-process runner: {inproc:7.1f} env steps/s (one update each; {n_in} windows)')
+        print(f'ROS graph learner: {graph:7.1f} updates/s ({n_g} windows)')
+        print(f'graph / in-process: {graph / inproc:.2f}')
+        return
     with tempfile.TemporaryDirectory() as tmp:
         inproc = in_process_steps_per_second(args.task, args.steps, tuple(hidden))
         graph = graph_steps_per_second(args.task, args.steps, hidden, args.max_lag, Path(tmp))
