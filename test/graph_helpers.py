@@ -41,3 +41,25 @@ def set_param(client_node, executor, spin_until, node_name, name, value, ptype=N
     spin_until(future.done, 10.0, f'answer of {node_name}/set_parameters')
     client_node.destroy_client(client)
     return future.result().results[0]
+
+
+def close_nodes(nodes):
+    """Close (a node's own clean-up, if it has one) and destroy every node."""
+    for node in nodes:
+        if hasattr(node, 'close'):
+            node.close()
+        node.destroy_node()
+
+
+def graph_with_forger(context, executor, run_dir, **graph_kw):
+    """A generator for fixtures: the graph plus a 'forger' node recording the actions;
+    yields (nodes, forger, actions), then closes everything."""
+    import rclpy
+    from dexr_msgs.msg import Action
+    nodes = make_graph(context, executor, run_dir, **graph_kw)
+    forger = rclpy.create_node('forger', context=context)
+    executor.add_node(forger)
+    actions = []
+    forger.create_subscription(Action, 'action', actions.append, 100)
+    yield nodes, forger, actions
+    close_nodes((*nodes, forger))

@@ -5,7 +5,7 @@ import sys
 import pytest
 
 from dexr_ros.ctl import parse_value
-from graph_helpers import make_graph
+from graph_helpers import close_nodes, make_graph
 
 pytestmark = pytest.mark.ros
 
@@ -21,9 +21,7 @@ def test_values_are_read_as_ros2_param_set_reads_them():
 def graph(ros_context, executor, tmp_path):
     nodes = make_graph(ros_context, executor, tmp_path / 'run')
     yield nodes
-    for node in nodes:
-        node.close() if hasattr(node, 'close') else None
-        node.destroy_node()
+    close_nodes(nodes)
 
 
 def ctl(spin_until, *args):

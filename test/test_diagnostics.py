@@ -6,7 +6,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from dexr_msgs.msg import Transition
 
 from dexr_ros.nodes.messages import to_f32
-from graph_helpers import make_graph
+from graph_helpers import close_nodes, make_graph
 
 pytestmark = pytest.mark.ros
 
@@ -43,6 +43,4 @@ def test_state_refusals_per_reason_and_the_current_p(ros_context, executor, spin
         assert policy.get_parameter('truncation_p').value == 0.1
         assert int(values('/sim')['actor steps']) > 0 and 'lag' in values('/sim')
     finally:
-        for node in (*nodes, probe):
-            node.close() if hasattr(node, 'close') else None
-            node.destroy_node()
+        close_nodes((*nodes, probe))

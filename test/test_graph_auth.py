@@ -4,7 +4,6 @@ import os
 
 import numpy as np
 import pytest
-import rclpy
 from dexr_msgs.msg import (Action, EpisodeSummary, LearnerStatus, Observation, PolicyWeights,
                            Transition)
 
@@ -12,7 +11,7 @@ from dexr_ros.core.serialization import pack
 from dexr_ros.nodes import qos
 from dexr_ros.nodes.auth import AuthError, Signer, create_key_file, load_key
 from dexr_ros.nodes.messages import to_f32, weights_fields
-from graph_helpers import make_graph
+from graph_helpers import graph_with_forger
 
 pytestmark = pytest.mark.ros
 
@@ -42,17 +41,8 @@ def test_a_tag_covers_every_field():
 @pytest.fixture
 def graph(ros_context, executor, tmp_path):
     key = create_key_file(tmp_path / 'auth.key')
-    nodes = make_graph(ros_context, executor, tmp_path / 'run', key_file=key,
-                       learner_extra={'weights_every': 10})
-    forger = rclpy.create_node('forger', context=ros_context)
-    executor.add_node(forger)
-    actions = []
-    forger.create_subscription(Action, 'action', actions.append, 100)
-    yield nodes, forger, actions
-    for node in (*nodes, forger):
-        if hasattr(node, 'close'):
-            node.close()
-        node.destroy_node()
+    yield from graph_with_forger(ros_context, executor, tmp_path / 'run', key_file=key,
+                                 learner_extra={'weights_every': 10})
 
 
 def test_unsigned_messages_of_every_type_are_refused_and_training_goes_on(graph, spin_until):

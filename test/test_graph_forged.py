@@ -3,30 +3,20 @@ import dataclasses
 
 import numpy as np
 import pytest
-import rclpy
 from dexr_msgs.msg import Action, LearnerStatus, PolicyWeights, Transition
 
 from dexr_ros.core.serialization import compute_checksum, pack
 from dexr_ros.nodes import qos
 from dexr_ros.nodes.messages import to_f32, weights_fields
-from graph_helpers import make_graph
+from graph_helpers import graph_with_forger
 
 pytestmark = pytest.mark.ros
 
 
 @pytest.fixture
 def graph(ros_context, executor, tmp_path):
-    nodes = make_graph(ros_context, executor, tmp_path / 'run',
-                       learner_extra={'weights_every': 1000})
-    forger = rclpy.create_node('forger', context=ros_context)
-    executor.add_node(forger)
-    actions = []
-    forger.create_subscription(Action, 'action', actions.append, 100)
-    yield nodes, forger, actions
-    for node in (*nodes, forger):
-        if hasattr(node, 'close'):
-            node.close()
-        node.destroy_node()
+    yield from graph_with_forger(ros_context, executor, tmp_path / 'run',
+                                 learner_extra={'weights_every': 1000})
 
 
 def keeps_running(actions, spin_until, more=30):

@@ -5,7 +5,7 @@ from dexr_msgs.msg import Action, LearnerStatus
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from graph_helpers import make_graph, set_param
+from graph_helpers import close_nodes, make_graph, set_param
 
 pytestmark = pytest.mark.ros
 
@@ -91,6 +91,4 @@ def test_the_learner_node_trains_in_bf16_when_asked(ros_context, executor, spin_
         assert all(p.dtype.is_floating_point and p.dtype.itemsize == 4
                    for p in learner.learner.critic.parameters())     # fp32 masters
     finally:
-        for node in nodes:
-            node.close() if hasattr(node, 'close') else None
-            node.destroy_node()
+        close_nodes(nodes)

@@ -6,7 +6,7 @@ import pytest
 
 from dexr_ros.nodes.auth import create_key_file
 from example_sim_node import ExampleSim
-from graph_helpers import overrides
+from graph_helpers import close_nodes, overrides
 
 pytestmark = pytest.mark.ros
 
@@ -40,6 +40,4 @@ def test_learner_and_policy_train_through_the_example_sim(ros_context, executor,
         assert policy.version >= 30                  # weights flowed back to the acting side
         assert sim.episode == 2                      # Pendulum's own 200-step episodes
     finally:
-        for n in nodes:
-            n.close() if hasattr(n, 'close') else None
-            n.destroy_node()
+        close_nodes(nodes)
