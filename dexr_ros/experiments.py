@@ -45,6 +45,7 @@ class RunSpec:
     eval_every: int = 5000
     eval_episodes: int = 5
     hidden: tuple = (256, 256)
+    intrinsic_hidden: tuple = (256, 256)
     impl: str = 'fast'
     via_ros: bool = False         # train through the ROS graph (bringup) instead of in-process
 
@@ -77,6 +78,8 @@ def expand_grid(grid):
               if k in grid}
     if 'hidden' in grid:
         common['hidden'] = tuple(grid['hidden'])
+    if 'intrinsic_hidden' in grid:
+        common['intrinsic_hidden'] = tuple(grid['intrinsic_hidden'])
     specs, seen = [], set()
     for cell in grid.get('cells', []):
         unknown = set(cell) - {'tasks', 'algorithms', 'intrinsic', 'beta', 'truncation',
@@ -111,7 +114,8 @@ def run_via_ros(spec, out, trunc):
     config.write_text(yaml.safe_dump({
         'learner': {'ros__parameters': {
             'task': spec.task, 'algorithm': spec.algorithm, 'intrinsic': spec.intrinsic,
-            'beta': spec.beta, 'hidden': list(spec.hidden), 'steps': spec.steps,
+            'beta': spec.beta, 'hidden': list(spec.hidden),
+            'intrinsic_hidden': list(spec.intrinsic_hidden), 'steps': spec.steps,
             'seed': spec.seed, 'start_steps': spec.start_steps, 'eval_every': spec.eval_every,
             'eval_episodes': spec.eval_episodes, 'threads': 1}},
         'policy': {'ros__parameters': {'truncation_p': trunc.truncation_p,
@@ -146,7 +150,8 @@ def _run_config(spec):
                      eval_episodes=spec.eval_episodes, threads=1, truncation=trunc,
                      agent=AgentConfig(algorithm=spec.algorithm, beta=spec.beta,
                                        impl=spec.impl, td3=TD3Config(hidden=spec.hidden),
-                                       intrinsic=IntrinsicConfig(model=spec.intrinsic)))
+                                       intrinsic=IntrinsicConfig(model=spec.intrinsic,
+                                                                 hidden=spec.intrinsic_hidden)))
 
 
 def _finish(spec, out, summary):
@@ -212,7 +217,8 @@ def _resumable(specs, outs):
 def shape_of(spec):
     """What members of one population job must share (they may differ in seed, beta and
     truncation schedule)."""
-    return (spec.task, spec.algorithm, spec.intrinsic, spec.hidden, spec.steps,
+    return (spec.task, spec.algorithm, spec.intrinsic, spec.hidden, spec.intrinsic_hidden,
+            spec.steps,
             spec.start_steps, spec.eval_every, spec.eval_episodes, spec.impl)
 
 

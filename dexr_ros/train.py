@@ -457,6 +457,8 @@ def build_parser():
     p.add_argument('--eval-every', type=int)
     p.add_argument('--eval-episodes', type=int)
     p.add_argument('--hidden', type=int, nargs='+', help='actor/critic widths, e.g. 256 256')
+    p.add_argument('--intrinsic-hidden', type=int, nargs='+',
+                   help="intrinsic model's widths (default the paper's 256 256)")
     p.add_argument('--impl', choices=['fast', 'reference'],
                    help='learner implementation (default fast; reference is the plain one)')
     p.add_argument('--seed', type=int)
@@ -503,6 +505,9 @@ def config_from_args(args):
         agent = replace(agent, intrinsic=replace(agent.intrinsic, model=args.intrinsic))
     if args.hidden:
         agent = replace(agent, td3=replace(agent.td3, hidden=tuple(args.hidden)))
+    if args.intrinsic_hidden:
+        agent = replace(agent, intrinsic=replace(agent.intrinsic,
+                                                 hidden=tuple(args.intrinsic_hidden)))
     trunc = cfg.truncation
     if args.paper_truncation or 'truncation' not in given:
         trunc = paper_truncation(cfg.task, cfg.steps, task_info(cfg.task).horizon)

@@ -39,7 +39,7 @@ CONFIG_PATHS = {
     'eval_every': 'eval_every', 'eval_episodes': 'eval_episodes', 'log_every': 'log_every',
     'threads': 'threads', 'algorithm': 'agent.algorithm', 'beta': 'agent.beta',
     'hidden': 'agent.td3.hidden', 'batch_size': 'agent.td3.batch_size',
-    'intrinsic': 'agent.intrinsic.model',
+    'intrinsic': 'agent.intrinsic.model', 'intrinsic_hidden': 'agent.intrinsic.hidden',
 }
 
 
@@ -55,6 +55,9 @@ class LearnerNode(Node):
         beta = float_param(self, 'beta', d.agent.beta, 'intrinsic reward scale in the int '
                            'target r + beta * b (Eq. 7)', 0.0, 1e12)
         hidden = int_list_param(self, 'hidden', list(d.agent.td3.hidden), 'actor/critic widths')
+        intrinsic_hidden = int_list_param(self, 'intrinsic_hidden',
+                                          list(d.agent.intrinsic.hidden),
+                                          "intrinsic model's widths")
         batch_size = int_param(self, 'batch_size', d.agent.td3.batch_size, 'batch size', 1)
         steps = int_param(self, 'steps', d.steps, 'env step budget (0: no limit)', 0)
         seed = int_param(self, 'seed', d.seed, 'seed', 0)
@@ -92,7 +95,9 @@ class LearnerNode(Node):
                              agent=AgentConfig(algorithm=algorithm, beta=beta,
                                                td3=TD3Config(hidden=tuple(hidden),
                                                              batch_size=batch_size),
-                                               intrinsic=IntrinsicConfig(model=intrinsic))
+                                               intrinsic=IntrinsicConfig(
+                                                   model=intrinsic,
+                                                   hidden=tuple(intrinsic_hidden)))
                              ).validate()
         if threads > 0:
             torch.set_num_threads(threads)
