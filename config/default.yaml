@@ -4,11 +4,11 @@
 learner:
   ros__parameters:
     task: PointMaze-MediumUMaze
-    algorithm: dexr              # dexr | td3 | exp | derl
+    algorithm: dexr              # dexr | td3 | exp | derl | eipo (on-policy, A.4.2)
     intrinsic: disagreement      # disagreement | icm | dynamics
     beta: 1.0                    # A.4.3: PointMaze beta in {1, 10000}
-    hidden: [256, 256]           # A.4.1
-    batch_size: 256              # A.4.1
+    # hidden: the TD3 family's [256, 256] (A.4.1) when not set; eipo's [64, 64] (A.4.2)
+    batch_size: 256              # A.4.1 (the TD3 family)
     steps: 50000
     seed: 0
     # start_steps: TD3's own per task when not set (A.1): 1000 here, 10000 on HalfCheetah/Ant

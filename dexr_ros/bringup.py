@@ -22,7 +22,7 @@ from pathlib import Path
 
 import yaml
 
-from .core.config import paper_start_steps, paper_truncation
+from .core.config import ON_POLICY, EipoConfig, paper_start_steps, paper_truncation
 
 NODE_MODULES = {'learner': 'dexr_ros.nodes.learner', 'sim': 'dexr_ros.nodes.sim',
                 'policy': 'dexr_ros.nodes.policy'}
@@ -111,13 +111,12 @@ def resolve_params(args):
             learner[key] = value
     if args.actors < 1:
         raise SystemExit('error: --actors must be >= 1')
-    if learner.get('algorithm') == 'eipo':
-        raise SystemExit('error: eipo through the ROS graph (an on-policy learner) is not built '
-                         'yet; train it in-process: python -m dexr_ros.train --algorithm eipo')
     learner.setdefault('task', 'PointMaze-MediumUMaze')
     learner.setdefault('algorithm', 'dexr')
     learner.setdefault('seed', 0)
     learner.setdefault('steps', 50000)
+    if learner['algorithm'] in ON_POLICY:
+        return _on_policy_params(args, params)
     # Defaults the paper fixes per task: TD3's warm-up (A.1) and A.5's truncation schedule,
     # decaying over the budget (core/config.py says how).
     learner.setdefault('start_steps', paper_start_steps(learner['task']))
@@ -142,6 +141,33 @@ def resolve_params(args):
     # The warm-up is counted over all actors; each policy takes its share (unless set).
     params['policy'].setdefault('start_steps',
                                 int(math.ceil(learner['start_steps'] / args.actors)))
+    out = Path(args.out or f"runs/ros-{learner['task']}-{learner['algorithm']}-s{learner['seed']}")
+    learner['run_dir'] = str(out)
+    return params, out
+
+
+def _on_policy_params(args, params):
+    """EIPO: an on-policy learner node. What only the TD3 family has (warm-up, replay batch,
+    collection noise, truncation schedule) is dropped with one line saying so."""
+    learner, policy = params['learner'], params['policy']
+    dropped = [f'learner.{k}' for k in ('start_steps', 'batch_size', 'weights_every')
+               if learner.pop(k, None) is not None]
+    dropped += [f'policy.{k}' for k in ('truncation_p', 'truncation_p_final',
+                                        'truncation_decay', 'start_steps', 'expl_noise')
+                if policy.pop(k, None) is not None]
+    if dropped:
+        print(f'[bringup] note: eipo has no warm-up, replay batch, collection noise or '
+              f'truncation schedule; ignoring {", ".join(dropped)}', file=sys.stderr)
+    learner['actors'] = args.actors
+    if args.resume:
+        learner['resume'] = True
+    for name in ('sim', 'policy'):
+        params[name]['task'] = learner['task']
+        params[name]['seed'] = learner['seed']
+    policy['algorithm'] = learner['algorithm']
+    policy['rollout_steps'] = learner.setdefault('rollout_steps', EipoConfig().num_steps)
+    if 'hidden' in learner:
+        policy['hidden'] = learner['hidden']
     out = Path(args.out or f"runs/ros-{learner['task']}-{learner['algorithm']}-s{learner['seed']}")
     learner['run_dir'] = str(out)
     return params, out
@@ -225,7 +251,10 @@ def start_children(params, out, actors, role='all', first_actor=0):
     def launch(kind, label, node_params, namespace):
         pfile = out / 'params' / f'{label}.yaml'
         write_params_file(pfile, node_params)
-        cmd = [sys.executable, '-m', NODE_MODULES[kind], '--ros-args', '--params-file',
+        module = NODE_MODULES[kind]
+        if kind == 'learner' and node_params.get('algorithm') in ON_POLICY:
+            module = 'dexr_ros.nodes.onpolicy_learner'
+        cmd = [sys.executable, '-m', module, '--ros-args', '--params-file',
                str(pfile)]
         if namespace:
             cmd += ['-r', f'__ns:={namespace}']

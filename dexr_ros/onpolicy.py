@@ -21,7 +21,7 @@ from .core.tasks import make_task, task_info
 from .runio import RunDirectory
 
 
-class _EvalAgent:
+class EvalAgent:
     def __init__(self, learner, high):
         self.learner, self.high = learner, high
 
@@ -61,7 +61,7 @@ class EipoTrainer:
         self.last_eval = None
 
     def _evaluate(self, nominal, actual):
-        res = evaluate(self.eval_env, _EvalAgent(self.learner, self.high),
+        res = evaluate(self.eval_env, EvalAgent(self.learner, self.high),
                        self.cfg.eval_episodes, self.cfg.agent.eipo.gamma,
                        seed=10_000 + self.cfg.seed)
         row = {'env_steps': nominal, 'updates': self.learner.updates, **res,

@@ -18,6 +18,7 @@ import torch
 from gymnasium.wrappers.utils import RunningMeanStd as _GymRunningMeanStd
 from torch import nn
 
+from .config import validated_beta
 from .intrinsic import make_intrinsic
 from .networks import mlp
 
@@ -103,6 +104,64 @@ class ReturnNormalizer:
         return torch.as_tensor(r / np.sqrt(self.rms.var + 1e-8), dtype=torch.float32)
 
 
+class EipoActor(nn.Module):
+    """What an EIPO actor acts with, and all the weights topic carries for EIPO: both policies,
+    the observation normaliser and which policy collects now (the stage), so an actor in
+    another process samples exactly as EipoLearner.act would."""
+
+    def __init__(self, obs_dim, act_dim, hidden):
+        super().__init__()
+        self.policies = nn.ModuleDict({'mixed': GaussianPolicy(obs_dim, act_dim, hidden),
+                                       'ext': GaussianPolicy(obs_dim, act_dim, hidden)})
+        self.register_buffer('obs_mean', torch.zeros(obs_dim))
+        self.register_buffer('obs_var', torch.ones(obs_dim))
+        self.register_buffer('mixed_acts', torch.zeros(1))
+
+    @torch.no_grad()
+    def load_from(self, learner):
+        self.policies.load_state_dict(learner.policies.state_dict())
+        self.obs_mean.copy_(torch.as_tensor(learner.obs_rms.mean))
+        self.obs_var.copy_(torch.as_tensor(learner.obs_rms.var))
+        self.mixed_acts.fill_(float(learner.acting == 'mixed'))
+        return self
+
+    @property
+    def acting(self):
+        return 'mixed' if float(self.mixed_acts) > 0.5 else 'ext'
+
+    @torch.no_grad()
+    def sample(self, obs, generator=None):
+        """One observation [o] -> the collecting policy's Gaussian sample [a] (numpy)."""
+        x = (torch.as_tensor(np.asarray(obs), dtype=torch.float32) - self.obs_mean) \
+            / torch.sqrt(self.obs_var + 1e-8)
+        dist = self.policies[self.acting].dist(x.clamp(-10.0, 10.0))
+        noise = torch.randn(dist.mean.shape, generator=generator)
+        return (dist.mean + dist.stddev * noise).numpy()
+
+
+class OnPolicyActing:
+    """An EIPO actor's half of the on-policy rule: it acts only with weights from the learner,
+    and at most rollout_steps times per weights version (its share of the learner's rollout);
+    the learner publishes the next version after its update."""
+
+    def __init__(self, actor, rollout_steps, seed):
+        self.actor, self.rollout_steps = actor, int(rollout_steps)
+        self.generator = torch.Generator().manual_seed(int(seed))
+        self.acted = 0            # actions with the current version
+        self.steps = 0            # actions in all
+
+    def ready(self, version):
+        return version > 0 and self.acted < self.rollout_steps
+
+    def new_version(self):
+        self.acted = 0
+
+    def step(self, obs):
+        self.acted += 1
+        self.steps += 1
+        return self.actor.sample(obs, self.generator)
+
+
 class Rollout(NamedTuple):
     obs: torch.Tensor          # [T, N, o] normalised as the policies saw them
     raw_obs: torch.Tensor      # [T, N, o] as the env gave them (for the intrinsic model)
@@ -140,6 +199,9 @@ class EipoLearner:
         self.last_u = {'plus': 0.0, 'minus': 0.0}
         self.generator = generator
         self.updates = 0
+
+    def set_beta(self, beta):
+        self.beta = validated_beta(beta)
 
     @property
     def acting(self):
@@ -277,7 +339,26 @@ class EipoLearner:
                  'alpha': self.alpha, 'max_stage': self.max_stage, 'last_u': self.last_u,
                  'obs_rms': self.obs_rms.state_dict(), 'updates': self.updates,
                  'beta': self.beta}
+        state['return_norms'] = {k: {**n.rms.state_dict(), 'ret': torch.as_tensor(n.ret)}
+                                 for k, n in (('ext', self.ext_norm), ('int', self.int_norm))}
         if self.intrinsic is not None:
             state['intrinsic'] = self.intrinsic.state_dict()
             state['intrinsic_opt'] = self.intrinsic.optimizer.state_dict()
         return state
+
+    def load_state_dict(self, state):
+        """Continue from state_dict() (a restarted learner node)."""
+        self.policies.load_state_dict(state['policies'])
+        self.values.load_state_dict(state['values'])
+        self.opt.load_state_dict(state['opt'])
+        self.alpha, self.max_stage = float(state['alpha']), bool(state['max_stage'])
+        self.last_u = dict(state['last_u'])
+        self.obs_rms.load_state_dict(state['obs_rms'])
+        self.updates, self.beta = int(state['updates']), float(state['beta'])
+        for k, n in (('ext', self.ext_norm), ('int', self.int_norm)):
+            if k in state.get('return_norms', {}):
+                n.rms.load_state_dict(state['return_norms'][k])
+                n.ret = state['return_norms'][k]['ret'].numpy().copy()
+        if self.intrinsic is not None and 'intrinsic' in state:
+            self.intrinsic.load_state_dict(state['intrinsic'])
+            self.intrinsic.optimizer.load_state_dict(state['intrinsic_opt'])

@@ -18,7 +18,7 @@ from dexr_msgs.msg import EpisodeSummary, EvaluationResult, LearnerStatus, Polic
 from rclpy.node import Node
 
 from ..core.algorithms import make_learner
-from ..core.config import (OFF_POLICY, INTRINSIC_MODELS, AgentConfig, IntrinsicConfig,
+from ..core.config import (OFF_POLICY, ON_POLICY, INTRINSIC_MODELS, AgentConfig, IntrinsicConfig,
                            RunConfig, TD3Config, to_dict, validated_beta)
 from ..core.evaluation import evaluate
 from ..core.replay import ReplayBuffer
@@ -44,17 +44,22 @@ CONFIG_PATHS = {
 
 
 class LearnerNode(Node):
+    """The TD3 family's learner; nodes/onpolicy_learner.py overrides the hooks for EIPO."""
+    ALGORITHMS = OFF_POLICY
+    DEFAULT_HIDDEN = TD3Config().hidden
+
     def __init__(self, **kwargs):
         super().__init__('learner', **kwargs)
         coerce_numbers_to_double(self)
         d = RunConfig()
         task = task_param(self, d.task)
-        algorithm = str_param(self, 'algorithm', d.agent.algorithm, 'algorithm', OFF_POLICY)
+        algorithm = str_param(self, 'algorithm', self.ALGORITHMS[0], 'algorithm',
+                              self.ALGORITHMS)
         intrinsic = str_param(self, 'intrinsic', d.agent.intrinsic.model,
                               'intrinsic reward model', INTRINSIC_MODELS)
         beta = float_param(self, 'beta', d.agent.beta, 'intrinsic reward scale in the int '
                            'target r + beta * b (Eq. 7)', 0.0, 1e12)
-        hidden = int_list_param(self, 'hidden', list(d.agent.td3.hidden), 'actor/critic widths')
+        hidden = int_list_param(self, 'hidden', list(self.DEFAULT_HIDDEN), 'network widths')
         intrinsic_hidden = int_list_param(self, 'intrinsic_hidden',
                                           list(d.agent.intrinsic.hidden),
                                           "intrinsic model's widths")
@@ -78,6 +83,7 @@ class LearnerNode(Node):
         actors = int_param(self, 'actors', 1, 'actor pairs of this run: transitions from other '
                            'actor ids are refused', 1, 4096)
         self.actor_ids = range(actors)
+        extra = self.declare_extra_params()
         resume = bool_param(self, 'resume', False, 'continue from run_dir/checkpoint.pt and '
                             'replay.npz if they exist (the bringup sets it on a restart)')
         self.checkpoint_every = int_param(self, 'checkpoint_every', 0, 'checkpoint (weights, '
@@ -89,15 +95,14 @@ class LearnerNode(Node):
         self.add_on_set_parameters_callback(self.validate_params)
         self.add_post_set_parameters_callback(self.apply_params)
 
+        agent = AgentConfig(algorithm=algorithm, beta=beta,
+                            td3=TD3Config(hidden=tuple(hidden), batch_size=batch_size),
+                            intrinsic=IntrinsicConfig(model=intrinsic,
+                                                      hidden=tuple(intrinsic_hidden)))
         self.cfg = RunConfig(task=task, steps=steps, seed=seed, start_steps=start_steps,
                              eval_every=eval_every, eval_episodes=eval_episodes,
                              log_every=log_every, threads=threads,
-                             agent=AgentConfig(algorithm=algorithm, beta=beta,
-                                               td3=TD3Config(hidden=tuple(hidden),
-                                                             batch_size=batch_size),
-                                               intrinsic=IntrinsicConfig(
-                                                   model=intrinsic,
-                                                   hidden=tuple(intrinsic_hidden)))
+                             agent=self.agent_config(agent, tuple(hidden), actors, extra)
                              ).validate()
         if threads > 0:
             torch.set_num_threads(threads)
@@ -107,10 +112,7 @@ class LearnerNode(Node):
         obs_dim = self.eval_env.observation_space.shape[0]
         act_dim = self.eval_env.action_space.shape[0]
         self.obs_dim, self.act_dim = obs_dim, act_dim
-        self.learner = make_learner(obs_dim, act_dim, self.eval_env.action_space.high.astype(
-            np.float32), self.cfg.agent, precision)
-        capacity = min(steps, 1_000_000) if steps else 1_000_000
-        self.buffer = ReplayBuffer(obs_dim, act_dim, capacity=max(1, capacity), seed=seed)
+        self.build_core(precision)
         self.run = RunDirectory(Path(run_dir), {**to_dict(self.cfg),
                                                 'weights_every': self.weights_every},
                                 resume=resume)
@@ -144,17 +146,40 @@ class LearnerNode(Node):
         self.create_subscription(EpisodeSummary, 'episode', checked(
             self.signer, self.reject, 'episode', self.on_episode), qos.EVENTS)
         self.create_timer(1.0, self.publish_status)   # keeps idle actors informed
-        self.diagnostics = Diagnostics(self, lambda: {
-            'run id': self.run_id, 'received': self.received, 'lost': self.lost,
-            'duplicates': self.duplicates, 'updates': self.learner.updates,
-            'updates/s': self.updates_per_second, 'weights version': self.version,
-            'beta': self.learner.beta, 'done': self.done,
-            'actors': ' '.join(f'{a}:{s}' for a, s in self.processed.items())}, self.reject)
+        self.diagnostics = Diagnostics(self, self.diagnostic_values, self.reject)
         self.publish_weights()
         self.publish_status()
         self.get_logger().info(f'learner {self.run_id}: {algorithm}'
                                f'{"+" + intrinsic if self.learner.intrinsic else ""} on {task}, '
                                f'beta={beta:g}, run directory {run_dir}')
+
+    # --- hooks (the on-policy learner overrides these) -------------------------------------
+    def declare_extra_params(self):
+        return {}
+
+    def agent_config(self, agent, hidden, actors, extra):
+        return agent
+
+    def build_core(self, precision):
+        self.learner = make_learner(self.obs_dim, self.act_dim,
+                                    self.eval_env.action_space.high.astype(np.float32),
+                                    self.cfg.agent, precision)
+        capacity = min(self.cfg.steps, 1_000_000) if self.cfg.steps else 1_000_000
+        self.buffer = ReplayBuffer(self.obs_dim, self.act_dim, capacity=max(1, capacity),
+                                   seed=self.cfg.seed)
+
+    def diagnostic_values(self):
+        return {'run id': self.run_id, 'received': self.received, 'lost': self.lost,
+                'duplicates': self.duplicates, 'updates': self.learner.updates,
+                'updates/s': self.updates_per_second, 'weights version': self.version,
+                'beta': self.learner.beta, 'done': self.done,
+                'actors': ' '.join(f'{a}:{s}' for a, s in self.processed.items())}
+
+    def evaluated_agent(self):
+        return self.learner.agents[self.learner.spec.evaluated]
+
+    def weights_modules(self):
+        return self.learner.actors()
 
     # --- parameters ---------------------------------------------------------------------
     def validate_params(self, params):
@@ -175,6 +200,14 @@ class LearnerNode(Node):
 
     # --- data in --------------------------------------------------------------------------
     def on_transition(self, msg):
+        parsed = self.admit(msg)
+        if parsed is not None:
+            self.consume(msg, *parsed)
+            self.publish_status()
+
+    def admit(self, msg):
+        """The transition's (obs, action, reward, next_obs) if it is new, valid and in budget,
+        else None (duplicates, refusals and gaps counted here)."""
         actor = int(msg.actor_id)
         if actor not in self.actor_ids:
             return self.reject('transition', f'actor id {actor} is not one of this run\'s '
@@ -184,7 +217,7 @@ class LearnerNode(Node):
             self.duplicates += 1            # a re-send after a slow answer: already have it
             return self.publish_status()
         try:
-            obs, action, reward, next_obs = check_transition(msg, self.obs_dim, self.act_dim)
+            parsed = check_transition(msg, self.obs_dim, self.act_dim)
         except Rejected as e:
             return self.reject('transition', str(e))
         if self.done:
@@ -201,6 +234,9 @@ class LearnerNode(Node):
         self.lost += int(msg.actor_steps - (last or 0) - 1)
         self.unchecked_gap.discard(actor)
         self.processed[actor] = int(msg.actor_steps)
+        return parsed
+
+    def consume(self, msg, obs, action, reward, next_obs):
         self.buffer.add(obs, action, reward, next_obs, msg.terminated, msg.phase)
         self.received += 1
         if self.received > self.cfg.start_steps:
@@ -211,7 +247,6 @@ class LearnerNode(Node):
             self.save_checkpoint()
         if self.cfg.steps and self.received >= self.cfg.steps:
             self.finish()
-        self.publish_status()
 
     def on_episode(self, msg):
         self.episodes += 1             # all actors, across restarts and resumes
@@ -241,16 +276,22 @@ class LearnerNode(Node):
                                    'updates_per_second': self.updates_per_second,
                                    'beta': self.learner.beta, **self.last_metrics}, updates)
 
-    def evaluate_and_checkpoint(self):
+    def evaluate_and_checkpoint(self, at=None):
+        """at: the env steps the row is filed under (default: the transitions received; the
+        on-policy learner evaluates at the rollout boundary after each multiple of eval_every,
+        files the row under the multiple and keeps the actual count beside it)."""
         if self.cfg.eval_episodes:
-            agent = self.learner.agents[self.learner.spec.evaluated]
-            res = evaluate(self.eval_env, agent, self.cfg.eval_episodes,
-                           self.cfg.agent.td3.gamma, seed=10_000 + self.cfg.seed)
+            gamma = (self.cfg.agent.eipo if self.cfg.agent.algorithm in ON_POLICY
+                     else self.cfg.agent.td3).gamma
+            res = evaluate(self.eval_env, self.evaluated_agent(), self.cfg.eval_episodes,
+                           gamma, seed=10_000 + self.cfg.seed)
             if not self.info.has_success:
                 res['success_rate'] = float('nan')
-            self.run.log('evaluations', {'env_steps': self.received,
-                                         'updates': self.learner.updates, **res}, self.received)
-            msg = EvaluationResult(env_steps=self.received, policy_version=self.version,
+            at = self.received if at is None else at
+            extra = {} if at == self.received else {'actual_env_steps': self.received}
+            self.run.log('evaluations', {'env_steps': at, 'updates': self.learner.updates,
+                                         **res, **extra}, at)
+            msg = EvaluationResult(env_steps=at, policy_version=self.version,
                                    episodes=res['episodes'], mean_return=res['mean_return'],
                                    std_return=res['std_return'],
                                    success_rate=res['success_rate'],
@@ -261,15 +302,17 @@ class LearnerNode(Node):
 
     def save_checkpoint(self):
         # The replay first: a checkpoint never names more data than is on disk.
-        self.run.save_arrays('replay.npz', self.buffer.state_dict())
+        if self.buffer is not None:
+            self.run.save_arrays('replay.npz', self.buffer.state_dict())
         self.run.save_checkpoint({'env_steps': self.received, 'learner': self.learner.state_dict(),
                                   'config': to_dict(self.cfg), 'run_id': self.run_id,
-                                  'counters': {'received': self.received, 'lost': self.lost,
-                                               'episodes': self.episodes,
-                                               'duplicates': self.duplicates,
-                                               'version': self.version,
-                                               'actor_ids': list(self.processed),
-                                               'actor_steps': list(self.processed.values())}})
+                                  'counters': self.counters()})
+
+    def counters(self):
+        return {'received': self.received, 'lost': self.lost, 'episodes': self.episodes,
+                'duplicates': self.duplicates, 'version': self.version,
+                'actor_ids': list(self.processed),
+                'actor_steps': list(self.processed.values())}
 
     def restore(self, run_dir):
         """Continue a run from its last checkpoint (a restart after a crash)."""
@@ -280,13 +323,18 @@ class LearnerNode(Node):
         self.episodes = c.get('episodes', 0)
         self.version, self.run_id = c['version'], ckpt['run_id']   # versions keep rising
         self.processed = dict(zip(c['actor_ids'], c['actor_steps']))
-        if (run_dir / 'replay.npz').is_file():
+        if self.buffer is not None and (run_dir / 'replay.npz').is_file():
             self.buffer.load_state_dict(load_arrays(run_dir / 'replay.npz'))
         # The actors went on while this learner was down: their next step is a known gap.
         self.unchecked_gap = set(self.processed)
         self.rate_mark = (time.monotonic(), self.learner.updates)
+        self.restore_extra(c)
+        held = f', {len(self.buffer)} in replay' if self.buffer is not None else ''
         self.get_logger().info(f'resumed run {self.run_id} at {self.received} transitions, '
-                               f'{self.learner.updates} updates, {len(self.buffer)} in replay')
+                               f'{self.learner.updates} updates{held}')
+
+    def restore_extra(self, counters):
+        pass
 
     def finish(self):
         """The budget is spent: final evaluation and checkpoint, then no more updates."""
@@ -300,7 +348,7 @@ class LearnerNode(Node):
     # --- data out -------------------------------------------------------------------------
     def publish_weights(self):
         self.version += 1
-        packet = pack(self.learner.actors(), self.version)
+        packet = pack(self.weights_modules(), self.version)
         msg = weights_fields(packet, PolicyWeights(learner_updates=self.learner.updates,
                                                    run_id=self.run_id))
         msg.stamp = self.get_clock().now().to_msg()

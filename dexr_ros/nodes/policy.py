@@ -12,7 +12,8 @@ from dexr_msgs.msg import Action, Observation, PolicyWeights
 from rclpy.node import Node
 
 from ..core.collection import ActingPolicy, make_actors
-from ..core.config import OFF_POLICY, TruncationConfig
+from ..core.config import ALGORITHMS, TruncationConfig
+from ..core.eipo import EipoActor, OnPolicyActing, to_bounds
 from ..core.serialization import WeightsError, from_manifest, unpack_into
 from ..core.tasks import task_spaces
 from ..core.truncation import TruncationSchedule
@@ -32,10 +33,14 @@ class PolicyNode(Node):
         super().__init__('policy', **kwargs)
         coerce_numbers_to_double(self)
         self.task = task_param(self)
-        self.algorithm = str_param(self, 'algorithm', 'dexr', 'who acts and learns', OFF_POLICY)
+        self.algorithm = str_param(self, 'algorithm', 'dexr', 'who acts and learns', ALGORITHMS)
         self.actor_id = int_param(self, 'actor_id', 0, 'id of this actor pair', 0, 2 ** 31)
-        hidden = int_list_param(self, 'hidden', [256, 256], 'actor MLP widths')
+        on_policy = self.algorithm == 'eipo'
+        hidden = int_list_param(self, 'hidden', [64, 64] if on_policy else [256, 256],
+                                'actor MLP widths')
         seed = int_param(self, 'seed', 0, 'seed of the switch and the noise', 0)
+        if on_policy:
+            return self._init_on_policy(hidden, seed)
         start_steps = int_param(self, 'start_steps', 5000, 'uniformly random actions first '
                                 '(this actor)', 0)
         expl_noise = float_param(self, 'expl_noise', 0.1, 'Gaussian collection noise x '
@@ -61,33 +66,55 @@ class PolicyNode(Node):
         self.policy = ActingPolicy(self.algorithm, self.actors, TruncationSchedule(trunc),
                                    max_action, expl_noise, start_steps,
                                    seed=seed + 7919 * self.actor_id)
+        self.onpolicy = None
         self._load_state()
+        # The current p (decayed since it was last set) is here, not in the parameter.
+        self._common_init(lambda: {
+            'actor id': self.actor_id, 'weights version': self.version,
+            'actions': self.policy.steps, 'truncation p (current)': self.policy.schedule.p,
+            'truncation p final': self.policy.schedule.p_final,
+            'truncation decay': self.policy.schedule.decay,
+            'episode': -1 if self.episode is None else self.episode})
+        self.get_logger().info(f'policy {self.actor_id}: {self.algorithm} on {self.task}, '
+                               f'p={trunc.truncation_p}')
+
+    def _init_on_policy(self, hidden, seed):
+        """EIPO's actor: samples the collecting policy, and holds an observation that would be
+        acted on with stale weights until the learner's next version arrives."""
+        rollout_steps = int_param(self, 'rollout_steps', 32, 'actions per weights version: '
+                                  "this actor's share of the learner's rollout (A.4.2: 32)", 1)
+        self.obs_dim, act_dim, self.max_action = task_spaces(self.task)
+        torch.manual_seed(seed)
+        self.actors = {'eipo': EipoActor(self.obs_dim, act_dim, tuple(hidden))}
+        self.onpolicy = OnPolicyActing(self.actors['eipo'], rollout_steps,
+                                       seed + 7919 * self.actor_id)
+        self.held = None
+        self.state_file, self.policy = '', None
+        self._common_init(lambda: {
+            'actor id': self.actor_id, 'weights version': self.version,
+            'actions': self.onpolicy.steps, 'actions with this version': self.onpolicy.acted,
+            'holding an observation for new weights': self.held is not None})
+        self.get_logger().info(f'policy {self.actor_id}: eipo on {self.task}, '
+                               f'{rollout_steps} actions per weights version')
+
+    def _common_init(self, diagnostics):
         self.version, self.run_id = 0, ''
         self.episode = None           # episode currently being acted in
         self.last_key, self.last_action = None, None
         self.reject = RejectCounter(self.get_logger())
         self.signer = node_signer(self)
-
         self.action_pub = SignedPublisher(
             self.create_publisher(Action, 'action', qos.STEP), self.signer)
         self.create_subscription(Observation, 'observation', checked(
             self.signer, self.reject, 'observation', self.on_observation), qos.STEP)
         self.create_subscription(PolicyWeights, 'policy_weights', checked(
             self.signer, self.reject, 'policy_weights', self.on_weights), qos.WEIGHTS)
-        # The current p (decayed since it was last set) is here, not in the parameter.
-        self.diagnostics = Diagnostics(self, lambda: {
-            'actor id': self.actor_id, 'weights version': self.version,
-            'actions': self.policy.steps, 'truncation p (current)': self.policy.schedule.p,
-            'truncation p final': self.policy.schedule.p_final,
-            'truncation decay': self.policy.schedule.decay,
-            'episode': -1 if self.episode is None else self.episode}, self.reject)
-        self.get_logger().info(f'policy {self.actor_id}: {self.algorithm} on {self.task}, '
-                               f'p={trunc.truncation_p}')
+        self.diagnostics = Diagnostics(self, diagnostics, self.reject)
 
     # --- parameters: validate in on-set, change state in post-set --------------------------
     def validate_params(self, params):
         values = {p.name: p.value for p in params if p.name in SCHEDULE_PARAMS}
-        if values:
+        if values and self.policy is not None:
             s = self.policy.schedule
             try:
                 TruncationConfig(values.get('truncation_p', s.p),
@@ -99,7 +126,7 @@ class PolicyNode(Node):
 
     def apply_params(self, params):
         values = {p.name: p.value for p in params if p.name in SCHEDULE_PARAMS}
-        if values:
+        if values and self.policy is not None:
             self.policy.schedule.set(**values)
             self.get_logger().info('truncation schedule now ' + ', '.join(
                 f'{k}={v:g}' for k, v in self.policy.schedule.state_dict().items()))
@@ -117,6 +144,8 @@ class PolicyNode(Node):
             obs = check_observation(msg, self.obs_dim)
         except Rejected as e:
             return self.reject('observation', str(e))
+        if self.onpolicy is not None:
+            return self._act_on_policy(msg, key, obs)
         if msg.episode != self.episode:
             if self.episode is not None:
                 self.policy.end_episode()
@@ -128,6 +157,22 @@ class PolicyNode(Node):
                      phase=int(phase), policy_version=self.version)
         out.stamp = self.get_clock().now().to_msg()
         out.action = to_f32(action)
+        self.last_key, self.last_action = key, out
+        self.action_pub.publish(out)
+
+    def _act_on_policy(self, msg, key, obs):
+        if not self.onpolicy.ready(self.version):
+            self.held = msg     # answered as soon as the next weights version arrives
+            return
+        self.held = None
+        sample = self.onpolicy.step(obs)
+        acting = self.actors['eipo'].acting
+        out = Action(actor_id=self.actor_id, episode=msg.episode, step=msg.step,
+                     phase=Action.PHASE_INT if acting == 'mixed' else Action.PHASE_EXT,
+                     policy_version=self.version)
+        out.stamp = self.get_clock().now().to_msg()
+        out.action = to_f32(to_bounds(sample, self.max_action))
+        out.sample = to_f32(sample)
         self.last_key, self.last_action = key, out
         self.action_pub.publish(out)
 
@@ -144,6 +189,11 @@ class PolicyNode(Node):
         if msg.run_id != self.run_id and self.run_id:
             self.get_logger().warning(f'learner run changed ({self.run_id} -> {msg.run_id})')
         self.version, self.run_id = int(msg.version), msg.run_id
+        if self.onpolicy is not None:
+            self.onpolicy.new_version()
+            if self.held is not None:
+                self.on_observation(self.held)
+            return
         if msg.learner_updates > 0:
             # Trained weights: a restarted policy must not redo the random warm-up.
             self.policy.steps = max(self.policy.steps, self.policy.start_steps)
@@ -169,7 +219,7 @@ class PolicyNode(Node):
     def save_state(self):
         import json
         import os
-        if not self.state_file:
+        if not self.state_file or self.policy is None:
             return
         tmp = self.state_file + '.tmp'
         with open(tmp, 'w') as f:

@@ -136,6 +136,7 @@ class SimNode(Node):
         t.observation = to_f32(self.obs)
         t.action = to_f32(action)
         t.next_observation = to_f32(next_obs)
+        t.sample = msg.sample       # on-policy learners need the sample behind the action
         self.last_transition = self._stamp(t)
         self.transition_pub.publish(t)
 

@@ -9,4 +9,5 @@ uint32 step
 float32[] action
 uint8 phase
 uint64 policy_version   # version of the PolicyWeights the acting actor was loaded from (0: initial)
+float32[] sample        # on-policy (eipo): the Gaussian sample before truncation to the bounds; empty otherwise
 uint8[] auth_tag        # HMAC-SHA256 under the run key of all other fields (docs/protocol.md)

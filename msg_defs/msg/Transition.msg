@@ -16,4 +16,5 @@ bool terminated
 bool truncated
 uint8 phase
 uint64 policy_version
+float32[] sample        # on-policy (eipo): the action's Gaussian sample before truncation; empty otherwise
 uint8[] auth_tag        # HMAC-SHA256 under the run key of all other fields (docs/protocol.md)
