@@ -70,6 +70,58 @@ def test_the_truncated_gaussian_never_leaves_the_bounds():
     assert (bounded == high).any() and (bounded == -high).any()
 
 
+def _trained_learner(seed=0):
+    """An EIPO learner after two updates on random rollouts (alpha, stage, normalisers moved)."""
+    from dexr_ros.core.eipo import Rollout
+    cfg = AgentConfig(algorithm='eipo', eipo=EipoConfig(num_envs=2, num_steps=8, epochs=2,
+                                                        minibatch=8),
+                      intrinsic=IntrinsicConfig(hidden=(8, 8)))
+    lrn = EipoLearner(3, 2, cfg, torch.Generator().manual_seed(seed))
+    rng = np.random.default_rng(seed)
+    for _ in range(2):
+        raw = rng.normal(size=(8, 2, 3))
+        obs, action, logp = zip(*(lrn.act(r) for r in raw))
+        lrn.update(Rollout(obs=torch.stack(obs), raw_obs=torch.as_tensor(raw, dtype=torch.float32),
+                           action=torch.stack(action), env_action=torch.stack(action).clamp(-1, 1),
+                           logp=torch.stack(logp),
+                           reward=torch.as_tensor(rng.normal(size=(8, 2)), dtype=torch.float32),
+                           done=torch.zeros(8, 2),
+                           next_raw_obs=torch.as_tensor(rng.normal(size=(8, 2, 3)),
+                                                        dtype=torch.float32),
+                           last_obs=lrn.normalise(rng.normal(size=(2, 3)))))
+    return lrn, cfg
+
+
+def test_an_actor_loaded_from_the_learner_samples_what_the_learner_would():
+    """What the weights topic carries (EipoActor) is enough to act exactly as the learner."""
+    from dexr_ros.core.eipo import EipoActor
+    lrn, cfg = _trained_learner()
+    actor = EipoActor(3, 2, cfg.eipo.hidden).load_from(lrn)
+    assert actor.acting == lrn.acting
+    obs = np.random.default_rng(1).normal(size=3).astype(np.float32)
+    lrn.generator = torch.Generator().manual_seed(5)
+    _, expected, _ = lrn.act(obs[None])
+    got = actor.sample(obs, torch.Generator().manual_seed(5))
+    np.testing.assert_allclose(got, expected.numpy()[0], rtol=1e-5, atol=1e-6)
+
+
+def test_a_learner_state_round_trips_through_its_state_dict():
+    lrn, cfg = _trained_learner(seed=0)
+    other = EipoLearner(3, 2, cfg, torch.Generator().manual_seed(9))
+    other.load_state_dict(lrn.state_dict())
+    a, b = lrn.state_dict(), other.state_dict()
+    assert (a['alpha'], a['max_stage'], a['updates']) == (b['alpha'], b['max_stage'],
+                                                          b['updates'])
+    for group in ('policies', 'values', 'intrinsic'):
+        for k, v in a[group].items():
+            torch.testing.assert_close(b[group][k], v)
+    assert a['opt']['state'].keys() == b['opt']['state'].keys()
+    for k, st in a['opt']['state'].items():
+        torch.testing.assert_close(b['opt']['state'][k]['exp_avg_sq'], st['exp_avg_sq'])
+    np.testing.assert_array_equal(other.ext_norm.ret, lrn.ext_norm.ret)
+    assert other.obs_rms.count == lrn.obs_rms.count and lrn.obs_rms.count > 1
+
+
 class Reach(gym.Env):
     """A point on a line; reward -|x| each step, 20 steps: push toward 0."""
     observation_space = gym.spaces.Box(-5.0, 5.0, (1,), np.float32)
