@@ -8,6 +8,7 @@ PACKAGE = 'dexr_ros'
 ENTRY_POINTS = {
     'bringup': 'dexr_ros.bringup:main',
     'learner': 'dexr_ros.nodes.learner:main',
+    'onpolicy_learner': 'dexr_ros.nodes.onpolicy_learner:main',
     'sim': 'dexr_ros.nodes.sim:main',
     'policy': 'dexr_ros.nodes.policy:main',
     'train': 'dexr_ros.train:main',
