@@ -439,26 +439,38 @@ def final_table(runs, out):
     return [path]
 
 
+def coverage_of(run):
+    """(share of the free maze visited by the collected data, collection episodes that reached
+    the goal, collection episodes) of a PointMaze run; None without its visits.npz. A run's
+    kept data (docs/results/data) holds the numbers in coverage.json instead."""
+    if (run.path / 'coverage.json').is_file() and not (run.path / 'visits.npz').is_file():
+        c = json.loads((run.path / 'coverage.json').read_text())
+        return c['share'], c['goal_hits'], c['episodes']
+    if not run.is_maze or not (run.path / 'visits.npz').is_file():
+        return None
+    grid, rows, cols = _maze_geometry(run.task)
+    xy = np.load(run.path / 'visits.npz')['xy']
+    bins = 4   # quarter-cell bins
+    ix = np.clip(((xy[:, 0] + cols / 2) * bins).astype(int), 0, cols * bins - 1)
+    iy = np.clip(((rows / 2 - xy[:, 1]) * bins).astype(int), 0, rows * bins - 1)
+    free = np.kron(np.array([[c != 1 for c in row] for row in grid]), np.ones((bins, bins)))
+    seen = np.zeros_like(free, bool)
+    seen[iy, ix] = True
+    share = float((seen & free.astype(bool)).sum() / free.sum())
+    eps = _read_csv(run.path / 'episodes.csv')
+    return share, int(np.nansum(eps.get('success', np.zeros(0)))), len(eps.get('success', []))
+
+
 def coverage_table(runs, out):
     """PointMaze exploration: share of the free maze visited, and goal hits while collecting."""
     lines = ['| task | algorithm | free area visited | collection episodes reaching the goal |',
              '|---|---|---|---|']
     any_rows = False
     for r in sorted(_main_runs(runs), key=lambda r: (r.task, r.algorithm, r.beta, r.seed)):
-        if not r.is_maze or not (r.path / 'visits.npz').is_file():
+        c = coverage_of(r) if r.is_maze else None
+        if c is None:
             continue
-        grid, rows, cols = _maze_geometry(r.task)
-        xy = np.load(r.path / 'visits.npz')['xy']
-        bins = 4   # quarter-cell bins
-        ix = np.clip(((xy[:, 0] + cols / 2) * bins).astype(int), 0, cols * bins - 1)
-        iy = np.clip(((rows / 2 - xy[:, 1]) * bins).astype(int), 0, rows * bins - 1)
-        free = np.kron(np.array([[c != 1 for c in row] for row in grid]), np.ones((bins, bins)))
-        seen = np.zeros_like(free, bool)
-        seen[iy, ix] = True
-        share = (seen & free.astype(bool)).sum() / free.sum()
-        eps = _read_csv(r.path / 'episodes.csv')
-        hits = int(np.nansum(eps.get('success', np.zeros(0))))
-        n = len(eps.get('success', []))
+        share, hits, n = c
         beta = '' if r.algorithm == 'td3' else f', beta {r.beta:g}'
         lines.append(f'| {r.task} | {r.algorithm}{beta} (seed {r.seed}) | {share:.0%} | '
                      f'{hits} of {n} |')

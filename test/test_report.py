@@ -64,3 +64,68 @@ def test_the_claim_fails_when_our_mean_is_outside_the_peers_interval(tmp_path):
         _fake_run(root, 'sb3_td3', s, [100, 1000 + 20 * s])
     report.main([str(root), '--docs', str(tmp_path / 'docs')])
     assert '| no:' in (tmp_path / 'docs' / 'results' / 'tables.md').read_text()
+
+
+def _run(task, algorithm, beta, seed, finals, q_gap=0.0, via_ros=False):
+    """A finished run in memory: evaluations every 5k steps ending on `finals[-1]`."""
+    from pathlib import Path
+    from dexr_ros.figures import Run
+    steps = np.arange(1, len(finals) + 1) * 5000.0
+    key = 'success_rate' if task.startswith('PointMaze') else 'mean_return'
+    evals = {'env_steps': steps, key: np.asarray(finals, float),
+             'q_estimate': np.full(len(finals), 50.0 + q_gap),
+             'discounted_return': np.full(len(finals), 50.0)}
+    return Run(path=Path(f'/nonexistent/{task}/{algorithm}/{beta}/{seed}'), task=task,
+               algorithm=algorithm, intrinsic='disagreement', beta=beta, seed=seed,
+               truncation=(0.01, 0.001, 0.97), via_ros=via_ros, evals=evals)
+
+
+def _beta_grid(drop):
+    """dexr flat across betas; exp and derl lose drop[alg] per decade of beta."""
+    runs = []
+    for alg in ('dexr', 'exp', 'derl'):
+        for i, beta in enumerate((1.0, 10.0, 100.0, 1000.0)):
+            for s in range(5):
+                final = 300 + 5 * s - drop[alg] * i
+                runs.append(_run('Hopper', alg, beta, s, [100, final],
+                                 q_gap=10 + 40 * i * (alg != 'dexr') + s))
+    return runs
+
+
+def test_beta_robustness_claim_holds_only_when_exp_loses_and_dexr_does_not():
+    from dexr_ros import report_claims as rc
+    text, claims = rc.beta_robustness(_beta_grid({'dexr': 0, 'exp': 80, 'derl': 40}))
+    assert 'Hopper, 10k steps: robustness to beta' in text
+    # dexr: mean over betas 310, no spread; exp: 310 - 120 = 190 on average, drop 240.
+    assert '| dexr | 5 | 310.0 [' in text and '| exp | 5 | 190.0 [' in text
+    assert '| 240.0 [240.0, 240.0] |' in text
+    [(key, row)] = claims
+    assert key == 'beta' and row.endswith('| yes: Exp loses return and DEXR loses less |')
+    _, [(_, row)] = rc.beta_robustness(_beta_grid({'dexr': 80, 'exp': 0, 'derl': 0}))
+    assert '| no:' in row
+    q_text, [(key, q_row)] = rc.q_overestimation(_beta_grid({'dexr': 0, 'exp': 80, 'derl': 0}))
+    assert key == 'q' and q_row.endswith('| yes |')     # dexr's gap 12, exp's 72 on average
+
+
+def test_maze_and_ros_twin_claims():
+    from dexr_ros import report_claims as rc
+    task = 'PointMaze-MediumUMaze'
+    runs = [_run(task, 'td3', 0.0, s, [0, 0.2]) for s in range(5)]
+    runs += [_run(task, 'dexr', 1.0, s, [0, 0.8 + 0.04 * s]) for s in range(5)]
+    runs += [_run(task, 'exp', 1.0, s, [0, 0.2 + 0.1 * (s % 2)]) for s in range(5)]
+    runs += [_run(task, 'dexr', 1.0, s, [0, 0.8 + 0.05 * s], via_ros=True) for s in range(3)]
+    text, claims = rc.maze_results(runs)
+    assert '| dexr | 1 | 5 | 0.88 [' in text and '| td3 | - | 5 | 0.20 [' in text
+    rows = dict((key, row) for key, row in claims)
+    assert rows['maze'].endswith('| yes |')
+    assert rows['coverage'].endswith('| inconclusive |')     # no visits recorded: no claim
+    ros_text, [(key, row)] = rc.ros_twin(runs)
+    assert key == 'ros' and '| yes: the intervals overlap' in row
+    assert '| ROS graph | 3 | 0.85 [' in ros_text and '| in-process | 3 | 0.84 [' in ros_text
+    # A graph that learned nothing is told apart from its twin.
+    broken = [r for r in runs if not r.via_ros] + [
+        _run(task, 'dexr', 1.0, s, [0, 0.0]) for s in range(3)]
+    for r in broken[-3:]:
+        r.via_ros = True
+    _, [(_, row)] = rc.ros_twin(broken)
+    assert '| no: the intervals separate |' in row

@@ -1,0 +1,250 @@
+"""The evidence issue's questions, answered from finished runs: tables and claim rows.
+
+Every interval is a 95% percentile bootstrap over seeds (report.bootstrap_ci). A claim reads
+"yes" only where the intervals separate in the claimed direction, "no" where the means point
+the other way, and "inconclusive" otherwise; each row says which numbers decided it.
+"""
+from collections import defaultdict
+
+import numpy as np
+
+from .figures import COLORS, _plt, coverage_of
+from .report import bootstrap_ci, fmt_ci
+
+BETA_ALGORITHMS = ('dexr', 'exp', 'derl')
+MAZE_ALGORITHMS = ('td3', 'dexr', 'exp', 'derl', 'eipo')
+
+
+def budget(run):
+    steps = run.evals.get('env_steps')
+    return int(steps.max()) if steps is not None and len(steps) else 0
+
+
+def _by(runs, *keys):
+    """Runs grouped by attributes; 'task' also splits by budget, so runs of one task at
+    different budgets (different grids) are never pooled."""
+    out = defaultdict(list)
+    for r in runs:
+        out[tuple(f'{r.task}, {budget(r) // 1000}k steps' if k == 'task' else getattr(r, k)
+                  for k in keys)].append(r)
+    return out
+
+
+def _paired(runs, betas, score):
+    """{seed: [score at each beta]} for the seeds that have every beta."""
+    table = defaultdict(dict)
+    for r in runs:
+        table[r.seed][r.beta] = score(r)
+    return {s: [v[b] for b in betas] for s, v in sorted(table.items()) if set(betas) <= set(v)}
+
+
+def _verdict(ours, other, higher_is_better=True):
+    """'yes' if our interval lies beyond the other's in the better direction, 'no' if our
+    mean is not better, else 'inconclusive'."""
+    (m, lo, hi), (om, olo, ohi) = ours, other
+    if not higher_is_better:
+        m, lo, hi, om, olo, ohi = -m, -hi, -lo, -om, -ohi, -olo
+    if not (np.isfinite(m) and np.isfinite(om)):
+        return 'inconclusive'
+    if lo > ohi:
+        return 'yes'
+    if m <= om:
+        return 'no'
+    return 'inconclusive'
+
+
+def _combine(verdicts):
+    if verdicts and all(v == 'yes' for v in verdicts):
+        return 'yes'
+    if any(v == 'no' for v in verdicts):
+        return 'no'
+    return 'inconclusive'
+
+
+# --- step 2: robustness to beta (Fig. 5, 8) ----------------------------------------------------
+def beta_robustness(runs):
+    """(markdown, claim rows): per task and algorithm, the mean over betas of the final return
+    and of the mean over evaluations, the spread across betas (max - min) and the drop from the
+    smallest to the largest beta, each per seed and then bootstrapped over seeds."""
+    runs = [r for r in runs if r.algorithm in BETA_ALGORITHMS and not r.via_ros
+            and not r.is_maze]
+    lines, claims = [], []
+    for (task,), group in sorted(_by(runs, 'task').items()):
+        betas = sorted({r.beta for r in group})
+        if len(betas) < 2:
+            continue
+        lines += [f'### {task}: robustness to beta (betas {", ".join(f"{b:g}" for b in betas)})',
+                  '', '| algorithm | seeds | mean over betas, final | mean over betas, mean over '
+                  'evaluations | spread across betas, final | drop beta '
+                  f'{betas[0]:g} -> {betas[-1]:g}, final |', '|---|---|---|---|---|---|']
+        drops = {}
+        for alg in BETA_ALGORITHMS:
+            rs = [r for r in group if r.algorithm == alg]
+            final = _paired(rs, betas, lambda r: r.final_score())
+            mean = _paired(rs, betas, lambda r: r.mean_score())
+            if not final:
+                continue
+            f = np.array(list(final.values()))
+            m = np.array(list(mean.values()))
+            drops[alg] = bootstrap_ci(f[:, 0] - f[:, -1])
+            lines.append(f'| {alg} | {len(final)} | {fmt_ci(bootstrap_ci(f.mean(1)))} | '
+                         f'{fmt_ci(bootstrap_ci(m.mean(1)))} | '
+                         f'{fmt_ci(bootstrap_ci(f.max(1) - f.min(1)))} | '
+                         f'{fmt_ci(drops[alg])} |')
+        lines.append('')
+        if 'dexr' in drops and 'exp' in drops:
+            # DEXR keeps its return where Exp loses it: Exp's drop is above 0 and DEXR's
+            # drop is smaller than Exp's.
+            exp_loses = drops['exp'][1] > 0
+            verdicts = [_verdict(drops['dexr'], drops[o], higher_is_better=False)
+                        for o in ('exp', 'derl') if o in drops]
+            verdict = _combine(verdicts) if exp_loses else (
+                'no' if drops['exp'][0] <= 0 else 'inconclusive')
+            why = (f'drop in final return from beta {betas[0]:g} to {betas[-1]:g}: dexr '
+                   f'{fmt_ci(drops["dexr"], 0)}, exp {fmt_ci(drops["exp"], 0)}'
+                   + (f', derl {fmt_ci(drops["derl"], 0)}' if 'derl' in drops else '')
+                   + f' (n={len(final)} seeds)')
+            claims.append(('beta', f'| DEXR keeps its return as beta grows; Exp and DeRL lose '
+                                   f'it ({task}) | Fig. 5, 8 | {why} | {verdict}: '
+                                   + ('Exp loses return and DEXR loses less' if verdict == 'yes'
+                                      else 'see the intervals') + ' |'))
+    return '\n'.join(lines), claims
+
+
+def beta_figure(runs, path):
+    """Final score against beta, mean and 95% bootstrap interval over seeds."""
+    runs = [r for r in runs if not r.via_ros and r.algorithm in BETA_ALGORITHMS + ('eipo',)]
+    tasks = sorted({r.task for r in runs})
+    if not tasks:
+        return None
+    plt = _plt()
+    fig, axes = plt.subplots(1, len(tasks), figsize=(4.2 * len(tasks), 3.4), squeeze=False)
+    for ax, task in zip(axes[0], tasks):
+        for alg in BETA_ALGORITHMS + ('eipo',):
+            rs = [r for r in runs if r.task == task and r.algorithm == alg]
+            betas = sorted({r.beta for r in rs})
+            if not betas:
+                continue
+            cis = np.array([bootstrap_ci([r.final_score() for r in rs if r.beta == b])
+                            for b in betas])
+            ax.errorbar(betas, cis[:, 0], yerr=[cis[:, 0] - cis[:, 1], cis[:, 2] - cis[:, 0]],
+                        marker='o', capsize=3, color=COLORS[alg], label=alg)
+        ax.set_xscale('log')
+        ax.set(title=task, xlabel='beta', ylabel='final success rate'
+               if task.startswith('PointMaze') else 'final return')
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.suptitle('Final score against beta (mean, 95% bootstrap interval over seeds)')
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+# --- step 3: sparse navigation (Fig. 3, 4a) ----------------------------------------------------
+def maze_results(runs):
+    """(markdown, claim rows): success of the exploitation actor, final and mean over
+    evaluations, and the coverage and goal hits of the collected data (Fig. 4a)."""
+    runs = [r for r in runs if r.is_maze and not r.via_ros and r.algorithm in MAZE_ALGORITHMS]
+    lines, claims = [], []
+    for (task,), group in sorted(_by(runs, 'task').items()):
+        lines += [f'### {task}: success rate and coverage', '',
+                  '| algorithm | beta | seeds | final success | mean success over evaluations '
+                  '| free maze visited by the collected data | collection episodes reaching '
+                  'the goal |', '|---|---|---|---|---|---|---|']
+        stats = {}
+        for (alg, beta), rs in sorted(_by(group, 'algorithm', 'beta').items(),
+                                      key=lambda kv: (MAZE_ALGORITHMS.index(kv[0][0]),
+                                                      kv[0][1])):
+            cov = [coverage_of(r) for r in rs]
+            cov = [c for c in cov if c is not None]
+            stats[alg, beta] = {'final': bootstrap_ci([r.final_score() for r in rs]),
+                                'cover': bootstrap_ci([c[0] for c in cov])}
+            hits = (f'{sum(c[1] for c in cov)} of {sum(c[2] for c in cov)}' if cov else '-')
+            beta_s = '-' if alg == 'td3' else f'{beta:g}'
+            lines.append(f'| {alg} | {beta_s} | {len(rs)} | {fmt_ci(stats[alg, beta]["final"], 2)}'
+                         f' | {fmt_ci(bootstrap_ci([r.mean_score() for r in rs]), 2)} | '
+                         f'{fmt_ci(stats[alg, beta]["cover"], 2)} | {hits} |')
+        lines.append('')
+        for metric, key, claim, fig in (
+                ('final success', 'final', 'DEXR solves the sparse maze more often than td3, '
+                 'exp, derl and eipo', 'Fig. 3'),
+                ('coverage', 'cover', 'DEXR covers more of the maze with its collected data',
+                 'Fig. 4a')):
+            for beta in sorted({b for a, b in stats if a == 'dexr'}):
+                ours = stats['dexr', beta][key]
+                others = {a: v[key] for (a, b), v in stats.items()
+                          if a != 'dexr' and (b == beta or a in ('td3', 'eipo'))}
+                if not others:
+                    continue
+                verdict = _combine([_verdict(ours, o) for o in others.values()])
+                why = f'dexr {fmt_ci(ours, 2)} vs ' + ', '.join(
+                    f'{a} {fmt_ci(o, 2)}' for a, o in sorted(others.items()))
+                claims.append(('maze' if key == 'final' else 'coverage',
+                               f'| {claim} ({task}, beta {beta:g}) | {fig} | {metric}: {why} | '
+                               f'{verdict} |'))
+    return '\n'.join(lines), claims
+
+
+# --- step 4: Q over-estimation (Fig. 9) --------------------------------------------------------
+def q_overestimation(runs):
+    """(markdown, claim rows): Q(s0, pi(s0)) minus the observed discounted return of the same
+    evaluation episode, averaged over evaluations, per seed; then over betas."""
+    runs = [r for r in runs if r.algorithm in BETA_ALGORITHMS and not r.via_ros
+            and 'q_estimate' in r.evals and not r.is_maze]
+    lines, claims = [], []
+    for (task,), group in sorted(_by(runs, 'task').items()):
+        betas = sorted({r.beta for r in group})
+        lines += [f'### {task}: Q over-estimation, Q(s0, pi(s0)) - observed discounted return',
+                  '', '| algorithm | ' + ' | '.join(f'beta {b:g}' for b in betas)
+                  + ' | mean over betas |', '|---|' + '---|' * (len(betas) + 1)]
+        pooled = {}
+        for alg in BETA_ALGORITHMS:
+            rs = [r for r in group if r.algorithm == alg]
+            if not rs:
+                continue
+            gap = _paired(rs, betas, lambda r: float(np.nanmean(
+                r.evals['q_estimate'] - r.evals['discounted_return'])))
+            if not gap:
+                continue
+            g = np.array(list(gap.values()))
+            pooled[alg] = bootstrap_ci(g.mean(1))
+            lines.append(f'| {alg} | ' + ' | '.join(fmt_ci(bootstrap_ci(g[:, j]), 0)
+                                                    for j in range(len(betas)))
+                         + f' | {fmt_ci(pooled[alg], 0)} |')
+        lines.append('')
+        if 'dexr' in pooled and 'exp' in pooled:
+            # Less over-estimation: a smaller gap (Q of DEXR's ext critic vs Exp's critic, whose
+            # target includes beta times the intrinsic reward).
+            verdict = _verdict(pooled['dexr'], pooled['exp'], higher_is_better=False)
+            claims.append(('q', f'| DEXR over-estimates Q less than Exp ({task}) | Fig. 9 | '
+                                f'mean gap over betas: dexr {fmt_ci(pooled["dexr"], 0)}, exp '
+                                f'{fmt_ci(pooled["exp"], 0)} | {verdict} |'))
+    return '\n'.join(lines), claims
+
+
+# --- step 5: the ROS graph beside its in-process twin ----------------------------------------
+def ros_twin(runs):
+    """(markdown, claim rows): each cell trained through the graph beside the same cell
+    in-process, on the same seeds."""
+    lines, claims = [], []
+    for (task, alg, beta), rs in sorted(_by([r for r in runs if r.via_ros], 'task',
+                                            'algorithm', 'beta').items()):
+        seeds = {r.seed for r in rs}
+        twin = [r for r in runs if not r.via_ros and (r.task, r.algorithm, r.beta) ==
+                (rs[0].task, alg, beta) and r.seed in seeds and budget(r) == budget(rs[0])]
+        if not twin:
+            continue
+        g, i = (bootstrap_ci([r.final_score() for r in x]) for x in (rs, twin))
+        gm, im = (bootstrap_ci([r.mean_score() for r in x]) for x in (rs, twin))
+        lines += [f'### {task}, {alg} beta {beta:g}: through the graph and in-process', '',
+                  '| path | seeds | final | mean over evaluations |', '|---|---|---|---|',
+                  f'| ROS graph | {len(rs)} | {fmt_ci(g, 2)} | {fmt_ci(gm, 2)} |',
+                  f'| in-process | {len(twin)} | {fmt_ci(i, 2)} | {fmt_ci(im, 2)} |', '']
+        overlap = g[1] <= i[2] and i[1] <= g[2]
+        claims.append(('ros', f'| the ROS graph learns like the in-process runner ({task}, '
+                              f'{alg}, beta {beta:g}) | - | graph {fmt_ci(g, 2)}, in-process '
+                              f'{fmt_ci(i, 2)} (n={len(rs)}) | '
+                              + ('yes: the intervals overlap, no difference detected'
+                                 if overlap else 'no: the intervals separate') + ' |'))
+    return '\n'.join(lines), claims
