@@ -94,10 +94,12 @@ def _windowed_mean(path, key, skip):
     return sum(float(r[key]) for r in rows) / max(1, len(rows)), len(rows)
 
 
-def learning_rates(task, steps, start_steps, hidden, workdir, seed=0, log_every=500):
+def learning_rates(task, steps, start_steps, hidden, workdir, seed=0, log_every=500,
+                   learner_threads=(2,)):
     """The same dexr run (task, seed, budget, warm-up, sizes) in-process and through the
     bringup; each side's windowed rate over its learning phase: the runner's env steps/s (one
-    update each), the learner node's updates/s. Returns (in-process, graph)."""
+    update each), the learner node's updates/s, once per learner thread count. Returns
+    (in-process, {threads: graph}, in-process windows, {threads: graph windows})."""
     from ..core.config import AgentConfig, RunConfig, TD3Config
     from ..train import Trainer
     cfg = RunConfig(task=task, steps=steps, seed=seed, start_steps=start_steps, eval_every=0,
@@ -106,21 +108,51 @@ def learning_rates(task, steps, start_steps, hidden, workdir, seed=0, log_every=
     Trainer(cfg, workdir / 'inproc', progress=False, tensorboard=False).train()
     # train.csv has rows for learning windows only, each log_every steps of its own time.
     inproc, n_in = _windowed_mean(workdir / 'inproc' / 'train.csv', 'steps_per_second', 0)
-    config = workdir / 'learning.yaml'
-    config.write_text(yaml.safe_dump({
-        'learner': {'ros__parameters': {'task': task, 'algorithm': 'dexr', 'hidden': hidden,
-                                        'steps': steps, 'start_steps': start_steps,
-                                        'seed': seed, 'eval_every': 0, 'eval_episodes': 0,
-                                        'log_every': log_every, 'threads': 2}}}))
-    code = subprocess.call([sys.executable, '-m', 'dexr_ros.bringup', '--config', str(config),
-                            '--out', str(workdir / 'graph_learning'), '--no-progress'],
-                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    if code != 0:
-        raise RuntimeError(f'the bringup exited with {code}')
-    # The learner's first window starts at its start-up (warm-up included): skip it.
-    graph, n_g = _windowed_mean(workdir / 'graph_learning' / 'train.csv',
-                                'updates_per_second', 1)
-    return inproc, graph, n_in, n_g
+    graphs, windows = {}, {}
+    for threads in learner_threads:
+        config = workdir / f'learning-{threads}.yaml'
+        config.write_text(yaml.safe_dump({
+            'learner': {'ros__parameters': {'task': task, 'algorithm': 'dexr', 'hidden': hidden,
+                                            'steps': steps, 'start_steps': start_steps,
+                                            'seed': seed, 'eval_every': 0, 'eval_episodes': 0,
+                                            'log_every': log_every, 'threads': threads}}}))
+        out = workdir / f'graph_learning-{threads}'
+        code = subprocess.call([sys.executable, '-m', 'dexr_ros.bringup', '--config',
+                                str(config), '--out', str(out), '--no-progress'],
+                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        if code != 0:
+            raise RuntimeError(f'the bringup exited with {code}')
+        # The learner's first window starts at its start-up (warm-up included): skip it.
+        graphs[threads], windows[threads] = _windowed_mean(out / 'train.csv',
+                                                           'updates_per_second', 1)
+    return inproc, graphs, n_in, windows
+
+
+def _torch_cat_pack(modules, version):
+    """The weights packing before this benchmark's fix (torch.cat), for the before/after."""
+    from ..core.serialization import WeightsPacket, _named_tensors, compute_checksum
+    tensors = _named_tensors(modules)
+    names = tuple(n for n, _ in tensors)
+    shapes = tuple(tuple(t.shape) for _, t in tensors)
+    data = torch.cat([t.detach().reshape(-1).float() for _, t in tensors]).numpy()
+    return WeightsPacket(int(version), names, shapes, data,
+                         compute_checksum(version, names, shapes, data))
+
+
+def pack_times(hidden, threads=2, repeats=50):
+    """Median ms of packing dexr's two actors, torch.cat (before) and numpy (now), with the
+    learner's torch thread count."""
+    torch.set_num_threads(threads)
+    actors = make_actors('dexr', 11, 3, np.ones(3, np.float32), tuple(hidden))
+    out = {}
+    for name, fn in (('torch.cat', _torch_cat_pack), ('numpy', pack)):
+        times = []
+        for v in range(repeats):
+            t0 = time.perf_counter()
+            fn(actors, v)
+            times.append(1000 * (time.perf_counter() - t0))
+        out[name] = statistics.median(times)
+    return out
 
 
 def weights_latency(task, hidden, repeats=20):
@@ -191,6 +223,9 @@ def main(argv=None):
     p.add_argument('--learning', action='store_true',
                    help='compare training speed instead: one dexr run in-process and through '
                    'the graph (same task, seed and budget; Hopper, 6000 steps, 2000 random)')
+    p.add_argument('--learner-threads', type=int, nargs='+', default=[2],
+                   help='--learning: the graph once per learner torch thread count (the '
+                   'in-process runner uses 2)')
     args = p.parse_args(argv)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     os.environ.setdefault('ROS_DOMAIN_ID', str(150 + os.getpid() % 50))
@@ -199,12 +234,19 @@ def main(argv=None):
         task = 'Hopper' if args.task == 'PointMaze-MediumUMaze' else args.task
         steps = 6000 if args.steps == 3000 else args.steps
         with tempfile.TemporaryDirectory() as tmp:
-            inproc, graph, n_in, n_g = learning_rates(task, steps, 2000, hidden, Path(tmp))
+            inproc, graphs, n_in, n_g = learning_rates(task, steps, 2000, hidden, Path(tmp),
+                                                       learner_threads=args.learner_threads)
         print(f'task {task}, dexr + disagreement, (256, 256), seed 0, {steps} steps, 2000 '
-              f'random, learner 2 threads; windowed rates over the learning phase')
-        print(f'in-process runner: {inproc:7.1f} env steps/s (one update each; {n_in} windows)')
-        print(f'ROS graph learner: {graph:7.1f} updates/s ({n_g} windows)')
-        print(f'graph / in-process: {graph / inproc:.2f}')
+              f'random; windowed rates over the learning phase')
+        print(f'in-process runner (2 threads): {inproc:7.1f} env steps/s (one update each; '
+              f'{n_in} windows)')
+        for threads, graph in graphs.items():
+            print(f'ROS graph learner ({threads} thread{"s" if threads > 1 else ""}): '
+                  f'{graph:7.1f} updates/s ({n_g[threads]} windows); graph / in-process: '
+                  f'{graph / inproc:.2f}')
+        times = pack_times(hidden)
+        print(f"weights pack, 2 torch threads: torch.cat {times['torch.cat']:.2f} ms, numpy "
+              f"{times['numpy']:.2f} ms ({times['torch.cat'] / times['numpy']:.1f}x)")
         return
     with tempfile.TemporaryDirectory() as tmp:
         inproc = in_process_steps_per_second(args.task, args.steps, tuple(hidden))
