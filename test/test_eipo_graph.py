@@ -105,3 +105,26 @@ def test_stale_transitions_are_counted_and_a_rollout_that_cannot_fill_is_cut(
     rows = list(csv.DictReader(open(tmp_path / 'run' / 'train.csv')))
     assert [int(r['env_steps']) for r in rows] == [11, 16]
     close_nodes((learner, feeder))
+
+
+def test_a_learner_restarted_without_a_checkpoint_takes_actors_that_ran_on(
+        tmp_path, ros_context, executor, spin_until):
+    """A learner killed before its first checkpoint starts afresh while its sims go on counting:
+    an actor's first step sets the baseline (the gap is lost data), later jumps are refused."""
+    from dexr_ros.nodes.onpolicy_learner import OnPolicyLearnerNode
+    learner = OnPolicyLearnerNode(context=ros_context, parameter_overrides=overrides({
+        'task': TASK, 'algorithm': 'eipo', 'hidden': [8, 8], 'steps': 0, 'eval_every': 0,
+        'rollout_steps': 8, 'run_dir': str(tmp_path / 'run')}))
+    feeder = rclpy.create_node('feeder', context=ros_context)
+    executor.add_node(learner)
+    executor.add_node(feeder)
+    pub = feeder.create_publisher(Transition, 'transition', 256)
+    spin_until(lambda: pub.get_subscription_count() > 0, 10.0, 'the learner to subscribe')
+    rng = np.random.default_rng(0)
+    pub.publish(_transition(355, 1, rng))
+    spin_until(lambda: learner.received == 1, 10.0, 'the first transition')
+    assert learner.processed[0] == 355 and learner.lost == 354
+    pub.publish(_transition(355 + 1000, 1, rng))
+    spin_until(lambda: learner.reject.total == 1, 10.0, 'the jump refused')
+    assert learner.processed[0] == 355 and 'jumped from step 355' in ' '.join(learner.reject.counts)
+    close_nodes((learner, feeder))

@@ -222,7 +222,9 @@ class LearnerNode(Node):
             return self.reject('transition', str(e))
         if self.done:
             return  # budget spent: unacknowledged, so lockstep holds the actors where they are
-        if msg.actor_steps - (last or 0) - 1 > self.max_step_jump \
+        # An actor this learner has not heard from may be anywhere in its count (this learner
+        # restarted before its first checkpoint): its first step sets the baseline.
+        if last is not None and msg.actor_steps - last - 1 > self.max_step_jump \
                 and actor not in self.unchecked_gap:
             # Not progress: a forged or broken counter would otherwise release lockstep and
             # count as lost the steps it skipped.
