@@ -11,9 +11,10 @@ eval_episodes: 5
 hidden: [64, 64]
 intrinsic_hidden: [64, 64]
 population: 10
+# td3's Medium-UMaze cell runs from evidence-maze-td3.yaml (beside these populations).
 cells:
   - tasks: [PointMaze-MediumUMaze]
-    algorithms: [td3, dexr, exp, derl]
+    algorithms: [dexr, exp, derl]
     intrinsic: [disagreement]
     beta: [1, 10000]
   - tasks: [PointMaze-LargeUMaze]
