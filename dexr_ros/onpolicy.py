@@ -87,6 +87,8 @@ class EipoTrainer:
             from tqdm import tqdm
             bar = tqdm(total=cfg.steps, unit='step', dynamic_ncols=True, file=sys.stderr)
         start, t, next_eval = time.monotonic(), 0, cfg.eval_every or None
+        maze = str(cfg.task).startswith('PointMaze')
+        visits = []          # x, y of every collected observation (Figure 4a), mazes only
         while t < cfg.steps:
             steps = min(e.num_steps, -(-(cfg.steps - t) // n))
             cols = {k: [] for k in Rollout._fields if k != 'last_obs'}
@@ -102,6 +104,8 @@ class EipoTrainer:
                     ep_ret[i] += r
                     ep_len[i] += 1
                     ep_succ[i] |= bool(info.get('success', False))
+                if maze:
+                    visits.append(obs[:, :2].astype(np.float32))
                 for k, v in (('obs', x), ('raw_obs', obs.copy()), ('action', action),
                              ('env_action', env_action), ('logp', logp), ('reward', rewards),
                              ('done', dones), ('next_raw_obs', next_raw.copy())):
@@ -140,6 +144,8 @@ class EipoTrainer:
             if cfg.eval_episodes:
                 self._evaluate(cfg.steps, t)
         self._checkpoint(t)
+        if visits:
+            np.savez_compressed(self.run.path / 'visits.npz', xy=np.concatenate(visits))
         self.run.close()
         return {'env_steps': t, 'episodes': self.episodes,
                 'wall_seconds': time.monotonic() - start, 'final_eval': self.last_eval or {}}

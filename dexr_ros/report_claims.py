@@ -174,7 +174,8 @@ def maze_results(runs):
             for beta in sorted({b for a, b in stats if a == 'dexr'}):
                 ours = stats['dexr', beta][key]
                 others = {a: v[key] for (a, b), v in stats.items()
-                          if a != 'dexr' and (b == beta or a in ('td3', 'eipo'))}
+                          if a != 'dexr' and (b == beta or a in ('td3', 'eipo'))
+                          and np.isfinite(v[key][0])}     # e.g. no coverage recorded
                 if not others:
                     continue
                 verdict = _combine([_verdict(ours, o) for o in others.values()])

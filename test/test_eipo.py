@@ -179,6 +179,9 @@ def test_train_cli_runs_eipo_and_names_what_does_not_apply(tmp_path):
     from dexr_ros.runio import load_checkpoint
     ckpt = load_checkpoint(out / 'checkpoint.pt')
     assert ckpt['learner']['impl'] == 'eipo' and ckpt['env_steps'] >= 1100
+    import numpy as np
+    xy = np.load(out / 'visits.npz')['xy']       # the collected data's coverage (Fig. 4a)
+    assert xy.shape == (ckpt['env_steps'], 2) and np.abs(xy).max() < 4
     proc = subprocess.run(cmd[:-1] + [str(tmp_path / 'r2'), '--seeds', '0', '1'],
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2 and 'eipo trains one run at a time' in proc.stderr
