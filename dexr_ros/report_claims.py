@@ -176,7 +176,7 @@ def maze_results(runs):
                 others = {a: v[key] for (a, b), v in stats.items()
                           if a != 'dexr' and (b == beta or a in ('td3', 'eipo'))
                           and np.isfinite(v[key][0])}     # e.g. no coverage recorded
-                if not others:
+                if not others or not np.isfinite(ours[0]):
                     continue
                 verdict = _combine([_verdict(ours, o) for o in others.values()])
                 why = f'dexr {fmt_ci(ours, 2)} vs ' + ', '.join(

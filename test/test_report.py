@@ -118,7 +118,7 @@ def test_maze_and_ros_twin_claims():
     assert '| dexr | 1 | 5 | 0.88 [' in text and '| td3 | - | 5 | 0.20 [' in text
     rows = dict((key, row) for key, row in claims)
     assert rows['maze'].endswith('| yes |')
-    assert rows['coverage'].endswith('| inconclusive |')     # no visits recorded: no claim
+    assert 'coverage' not in rows          # no visits recorded: no claim (the page says so)
     ros_text, [(key, row)] = rc.ros_twin(runs)
     assert key == 'ros' and '| yes: the intervals overlap' in row
     assert '| ROS graph | 3 | 0.85 [' in ros_text and '| in-process | 3 | 0.84 [' in ros_text
