@@ -8,9 +8,8 @@ budget: {locomotion: 30000, PointMaze: 50000}
 eval_every: 5000
 eval_episodes: 5
 intrinsic_hidden: [64, 64]
-# Next, with the TD3 family's cells there (a later session): SparseHopper, PointMaze-LargeUMaze.
 cells:
-  - tasks: [Hopper, PointMaze-MediumUMaze]
+  - tasks: [Hopper, PointMaze-MediumUMaze, SparseHopper, PointMaze-LargeUMaze]
     algorithms: [eipo]
     intrinsic: [disagreement]
     beta: [1]
