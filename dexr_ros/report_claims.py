@@ -48,9 +48,22 @@ def _verdict(ours, other, higher_is_better=True):
         return 'inconclusive'
     if lo > ohi:
         return 'yes'
-    if m <= om:
+    if m < om:
         return 'no'
     return 'inconclusive'
+
+
+def _explained(ours, others, higher_is_better=True, what='mean'):
+    """The combined verdict against several cells, with the names that decided it."""
+    v = {name: _verdict(ours, o, higher_is_better) for name, o in sorted(others.items())}
+    verdict = _combine(list(v.values()))
+    if verdict == 'yes':
+        return 'yes: its interval lies beyond every other'
+    if verdict == 'no':
+        side = 'higher' if higher_is_better else 'lower'
+        return f'no: {" and ".join(n for n, x in v.items() if x == "no")}{what} is {side}'
+    return ('inconclusive: the intervals overlap ('
+            + ', '.join(n for n, x in v.items() if x == 'inconclusive') + ')')
 
 
 def _combine(verdicts):
@@ -95,19 +108,22 @@ def beta_robustness(runs):
         if 'dexr' in drops and 'exp' in drops:
             # DEXR keeps its return where Exp loses it: Exp's drop is above 0 and DEXR's
             # drop is smaller than Exp's.
-            exp_loses = drops['exp'][1] > 0
-            verdicts = [_verdict(drops['dexr'], drops[o], higher_is_better=False)
-                        for o in ('exp', 'derl') if o in drops]
-            verdict = _combine(verdicts) if exp_loses else (
-                'no' if drops['exp'][0] <= 0 else 'inconclusive')
+            others = {o: drops[o] for o in ('exp', 'derl') if o in drops}
+            if drops['exp'][1] > 0:
+                verdict = _explained(drops['dexr'], others, higher_is_better=False,
+                                     what="'s drop")
+                verdict = verdict.replace('yes: its interval lies beyond every other',
+                                          'yes: Exp loses return and DEXR loses less')
+            elif drops['exp'][0] <= 0:
+                verdict = 'no: Exp does not lose return here'
+            else:
+                verdict = "inconclusive: Exp's drop interval includes 0"
             why = (f'drop in final return from beta {betas[0]:g} to {betas[-1]:g}: dexr '
                    f'{fmt_ci(drops["dexr"], 0)}, exp {fmt_ci(drops["exp"], 0)}'
                    + (f', derl {fmt_ci(drops["derl"], 0)}' if 'derl' in drops else '')
                    + f' (n={len(final)} seeds)')
             claims.append(('beta', f'| DEXR keeps its return as beta grows; Exp and DeRL lose '
-                                   f'it ({task}) | Fig. 5, 8 | {why} | {verdict}: '
-                                   + ('Exp loses return and DEXR loses less' if verdict == 'yes'
-                                      else 'see the intervals') + ' |'))
+                                   f'it ({task}) | Fig. 5, 8 | {why} | {verdict} |'))
     return '\n'.join(lines), claims
 
 
@@ -178,7 +194,7 @@ def maze_results(runs):
                           and np.isfinite(v[key][0])}     # e.g. no coverage recorded
                 if not others or not np.isfinite(ours[0]):
                     continue
-                verdict = _combine([_verdict(ours, o) for o in others.values()])
+                verdict = _explained(ours, others, what="'s mean")
                 why = f'dexr {fmt_ci(ours, 2)} vs ' + ', '.join(
                     f'{a} {fmt_ci(o, 2)}' for a, o in sorted(others.items()))
                 claims.append(('maze' if key == 'final' else 'coverage',
@@ -217,7 +233,8 @@ def q_overestimation(runs):
         if 'dexr' in pooled and 'exp' in pooled:
             # Less over-estimation: a smaller gap (Q of DEXR's ext critic vs Exp's critic, whose
             # target includes beta times the intrinsic reward).
-            verdict = _verdict(pooled['dexr'], pooled['exp'], higher_is_better=False)
+            verdict = _explained(pooled['dexr'], {'exp': pooled['exp']},
+                                 higher_is_better=False, what="'s mean gap")
             claims.append(('q', f'| DEXR over-estimates Q less than Exp ({task}) | Fig. 9 | '
                                 f'mean gap over betas: dexr {fmt_ci(pooled["dexr"], 0)}, exp '
                                 f'{fmt_ci(pooled["exp"], 0)} | {verdict} |'))

@@ -102,9 +102,11 @@ def test_beta_robustness_claim_holds_only_when_exp_loses_and_dexr_does_not():
     [(key, row)] = claims
     assert key == 'beta' and row.endswith('| yes: Exp loses return and DEXR loses less |')
     _, [(_, row)] = rc.beta_robustness(_beta_grid({'dexr': 80, 'exp': 0, 'derl': 0}))
-    assert '| no:' in row
+    assert row.endswith('| no: Exp does not lose return here |')
+    _, [(_, row)] = rc.beta_robustness(_beta_grid({'dexr': 90, 'exp': 80, 'derl': 40}))
+    assert row.endswith("| no: derl and exp's drop is lower |")
     q_text, [(key, q_row)] = rc.q_overestimation(_beta_grid({'dexr': 0, 'exp': 80, 'derl': 0}))
-    assert key == 'q' and q_row.endswith('| yes |')     # dexr's gap 12, exp's 72 on average
+    assert key == 'q' and '| yes: its interval' in q_row    # dexr's gap 12, exp's 72 on average
 
 
 def test_maze_and_ros_twin_claims():
@@ -117,7 +119,7 @@ def test_maze_and_ros_twin_claims():
     text, claims = rc.maze_results(runs)
     assert '| dexr | 1 | 5 | 0.88 [' in text and '| td3 | - | 5 | 0.20 [' in text
     rows = dict((key, row) for key, row in claims)
-    assert rows['maze'].endswith('| yes |')
+    assert rows['maze'].endswith('| yes: its interval lies beyond every other |')
     assert 'coverage' not in rows          # no visits recorded: no claim (the page says so)
     ros_text, [(key, row)] = rc.ros_twin(runs)
     assert key == 'ros' and '| yes: the intervals overlap' in row
