@@ -38,6 +38,8 @@ def bootstrap_ci(values, n=10_000, level=0.95, seed=0):
 
 def fmt_ci(ci, digits=1):
     m, lo, hi = ci
+    if not np.isfinite(m):
+        return '-'           # nothing recorded
     return f'{m:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]'
 
 
