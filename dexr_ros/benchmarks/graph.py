@@ -215,6 +215,41 @@ def weights_latency(task, hidden, repeats=20):
     return latencies, pack_ms, n_floats
 
 
+def message_costs(hidden, repeats=2000):
+    """Mean microseconds of what the learner does per transition besides its
+    update: deserialise, check the HMAC, check the fields, build + sign + serialise the ack."""
+    from dexr_msgs.msg import LearnerStatus, Transition
+    from rclpy.serialization import deserialize_message, serialize_message
+
+    from ..nodes.auth import Signer
+    from ..nodes.messages import check_transition, to_f32
+    signer = Signer(os.urandom(32))
+
+    def timed(fn):
+        fn()
+        t0 = time.perf_counter()
+        for _ in range(repeats):
+            fn()
+        return 1e6 * (time.perf_counter() - t0) / repeats
+
+    def status():
+        m = LearnerStatus(run_id='bench', transitions_received=1, updates=1, beta=1.0)
+        m.actor_ids, m.actor_processed_steps = [0], [5]
+        signer.sign(m)
+        return m
+    t = Transition(actor_id=0, actor_steps=3, reward=1.0)
+    t.observation, t.next_observation = to_f32(np.zeros(11)), to_f32(np.zeros(11))
+    t.action = to_f32(np.zeros(3))
+    signer.sign(t)
+    wire, ack = serialize_message(t), status()
+    return {'deserialise a Hopper Transition': timed(lambda: deserialize_message(wire,
+                                                                                 Transition)),
+            'HMAC check': timed(lambda: signer.check(t)),
+            'field checks': timed(lambda: check_transition(t, 11, 3)),
+            'build and sign the LearnerStatus ack': timed(status),
+            'serialise the ack': timed(lambda: serialize_message(ack))}
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     p.add_argument('--task', default='PointMaze-MediumUMaze')
@@ -223,6 +258,9 @@ def main(argv=None):
     p.add_argument('--learning', action='store_true',
                    help='compare training speed instead: one dexr run in-process and through '
                    'the graph (same task, seed and budget; Hopper, 6000 steps, 2000 random)')
+    p.add_argument('--messages', action='store_true',
+                   help="the learner's per-transition message costs (deserialise, HMAC, checks,"
+                   ' the ack) and the weights packing, without a graph')
     p.add_argument('--learner-threads', type=int, nargs='+', default=[2],
                    help='--learning: the graph once per learner torch thread count (the '
                    'in-process runner uses 2)')
@@ -230,6 +268,15 @@ def main(argv=None):
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     os.environ.setdefault('ROS_DOMAIN_ID', str(150 + os.getpid() % 50))
     hidden = [256, 256]
+    if args.messages:
+        costs = message_costs(hidden)
+        for what, us in costs.items():
+            print(f'{what:40s} {us:7.1f} us')
+        print(f'{"total per transition":40s} {sum(costs.values()):7.1f} us')
+        times = pack_times(hidden)
+        print(f"weights pack, 2 torch threads: torch.cat {times['torch.cat']:.2f} ms, numpy "
+              f"{times['numpy']:.2f} ms ({times['torch.cat'] / times['numpy']:.1f}x)")
+        return
     if args.learning:
         task = 'Hopper' if args.task == 'PointMaze-MediumUMaze' else args.task
         steps = 6000 if args.steps == 3000 else args.steps
