@@ -90,7 +90,7 @@ def beta_robustness(runs):
                   '', '| algorithm | seeds | mean over betas, final | mean over betas, mean over '
                   'evaluations | spread across betas, final | drop beta '
                   f'{betas[0]:g} -> {betas[-1]:g}, final |', '|---|---|---|---|---|---|']
-        drops = {}
+        drops, seeds = {}, {}
         for alg in BETA_ALGORITHMS:
             rs = [r for r in group if r.algorithm == alg]
             final = _paired(rs, betas, lambda r: r.final_score())
@@ -100,6 +100,7 @@ def beta_robustness(runs):
             f = np.array(list(final.values()))
             m = np.array(list(mean.values()))
             drops[alg] = bootstrap_ci(f[:, 0] - f[:, -1])
+            seeds[alg] = len(final)
             lines.append(f'| {alg} | {len(final)} | {fmt_ci(bootstrap_ci(f.mean(1)))} | '
                          f'{fmt_ci(bootstrap_ci(m.mean(1)))} | '
                          f'{fmt_ci(bootstrap_ci(f.max(1) - f.min(1)))} | '
@@ -121,7 +122,7 @@ def beta_robustness(runs):
             why = (f'drop in final return from beta {betas[0]:g} to {betas[-1]:g}: dexr '
                    f'{fmt_ci(drops["dexr"], 0)}, exp {fmt_ci(drops["exp"], 0)}'
                    + (f', derl {fmt_ci(drops["derl"], 0)}' if 'derl' in drops else '')
-                   + f' (n={len(final)} seeds)')
+                   + ' (n = ' + ', '.join(f'{seeds[a]}' for a in drops) + ' seeds)')
             claims.append(('beta', f'| DEXR keeps its return as beta grows; Exp and DeRL lose '
                                    f'it ({task}) | Fig. 5, 8 | {why} | {verdict} |'))
     return '\n'.join(lines), claims
