@@ -17,6 +17,7 @@ import itertools
 import json
 import os
 import shutil
+import signal
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -165,10 +166,15 @@ def _finish(spec, out, summary):
     return summary
 
 
+STOP_MARK = '.interrupted'    # in a grid root while Ctrl-C stops it: queued jobs do not start
+
+
 def run_job(specs, root, precision='fp32'):
     """Train one job (a population of RunSpecs of one shape, or one via_ros run) in this
     process (a worker); returns the members' summaries."""
     from .train import PopulationTrainer
+    if (Path(root) / STOP_MARK).exists():
+        raise RuntimeError('the grid was interrupted before this job started')
     outs = [s.directory(root) for s in specs]
     resumable = _resumable(specs, outs)
     if resumable is not None:
@@ -255,10 +261,12 @@ def run_grid(grid_path, root=None, workers=None):
     print(f'[experiments] {len(specs)} runs in {root}: {len(specs) - len(todo)} finished, '
           f'{len(todo)} to run as {len(jobs)} job(s) on {workers} worker(s)', flush=True)
     root.mkdir(parents=True, exist_ok=True)
+    (root / STOP_MARK).unlink(missing_ok=True)
     (root / 'grid.yaml').write_text(yaml.safe_dump(grid, sort_keys=False))
     start = time.monotonic()
     failures = []
-    with ProcessPoolExecutor(max_workers=workers) as pool:
+    pool = ProcessPoolExecutor(max_workers=workers)
+    try:
         futures = {pool.submit(run_job, job, root, precision): job for job in jobs}
         done = 0
         for fut in as_completed(futures):
@@ -278,6 +286,20 @@ def run_grid(grid_path, root=None, workers=None):
                       f"s{spec.seed}: return {final.get('mean_return', float('nan')):.3f}, "
                       f"success {final.get('success_rate', float('nan')):.2f} "
                       f'({time.monotonic() - start:.0f} s elapsed)', flush=True)
+    except KeyboardInterrupt:
+        # Ctrl-C: the running jobs checkpoint at their next step (the signal reaches them too,
+        # or is passed on here); the queued ones are dropped, not started.
+        (root / STOP_MARK).touch()
+        for proc in list(getattr(pool, '_processes', {}).values()):
+            if proc.is_alive():
+                os.kill(proc.pid, signal.SIGINT)
+        pool.shutdown(wait=True, cancel_futures=True)
+        print(f'[experiments] interrupted after {time.monotonic() - start:.0f} s: running jobs '
+              'kept their checkpoints; the same command resumes the grid', file=sys.stderr,
+              flush=True)
+        raise SystemExit(130)
+    pool.shutdown(wait=True)
+    (root / STOP_MARK).unlink(missing_ok=True)
     return root, failures
 
 

@@ -111,3 +111,37 @@ def test_an_interrupted_population_job_resumes_from_its_checkpoint(tmp_path, cap
         assert ckpt['env_steps'] == 300 and ckpt['learner']['updates'] == 200
         assert [r.split(',')[0] for r in (out / 'evaluations.csv').read_text().split()[1:]] \
             == ['150', '300']
+
+
+def test_ctrl_c_stops_the_grid_keeps_checkpoints_and_the_same_command_resumes(tmp_path):
+    """SIGINT to the grid's process group (a terminal's Ctrl-C): the running job checkpoints,
+    queued jobs never start, exit 130; running the same command again finishes the grid."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+    grid = {'seeds': [0], 'budget': {'locomotion': 4000}, 'start_steps': 100,
+            'eval_every': 0, 'eval_episodes': 0, 'hidden': [8, 8],
+            'cells': [{'tasks': ['Hopper'], 'algorithms': ['td3', 'exp']}]}
+    path, root = tmp_path / 'g.yaml', tmp_path / 'grid'
+    path.write_text(yaml.safe_dump(grid))
+    cmd = [sys.executable, '-m', 'dexr_ros.experiments', 'run', str(path), '--root', str(root),
+           '--workers', '1', '--no-figures']
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            start_new_session=True)
+    deadline = time.monotonic() + 120
+    while not list(root.rglob('train.csv')) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert list(root.rglob('train.csv')), 'the first job never started'
+    os.killpg(proc.pid, signal.SIGINT)
+    out, _ = proc.communicate(timeout=120)
+    assert proc.returncode == 130, out[-2000:]
+    assert 'interrupted' in out and 'Traceback' not in out
+    started = [p.parent for p in root.rglob('config.yaml')]
+    assert len(started) == 1                      # the queued job was dropped, not started
+    assert (started[0] / 'checkpoint.pt').is_file()
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
+    assert 'resuming 1 run(s)' in done.stdout
+    assert len(list(root.rglob('summary.json'))) == 2
