@@ -137,7 +137,7 @@ def td3_sanity_claim(groups):
 # without runs is reported as not run, never dropped.
 CLAIMS = [
     ('our td3 matches stable-baselines3 TD3 (same hyperparameters, Hopper)', 'A.1', 'td3'),
-    ('DEXR keeps its return as beta grows; Exp and DeRL lose it (Hopper, SparseHopper)',
+    ('DEXR keeps its return as beta grows where Exp and DeRL lose it (Hopper, SparseHopper)',
      'Fig. 5, 8', 'beta'),
     ('DEXR solves the sparse mazes more often than td3, exp and derl (Medium/Large-UMaze)',
      'Fig. 3', 'maze'),

@@ -109,22 +109,23 @@ def beta_robustness(runs):
         if 'dexr' in drops and 'exp' in drops:
             # DEXR keeps its return where Exp loses it: Exp's drop is above 0 and DEXR's
             # drop is smaller than Exp's.
-            others = {o: drops[o] for o in ('exp', 'derl') if o in drops}
-            if drops['exp'][1] > 0:
-                verdict = _explained(drops['dexr'], others, higher_is_better=False,
-                                     what="'s drop")
-                verdict = verdict.replace('yes: its interval lies beyond every other',
-                                          'yes: Exp loses return and DEXR loses less')
-            elif drops['exp'][0] <= 0:
-                verdict = 'no: Exp does not lose return here'
-            else:
-                verdict = "inconclusive: Exp's drop interval includes 0"
-            why = (f'drop in final return from beta {betas[0]:g} to {betas[-1]:g}: dexr '
-                   f'{fmt_ci(drops["dexr"], 0)}, exp {fmt_ci(drops["exp"], 0)}'
-                   + (f', derl {fmt_ci(drops["derl"], 0)}' if 'derl' in drops else '')
-                   + ' (n = ' + ', '.join(f'{seeds[a]}' for a in drops) + ' seeds)')
-            claims.append(('beta', f'| DEXR keeps its return as beta grows; Exp and DeRL lose '
-                                   f'it ({task}) | Fig. 5, 8 | {why} | {verdict} |'))
+            for other, name in (('exp', 'Exp'), ('derl', 'DeRL')):
+                if other not in drops:
+                    continue
+                if drops[other][1] > 0:
+                    verdict = _explained(drops['dexr'], {other: drops[other]},
+                                         higher_is_better=False, what="'s drop")
+                    verdict = verdict.replace('yes: its interval lies beyond every other',
+                                              f'yes: {name} loses return and DEXR loses less')
+                elif drops[other][0] <= 0:
+                    verdict = f'no: {name} does not lose return here'
+                else:
+                    verdict = f"inconclusive: {name}'s drop interval includes 0"
+                why = (f'drop in final return from beta {betas[0]:g} to {betas[-1]:g}: dexr '
+                       f'{fmt_ci(drops["dexr"], 0)}, {other} {fmt_ci(drops[other], 0)} '
+                       f'(n = {seeds["dexr"]}, {seeds[other]} seeds)')
+                claims.append(('beta', f'| DEXR keeps its return as beta grows where {name} '
+                                       f'loses it ({task}) | Fig. 5, 8 | {why} | {verdict} |'))
     return '\n'.join(lines), claims
 
 
