@@ -167,14 +167,25 @@ def _finish(spec, out, summary):
 
 
 STOP_MARK = '.interrupted'    # in a grid root while Ctrl-C stops it: queued jobs do not start
+_worker_interrupted = False   # this worker took a Ctrl-C: it starts no further job
 
 
 def run_job(specs, root, precision='fp32'):
     """Train one job (a population of RunSpecs of one shape, or one via_ros run) in this
-    process (a worker); returns the members' summaries."""
-    from .train import PopulationTrainer
-    if (Path(root) / STOP_MARK).exists():
+    process (a worker); returns the members' summaries. After a Ctrl-C (in this worker, or
+    the grid's mark in its root) a queued job is refused instead of started."""
+    global _worker_interrupted
+    if _worker_interrupted or (Path(root) / STOP_MARK).exists():
         raise RuntimeError('the grid was interrupted before this job started')
+    try:
+        return _run_job(specs, root, precision)
+    except KeyboardInterrupt:
+        _worker_interrupted = True
+        raise
+
+
+def _run_job(specs, root, precision):
+    from .train import PopulationTrainer
     outs = [s.directory(root) for s in specs]
     resumable = _resumable(specs, outs)
     if resumable is not None:
