@@ -73,17 +73,24 @@ def _transition(actor_steps, version, rng):
     return msg
 
 
-def test_stale_transitions_are_counted_and_a_rollout_that_cannot_fill_is_cut(
-        tmp_path, ros_context, executor, spin_until):
+def _learner_and_feeder(tmp_path, ros_context, executor, spin_until, **extra):
+    """An on-policy learner (1 actor, 8-step rollouts) and a node publishing transitions."""
     from dexr_ros.nodes.onpolicy_learner import OnPolicyLearnerNode
     learner = OnPolicyLearnerNode(context=ros_context, parameter_overrides=overrides({
         'task': TASK, 'algorithm': 'eipo', 'hidden': [8, 8], 'steps': 0, 'eval_every': 0,
-        'rollout_steps': 8, 'rollout_timeout': 0.5, 'run_dir': str(tmp_path / 'run')}))
+        'rollout_steps': 8, 'run_dir': str(tmp_path / 'run'), **extra}))
     feeder = rclpy.create_node('feeder', context=ros_context)
     executor.add_node(learner)
     executor.add_node(feeder)
     pub = feeder.create_publisher(Transition, 'transition', 256)
     spin_until(lambda: pub.get_subscription_count() > 0, 10.0, 'the learner to subscribe')
+    return learner, feeder, pub
+
+
+def test_stale_transitions_are_counted_and_a_rollout_that_cannot_fill_is_cut(
+        tmp_path, ros_context, executor, spin_until):
+    learner, feeder, pub = _learner_and_feeder(tmp_path, ros_context, executor, spin_until,
+                                               rollout_timeout=0.5)
     rng = np.random.default_rng(0)
     assert learner.version == 1                      # its initial weights are out
     # Three steps acted with weights older than the learner's: counted, not trained on.
@@ -111,15 +118,7 @@ def test_a_learner_restarted_without_a_checkpoint_takes_actors_that_ran_on(
         tmp_path, ros_context, executor, spin_until):
     """A learner killed before its first checkpoint starts afresh while its sims go on counting:
     an actor's first step sets the baseline (the gap is lost data), later jumps are refused."""
-    from dexr_ros.nodes.onpolicy_learner import OnPolicyLearnerNode
-    learner = OnPolicyLearnerNode(context=ros_context, parameter_overrides=overrides({
-        'task': TASK, 'algorithm': 'eipo', 'hidden': [8, 8], 'steps': 0, 'eval_every': 0,
-        'rollout_steps': 8, 'run_dir': str(tmp_path / 'run')}))
-    feeder = rclpy.create_node('feeder', context=ros_context)
-    executor.add_node(learner)
-    executor.add_node(feeder)
-    pub = feeder.create_publisher(Transition, 'transition', 256)
-    spin_until(lambda: pub.get_subscription_count() > 0, 10.0, 'the learner to subscribe')
+    learner, feeder, pub = _learner_and_feeder(tmp_path, ros_context, executor, spin_until)
     rng = np.random.default_rng(0)
     pub.publish(_transition(355, 1, rng))
     spin_until(lambda: learner.received == 1, 10.0, 'the first transition')
