@@ -57,7 +57,6 @@ class OnPolicyLearnerNode(LearnerNode):
         self.stale = 0
         self.last_arrival = time.monotonic()
         self.next_eval = self.cfg.eval_every or None
-        self.rate_mark = (time.monotonic(), 0)
         self.create_timer(0.5, self.check_stalled)
 
     def evaluated_agent(self):
