@@ -116,21 +116,12 @@ def resolve_params(args):
     learner.setdefault('seed', 0)
     learner.setdefault('steps', 50000)
     if learner['algorithm'] in ON_POLICY:
-        return _on_policy_params(args, params)
-    # Defaults the paper fixes per task: TD3's warm-up (A.1) and A.5's truncation schedule,
-    # decaying over the budget (core/config.py says how).
-    learner.setdefault('start_steps', paper_start_steps(learner['task']))
-    try:
-        trunc = paper_truncation(learner['task'], learner['steps'])
-    except ValueError:
-        trunc = None     # an unknown task: the learner node names it and refuses
-    if trunc is not None:
-        for name in ('truncation_p', 'truncation_p_final', 'truncation_decay'):
-            params['policy'].setdefault(name, getattr(trunc, name))
+        _on_policy_params(params)
+    else:
+        _off_policy_params(args, params)
     learner['actors'] = args.actors       # transitions from any other actor id are refused
     if args.resume:
         learner['resume'] = True
-        params['policy']['resume'] = True
     # What the actors must agree on with the learner comes from the learner's section.
     for name in ('sim', 'policy'):
         params[name]['task'] = learner['task']
@@ -138,15 +129,30 @@ def resolve_params(args):
     params['policy']['algorithm'] = learner['algorithm']
     if 'hidden' in learner:
         params['policy']['hidden'] = learner['hidden']
-    # The warm-up is counted over all actors; each policy takes its share (unless set).
-    params['policy'].setdefault('start_steps',
-                                int(math.ceil(learner['start_steps'] / args.actors)))
     out = Path(args.out or f"runs/ros-{learner['task']}-{learner['algorithm']}-s{learner['seed']}")
     learner['run_dir'] = str(out)
     return params, out
 
 
-def _on_policy_params(args, params):
+def _off_policy_params(args, params):
+    """The TD3 family: the defaults the paper fixes per task, TD3's warm-up (A.1) and A.5's
+    truncation schedule decaying over the budget (core/config.py says how)."""
+    learner, policy = params['learner'], params['policy']
+    learner.setdefault('start_steps', paper_start_steps(learner['task']))
+    try:
+        trunc = paper_truncation(learner['task'], learner['steps'])
+    except ValueError:
+        trunc = None     # an unknown task: the learner node names it and refuses
+    if trunc is not None:
+        for name in ('truncation_p', 'truncation_p_final', 'truncation_decay'):
+            policy.setdefault(name, getattr(trunc, name))
+    if args.resume:
+        policy['resume'] = True
+    # The warm-up is counted over all actors; each policy takes its share (unless set).
+    policy.setdefault('start_steps', int(math.ceil(learner['start_steps'] / args.actors)))
+
+
+def _on_policy_params(params):
     """EIPO: an on-policy learner node. What only the TD3 family has (warm-up, replay batch,
     collection noise, truncation schedule) is dropped with one line saying so."""
     learner, policy = params['learner'], params['policy']
@@ -158,19 +164,7 @@ def _on_policy_params(args, params):
     if dropped:
         print(f'[bringup] note: eipo has no warm-up, replay batch, collection noise or '
               f'truncation schedule; ignoring {", ".join(dropped)}', file=sys.stderr)
-    learner['actors'] = args.actors
-    if args.resume:
-        learner['resume'] = True
-    for name in ('sim', 'policy'):
-        params[name]['task'] = learner['task']
-        params[name]['seed'] = learner['seed']
-    policy['algorithm'] = learner['algorithm']
     policy['rollout_steps'] = learner.setdefault('rollout_steps', EipoConfig().num_steps)
-    if 'hidden' in learner:
-        policy['hidden'] = learner['hidden']
-    out = Path(args.out or f"runs/ros-{learner['task']}-{learner['algorithm']}-s{learner['seed']}")
-    learner['run_dir'] = str(out)
-    return params, out
 
 
 PR_SET_PDEATHSIG = 1

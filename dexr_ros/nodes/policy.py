@@ -114,7 +114,7 @@ class PolicyNode(Node):
     # --- parameters: validate in on-set, change state in post-set --------------------------
     def validate_params(self, params):
         values = {p.name: p.value for p in params if p.name in SCHEDULE_PARAMS}
-        if values and self.policy is not None:
+        if values:
             s = self.policy.schedule
             try:
                 TruncationConfig(values.get('truncation_p', s.p),
@@ -126,7 +126,7 @@ class PolicyNode(Node):
 
     def apply_params(self, params):
         values = {p.name: p.value for p in params if p.name in SCHEDULE_PARAMS}
-        if values and self.policy is not None:
+        if values:
             self.policy.schedule.set(**values)
             self.get_logger().info('truncation schedule now ' + ', '.join(
                 f'{k}={v:g}' for k, v in self.policy.schedule.state_dict().items()))
@@ -219,7 +219,7 @@ class PolicyNode(Node):
     def save_state(self):
         import json
         import os
-        if not self.state_file or self.policy is None:
+        if not self.state_file:     # eipo's actor keeps no state ('')
             return
         tmp = self.state_file + '.tmp'
         with open(tmp, 'w') as f:
