@@ -23,7 +23,7 @@ def test_eipo_trains_through_the_bringup_with_two_actors(tmp_path, ros_context, 
     config, out = tmp_path / 'config.yaml', tmp_path / 'run'
     config.write_text(yaml.safe_dump({
         'learner': {'ros__parameters': {'task': TASK, 'algorithm': 'eipo', 'hidden': [16, 16],
-                                        'steps': 256, 'rollout_steps': 16, 'eval_every': 128,
+                                        'steps': 1024, 'rollout_steps': 16, 'eval_every': 512,
                                         'eval_episodes': 1, 'threads': 1}},
         'policy': {'ros__parameters': {'truncation_p': 0.05}},
         'sim': {'ros__parameters': {'horizon': 60, 'max_lag': 2}}}))
@@ -38,14 +38,16 @@ def test_eipo_trains_through_the_bringup_with_two_actors(tmp_path, ros_context, 
     assert 'eipo has no' in output and 'policy.truncation_p' in output
 
     ckpt = load_checkpoint(out / 'checkpoint.pt')
-    assert ckpt['env_steps'] == 256
-    assert ckpt['learner']['updates'] == 256 // (2 * 16)      # one update per full rollout
+    assert ckpt['env_steps'] == 1024
+    assert ckpt['learner']['updates'] == 1024 // (2 * 16)      # one update per full rollout
     assert ckpt['counters']['stale'] == 0
     evals = list(csv.DictReader(open(out / 'evaluations.csv')))
-    assert [int(r['env_steps']) for r in evals] == [128, 256]
+    assert [int(r['env_steps']) for r in evals] == [512, 1024]
 
     for i in (0, 1):
-        got = actions[i]      # what the probe heard (it may join late on a loaded machine)
+        # What the probe heard: it may join late on a loaded machine, so the run is long
+        # enough (32 rollouts) for it to hear many.
+        got = actions[i]
         assert len(got) >= 32
         per_version = {}
         for a in got:
