@@ -2,7 +2,8 @@
 model), env steps per second with one update per step, on the same task and sizes; and the
 achieved GFLOP/s of our update against a plain matmul of the same shapes (the practical limit).
 
-    python -m dexr_ros.benchmarks.peers [--task Hopper] [--steps 2000] [--threads 2]
+    python -m dexr_ros.benchmarks.peers [--task Hopper] [--steps 2000] [--threads 2] \
+        [--skip-reference] [--precisions fp32 bf16]
 
 stable-baselines3 is an optional benchmark dependency: pip install -r tools/requirements-bench.txt
 Numbers, not asserts.
@@ -45,13 +46,15 @@ def sb3_steps_per_second(task, steps, seed=0):
     return (steps - 1) / (time.perf_counter() - marks['start'])
 
 
-def ours_steps_per_second(task, steps, algorithm, model='disagreement', impl='fast', seed=0):
+def ours_steps_per_second(task, steps, algorithm, model='disagreement', impl='fast', seed=0,
+                          precision='fp32'):
     cfg = RunConfig(task=task, steps=WARMUP + steps, seed=seed, start_steps=WARMUP,
                     eval_every=0, eval_episodes=0, log_every=10 ** 9,
                     agent=AgentConfig(algorithm=algorithm, impl=impl,
                                       intrinsic=IntrinsicConfig(model=model)))
     with tempfile.TemporaryDirectory() as tmp:
-        summary = Trainer(cfg, tmp, progress=False, tensorboard=False).train()
+        summary = Trainer(cfg, tmp, progress=False, tensorboard=False,
+                          precision=precision).train()
     return summary['training_steps_per_second']
 
 
@@ -102,6 +105,9 @@ def main(argv=None):
     p.add_argument('--steps', type=int, default=2000, help='timed training steps per contender')
     p.add_argument('--threads', type=int, default=2)
     p.add_argument('--skip-reference', action='store_true')
+    p.add_argument('--precisions', nargs='+', default=['fp32'], choices=['fp32', 'bf16'],
+                   help='the fast learner once per matmul precision (bf16: bf16 copies of '
+                        'fp32 masters, docs/performance.md)')
     args = p.parse_args(argv)
     torch.set_num_threads(args.threads)
     print(f'task {args.task}, (256, 256) nets, batch 256, 1 update per env step, '
@@ -113,12 +119,16 @@ def main(argv=None):
     else:
         rows.append(('stable-baselines3 TD3', sb3))
     impls = ['fast'] if args.skip_reference else ['reference', 'fast']
-    for impl in impls:
-        rows.append((f'{impl} td3', ours_steps_per_second(args.task, args.steps, 'td3',
-                                                          impl=impl)))
+    # The reference learner is fp32 only.
+    variants = [(impl, 'fp32') for impl in impls] + \
+        [('fast', prec) for prec in args.precisions if prec != 'fp32']
+    for impl, prec in variants:
+        label = impl if prec == 'fp32' else f'{impl} {prec}'
+        rows.append((f'{label} td3', ours_steps_per_second(args.task, args.steps, 'td3',
+                                                           impl=impl, precision=prec)))
         for model in ('disagreement', 'icm', 'dynamics'):
-            rows.append((f'{impl} dexr+{model}', ours_steps_per_second(
-                args.task, args.steps, 'dexr', model, impl)))
+            rows.append((f'{label} dexr+{model}', ours_steps_per_second(
+                args.task, args.steps, 'dexr', model, impl, precision=prec)))
     print(f'{"trainer":<30}{"env steps/s":>12}{"vs SB3":>9}')
     for name, sps in rows:
         ratio = f'{sps / sb3:8.2f}x' if sb3 else '      -'
