@@ -281,6 +281,7 @@ class Monitor:
         from dexr_msgs.msg import EpisodeSummary, EvaluationResult, LearnerStatus
 
         from .nodes.auth import AuthError
+        from rclpy.executors import SingleThreadedExecutor
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
         from rclpy.signals import SignalHandlerOptions
         # The bringup handles SIGINT/SIGTERM/SIGHUP itself (supervise): rclpy's handlers
@@ -288,6 +289,10 @@ class Monitor:
         rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
         self.rclpy = rclpy
         self.node = rclpy.create_node('bringup')
+        # One executor for the node's life (rclpy.spin_once adds and removes the node per call).
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(self.node)
+        self.handled = 0   # callbacks run (refused messages included): take_pending's progress
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         events = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
@@ -300,6 +305,7 @@ class Monitor:
         def verified(callback):
             # A forged status could say "done" and end the run: only the learner's count.
             def on_message(msg):
+                self.handled += 1
                 try:
                     signer.check(msg)
                 except AuthError:
@@ -323,10 +329,18 @@ class Monitor:
     def _on_episode(self, msg):
         self.episodes += 1
 
-    def spin_once(self, timeout):
-        self.rclpy.spin_once(self.node, timeout_sec=timeout)
+    def take_pending(self, limit=200):
+        """Run the callbacks of what has arrived since the last call, without waiting. The
+        monitor polls (POLL_SECONDS) instead of waking for every status the learner sends
+        (one per transition): the status is latched at depth 1, so a poll sees the newest."""
+        for _ in range(limit):
+            before = self.handled
+            self.executor.spin_once(timeout_sec=0)
+            if self.handled == before:
+                return
 
     def close(self):
+        self.executor.shutdown()
         self.node.destroy_node()
         self.rclpy.try_shutdown()
 
@@ -343,6 +357,11 @@ def catch_stop_signals():
     return stop
 
 
+# The bringup's wake-up period. It woke for every LearnerStatus (one per transition) and
+# redrew its progress bar each time: ~10% of a core at 90 steps/s, taken from the learner.
+POLL_SECONDS = 0.25
+
+
 def supervise(children, monitor, steps, progress, stop, respawn=0):
     """Run until done, a stop signal, or a child's death past `respawn` restarts of it.
     A dead sim or policy is started again; a dead learner is started again from its last
@@ -354,7 +373,8 @@ def supervise(children, monitor, steps, progress, stop, respawn=0):
     last_print = 0.0
     try:
         while True:
-            monitor.spin_once(0.1)
+            time.sleep(POLL_SECONDS)
+            monitor.take_pending()
             for child in children:
                 if child.alive():
                     continue
