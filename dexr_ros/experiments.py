@@ -7,7 +7,8 @@ A grid file lists cells (tasks x algorithms x intrinsic models x beta x truncati
 and a budget; every combination runs once per seed in its own run directory
 <root>/<task>/<variant>/s<seed>. With `population: K` in the grid file, runs of one shape
 (task, algorithm, intrinsic, sizes, budget) train K at a time as one population job
-(dexr_ros.train.PopulationTrainer); `precision: bf16` runs their matmuls in bf16. A run
+(dexr_ros.train.PopulationTrainer); `precision: bf16` (the grid's, or a cell's list, e.g.
+[fp32, bf16] side by side) runs their matmuls in bf16. A run
 that finished wrote summary.json and is never redone, so an interrupted grid resumes where it
 stopped (a job re-runs only its unfinished members); a run without summary.json is started
 afresh.
@@ -49,6 +50,7 @@ class RunSpec:
     intrinsic_hidden: tuple = (256, 256)
     impl: str = 'fast'
     via_ros: bool = False         # train through the ROS graph (bringup) instead of in-process
+    precision: str = 'fp32'       # matmul precision of the TD3 family's learner (fp32, bf16)
 
     @property
     def variant(self):
@@ -59,6 +61,8 @@ class RunSpec:
         if self.truncation is not None and self.algorithm == 'dexr':
             p, p_final, decay = self.truncation
             name += f'-p{p:g}-f{p_final:g}-d{decay:g}'
+        if self.precision != 'fp32':
+            name += f'-{self.precision}'
         return name + ('-ros' if self.via_ros else '')
 
     def directory(self, root):
@@ -84,14 +88,22 @@ def expand_grid(grid):
     specs, seen = [], set()
     for cell in grid.get('cells', []):
         unknown = set(cell) - {'tasks', 'algorithms', 'intrinsic', 'beta', 'truncation',
-                               'via_ros', 'seeds'}
+                               'via_ros', 'seeds', 'precision'}
         if unknown:
             raise ValueError(f'unknown keys in a grid cell: {sorted(unknown)}')
         truncs = [tuple(t) for t in cell.get('truncation', [])] or [None]
-        for task, alg, model, beta, trunc, seed in itertools.product(
+        precisions = _as_list(cell.get('precision'), [grid.get('precision', 'fp32')])
+        for task, alg, model, beta, trunc, precision, seed in itertools.product(
                 _as_list(cell.get('tasks'), []), _as_list(cell.get('algorithms'), ['dexr']),
                 _as_list(cell.get('intrinsic'), ['disagreement']),
-                _as_list(cell.get('beta'), [1.0]), truncs, _as_list(cell.get('seeds'), seeds)):
+                _as_list(cell.get('beta'), [1.0]), truncs, precisions,
+                _as_list(cell.get('seeds'), seeds)):
+            if precision not in ('fp32', 'bf16'):
+                raise ValueError(f'unknown precision {precision!r} in a grid cell; choose '
+                                 'fp32 or bf16')
+            if precision != 'fp32' and alg in ('eipo', 'sb3_td3'):
+                raise ValueError(f'{alg} trains in fp32 only; precision {precision} is for '
+                                 'the TD3 family')
             family = 'PointMaze' if task.startswith('PointMaze') else 'locomotion'
             steps = int(budgets.get(task, budgets.get(family, grid.get('steps', 100_000))))
             if alg in NO_INTRINSIC:
@@ -100,7 +112,7 @@ def expand_grid(grid):
             extra.setdefault('start_steps', paper_start_steps(task))
             spec = RunSpec(task, alg, model, float(beta), int(seed), steps,
                            trunc if alg == 'dexr' else None, **extra,
-                           via_ros=bool(cell.get('via_ros', False)))
+                           via_ros=bool(cell.get('via_ros', False)), precision=precision)
             if spec not in seen:
                 seen.add(spec)
                 specs.append(spec)
@@ -118,7 +130,8 @@ def run_via_ros(spec, out, trunc):
             'beta': spec.beta, 'hidden': list(spec.hidden),
             'intrinsic_hidden': list(spec.intrinsic_hidden), 'steps': spec.steps,
             'seed': spec.seed, 'start_steps': spec.start_steps, 'eval_every': spec.eval_every,
-            'eval_episodes': spec.eval_episodes, 'threads': 1}},
+            'eval_episodes': spec.eval_episodes, 'threads': 1,
+            'precision': spec.precision}},
         'policy': {'ros__parameters': {'truncation_p': trunc.truncation_p,
                                        'truncation_p_final': trunc.truncation_p_final,
                                        'truncation_decay': trunc.truncation_decay}},
@@ -159,7 +172,7 @@ def _finish(spec, out, summary):
     summary.update({'task': spec.task, 'algorithm': spec.algorithm,
                     'intrinsic': spec.intrinsic, 'beta': spec.beta, 'seed': spec.seed,
                     'variant': spec.variant, 'truncation': spec.truncation,
-                    'via_ros': spec.via_ros})
+                    'via_ros': spec.via_ros, 'precision': spec.precision})
     tmp = out / 'summary.json.tmp'
     tmp.write_text(json.dumps(summary, indent=1))
     os.replace(tmp, out / 'summary.json')   # written last: its presence means "finished"
@@ -170,7 +183,7 @@ STOP_MARK = '.interrupted'    # in a grid root while Ctrl-C stops it: queued job
 _worker_interrupted = False   # this worker took a Ctrl-C: it starts no further job
 
 
-def run_job(specs, root, precision='fp32'):
+def run_job(specs, root):
     """Train one job (a population of RunSpecs of one shape, or one via_ros run) in this
     process (a worker); returns the members' summaries. After a Ctrl-C (in this worker, or
     the grid's mark in its root) a queued job is refused instead of started."""
@@ -178,13 +191,13 @@ def run_job(specs, root, precision='fp32'):
     if _worker_interrupted or (Path(root) / STOP_MARK).exists():
         raise RuntimeError('the grid was interrupted before this job started')
     try:
-        return _run_job(specs, root, precision)
+        return _run_job(specs, root)
     except KeyboardInterrupt:
         _worker_interrupted = True
         raise
 
 
-def _run_job(specs, root, precision):
+def _run_job(specs, root):
     from .train import PopulationTrainer
     outs = [s.directory(root) for s in specs]
     resumable = _resumable(specs, outs)
@@ -208,7 +221,7 @@ def _run_job(specs, root, precision):
         cfg = _run_config(replace(spec, algorithm='td3'))
         return [_finish(spec, outs[0], train_sb3_td3(cfg, outs[0]))]
     trainer = PopulationTrainer([_run_config(s) for s in specs], outs, progress=False,
-                                precision=precision)
+                                precision=specs[0].precision)
     return [_finish(s, out, summary) for s, out, summary in zip(specs, outs, trainer.train())]
 
 
@@ -236,7 +249,7 @@ def shape_of(spec):
     truncation schedule)."""
     return (spec.task, spec.algorithm, spec.intrinsic, spec.hidden, spec.intrinsic_hidden,
             spec.steps,
-            spec.start_steps, spec.eval_every, spec.eval_episodes, spec.impl)
+            spec.start_steps, spec.eval_every, spec.eval_episodes, spec.impl, spec.precision)
 
 
 def pack_jobs(specs, population=1):
@@ -267,7 +280,6 @@ def run_grid(grid_path, root=None, workers=None):
     todo = [s for s in specs if not is_finished(s, root)]
     # Largest jobs first, so that a population does not start last and run alone.
     jobs = sorted(pack_jobs(todo, int(grid.get('population', 1))), key=len, reverse=True)
-    precision = grid.get('precision', 'fp32')
     workers = workers or max(1, min(len(jobs), os.cpu_count() or 1))
     print(f'[experiments] {len(specs)} runs in {root}: {len(specs) - len(todo)} finished, '
           f'{len(todo)} to run as {len(jobs)} job(s) on {workers} worker(s)', flush=True)
@@ -278,7 +290,7 @@ def run_grid(grid_path, root=None, workers=None):
     failures = []
     pool = ProcessPoolExecutor(max_workers=workers)
     try:
-        futures = {pool.submit(run_job, job, root, precision): job for job in jobs}
+        futures = {pool.submit(run_job, job, root): job for job in jobs}
         done = 0
         for fut in as_completed(futures):
             job = futures[fut]

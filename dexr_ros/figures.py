@@ -28,6 +28,7 @@ class Run:
     seed: int
     truncation: tuple
     via_ros: bool = False
+    precision: str = 'fp32'
     evals: dict = field(default_factory=dict)
     train: dict = field(default_factory=dict)
 
@@ -38,6 +39,8 @@ class Run:
     @property
     def label(self):
         name = 'td3' if self.algorithm == 'td3' else f'{self.algorithm} ({self.intrinsic})'
+        if self.precision != 'fp32':
+            name += f' {self.precision}'
         return name + (' via ROS' if self.via_ros else '')
 
     def score_key(self):
@@ -85,6 +88,7 @@ def load_runs(root):
                         algorithm=meta.get('algorithm', agent['algorithm']),
                         intrinsic=agent['intrinsic']['model'], beta=float(agent['beta']),
                         seed=int(cfg['seed']), via_ros=bool(meta.get('via_ros', False)),
+                        precision=str(cfg.get('precision', meta.get('precision', 'fp32'))),
                         truncation=tuple(explicit) if explicit else (
                             trunc['truncation_p'], trunc['truncation_p_final'],
                             trunc['truncation_decay']),

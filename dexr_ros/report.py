@@ -46,6 +46,8 @@ def fmt_ci(ci, digits=1):
 def cell_of(run):
     name = run.algorithm if run.algorithm in ('td3', 'sb3_td3') else \
         f'{run.algorithm} ({run.intrinsic}), beta {run.beta:g}'
+    if run.precision != 'fp32':
+        name += f' {run.precision}'
     return run.task, name + (' via ROS' if run.via_ros else '')
 
 
@@ -203,7 +205,8 @@ def main(argv=None):
                             ('Sparse navigation (evidence step 3)', rc.maze_results),
                             ('Q over-estimation (evidence step 4)', rc.q_overestimation),
                             ('The ROS graph beside the in-process runner (evidence step 5)',
-                             rc.ros_twin)):
+                             rc.ros_twin),
+                            ('bf16 beside fp32 (issue 11)', rc.precision_comparison)):
         text, rows = analysis(everything)
         if text.strip():
             sections.append(f'## {title}\n\nMean over seeds with a 95% bootstrap interval '

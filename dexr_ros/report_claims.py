@@ -15,6 +15,11 @@ BETA_ALGORITHMS = ('dexr', 'exp', 'derl')
 MAZE_ALGORITHMS = ('td3', 'dexr', 'exp', 'derl', 'eipo')
 
 
+def _plain(run):
+    """In-process and fp32: the runs every question but steps 5 and bf16's is asked of."""
+    return not run.via_ros and run.precision == 'fp32'
+
+
 def budget(run):
     steps = run.evals.get('env_steps')
     return int(steps.max()) if steps is not None and len(steps) else 0
@@ -79,7 +84,7 @@ def beta_robustness(runs):
     """(markdown, claim rows): per task and algorithm, the mean over betas of the final return
     and of the mean over evaluations, the spread across betas (max - min) and the drop from the
     smallest to the largest beta, each per seed and then bootstrapped over seeds."""
-    runs = [r for r in runs if r.algorithm in BETA_ALGORITHMS and not r.via_ros
+    runs = [r for r in runs if r.algorithm in BETA_ALGORITHMS and _plain(r)
             and not r.is_maze]
     lines, claims = [], []
     for (task,), group in sorted(_by(runs, 'task').items()):
@@ -131,7 +136,7 @@ def beta_robustness(runs):
 
 def beta_figure(runs, path):
     """Final score against beta, mean and 95% bootstrap interval over seeds."""
-    runs = [r for r in runs if not r.via_ros and r.algorithm in BETA_ALGORITHMS + ('eipo',)]
+    runs = [r for r in runs if _plain(r) and r.algorithm in BETA_ALGORITHMS + ('eipo',)]
     tasks = sorted({r.task for r in runs})
     if not tasks:
         return None
@@ -163,7 +168,7 @@ def beta_figure(runs, path):
 def maze_results(runs):
     """(markdown, claim rows): success of the exploitation actor, final and mean over
     evaluations, and the coverage and goal hits of the collected data (Fig. 4a)."""
-    runs = [r for r in runs if r.is_maze and not r.via_ros and r.algorithm in MAZE_ALGORITHMS]
+    runs = [r for r in runs if r.is_maze and _plain(r) and r.algorithm in MAZE_ALGORITHMS]
     lines, claims = [], []
     for (task,), group in sorted(_by(runs, 'task').items()):
         lines += [f'### {task}: success rate and coverage', '',
@@ -209,7 +214,7 @@ def maze_results(runs):
 def q_overestimation(runs):
     """(markdown, claim rows): Q(s0, pi(s0)) minus the observed discounted return of the same
     evaluation episode, averaged over evaluations, per seed; then over betas."""
-    runs = [r for r in runs if r.algorithm in BETA_ALGORITHMS and not r.via_ros
+    runs = [r for r in runs if r.algorithm in BETA_ALGORITHMS and _plain(r)
             and 'q_estimate' in r.evals and not r.is_maze]
     lines, claims = [], []
     for (task,), group in sorted(_by(runs, 'task').items()):
@@ -248,10 +253,10 @@ def ros_twin(runs):
     """(markdown, claim rows): each cell trained through the graph beside the same cell
     in-process, on the same seeds."""
     lines, claims = [], []
-    for (task, alg, beta), rs in sorted(_by([r for r in runs if r.via_ros], 'task',
-                                            'algorithm', 'beta').items()):
+    graph = [r for r in runs if r.via_ros and r.precision == 'fp32']
+    for (task, alg, beta), rs in sorted(_by(graph, 'task', 'algorithm', 'beta').items()):
         seeds = {r.seed for r in rs}
-        twin = [r for r in runs if not r.via_ros and (r.task, r.algorithm, r.beta) ==
+        twin = [r for r in runs if _plain(r) and (r.task, r.algorithm, r.beta) ==
                 (rs[0].task, alg, beta) and r.seed in seeds and budget(r) == budget(rs[0])]
         if not twin:
             continue
@@ -267,4 +272,42 @@ def ros_twin(runs):
                               f'{fmt_ci(i, 2)} (n={len(rs)}) | '
                               + ('yes: the intervals overlap, no difference detected'
                                  if overlap else 'no: the intervals separate') + ' |'))
+    return '\n'.join(lines), claims
+
+
+# --- issue 11: bf16 learns as well as fp32 before it may become a default ---------------------
+def precision_comparison(runs):
+    """(markdown, claim rows): each in-process cell trained in bf16 beside the same cell in
+    fp32 (same task, algorithm, intrinsic model, beta, seeds and budget); the claim holds when
+    bf16's mean final score is inside fp32's 95% interval or above it (the rule of the TD3
+    sanity check)."""
+    lines, claims = [], []
+    low = [r for r in runs if not r.via_ros and r.precision != 'fp32']
+    for (task, alg, model, beta, prec), rs in sorted(
+            _by(low, 'task', 'algorithm', 'intrinsic', 'beta', 'precision').items()):
+        seeds = {r.seed for r in rs}
+        twin = [r for r in runs if _plain(r) and (r.task, r.algorithm, r.intrinsic, r.beta)
+                == (rs[0].task, alg, model, beta) and r.seed in seeds
+                and budget(r) == budget(rs[0])]
+        if not twin:
+            continue
+        digits = 2 if rs[0].is_maze else 1
+        lo_f, hi_f = (bootstrap_ci([r.final_score() for r in x]) for x in (rs, twin))
+        lo_m, hi_m = (bootstrap_ci([r.mean_score() for r in x]) for x in (rs, twin))
+        name = alg if alg == 'td3' else f'{alg} ({model}), beta {beta:g}'
+        lines += [f'### {task}, {name}: {prec} beside fp32', '',
+                  '| precision | seeds | final | mean over evaluations |', '|---|---|---|---|',
+                  f'| fp32 | {len(twin)} | {fmt_ci(hi_f, digits)} | {fmt_ci(hi_m, digits)} |',
+                  f'| {prec} | {len(rs)} | {fmt_ci(lo_f, digits)} | {fmt_ci(lo_m, digits)} |',
+                  '']
+        if not (np.isfinite(lo_f[0]) and np.isfinite(hi_f[0])):
+            verdict = 'inconclusive: no scores'
+        elif lo_f[0] >= hi_f[1]:
+            verdict = f"yes: {prec}'s mean is inside fp32's 95% interval or above it"
+        else:
+            verdict = f"no: {prec}'s mean is below fp32's 95% interval"
+        claims.append(('precision', f'| {prec} learns as well as fp32 ({task}, {name}) | - '
+                                    f'(issue 11: before {prec} may become a default) | {prec} '
+                                    f'{fmt_ci(lo_f, digits)}, fp32 {fmt_ci(hi_f, digits)} '
+                                    f'(n={len(rs)}, {len(twin)}) | {verdict} |'))
     return '\n'.join(lines), claims

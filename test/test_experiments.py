@@ -33,6 +33,36 @@ def test_grid_expansion_counts_td3_once_and_names_variants():
         experiments.expand_grid({'cells': [{'tasks': ['Hopper'], 'betas': [1]}]})
 
 
+def test_a_precision_list_trains_fp32_and_bf16_side_by_side(tmp_path):
+    grid = {'seeds': [0, 1], 'budget': {'locomotion': 200}, 'start_steps': 100,
+            'eval_every': 200, 'eval_episodes': 1, 'hidden': [8, 8], 'population': 4,
+            'cells': [{'tasks': ['Hopper'], 'algorithms': ['td3'],
+                       'precision': ['fp32', 'bf16']}]}
+    specs = experiments.expand_grid(grid)
+    assert sorted(s.variant for s in specs) == ['td3', 'td3', 'td3-bf16', 'td3-bf16']
+    jobs = experiments.pack_jobs(specs, 4)       # one precision per population job
+    assert sorted(sorted(s.precision for s in job) for job in jobs) == [
+        ['bf16', 'bf16'], ['fp32', 'fp32']]
+    plain = {**grid, 'cells': [{'tasks': ['Hopper'], 'algorithms': ['td3']}]}
+    assert {s.precision for s in experiments.expand_grid({**plain, 'precision': 'bf16'})} \
+        == {'bf16'}                               # the grid's own precision is the default
+    with pytest.raises(ValueError, match="unknown precision 'fp16'"):
+        experiments.expand_grid({**plain, 'precision': 'fp16'})
+    with pytest.raises(ValueError, match='eipo trains in fp32 only'):
+        experiments.expand_grid({'cells': [{'tasks': ['Hopper'], 'algorithms': ['eipo'],
+                                            'precision': ['bf16']}]})
+    path = tmp_path / 'grid.yaml'
+    path.write_text(yaml.safe_dump(grid))
+    assert experiments.main(['run', str(path), '--root', str(tmp_path / 'runs'),
+                             '--workers', '1', '--no-figures']) == 0
+    runs = figures.load_runs(tmp_path / 'runs')
+    assert sorted((r.precision, r.label) for r in runs) == [
+        ('bf16', 'td3 bf16'), ('bf16', 'td3 bf16'), ('fp32', 'td3'), ('fp32', 'td3')]
+    bf16_cfg = yaml.safe_load((tmp_path / 'runs' / 'Hopper' / 'td3-bf16' / 's0' /
+                               'config.yaml').read_text())
+    assert bf16_cfg['precision'] == 'bf16' and bf16_cfg['population'] == 2
+
+
 def test_runs_of_one_shape_pack_into_population_jobs():
     specs = experiments.expand_grid(TINY)
     jobs = experiments.pack_jobs(specs, 3)

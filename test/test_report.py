@@ -66,7 +66,7 @@ def test_the_claim_fails_when_our_mean_is_outside_the_peers_interval(tmp_path):
     assert '| no:' in (tmp_path / 'docs' / 'results' / 'tables.md').read_text()
 
 
-def _run(task, algorithm, beta, seed, finals, q_gap=0.0, via_ros=False):
+def _run(task, algorithm, beta, seed, finals, q_gap=0.0, via_ros=False, precision='fp32'):
     """A finished run in memory: evaluations every 5k steps ending on `finals[-1]`."""
     from pathlib import Path
     from dexr_ros.figures import Run
@@ -77,7 +77,8 @@ def _run(task, algorithm, beta, seed, finals, q_gap=0.0, via_ros=False):
              'discounted_return': np.full(len(finals), 50.0)}
     return Run(path=Path(f'/nonexistent/{task}/{algorithm}/{beta}/{seed}'), task=task,
                algorithm=algorithm, intrinsic='disagreement', beta=beta, seed=seed,
-               truncation=(0.01, 0.001, 0.97), via_ros=via_ros, evals=evals)
+               truncation=(0.01, 0.001, 0.97), via_ros=via_ros, precision=precision,
+               evals=evals)
 
 
 def _beta_grid(drop):
@@ -134,3 +135,25 @@ def test_maze_and_ros_twin_claims():
         r.via_ros = True
     _, [(_, row)] = rc.ros_twin(broken)
     assert '| no: the intervals separate |' in row
+
+
+def test_bf16_beside_fp32_claim_and_bf16_runs_stay_out_of_the_other_claims():
+    from dexr_ros import report_claims as rc
+    fp32 = [_run('Hopper', 'dexr', 1.0, s, [100, 300 + 10 * s]) for s in range(3)]
+    same = [_run('Hopper', 'dexr', 1.0, s, [100, 305 + 10 * s], precision='bf16')
+            for s in range(3)]
+    text, [(key, row)] = rc.precision_comparison(fp32 + same)
+    assert key == 'precision' and "| yes: bf16's mean is inside fp32's" in row
+    assert '| fp32 | 3 | 310.0 [' in text and '| bf16 | 3 | 315.0 [' in text
+    worse = [_run('Hopper', 'dexr', 1.0, s, [100, 150 + 10 * s], precision='bf16')
+             for s in range(3)]
+    _, [(_, row)] = rc.precision_comparison(fp32 + worse)
+    assert "| no: bf16's mean is below fp32's 95% interval |" in row
+    # Without an fp32 twin (other seeds) there is nothing to compare.
+    assert rc.precision_comparison([_run('Hopper', 'dexr', 1.0, 7, [1, 2], precision='bf16')]
+                                   + fp32) == ('', [])
+    # bf16 runs that collapse with beta do not leak into the beta claims of the fp32 grid.
+    grid = _beta_grid({'dexr': 0, 'exp': 80, 'derl': 40})
+    lossy = [_run(r.task, r.algorithm, r.beta, r.seed, [100, -500 * r.beta], precision='bf16')
+             for r in grid if r.algorithm == 'dexr']
+    assert rc.beta_robustness(grid + lossy) == rc.beta_robustness(grid)

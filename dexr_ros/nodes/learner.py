@@ -114,7 +114,8 @@ class LearnerNode(Node):
         self.obs_dim, self.act_dim = obs_dim, act_dim
         self.build_core(precision)
         self.run = RunDirectory(Path(run_dir), {**to_dict(self.cfg),
-                                                'weights_every': self.weights_every},
+                                                'weights_every': self.weights_every,
+                                                'precision': precision},
                                 resume=resume)
         self.run_id = uuid.uuid4().hex[:12]
         self.reject = RejectCounter(self.get_logger())

@@ -1,0 +1,18 @@
+# Issue 11: does bf16 learn as well as fp32, before it may become the default precision?
+# dexr + Disagreement at beta 1 on Hopper and PointMaze-MediumUMaze, 3 seeds, 50k env steps,
+# the default (256, 256) actor/critic and intrinsic networks, each cell once in fp32 and once
+# in bf16 (matmuls on bf16 copies of fp32 masters; masters, Adam state, losses and targets stay
+# fp32). One population job per task and precision (3 members). The report's "bf16 beside
+# fp32" section answers it (python -m dexr_ros.report ... runs/bf16-check). Cost on this 2-core
+# machine: about 1 h (fp32) and 0.5 h (bf16) of one core per task.
+seeds: [0, 1, 2]
+budget: {locomotion: 50000, PointMaze: 50000}
+eval_every: 5000
+eval_episodes: 5
+population: 3
+cells:
+  - tasks: [Hopper, PointMaze-MediumUMaze]
+    algorithms: [dexr]
+    intrinsic: [disagreement]
+    beta: [1]
+    precision: [fp32, bf16]
