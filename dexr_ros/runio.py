@@ -95,6 +95,12 @@ class RunDirectory:
         np.savez(tmp, **arrays)
         os.replace(tmp, self.path / name)
 
+    def save_visits(self, obs, phase):
+        """Where a PointMaze run's collected data went (Figure 4a): x, y of every stored
+        transition and who acted, in collection order (figures.coverage_of reads it)."""
+        import numpy as np
+        np.savez_compressed(self.path / 'visits.npz', xy=obs[:, :2], phase=phase)
+
     def close(self):
         for log in self.logs.values():
             log.close()

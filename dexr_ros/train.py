@@ -272,8 +272,7 @@ class PopulationTrainer:
         acted, in collection order."""
         n = len(self.buffer)
         for k, run in enumerate(self.runs):
-            np.savez_compressed(run.path / 'visits.npz', xy=self.buffer.obs[k, :n, :2],
-                                phase=self.buffer.phase[k, :n])
+            run.save_visits(self.buffer.obs[k, :n], self.buffer.phase[k, :n])
 
     def _log_episode(self, k, t, ep_return, ep_len, ep_success):
         sel = self.acting.selectors[k]

@@ -4,6 +4,7 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pytest
 import yaml
 from dexr_msgs.msg import Action, LearnerStatus
@@ -87,6 +88,10 @@ def test_short_run_trains_pushes_weights_and_exits_clean(tmp_path, ros_context, 
     assert len(episodes) >= 5 and {'ext_steps', 'switched', 'return'} <= set(episodes[0])
     assert [int(r['env_steps']) for r in csv.DictReader(open(out / 'evaluations.csv'))] == \
         [200, 400]
+    # Where the graph's data went (a maze: Figure 4a's coverage), as the runner keeps it.
+    visits = np.load(out / 'visits.npz')
+    assert visits['xy'].shape == (400, 2) and np.isfinite(visits['xy']).all()
+    assert set(np.unique(visits['phase'])) <= {0, 1} and len(visits['phase']) == 400
 
 
 def test_a_dying_child_is_named_and_the_rest_stopped(tmp_path, ros_domain_id):

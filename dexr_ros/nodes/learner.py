@@ -343,6 +343,9 @@ class LearnerNode(Node):
         """The budget is spent: final evaluation and checkpoint, then no more updates."""
         if self.cfg.eval_every == 0 or self.received % self.cfg.eval_every != 0:
             self.evaluate_and_checkpoint()
+        if self.buffer is not None and self.cfg.task.startswith('PointMaze'):
+            n = len(self.buffer)     # coverage of the graph's data, as the runner keeps it
+            self.run.save_visits(self.buffer.obs[:n], self.buffer.phase[:n])
         self.publish_weights()
         self.done = True
         self.get_logger().info(f'budget of {self.cfg.steps} steps reached after '
