@@ -262,10 +262,15 @@ def ros_twin(runs):
             continue
         g, i = (bootstrap_ci([r.final_score() for r in x]) for x in (rs, twin))
         gm, im = (bootstrap_ci([r.mean_score() for r in x]) for x in (rs, twin))
+        gc, ic = (bootstrap_ci([c[0] for c in map(coverage_of, x) if c is not None])
+                  for x in (rs, twin))
         lines += [f'### {task}, {alg} beta {beta:g}: through the graph and in-process', '',
-                  '| path | seeds | final | mean over evaluations |', '|---|---|---|---|',
-                  f'| ROS graph | {len(rs)} | {fmt_ci(g, 2)} | {fmt_ci(gm, 2)} |',
-                  f'| in-process | {len(twin)} | {fmt_ci(i, 2)} | {fmt_ci(im, 2)} |', '']
+                  '| path | seeds | final | mean over evaluations | coverage of the collected '
+                  'data |', '|---|---|---|---|---|',
+                  f'| ROS graph | {len(rs)} | {fmt_ci(g, 2)} | {fmt_ci(gm, 2)} | '
+                  f'{fmt_ci(gc, 2)} |',
+                  f'| in-process | {len(twin)} | {fmt_ci(i, 2)} | {fmt_ci(im, 2)} | '
+                  f'{fmt_ci(ic, 2)} |', '']
         overlap = g[1] <= i[2] and i[1] <= g[2]
         claims.append(('ros', f'| the ROS graph learns like the in-process runner ({task}, '
                               f'{alg}, beta {beta:g}) | - | graph {fmt_ci(g, 2)}, in-process '

@@ -128,6 +128,7 @@ def test_maze_and_ros_twin_claims():
     ros_text, [(key, row)] = rc.ros_twin(runs)
     assert key == 'ros' and '| yes: the intervals overlap' in row
     assert '| ROS graph | 3 | 0.85 [' in ros_text and '| in-process | 3 | 0.84 [' in ros_text
+    assert ros_text.count('| - |') == 2       # no visits recorded: no coverage, said as '-'
     # A graph that learned nothing is told apart from its twin.
     broken = [r for r in runs if not r.via_ros] + [
         _run(task, 'dexr', 1.0, s, [0, 0.0]) for s in range(3)]
@@ -157,3 +158,21 @@ def test_bf16_beside_fp32_claim_and_bf16_runs_stay_out_of_the_other_claims():
     lossy = [_run(r.task, r.algorithm, r.beta, r.seed, [100, -500 * r.beta], precision='bf16')
              for r in grid if r.algorithm == 'dexr']
     assert rc.beta_robustness(grid + lossy) == rc.beta_robustness(grid)
+
+
+def test_the_ros_twin_table_sets_the_graphs_coverage_beside_the_in_process_one(tmp_path):
+    import json
+    from dexr_ros import report_claims as rc
+    task = 'PointMaze-MediumUMaze'
+    runs = []
+    for via_ros, share in ((True, 0.5), (False, 0.7)):
+        for s in range(3):
+            r = _run(task, 'dexr', 1.0, s, [0, 0.2], via_ros=via_ros)
+            r.path = tmp_path / f'{via_ros}-{s}'
+            r.path.mkdir()
+            (r.path / 'coverage.json').write_text(json.dumps(
+                {'share': share + 0.01 * s, 'goal_hits': 0, 'episodes': 10}))
+            runs.append(r)
+    text, _ = rc.ros_twin(runs)
+    assert '| ROS graph | 3 | 0.20 [0.20, 0.20] | 0.20 [0.20, 0.20] | 0.51 [' in text
+    assert '| in-process | 3 | 0.20 [0.20, 0.20] | 0.20 [0.20, 0.20] | 0.71 [' in text
