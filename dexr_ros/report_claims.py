@@ -272,9 +272,11 @@ def ros_twin(runs):
                   f'| in-process | {len(twin)} | {fmt_ci(i, 2)} | {fmt_ci(im, 2)} | '
                   f'{fmt_ci(ic, 2)} |', '']
         overlap = g[1] <= i[2] and i[1] <= g[2]
+        cover = (f'; coverage: graph {fmt_ci(gc, 2)}, in-process {fmt_ci(ic, 2)}'
+                 if np.isfinite(gc[0]) and np.isfinite(ic[0]) else '')
         claims.append(('ros', f'| the ROS graph learns like the in-process runner ({task}, '
-                              f'{alg}, beta {beta:g}) | - | graph {fmt_ci(g, 2)}, in-process '
-                              f'{fmt_ci(i, 2)} (n={len(rs)}) | '
+                              f'{alg}, beta {beta:g}) | - | final: graph {fmt_ci(g, 2)}, '
+                              f'in-process {fmt_ci(i, 2)} (n={len(rs)}){cover} | '
                               + ('yes: the intervals overlap, no difference detected'
                                  if overlap else 'no: the intervals separate') + ' |'))
     return '\n'.join(lines), claims

@@ -173,6 +173,7 @@ def test_the_ros_twin_table_sets_the_graphs_coverage_beside_the_in_process_one(t
             (r.path / 'coverage.json').write_text(json.dumps(
                 {'share': share + 0.01 * s, 'goal_hits': 0, 'episodes': 10}))
             runs.append(r)
-    text, _ = rc.ros_twin(runs)
+    text, [(_, row)] = rc.ros_twin(runs)
+    assert '; coverage: graph 0.51 [' in row
     assert '| ROS graph | 3 | 0.20 [0.20, 0.20] | 0.20 [0.20, 0.20] | 0.51 [' in text
     assert '| in-process | 3 | 0.20 [0.20, 0.20] | 0.20 [0.20, 0.20] | 0.71 [' in text
