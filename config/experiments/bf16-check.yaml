@@ -6,7 +6,7 @@
 # fp32" section answers it (python -m dexr_ros.report ... runs/bf16-check). Cost on this 2-core
 # machine (measured: a 3-member population at (256, 256) ran ~3 env steps/s in fp32 and ~7 in
 # bf16 with 3 jobs sharing the 2 cores): about 3 h (fp32) and 1.5 h (bf16) of one core per
-# task, ~9 h in all; a GPU (--device cuda) or a larger machine is the place for it.
+# task, ~9 h in all (the grid runs on the CPU; a larger machine runs its 4 jobs at once).
 seeds: [0, 1, 2]
 budget: {locomotion: 50000, PointMaze: 50000}
 eval_every: 5000
