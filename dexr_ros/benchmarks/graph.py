@@ -2,6 +2,7 @@
 in-process loop with the same policy, and the weights-to-action latency.
 
     python -m dexr_ros.benchmarks.graph [--task PointMaze-MediumUMaze] [--steps 3000]
+    python -m dexr_ros.benchmarks.graph --learning | --messages | --monitor
 
 Both sides use the same actors ((256, 256), dexr) and no learning (the learner only stores
 transitions and reports status, so lockstep still applies). Numbers, not asserts.
@@ -250,6 +251,70 @@ def message_costs(hidden, repeats=2000):
             'serialise the ack': timed(lambda: serialize_message(ack))}
 
 
+_STATUS_PUBLISHER = """
+import sys, time, rclpy
+from dexr_msgs.msg import LearnerStatus
+from dexr_ros.nodes import qos
+rclpy.init()
+node = rclpy.create_node('bench_status')
+pub = node.create_publisher(LearnerStatus, 'learner_status', qos.STATUS)
+rate, n = float(sys.argv[1]), 0
+while rclpy.ok():
+    n += 1
+    pub.publish(LearnerStatus(run_id='bench', transitions_received=n, trained_steps=n,
+                              updates=n, updates_per_second=rate, actor_ids=[0],
+                              actor_processed_steps=[n]))
+    time.sleep(1.0 / rate)
+"""
+
+
+def monitor_cpu(seconds=8.0, rate=100.0):
+    """CPU of the bringup's supervisor while a learner publishes one status per transition at
+    `rate` Hz (another process): waking per status (before: rclpy.spin_once(node) and a
+    progress-bar redraw each time) against polling (now). Returns {mode: (CPU ms per s,
+    statuses seen)}."""
+    import resource
+
+    from ..bringup import POLL_SECONDS, Monitor
+    from ..nodes.auth import Signer
+
+    def cpu():
+        r = resource.getrusage(resource.RUSAGE_SELF)
+        return r.ru_utime + r.ru_stime
+
+    proc = subprocess.Popen([sys.executable, '-c', _STATUS_PUBLISHER, str(rate)])
+    monitor = Monitor(Signer(None))
+    out = {}
+    try:
+        deadline = time.monotonic() + 60
+        while monitor.status is None and time.monotonic() < deadline:
+            time.sleep(0.1)
+            monitor.take_pending()
+        if monitor.status is None:
+            raise RuntimeError('no status from the publisher process in 60 s')
+
+        def wake():
+            monitor.rclpy.spin_once(monitor.node, timeout_sec=0.1)
+
+        def poll():
+            time.sleep(POLL_SECONDS)
+            monitor.take_pending()
+        # Polling first: rclpy.spin_once(node) moves the node to the global executor for good.
+        for mode, step in (('poll (now)', poll), ('wake per status (before)', wake)):
+            seen0, c0, t0 = monitor.handled, cpu(), time.monotonic()
+            while time.monotonic() - t0 < seconds:
+                step()
+                _ = {'updates': monitor.status.updates,
+                     'upd/s': f'{monitor.status.updates_per_second:.0f}'}  # the progress line
+            elapsed = time.monotonic() - t0
+            out[mode] = (1000 * (cpu() - c0) / elapsed, monitor.handled - seen0)
+    finally:
+        proc.terminate()
+        proc.wait(10)
+        monitor.close()
+    return out
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     p.add_argument('--task', default='PointMaze-MediumUMaze')
@@ -261,6 +326,9 @@ def main(argv=None):
     p.add_argument('--messages', action='store_true',
                    help="the learner's per-transition message costs (deserialise, HMAC, checks,"
                    ' the ack) and the weights packing, without a graph')
+    p.add_argument('--monitor', action='store_true',
+                   help="the bringup supervisor's CPU against a learner's 100 status/s: "
+                   'waking per status (before) and polling (now)')
     p.add_argument('--learner-threads', type=int, nargs='+', default=[2],
                    help='--learning: the graph once per learner torch thread count (the '
                    'in-process runner uses 2)')
@@ -276,6 +344,13 @@ def main(argv=None):
         times = pack_times(hidden)
         print(f"weights pack, 2 torch threads: torch.cat {times['torch.cat']:.2f} ms, numpy "
               f"{times['numpy']:.2f} ms ({times['torch.cat'] / times['numpy']:.1f}x)")
+        return
+    if args.monitor:
+        modes = monitor_cpu()
+        for mode, (ms, seen) in modes.items():
+            print(f'bringup supervisor, {mode:26s} {ms:6.1f} ms CPU per s ({seen} callbacks)')
+        (now, _), (before, _) = modes.values()
+        print(f'before / now: {before / max(now, 1e-9):.1f}x')
         return
     if args.learning:
         task = 'Hopper' if args.task == 'PointMaze-MediumUMaze' else args.task
