@@ -27,7 +27,7 @@ from pathlib import Path
 
 import yaml
 
-from .core.config import paper_start_steps
+from .core.config import PRECISIONS, paper_start_steps
 
 
 # Algorithms without an intrinsic reward; sb3_td3 is stable-baselines3's TD3, the peer of ours.
@@ -98,9 +98,9 @@ def expand_grid(grid):
                 _as_list(cell.get('intrinsic'), ['disagreement']),
                 _as_list(cell.get('beta'), [1.0]), truncs, precisions,
                 _as_list(cell.get('seeds'), seeds)):
-            if precision not in ('fp32', 'bf16'):
+            if precision not in PRECISIONS:
                 raise ValueError(f'unknown precision {precision!r} in a grid cell; choose '
-                                 'fp32 or bf16')
+                                 f'from {PRECISIONS}')
             if precision != 'fp32' and alg in ('eipo', 'sb3_td3'):
                 raise ValueError(f'{alg} trains in fp32 only; precision {precision} is for '
                                  'the TD3 family')

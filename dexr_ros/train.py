@@ -20,10 +20,10 @@ import yaml
 
 from .core.algorithms import ReferenceAsPopulation
 from .core.collection import PopulationActing
-from .core.config import (ALGORITHMS, INTRINSIC_MODELS, ON_POLICY, RunConfig, from_dict, replace,
-                          to_dict)
+from .core.config import (ALGORITHMS, INTRINSIC_MODELS, ON_POLICY, PRECISIONS, RunConfig,
+                          from_dict, replace, to_dict)
 from .core.evaluation import evaluate_members
-from .core.population import PRECISIONS, PopulationLearner, network_bytes_estimate
+from .core.population import PopulationLearner, network_bytes_estimate
 from .core.replay import PopulationReplay, buffer_bytes
 from .core.tasks import (TASK_IDS, env_state, make_task, paper_start_steps, paper_truncation,
                          set_env_state, task_info)

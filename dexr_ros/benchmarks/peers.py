@@ -16,7 +16,7 @@ import numpy as np
 import torch
 
 from ..core.algorithms import make_learner
-from ..core.config import AgentConfig, IntrinsicConfig, RunConfig
+from ..core.config import PRECISIONS, AgentConfig, IntrinsicConfig, RunConfig
 from ..core.tasks import make_task
 from ..train import Trainer
 from .learner import filled_buffer
@@ -105,7 +105,7 @@ def main(argv=None):
     p.add_argument('--steps', type=int, default=2000, help='timed training steps per contender')
     p.add_argument('--threads', type=int, default=2)
     p.add_argument('--skip-reference', action='store_true')
-    p.add_argument('--precisions', nargs='+', default=['fp32'], choices=['fp32', 'bf16'],
+    p.add_argument('--precisions', nargs='+', default=['fp32'], choices=PRECISIONS,
                    help='the fast learner once per matmul precision (bf16: bf16 copies of '
                         'fp32 masters, docs/performance.md)')
     args = p.parse_args(argv)

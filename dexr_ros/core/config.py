@@ -6,6 +6,8 @@ ALGORITHMS = ('dexr', 'td3', 'exp', 'derl', 'eipo')
 ON_POLICY = ('eipo',)                      # PPO-based: core/eipo.py, not the TD3 family
 OFF_POLICY = ('dexr', 'td3', 'exp', 'derl')  # the TD3 family (the ROS graph trains these)
 INTRINSIC_MODELS = ('disagreement', 'icm', 'dynamics')
+# Matmul precisions of the TD3 family's fast learner (bf16: bf16 copies of fp32 masters).
+PRECISIONS = ('fp32', 'bf16')
 IMPLS = ('fast', 'reference')
 
 

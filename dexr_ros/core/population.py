@@ -14,12 +14,11 @@ masters, Adam state, losses and targets stay fp32.
 import torch
 
 from .algorithms import spec_of
-from .config import validated_beta
+from .config import PRECISIONS, validated_beta
 from .intrinsic import make_intrinsic
 from .optim import adam
 from .stacked import LowPrecisionCopy, StackedMLP
 
-PRECISIONS = ('fp32', 'bf16')
 
 
 def check_same_shape(cfgs):

@@ -18,8 +18,8 @@ from dexr_msgs.msg import EpisodeSummary, EvaluationResult, LearnerStatus, Polic
 from rclpy.node import Node
 
 from ..core.algorithms import make_learner
-from ..core.config import (OFF_POLICY, ON_POLICY, INTRINSIC_MODELS, AgentConfig, IntrinsicConfig,
-                           RunConfig, TD3Config, to_dict, validated_beta)
+from ..core.config import (OFF_POLICY, ON_POLICY, INTRINSIC_MODELS, PRECISIONS, AgentConfig,
+                           IntrinsicConfig, RunConfig, TD3Config, to_dict, validated_beta)
 from ..core.evaluation import evaluate
 from ..core.replay import ReplayBuffer
 from ..core.serialization import pack
@@ -76,7 +76,7 @@ class LearnerNode(Node):
         threads = int_param(self, 'threads', d.threads, 'torch threads (0: default)', 0)
         precision = str_param(self, 'precision', 'fp32', 'matmul precision (bf16: bf16 copies '
                               'of fp32 masters; not yet compared for learning, see '
-                              'docs/performance.md)', ('fp32', 'bf16'))
+                              'docs/performance.md)', PRECISIONS)
         self.weights_every = int_param(self, 'weights_every', 10, 'publish actor weights every '
                                        'N updates', 1)
         run_dir = str_param(self, 'run_dir', 'runs/ros', 'run directory')
