@@ -221,8 +221,12 @@ def _run_job(specs, root):
         cfg = _run_config(replace(spec, algorithm='td3'))
         return [_finish(spec, outs[0], train_sb3_td3(cfg, outs[0]))]
     trainer = PopulationTrainer([_run_config(s) for s in specs], outs, progress=False,
-                                precision=specs[0].precision)
+                                precision=specs[0].precision, say=_say)
     return [_finish(s, out, summary) for s, out, summary in zip(specs, outs, trainer.train())]
+
+
+def _say(message):
+    print(f'[experiments] {message}', flush=True)    # a worker's line in the grid's log
 
 
 def _resumable(specs, outs):
@@ -238,7 +242,7 @@ def _resumable(specs, outs):
         return None
     if any(sorted(m) != sorted(str(o) for o in outs) for m in members):
         return None
-    trainer = PopulationTrainer.resume(outs, progress=False)
+    trainer = PopulationTrainer.resume(outs, progress=False, say=_say)
     print(f'[experiments] resuming {len(outs)} run(s) of {specs[0].task} {specs[0].algorithm} '
           f'from step {trainer.t}', flush=True)
     return trainer

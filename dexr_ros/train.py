@@ -115,6 +115,7 @@ class PopulationTrainer:
         if device != 'cpu' and not torch.cuda.is_available():
             raise ValueError(f'device {device!r} asked for, but torch sees no GPU')
         self.cfgs, self.cfg, self.k = cfgs, cfgs[0], len(cfgs)
+        self.say = say
         if self.cfg.threads > 0:
             torch.set_num_threads(self.cfg.threads)
         self.info = task_info(self.cfg.task)
@@ -305,6 +306,7 @@ class PopulationTrainer:
             bar = tqdm(total=cfg.steps, initial=self.t, unit='step', dynamic_ncols=True,
                        file=sys.stderr)
         start = window_start = time.monotonic()
+        self._progress_mark = (start, self.t)
         # Ctrl-C is taken at the next step boundary, so the checkpoint it writes is exact.
         self._interrupted = False
         previous = None
@@ -375,6 +377,8 @@ class PopulationTrainer:
                 self._evaluate(t + 1)
                 self.t = t + 1
                 self._checkpoint(t + 1)
+                if bar is None and self.say is not None:
+                    self.say(self._progress_line(t + 1))
                 if stop_after is not None and t + 1 >= stop_after:
                     return None
             if bar is not None:
@@ -390,6 +394,17 @@ class PopulationTrainer:
                     bar.set_postfix(post, refresh=False)
         self.t = cfg.steps
         return cfg.steps
+
+    def _progress_line(self, t):
+        """One line per evaluation for a run without a progress bar (a grid's log)."""
+        t0, s0 = self._progress_mark
+        rate = (t - s0) / max(1e-9, time.monotonic() - t0)
+        key, name = ('success_rate', 'success') if self.info.has_success else \
+            ('mean_return', 'return')
+        score = np.mean([r[key] for r in self.last_eval])
+        return (f'{self.cfg.task} {self.cfg.agent.algorithm} x{self.k}: step {t}/'
+                f'{self.cfg.steps} ({rate:.1f} steps/s), eval {name} {score:.2f} (mean of '
+                f'{self.k})')
 
     def _log_window(self, window, t, rate):
         # One host sync per key per log window, not per step. steps_per_second is each

@@ -33,7 +33,7 @@ def test_grid_expansion_counts_td3_once_and_names_variants():
         experiments.expand_grid({'cells': [{'tasks': ['Hopper'], 'betas': [1]}]})
 
 
-def test_a_precision_list_trains_fp32_and_bf16_side_by_side(tmp_path):
+def test_a_precision_list_trains_fp32_and_bf16_side_by_side(tmp_path, capfd):
     grid = {'seeds': [0, 1], 'budget': {'locomotion': 200}, 'start_steps': 100,
             'eval_every': 200, 'eval_episodes': 1, 'hidden': [8, 8], 'population': 4,
             'cells': [{'tasks': ['Hopper'], 'algorithms': ['td3'],
@@ -61,6 +61,9 @@ def test_a_precision_list_trains_fp32_and_bf16_side_by_side(tmp_path):
     bf16_cfg = yaml.safe_load((tmp_path / 'runs' / 'Hopper' / 'td3-bf16' / 's0' /
                                'config.yaml').read_text())
     assert bf16_cfg['precision'] == 'bf16' and bf16_cfg['population'] == 2
+    # Each job says how far it got at every evaluation (the grid's log of a long run).
+    out = capfd.readouterr().out
+    assert out.count('[experiments] Hopper td3 x2: step 200/200 (') == 2, out
 
 
 def test_runs_of_one_shape_pack_into_population_jobs():
