@@ -95,7 +95,7 @@ def beta_robustness(runs):
                   '', '| algorithm | seeds | mean over betas, final | mean over betas, mean over '
                   'evaluations | spread across betas, final | drop beta '
                   f'{betas[0]:g} -> {betas[-1]:g}, final |', '|---|---|---|---|---|---|']
-        drops, seeds = {}, {}
+        drops, seeds, means = {}, {}, {}
         for alg in BETA_ALGORITHMS:
             rs = [r for r in group if r.algorithm == alg]
             final = _paired(rs, betas, lambda r: r.final_score())
@@ -105,8 +105,9 @@ def beta_robustness(runs):
             f = np.array(list(final.values()))
             m = np.array(list(mean.values()))
             drops[alg] = bootstrap_ci(f[:, 0] - f[:, -1])
+            means[alg] = bootstrap_ci(f.mean(1))
             seeds[alg] = len(final)
-            lines.append(f'| {alg} | {len(final)} | {fmt_ci(bootstrap_ci(f.mean(1)))} | '
+            lines.append(f'| {alg} | {len(final)} | {fmt_ci(means[alg])} | '
                          f'{fmt_ci(bootstrap_ci(m.mean(1)))} | '
                          f'{fmt_ci(bootstrap_ci(f.max(1) - f.min(1)))} | '
                          f'{fmt_ci(drops[alg])} |')
@@ -131,6 +132,16 @@ def beta_robustness(runs):
                        f'(n = {seeds["dexr"]}, {seeds[other]} seeds)')
                 claims.append(('beta', f'| DEXR keeps its return as beta grows where {name} '
                                        f'loses it ({task}) | Fig. 5, 8 | {why} | {verdict} |'))
+        others = {alg: ci for alg, ci in means.items() if alg != 'dexr'}
+        if 'dexr' in means and others:
+            # The figures' other reading: across the betas, DEXR's curve lies above the rest.
+            why = (f'final return averaged over betas {", ".join(f"{b:g}" for b in betas)}: dexr '
+                   f'{fmt_ci(means["dexr"], 0)} vs ' + ', '.join(
+                       f'{alg} {fmt_ci(ci, 0)}' for alg, ci in sorted(others.items())))
+            verdict = _explained(means['dexr'], others, what="'s mean")
+            claims.append(('beta_mean', f'| DEXR returns more than {" and ".join(sorted(others))}'
+                                        f' over the range of betas ({task}) | Fig. 5, 8 | {why} '
+                                        f'| {verdict} |'))
     return '\n'.join(lines), claims
 
 

@@ -100,15 +100,23 @@ def test_beta_robustness_claim_holds_only_when_exp_loses_and_dexr_does_not():
     # dexr: mean over betas 310, no spread; exp: 310 - 120 = 190 on average, drop 240.
     assert '| dexr | 5 | 310.0 [' in text and '| exp | 5 | 190.0 [' in text
     assert '| 240.0 [240.0, 240.0] |' in text
-    [(key, row), (_, derl_row)] = claims
+    [(key, row), (_, derl_row), (mean_key, mean_row)] = claims
     assert key == 'beta' and row.endswith('| yes: Exp loses return and DEXR loses less |')
     assert derl_row.endswith('| yes: DeRL loses return and DEXR loses less |')
-    _, [(_, row), _] = rc.beta_robustness(_beta_grid({'dexr': 80, 'exp': 0, 'derl': 0}))
+    # Averaged over betas dexr (310) is above exp (190) and derl (250), intervals apart.
+    assert mean_key == 'beta_mean' and 'dexr 310 [' in mean_row and 'derl 250 [' in mean_row
+    assert mean_row.endswith('| yes: its interval lies beyond every other |')
+    _, [(_, row), _, (_, mean_row)] = rc.beta_robustness(_beta_grid({'dexr': 80, 'exp': 0,
+                                                                      'derl': 0}))
     assert row.endswith('| no: Exp does not lose return here |')
-    _, [(_, row), (_, derl_row)] = rc.beta_robustness(_beta_grid({'dexr': 90, 'exp': 80,
-                                                                   'derl': 40}))
+    assert mean_row.startswith('| DEXR returns more than derl and exp over the range')
+    assert mean_row.endswith("| no: derl and exp's mean is higher |")
+    _, [(_, row), (_, derl_row), (_, mean_row)] = rc.beta_robustness(
+        _beta_grid({'dexr': 90, 'exp': 80, 'derl': 40}))
     assert row.endswith("| no: exp's drop is lower |")
     assert derl_row.endswith("| no: derl's drop is lower |")
+    _, [_, _, (_, mean_row)] = rc.beta_robustness(_beta_grid({'dexr': 0, 'exp': 1, 'derl': 1}))
+    assert '| inconclusive: the intervals overlap (derl, exp) |' in mean_row
     q_text, [(key, q_row)] = rc.q_overestimation(_beta_grid({'dexr': 0, 'exp': 80, 'derl': 0}))
     assert key == 'q' and '| yes: its interval' in q_row    # dexr's gap 12, exp's 72 on average
 
