@@ -201,8 +201,8 @@ def maze_results(runs):
                          f'{fmt_ci(stats[alg, beta]["cover"], 2)} | {hits} |')
         lines.append('')
         for metric, key, claim, fig in (
-                ('final success', 'final', 'DEXR solves the sparse maze more often than td3, '
-                 'exp, derl and eipo', 'Fig. 3'),
+                ('final success', 'final', 'DEXR solves the sparse maze more often than {}',
+                 'Fig. 3'),
                 ('coverage', 'cover', 'DEXR covers more of the maze with its collected data',
                  'Fig. 4a')):
             for beta in sorted({b for a, b in stats if a == 'dexr'}):
@@ -215,8 +215,11 @@ def maze_results(runs):
                 verdict = _explained(ours, others, what="'s mean")
                 why = f'dexr {fmt_ci(ours, 2)} vs ' + ', '.join(
                     f'{a} {fmt_ci(o, 2)}' for a, o in sorted(others.items()))
+                names = sorted(others)      # the cells this task has, not the ones it lacks
+                title = claim.format(', '.join(names[:-1]) + ' and ' + names[-1]
+                                     if len(names) > 1 else names[0])
                 claims.append(('maze' if key == 'final' else 'coverage',
-                               f'| {claim} ({task}, beta {beta:g}) | {fig} | {metric}: {why} | '
+                               f'| {title} ({task}, beta {beta:g}) | {fig} | {metric}: {why} | '
                                f'{verdict} |'))
     return '\n'.join(lines), claims
 

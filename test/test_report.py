@@ -132,6 +132,8 @@ def test_maze_and_ros_twin_claims():
     assert '| dexr | 1 | 5 | 0.88 [' in text and '| td3 | - | 5 | 0.20 [' in text
     rows = dict((key, row) for key, row in claims)
     assert rows['maze'].endswith('| yes: its interval lies beyond every other |')
+    # The claim names the cells it was compared with (no derl or eipo runs here).
+    assert rows['maze'].startswith('| DEXR solves the sparse maze more often than exp and td3 (')
     assert 'coverage' not in rows          # no visits recorded: no claim (the page says so)
     ros_text, [(key, row)] = rc.ros_twin(runs)
     assert key == 'ros' and '| yes: the intervals overlap' in row
