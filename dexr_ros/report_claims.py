@@ -313,22 +313,24 @@ def precision_comparison(runs):
         if not twin:
             continue
         digits = 2 if rs[0].is_maze else 1
-        lo_f, hi_f = (bootstrap_ci([r.final_score() for r in x]) for x in (rs, twin))
-        lo_m, hi_m = (bootstrap_ci([r.mean_score() for r in x]) for x in (rs, twin))
+        low_final, full_final = (bootstrap_ci([r.final_score() for r in x]) for x in (rs, twin))
+        low_mean, full_mean = (bootstrap_ci([r.mean_score() for r in x]) for x in (rs, twin))
         name = alg if alg == 'td3' else f'{alg} ({model}), beta {beta:g}'
         lines += [f'### {task}, {name}: {prec} beside fp32', '',
                   '| precision | seeds | final | mean over evaluations |', '|---|---|---|---|',
-                  f'| fp32 | {len(twin)} | {fmt_ci(hi_f, digits)} | {fmt_ci(hi_m, digits)} |',
-                  f'| {prec} | {len(rs)} | {fmt_ci(lo_f, digits)} | {fmt_ci(lo_m, digits)} |',
-                  '']
-        if not (np.isfinite(lo_f[0]) and np.isfinite(hi_f[0])):
+                  f'| fp32 | {len(twin)} | {fmt_ci(full_final, digits)} | '
+                  f'{fmt_ci(full_mean, digits)} |',
+                  f'| {prec} | {len(rs)} | {fmt_ci(low_final, digits)} | '
+                  f'{fmt_ci(low_mean, digits)} |', '']
+        if not (np.isfinite(low_final[0]) and np.isfinite(full_final[0])):
             verdict = 'inconclusive: no scores'
-        elif lo_f[0] >= hi_f[1]:
+        elif low_final[0] >= full_final[1]:
             verdict = f"yes: {prec}'s mean is inside fp32's 95% interval or above it"
         else:
             verdict = f"no: {prec}'s mean is below fp32's 95% interval"
         claims.append(('precision', f'| {prec} learns as well as fp32 ({task}, {name}) | - '
                                     f'(issue 11: before {prec} may become a default) | {prec} '
-                                    f'{fmt_ci(lo_f, digits)}, fp32 {fmt_ci(hi_f, digits)} '
+                                    f'{fmt_ci(low_final, digits)}, fp32 '
+                                    f'{fmt_ci(full_final, digits)} '
                                     f'(n={len(rs)}, {len(twin)}) | {verdict} |'))
     return '\n'.join(lines), claims
