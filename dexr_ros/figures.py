@@ -37,11 +37,15 @@ class Run:
         return self.task.startswith('PointMaze')
 
     @property
+    def suffix(self):
+        """How the run was trained, when not the default: ' bf16', ' via ROS'."""
+        return (f' {self.precision}' if self.precision != 'fp32' else '') + \
+            (' via ROS' if self.via_ros else '')
+
+    @property
     def label(self):
         name = 'td3' if self.algorithm == 'td3' else f'{self.algorithm} ({self.intrinsic})'
-        if self.precision != 'fp32':
-            name += f' {self.precision}'
-        return name + (' via ROS' if self.via_ros else '')
+        return name + self.suffix
 
     def score_key(self):
         return 'success_rate' if self.is_maze else 'mean_return'

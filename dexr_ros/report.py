@@ -46,9 +46,7 @@ def fmt_ci(ci, digits=1):
 def cell_of(run):
     name = run.algorithm if run.algorithm in ('td3', 'sb3_td3') else \
         f'{run.algorithm} ({run.intrinsic}), beta {run.beta:g}'
-    if run.precision != 'fp32':
-        name += f' {run.precision}'
-    return run.task, name + (' via ROS' if run.via_ros else '')
+    return run.task, name + run.suffix
 
 
 def cells(runs):
