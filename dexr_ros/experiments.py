@@ -183,7 +183,7 @@ STOP_MARK = '.interrupted'    # in a grid root while Ctrl-C stops it: queued job
 _worker_interrupted = False   # this worker took a Ctrl-C: it starts no further job
 
 
-def run_job(specs, root):
+def run_job(specs, root, extend_from=None):
     """Train one job (a population of RunSpecs of one shape, or one via_ros run) in this
     process (a worker); returns the members' summaries. After a Ctrl-C (in this worker, or
     the grid's mark in its root) a queued job is refused instead of started."""
@@ -191,18 +191,23 @@ def run_job(specs, root):
     if _worker_interrupted or (Path(root) / STOP_MARK).exists():
         raise RuntimeError('the grid was interrupted before this job started')
     try:
-        return _run_job(specs, root)
+        return _run_job(specs, root, extend_from)
     except KeyboardInterrupt:
         _worker_interrupted = True
         raise
 
 
-def _run_job(specs, root):
+def _run_job(specs, root, extend_from=None):
     from .train import PopulationTrainer
     outs = [s.directory(root) for s in specs]
-    resumable = _resumable(specs, outs)
+    resumable, note = _resumable(specs, outs), {}
+    old_root = _shorter_runs_in(specs, extend_from) if resumable is None else None
+    if old_root is not None:
+        resumable = _extended(specs, outs, old_root)
+        if resumable is not None:    # wall_seconds is then the continuation's alone
+            note = {'continued_from': str(old_root), 'continued_at_step': resumable.t}
     if resumable is not None:
-        return [_finish(s, out, summary)
+        return [_finish(s, out, {**summary, **note})
                 for s, out, summary in zip(specs, outs, resumable.train())]
     for out in outs:
         if out.exists():
@@ -248,6 +253,65 @@ def _resumable(specs, outs):
     return trainer
 
 
+def _shorter_runs_in(specs, roots):
+    """The first of the roots where every run of this job has finished, or None."""
+    for root in map(Path, roots or ()):
+        if all((s.directory(root) / 'summary.json').is_file() for s in specs):
+            return root
+    if roots:
+        _say(f'{specs[0].task} {specs[0].variant}: trained from the start (no --extend-from '
+             'root has all its runs finished)')
+    return None
+
+
+def _extended(specs, outs, old_root):
+    """The job's population continued from the same runs finished at a smaller budget in
+    old_root (copied into the new root), where that equals training them to the new
+    budget from the start; else None, with the reason in the log."""
+    from .core.config import to_dict
+    from .runio import load_checkpoint
+    from .train import PopulationTrainer
+    olds = [s.directory(old_root) for s in specs]
+    reason = None
+    if specs[0].via_ros or specs[0].algorithm in ('sb3_td3', 'eipo'):
+        reason = 'only in-process off-policy populations can be continued'
+    elif not all((o / 'checkpoint.pt').is_file() for o in olds):
+        reason = 'not all of its runs kept their checkpoint'
+    else:
+        ckpts = [load_checkpoint(o / 'checkpoint.pt') for o in olds]
+        old_members = [sorted(str(Path(m).relative_to(old_root)) if Path(m).is_relative_to(
+            old_root) else m for m in c.get('resume', {}).get('population', [])) for c in ckpts]
+        wanted = sorted(str(o.relative_to(old_root)) for o in olds)
+        for spec, c, members in zip(specs, ckpts, old_members):
+            new = to_dict(_run_config(spec))
+            old = dict(c['config'], steps=new['steps'])
+            if members != wanted:
+                reason = 'its runs trained in another population there'
+            elif c['config']['steps'] >= spec.steps:
+                reason = f"they already ran {c['config']['steps']} steps"
+            elif c.get('precision', 'fp32') != spec.precision:
+                reason = 'they ran in another precision'
+            elif old['truncation'] != new['truncation']:
+                reason = "the truncation schedule's decay is chosen for the budget (A.5)"
+            elif old != new:
+                reason = 'their configuration differs from the grid\'s'
+            if reason:
+                break
+    if reason:
+        _say(f'{specs[0].task} {specs[0].variant}: not continued from {old_root} ({reason}); '
+             'trained from the start')
+        return None
+    for old, out in zip(olds, outs):
+        if out.exists():
+            shutil.rmtree(out)
+        shutil.copytree(old, out)
+        (out / 'summary.json').unlink()
+    trainer = PopulationTrainer.resume(outs, progress=False, say=_say, steps=specs[0].steps)
+    _say(f'continuing {len(outs)} run(s) of {specs[0].task} {specs[0].variant} from '
+         f'{old_root} at step {trainer.t} to {specs[0].steps}')
+    return trainer
+
+
 def shape_of(spec):
     """What members of one population job must share (they may differ in seed, beta and
     truncation schedule)."""
@@ -277,7 +341,7 @@ def is_finished(spec, root):
     return (spec.directory(root) / 'summary.json').is_file()
 
 
-def run_grid(grid_path, root=None, workers=None):
+def run_grid(grid_path, root=None, workers=None, extend_from=None):
     grid = yaml.safe_load(Path(grid_path).read_text())
     root = Path(root or grid.get('root') or f'runs/grid-{Path(grid_path).stem}')
     specs = expand_grid(grid)
@@ -294,7 +358,7 @@ def run_grid(grid_path, root=None, workers=None):
     failures = []
     pool = ProcessPoolExecutor(max_workers=workers)
     try:
-        futures = {pool.submit(run_job, job, root): job for job in jobs}
+        futures = {pool.submit(run_job, job, root, extend_from): job for job in jobs}
         done = 0
         for fut in as_completed(futures):
             job = futures[fut]
@@ -339,13 +403,17 @@ def main(argv=None):
     r.add_argument('--root', help='where the run directories go (default runs/grid-<name>)')
     r.add_argument('--workers', type=int, help='parallel runs (default: number of cores)')
     r.add_argument('--no-figures', action='store_true')
+    r.add_argument('--extend-from', metavar='ROOT', action='append',
+                   help="a grid root whose finished runs of the same cells, at a smaller "
+                   "budget, continue to this grid's budget instead of starting over (where "
+                   'nothing else depends on the budget); may be given more than once')
     f = sub.add_parser('figures', help='aggregate run directories and draw the figures')
     f.add_argument('root')
     f.add_argument('--out', help='figure directory (default <root>/figures)')
     args = ap.parse_args(argv)
     from . import figures
     if args.cmd == 'run':
-        root, failures = run_grid(args.grid, args.root, args.workers)
+        root, failures = run_grid(args.grid, args.root, args.workers, args.extend_from)
         if not args.no_figures:
             for path in figures.make_all(root):
                 print(f'[experiments] wrote {path}')

@@ -218,9 +218,11 @@ class PopulationTrainer:
         return None if self.last_eval is None else dict(self.last_eval[k])
 
     @classmethod
-    def resume(cls, out_dirs, progress=True, tensorboard=True, say=None):
+    def resume(cls, out_dirs, progress=True, tensorboard=True, say=None, steps=None):
         """Continue a population (or a single run) from its members' last checkpoints, so
-        that the result equals the uninterrupted run (fp32)."""
+        that the result equals the uninterrupted run (fp32). With `steps`, a run continues
+        to that larger budget (a finished one too): equal to a run given that budget from
+        the start where nothing else depends on the budget (the caller checks that)."""
         ckpts = []
         for d in out_dirs:
             path = Path(d) / 'checkpoint.pt'
@@ -232,10 +234,23 @@ class PopulationTrainer:
                                  'learner, or an env that cannot be snapshot mid-episode: '
                                  'only MuJoCo tasks can)')
         members = ckpts[0]['resume']['population']
-        if sorted(members) != sorted(str(d) for d in out_dirs):
+        if len(out_dirs) == 1 and len(members) > 1:
             out_dirs = members                      # one member names its whole population
             ckpts = [load_checkpoint(Path(d) / 'checkpoint.pt') for d in out_dirs]
+        elif len(members) != len(out_dirs):
+            raise ValueError(f'{out_dirs[0]} trained in a population of {len(members)}; '
+                             f'resume all {len(members)} together, not {len(out_dirs)}')
         cfgs = [from_dict(RunConfig, c['config']) for c in ckpts]
+        if steps is not None:
+            cfgs = [replace(c, steps=int(steps)) for c in cfgs]
+            for d, c in zip(out_dirs, ckpts):
+                t = c['resume']['t']
+                if steps < t:
+                    raise ValueError(f'{d} is at step {t}; it cannot continue to {steps}')
+                if len(load_arrays(Path(d) / 'replay.npz')['reward']) < t:
+                    # A larger buffer cannot bring back what a full one overwrote.
+                    raise ValueError(f'{d}: its replay buffer dropped transitions, so a '
+                                     'longer run would not equal one with the larger budget')
         self = cls(cfgs, out_dirs, progress, tensorboard, ckpts[0].get('precision', 'fp32'),
                    say=say, resume=True)
         self.learner.load_member_states([c['learner'] for c in ckpts])
@@ -255,7 +270,11 @@ class PopulationTrainer:
             replay = load_arrays(Path(out_dirs[k]) / 'replay.npz')
             for name in ('obs', 'action', 'reward', 'next_obs', 'not_done', 'phase'):
                 getattr(self.buffer, name)[k, :len(replay['reward'])] = replay[name]
-            self.buffer.size, self.buffer.ptr = len(replay['reward']), int(replay['ptr'])
+            # A buffer that filled its capacity exactly wrapped its ptr to 0; a larger one
+            # (a longer budget) goes on writing after what it holds.
+            self.buffer.size = len(replay['reward'])
+            self.buffer.ptr = int(replay['ptr']) if steps is None else \
+                self.buffer.size % self.buffer.capacity
             self.envs[k].reset(seed=cfgs[k].seed)
             set_env_state(self.envs[k], r['env'])
         r0 = [c['resume'] for c in ckpts]
@@ -488,7 +507,8 @@ def build_parser():
                    'for a population, the folder of its members (default runs/)')
     p.add_argument('--resume', metavar='RUN_DIR',
                    help='continue an interrupted run (any member of a population resumes all '
-                   'of it) from its last checkpoint; other options are ignored')
+                   'of it) from its last checkpoint; with --steps, a finished run goes on '
+                   'to that larger budget; other options are ignored')
     p.add_argument('--no-progress', action='store_true')
     return p
 
@@ -601,11 +621,16 @@ def main(argv=None):
 
 def resume_main(args):
     try:
-        trainer = PopulationTrainer.resume([args.resume], progress=not args.no_progress)
+        trainer = PopulationTrainer.resume([args.resume], progress=not args.no_progress,
+                                           steps=args.steps)
     except (ValueError, OSError) as e:
         print(f'error: {e}', file=sys.stderr)
         return 2
-    print(f'[resume] {trainer.k} member(s) from step {trainer.t}', flush=True)
+    print(f'[resume] {trainer.k} member(s) from step {trainer.t} to {trainer.cfg.steps}',
+          flush=True)
+    if args.steps is not None and trainer.schedules[0].decay < 1.0:
+        print('note: p keeps the decay chosen for the first budget (it reaches its floor '
+              'sooner than in a run given this budget from the start)', file=sys.stderr)
     try:
         results = trainer.train()
     except KeyboardInterrupt:

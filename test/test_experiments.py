@@ -178,3 +178,49 @@ def test_ctrl_c_stops_the_grid_keeps_checkpoints_and_the_same_command_resumes(tm
     assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
     assert 'resuming 1 run(s)' in done.stdout
     assert len(list(root.rglob('summary.json'))) == 2
+
+
+def test_extend_from_continues_finished_runs_to_a_larger_budget(tmp_path, capfd):
+    """A maze (constant p) continues from the shorter grid's runs and equals a run given the
+    larger budget from the start; Hopper (A.5's decay is set by the budget) starts over."""
+    # Hopper's p decays over budget / 1000 episodes: 1 episode at 1050 steps, 2 at 2100.
+    small = {'seeds': [0, 1], 'budget': {'PointMaze': 150, 'locomotion': 1050},
+             'start_steps': 100, 'eval_every': 75, 'eval_episodes': 1, 'hidden': [8, 8],
+             'population': 2, 'cells': [{'tasks': ['PointMaze-MediumUMaze', 'Hopper'],
+                                         'algorithms': ['td3']}]}
+    large = {**small, 'budget': {'PointMaze': 300, 'locomotion': 2100}}
+    maze_only = {**large, 'cells': [{'tasks': ['PointMaze-MediumUMaze'], 'algorithms': ['td3']}]}
+    paths = {}
+    for name, grid in (('small', small), ('large', large), ('maze', maze_only)):
+        paths[name] = tmp_path / f'{name}.yaml'
+        paths[name].write_text(yaml.safe_dump(grid))
+    assert experiments.main(['run', str(paths['small']), '--root', str(tmp_path / 'small'),
+                             '--workers', '1', '--no-figures']) == 0
+    capfd.readouterr()
+    assert experiments.main(['run', str(paths['large']), '--root', str(tmp_path / 'long'),
+                             '--workers', '1', '--no-figures',
+                             '--extend-from', str(tmp_path / 'none'),
+                             '--extend-from', str(tmp_path / 'small')]) == 0
+    out = capfd.readouterr().out
+    assert 'continuing 2 run(s) of PointMaze-MediumUMaze td3 from' in out
+    assert 'at step 150 to 300' in out
+    assert "Hopper td3: not continued from" in out and 'decay is chosen for the budget' in out
+    assert experiments.main(['run', str(paths['maze']), '--root', str(tmp_path / 'fresh'),
+                             '--workers', '1', '--no-figures']) == 0
+    for seed in (0, 1):
+        maze = tmp_path / 'long' / 'PointMaze-MediumUMaze' / 'td3' / f's{seed}'
+        fresh = tmp_path / 'fresh' / 'PointMaze-MediumUMaze' / 'td3' / f's{seed}'
+        summary = json.loads((maze / 'summary.json').read_text())
+        assert summary['continued_from'] == str(tmp_path / 'small')
+        assert summary['continued_at_step'] == 150
+        assert (maze / 'evaluations.csv').read_text().split()[0] == \
+            (fresh / 'evaluations.csv').read_text().split()[0]
+        rows = [r.split(',') for r in (maze / 'evaluations.csv').read_text().split()[1:]]
+        fresh_rows = [r.split(',') for r in (fresh / 'evaluations.csv').read_text().split()[1:]]
+        assert [r[0] for r in rows] == ['75', '150', '225', '300']
+        assert rows == fresh_rows
+        hopper = tmp_path / 'long' / 'Hopper' / 'td3' / f's{seed}'
+        assert 'continued_from' not in json.loads((hopper / 'summary.json').read_text())
+    # The shorter grid's runs are left as they were.
+    assert json.loads((tmp_path / 'small' / 'PointMaze-MediumUMaze' / 'td3' / 's0' /
+                       'summary.json').read_text())['env_steps'] == 150

@@ -181,6 +181,33 @@ def test_an_interrupted_and_resumed_run_equals_the_uninterrupted_one(tmp_path, t
         assert _rows(a / 'episodes.csv') == _rows(b / 'episodes.csv')   # no row twice
 
 
+def test_a_finished_run_continued_to_a_larger_budget_equals_one_given_it(tmp_path):
+    from dexr_ros.runio import load_arrays
+    cfgs = [replace(c, task='PointMaze-MediumUMaze', steps=390, eval_every=130, log_every=65)
+            for c in members('derl', 'disagreement')[:2]]
+    whole = [tmp_path / f'whole{k}' for k in range(2)]
+    short = [tmp_path / f'short{k}' for k in range(2)]
+    PopulationTrainer(cfgs, whole, progress=False, tensorboard=False).train()
+    # Its buffer holds exactly its 260 steps (full, ptr back at 0): the longer run must go
+    # on writing after them, not over them.
+    PopulationTrainer([replace(c, steps=260) for c in cfgs], short, progress=False,
+                      tensorboard=False).train()
+    with pytest.raises(ValueError, match='at step 260; it cannot continue to 200'):
+        PopulationTrainer.resume(short, progress=False, tensorboard=False, steps=200)
+    longer = PopulationTrainer.resume(short, progress=False, tensorboard=False, steps=390)
+    assert longer.t == 260 and longer.buffer.capacity == 390 and longer.buffer.ptr == 260
+    longer.train()
+    for a, b in zip(whole, short):
+        assert_same_run(a, b, atol=1e-6)
+        ra, rb = load_arrays(a / 'replay.npz'), load_arrays(b / 'replay.npz')
+        assert all(np.array_equal(ra[k], rb[k]) for k in ra)
+        assert _rows(a / 'evaluations.csv') == _rows(b / 'evaluations.csv')
+        assert _rows(a / 'episodes.csv') == _rows(b / 'episodes.csv')
+    with pytest.raises(ValueError, match='population of 2; resume all 2 together, not 3'):
+        PopulationTrainer.resume(short + [tmp_path / 'whole0'], progress=False,
+                                 tensorboard=False)
+
+
 def test_resume_refuses_a_directory_without_a_checkpoint(tmp_path, capsys):
     assert main(['--resume', str(tmp_path)]) == 2
     assert 'nothing to resume' in capsys.readouterr().err
