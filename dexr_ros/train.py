@@ -20,7 +20,7 @@ import yaml
 
 from .core.algorithms import ReferenceAsPopulation
 from .core.collection import PopulationActing
-from .core.config import (ALGORITHMS, INTRINSIC_MODELS, ON_POLICY, PRECISIONS, RunConfig,
+from .core.config import (ALGORITHMS, IMPLS, INTRINSIC_MODELS, ON_POLICY, PRECISIONS, RunConfig,
                           from_dict, replace, to_dict)
 from .core.evaluation import evaluate_members
 from .core.population import PopulationLearner, network_bytes_estimate
@@ -48,6 +48,7 @@ def run_streams(seed, device='cpu'):
 
 # Members may differ in these (and in agent.beta); everything else is the population's shape.
 MEMBER_FIELDS = ('seed', 'truncation')
+CLOCK_AFTER_UPDATES = 10     # training_steps_per_second leaves out the first updates
 
 
 def check_population(cfgs):
@@ -352,17 +353,20 @@ class PopulationTrainer:
             return None
         if bar is not None:
             bar.close()
-        return self._finish(start, self._learning_start)
+        return self._finish(start, self._learning_clock)
 
     def _loop(self, cfg, envs, k, obs, ep_return, ep_len, ep_success, next_obs, rewards, terms,
               dones, window, bar, window_start, stop_after):
-        self._learning_start = time.monotonic() if self.t > cfg.start_steps else None
+        # (time, step) from which training_steps_per_second counts: the first updates (the
+        # allocator's warm-up, impl compiled's compilation) are left out.
+        clock_step = cfg.start_steps + CLOCK_AFTER_UPDATES
+        self._learning_clock = (time.monotonic(), self.t) if self.t > clock_step else None
         for t in range(self.t, cfg.steps):
             self.t = t
             if self._interrupted:
                 raise KeyboardInterrupt
-            if t == cfg.start_steps:
-                self._learning_start = time.monotonic()
+            if t == clock_step:
+                self._learning_clock = (time.monotonic(), t)
             actions, phases = self.acting.step(obs)
             for m, env in enumerate(envs):
                 o, r, term, trunc, info = env.step(actions[m])
@@ -436,14 +440,14 @@ class PopulationTrainer:
             row.update({f'buffer_{key}': v for key, v in self.buffer.phase_counts(m).items()})
             run.log('train', row, t + 1)
 
-    def _finish(self, start, learning_start):
+    def _finish(self, start, learning_clock):
         cfg, k = self.cfg, self.k
         end = time.monotonic()
         learning = {}
-        if learning_start is not None and end > learning_start:
+        if learning_clock is not None and end > learning_clock[0]:
             # Env steps per second (of each member) once every step is followed by an update.
-            learning['training_steps_per_second'] = (cfg.steps - cfg.start_steps) / (
-                end - learning_start)
+            learning['training_steps_per_second'] = (cfg.steps - learning_clock[1]) / (
+                end - learning_clock[0])
         if cfg.eval_every and cfg.steps % cfg.eval_every == 0 and self.last_eval:
             finals = self.last_eval            # the loop has just evaluated this very step
         else:
@@ -492,8 +496,10 @@ def build_parser():
     p.add_argument('--hidden', type=int, nargs='+', help='actor/critic widths, e.g. 256 256')
     p.add_argument('--intrinsic-hidden', type=int, nargs='+',
                    help="intrinsic model's widths (default the paper's 256 256)")
-    p.add_argument('--impl', choices=['fast', 'reference'],
-                   help='learner implementation (default fast; reference is the plain one)')
+    p.add_argument('--impl', choices=IMPLS,
+                   help='learner implementation (default fast; compiled: fast with its update '
+                   'compiled by torch.compile, fp32, about a minute to compile; reference: '
+                   'the plain one)')
     p.add_argument('--seed', type=int)
     p.add_argument('--seeds', type=int, nargs='+',
                    help='train one member per seed (x --betas) as one population')

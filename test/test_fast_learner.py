@@ -146,3 +146,50 @@ def test_adam_moments_both_targets_and_the_intrinsic_model_match(model):
     for pid, st in ra['state'].items():
         for key in ('exp_avg', 'exp_avg_sq'):
             torch.testing.assert_close(fa['state'][pid][key], st[key], rtol=1e-4, atol=1e-6)
+
+
+def _compiler_or_skip():
+    import shutil
+    if not (shutil.which('g++') or shutil.which('clang++')):
+        pytest.skip("impl 'compiled' needs a C++ compiler")
+
+
+@pytest.mark.slow
+def test_the_compiled_update_computes_what_the_fast_one_does():
+    """impl compiled against fast after 20 updates (actor and critic steps, smoothing noise
+    from torch's global stream): every stack, both targets, both Adams, the intrinsic model
+    and its Adam, and the reference-format actors the policy side gets."""
+    _compiler_or_skip()
+    _, fast = pair('dexr')
+    comp = FastLearner(OBS, ACT, np.array([1.0, 0.5], np.float32),
+                       AgentConfig(**{**vars(fast.cfg), 'impl': 'compiled'}))
+    comp.load_state_dict(fast.state_dict())
+    data = batches()
+    m_fast, m_comp = run(fast, data), run(comp, data)
+    for name in ('actor', 'critic', 'actor_target', 'critic_target', 'intrinsic'):
+        for (key, a), b in zip(getattr(fast, name).state_dict().items(),
+                               getattr(comp, name).state_dict().values()):
+            torch.testing.assert_close(b, a, rtol=0, atol=ATOL, msg=f'{name}.{key}')
+    for name in ('actor_opt', 'critic_opt'):
+        for a, b in zip(getattr(fast, name).state.values(), getattr(comp, name).state.values()):
+            for key in ('exp_avg', 'exp_avg_sq'):
+                torch.testing.assert_close(b[key], a[key], rtol=1e-4, atol=1e-6)
+    for a, b in zip(fast.intrinsic.optimizer.state.values(),
+                    comp.intrinsic.optimizer.state.values()):
+        torch.testing.assert_close(b['exp_avg'], a['exp_avg'], rtol=1e-4, atol=1e-6)
+    obs = torch.randn(7, OBS)
+    for name in ('ext', 'int'):
+        torch.testing.assert_close(comp.actors()[name](obs), fast.actors()[name](obs),
+                                   rtol=0, atol=ATOL)
+    assert comp.updates == fast.updates == 20
+    for key in m_fast:
+        assert m_comp[key].item() == pytest.approx(m_fast[key].item(), rel=1e-4, abs=1e-6), key
+
+
+def test_impl_compiled_is_refused_where_it_cannot_run(monkeypatch):
+    cfg = AgentConfig(algorithm='td3', impl='compiled', td3=TD3Config(hidden=(8, 8)))
+    with pytest.raises(ValueError, match="'compiled' trains in fp32 only"):
+        FastLearner(OBS, ACT, np.ones(ACT, np.float32), cfg, precision='bf16')
+    monkeypatch.setattr('shutil.which', lambda name: None)
+    with pytest.raises(ValueError, match='needs a C.. compiler .* none is installed'):
+        FastLearner(OBS, ACT, np.ones(ACT, np.float32), cfg)

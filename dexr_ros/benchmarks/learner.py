@@ -12,7 +12,7 @@ import numpy as np
 import torch
 
 from ..core.algorithms import make_learner
-from ..core.config import AgentConfig, IntrinsicConfig
+from ..core.config import IMPLS, AgentConfig, IntrinsicConfig
 from ..core.replay import ReplayBuffer
 from ..core.tasks import make_task
 
@@ -56,7 +56,7 @@ def main(argv=None):
     p.add_argument('--seconds', type=float, default=10.0, help='per measurement')
     p.add_argument('--threads', type=int, default=2)
     p.add_argument('--impl', nargs='+', default=['reference', 'fast'],
-                   choices=['reference', 'fast'])
+                   choices=IMPLS)
     args = p.parse_args(argv)
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)

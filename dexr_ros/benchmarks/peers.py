@@ -3,7 +3,7 @@ model), env steps per second with one update per step, on the same task and size
 achieved GFLOP/s of our update against a plain matmul of the same shapes (the practical limit).
 
     python -m dexr_ros.benchmarks.peers [--task Hopper] [--steps 2000] [--threads 2] \
-        [--skip-reference] [--precisions fp32 bf16]
+        [--skip-reference] [--precisions fp32 bf16] [--compiled]
 
 stable-baselines3 is an optional benchmark dependency: pip install -r tools/requirements-bench.txt
 Numbers, not asserts.
@@ -108,6 +108,9 @@ def main(argv=None):
     p.add_argument('--precisions', nargs='+', default=['fp32'], choices=PRECISIONS,
                    help='the fast learner once per matmul precision (bf16: bf16 copies of '
                         'fp32 masters, docs/performance.md)')
+    p.add_argument('--compiled', action='store_true',
+                   help="also impl compiled (the fast learner's update through torch.compile; "
+                   'its compilation is left out of the timing)')
     args = p.parse_args(argv)
     torch.set_num_threads(args.threads)
     print(f'task {args.task}, (256, 256) nets, batch 256, 1 update per env step, '
@@ -121,7 +124,8 @@ def main(argv=None):
     impls = ['fast'] if args.skip_reference else ['reference', 'fast']
     # The reference learner is fp32 only.
     variants = [(impl, 'fp32') for impl in impls] + \
-        [('fast', prec) for prec in args.precisions if prec != 'fp32']
+        [('fast', prec) for prec in args.precisions if prec != 'fp32'] + \
+        ([('compiled', 'fp32')] if args.compiled else [])
     for impl, prec in variants:
         label = impl if prec == 'fp32' else f'{impl} {prec}'
         rows.append((f'{label} td3', ours_steps_per_second(args.task, args.steps, 'td3',

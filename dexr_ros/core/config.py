@@ -8,7 +8,9 @@ OFF_POLICY = ('dexr', 'td3', 'exp', 'derl')  # the TD3 family (the ROS graph tra
 INTRINSIC_MODELS = ('disagreement', 'icm', 'dynamics')
 # Matmul precisions of the TD3 family's fast learner (bf16: bf16 copies of fp32 masters).
 PRECISIONS = ('fp32', 'bf16')
-IMPLS = ('fast', 'reference')
+# Learners of the TD3 family: stacked networks, the same with its update compiled by
+# torch.compile (fp32; needs a C++ compiler), or the plain reference they are checked against.
+IMPLS = ('fast', 'compiled', 'reference')
 
 
 # A.5: (initial, final) truncation probability of each task.
@@ -156,7 +158,7 @@ class AgentConfig:
 
     algorithm: str = 'dexr'                # one of ALGORITHMS
     beta: float = 1.0                      # intrinsic reward scale (Eq. 7)
-    impl: str = 'fast'                     # 'fast' (stacked networks) or 'reference' (plain)
+    impl: str = 'fast'                     # one of IMPLS
     td3: TD3Config = field(default_factory=TD3Config)
     intrinsic: IntrinsicConfig = field(default_factory=IntrinsicConfig)
     eipo: EipoConfig = field(default_factory=EipoConfig)

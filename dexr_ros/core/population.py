@@ -11,6 +11,9 @@ The single-run fast learner (fast_learner.py) is this class with K = 1.
 Precision 'bf16' runs every matmul on bf16 copies of the weights (LowPrecisionCopy) while the
 masters, Adam state, losses and targets stay fp32.
 """
+import os
+import shutil
+
 import torch
 
 from .algorithms import spec_of
@@ -58,6 +61,21 @@ def _merge_states(states):
     if torch.is_tensor(first) and first.dim() > 0:
         return torch.cat(states, dim=0)
     return first
+
+
+def compiled(update, precision):
+    """torch.compile of the whole update (impl 'compiled'): inductor fuses the elementwise
+    work between the matmuls into C++ kernels; the backward passes and fused Adam steps stay
+    torch's own (graph breaks). It compiles at the first call (about a minute)."""
+    if precision != 'fp32':
+        raise ValueError("impl 'compiled' trains in fp32 only; use impl fast for bf16")
+    if not any(shutil.which(c) for c in (os.environ.get('CXX', 'g++'), 'g++', 'clang++')):
+        raise ValueError("impl 'compiled' needs a C++ compiler (g++ or clang++) for "
+                         "torch.compile's CPU backend, and none is installed; use impl fast")
+    # Random draws (the target-smoothing noise) from torch's own stream, as impl fast's.
+    import torch._inductor.config
+    torch._inductor.config.fallback_random = True
+    return torch.compile(update)
 
 
 class PopulationLearner:
@@ -114,6 +132,9 @@ class PopulationLearner:
             self.low = {name: LowPrecisionCopy(getattr(self, name))
                         for name in ('actor', 'critic', 'actor_target', 'critic_target')}
         self.updates = 0
+        self._update = self._eager_update
+        if self.cfg.impl == 'compiled':
+            self._update = compiled(self._eager_update, precision)
 
     def _modules(self):
         return (self.actor, self.critic, self.actor_target, self.critic_target)
@@ -148,6 +169,9 @@ class PopulationLearner:
     def update(self, batch):
         """One gradient step of every member; batch fields are [K, B, ...]. Returns [K] (or
         [K, ...]) detached metrics."""
+        return self._update(batch)
+
+    def _eager_update(self, batch):
         td3, n, k = self.cfg.td3, self.n, self.members
         b, act_dim = batch.action.shape[1], batch.action.shape[2]
         metrics = {}
