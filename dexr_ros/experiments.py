@@ -131,7 +131,7 @@ def run_via_ros(spec, out, trunc):
             'intrinsic_hidden': list(spec.intrinsic_hidden), 'steps': spec.steps,
             'seed': spec.seed, 'start_steps': spec.start_steps, 'eval_every': spec.eval_every,
             'eval_episodes': spec.eval_episodes, 'threads': 1,
-            'precision': spec.precision}},
+            'precision': spec.precision, 'impl': spec.impl}},
         'policy': {'ros__parameters': {'truncation_p': trunc.truncation_p,
                                        'truncation_p_final': trunc.truncation_p_final,
                                        'truncation_decay': trunc.truncation_decay}},

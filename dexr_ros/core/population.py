@@ -73,8 +73,13 @@ def compiled(update, precision):
         raise ValueError("impl 'compiled' needs a C++ compiler (g++ or clang++) for "
                          "torch.compile's CPU backend, and none is installed; use impl fast")
     # Random draws (the target-smoothing noise) from torch's own stream, as impl fast's.
+    import torch._dynamo.config
     import torch._inductor.config
     torch._inductor.config.fallback_random = True
+    # Each learner compiles its own code (it guards on this learner's modules), two entries
+    # with and without the actor step: torch's default limit of 8 lets one process (a grid
+    # worker, a benchmark) compile 4 learners and run its later ones uncompiled.
+    torch._dynamo.config.recompile_limit = max(torch._dynamo.config.recompile_limit, 128)
     return torch.compile(update)
 
 
@@ -169,9 +174,12 @@ class PopulationLearner:
     def update(self, batch):
         """One gradient step of every member; batch fields are [K, B, ...]. Returns [K] (or
         [K, ...]) detached metrics."""
-        return self._update(batch)
+        self.updates += 1
+        # Decided here, not in the compiled code: a Python int read there would be compiled
+        # in as a constant, and every new value would recompile it.
+        return self._update(batch, self.updates % self.cfg.td3.policy_delay == 0)
 
-    def _eager_update(self, batch):
+    def _eager_update(self, batch, actor_step):
         td3, n, k = self.cfg.td3, self.n, self.members
         b, act_dim = batch.action.shape[1], batch.action.shape[2]
         metrics = {}
@@ -184,7 +192,6 @@ class PopulationLearner:
                                    for name in self.names], dim=1)                  # [K, n, B]
         else:
             rewards = batch.reward.unsqueeze(1)
-        self.updates += 1
 
         with torch.no_grad():
             noise = self._smoothing_noise((k, n, b, act_dim)).view(k * n, b, act_dim)
@@ -215,7 +222,7 @@ class PopulationLearner:
             metrics[f'{name}/q'] = q_mean[:, i]
             metrics[f'{name}/target'] = target_mean[:, i]
 
-        if self.updates % td3.policy_delay == 0:
+        if actor_step:
             # Delayed policy updates: each actor ascends its own agent's Q1.
             a = self._policy('actor', batch.obs)
             xq = torch.cat([self._per_agent(batch.obs), a], dim=-1)

@@ -18,7 +18,7 @@ from dexr_msgs.msg import EpisodeSummary, EvaluationResult, LearnerStatus, Polic
 from rclpy.node import Node
 
 from ..core.algorithms import make_learner
-from ..core.config import (OFF_POLICY, ON_POLICY, INTRINSIC_MODELS, PRECISIONS, AgentConfig,
+from ..core.config import (IMPLS, OFF_POLICY, ON_POLICY, INTRINSIC_MODELS, PRECISIONS, AgentConfig,
                            IntrinsicConfig, RunConfig, TD3Config, to_dict, validated_beta)
 from ..core.evaluation import evaluate
 from ..core.replay import ReplayBuffer
@@ -32,15 +32,6 @@ from .messages import Rejected, RejectCounter, check_transition, weights_fields
 from .params import (accept, bool_param, coerce_numbers_to_double, float_param, int_list_param,
                      int_param, refuse, str_param, task_param)
 from .spin import run_node
-
-# ROS parameter name -> RunConfig field path (names match the core's config where they can).
-CONFIG_PATHS = {
-    'task': 'task', 'steps': 'steps', 'seed': 'seed', 'start_steps': 'start_steps',
-    'eval_every': 'eval_every', 'eval_episodes': 'eval_episodes', 'log_every': 'log_every',
-    'threads': 'threads', 'algorithm': 'agent.algorithm', 'beta': 'agent.beta',
-    'hidden': 'agent.td3.hidden', 'batch_size': 'agent.td3.batch_size',
-    'intrinsic': 'agent.intrinsic.model', 'intrinsic_hidden': 'agent.intrinsic.hidden',
-}
 
 
 class LearnerNode(Node):
@@ -77,6 +68,9 @@ class LearnerNode(Node):
         precision = str_param(self, 'precision', 'fp32', 'matmul precision (bf16: bf16 copies '
                               'of fp32 masters; not yet compared for learning, see '
                               'docs/performance.md)', PRECISIONS)
+        impl = str_param(self, 'impl', d.agent.impl, 'learner implementation (compiled: the '
+                         'update through torch.compile, fp32, about a minute to compile at '
+                         'the first update; reference: the plain one)', IMPLS)
         self.weights_every = int_param(self, 'weights_every', 10, 'publish actor weights every '
                                        'N updates', 1)
         run_dir = str_param(self, 'run_dir', 'runs/ros', 'run directory')
@@ -95,7 +89,7 @@ class LearnerNode(Node):
         self.add_on_set_parameters_callback(self.validate_params)
         self.add_post_set_parameters_callback(self.apply_params)
 
-        agent = AgentConfig(algorithm=algorithm, beta=beta,
+        agent = AgentConfig(algorithm=algorithm, beta=beta, impl=impl,
                             td3=TD3Config(hidden=tuple(hidden), batch_size=batch_size),
                             intrinsic=IntrinsicConfig(model=intrinsic,
                                                       hidden=tuple(intrinsic_hidden)))
