@@ -259,7 +259,7 @@ def _shorter_runs_in(specs, roots):
         if all((s.directory(root) / 'summary.json').is_file() for s in specs):
             return root
     if roots:
-        _say(f'{specs[0].task} {specs[0].variant}: trained from the start (no --extend-from '
+        _say(f'{specs[0].task} {specs[0].algorithm}: trained from the start (no --extend-from '
              'root has all its runs finished)')
     return None
 
@@ -298,7 +298,7 @@ def _extended(specs, outs, old_root):
             if reason:
                 break
     if reason:
-        _say(f'{specs[0].task} {specs[0].variant}: not continued from {old_root} ({reason}); '
+        _say(f'{specs[0].task} {specs[0].algorithm}: not continued from {old_root} ({reason}); '
              'trained from the start')
         return None
     for old, out in zip(olds, outs):
@@ -307,7 +307,7 @@ def _extended(specs, outs, old_root):
         shutil.copytree(old, out)
         (out / 'summary.json').unlink()
     trainer = PopulationTrainer.resume(outs, progress=False, say=_say, steps=specs[0].steps)
-    _say(f'continuing {len(outs)} run(s) of {specs[0].task} {specs[0].variant} from '
+    _say(f'continuing {len(outs)} run(s) of {specs[0].task} {specs[0].algorithm} from '
          f'{old_root} at step {trainer.t} to {specs[0].steps}')
     return trainer
 

@@ -124,3 +124,23 @@ def test_ctrl_c_keeps_a_checkpoint_and_resume_finishes_the_same_run(tmp_path):
     wa, wb = load_checkpoint(whole / 'checkpoint.pt'), load_checkpoint(cut / 'checkpoint.pt')
     for name, t in wa['learner']['critic'].items():
         assert (t - wb['learner']['critic'][name]).abs().max().item() < 1e-6, name
+
+
+def test_resume_with_steps_takes_a_finished_run_on_to_a_larger_budget(tmp_path, capsys):
+    from dexr_ros.train import main
+    out = tmp_path / 'run'
+    assert main(['--task', 'Hopper', '--algorithm', 'td3', '--steps', '200', '--start-steps',
+                 '50', '--eval-every', '100', '--eval-episodes', '1', '--hidden', '8', '8',
+                 '--threads', '1', '--no-progress', '--out', str(out)]) == 0
+    capsys.readouterr()
+    assert main(['--resume', str(out), '--steps', '150']) == 2
+    assert 'at step 200; it cannot continue to 150' in capsys.readouterr().err
+    assert main(['--resume', str(out), '--steps', '300', '--no-progress']) == 0
+    got = capsys.readouterr()
+    assert '1 member(s) from step 200 to 300' in got.out
+    # Hopper's p decays at a rate chosen for the first budget: said, not hidden.
+    assert 'p keeps the decay chosen for the first budget' in got.err
+    assert load_checkpoint(out / 'checkpoint.pt')['env_steps'] == 300
+    evals = list(csv.DictReader(open(out / 'evaluations.csv')))
+    assert [int(r['env_steps']) for r in evals] == [100, 200, 300]
+    assert yaml.safe_load((out / 'config.yaml').read_text())['steps'] == 300
