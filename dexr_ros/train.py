@@ -420,8 +420,11 @@ class PopulationTrainer:
 
     def _progress_line(self, t):
         """One line per evaluation for a run without a progress bar (a grid's log)."""
-        t0, s0 = self._progress_mark
-        rate = (t - s0) / max(1e-9, time.monotonic() - t0)
+        # The rate since the previous line (as train.csv's is per window), so a pause or a
+        # slower stretch shows where it happened instead of being averaged in.
+        (t0, s0), now = self._progress_mark, time.monotonic()
+        rate = (t - s0) / max(1e-9, now - t0)
+        self._progress_mark = (now, t)
         key, name = ('success_rate', 'success') if self.info.has_success else \
             ('mean_return', 'return')
         score = np.mean([r[key] for r in self.last_eval])
