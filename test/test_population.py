@@ -211,3 +211,25 @@ def test_a_finished_run_continued_to_a_larger_budget_equals_one_given_it(tmp_pat
 def test_resume_refuses_a_directory_without_a_checkpoint(tmp_path, capsys):
     assert main(['--resume', str(tmp_path)]) == 2
     assert 'nothing to resume' in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_a_compiled_population_trains_the_same_runs(tmp_path):
+    """impl compiled for a population (each member's smoothing noise from its own
+    generator): the same runs as impl fast, weights, targets and Adam states."""
+    import shutil
+    if not (shutil.which('g++') or shutil.which('clang++')):
+        pytest.skip("impl 'compiled' needs a C++ compiler")
+    cfgs = members('dexr', 'icm')[:2]
+    compiled = [replace(c, agent=replace(c.agent, impl='compiled')) for c in cfgs]
+    fast = [tmp_path / f'fast{k}' for k in range(2)]
+    comp = [tmp_path / f'comp{k}' for k in range(2)]
+    PopulationTrainer(cfgs, fast, progress=False, tensorboard=False).train()
+    PopulationTrainer(compiled, comp, progress=False, tensorboard=False).train()
+    for a, b in zip(fast, comp):
+        assert_same_run(a, b)
+        ea, eb = _rows(a / 'episodes.csv'), _rows(b / 'episodes.csv')
+        assert [{**r, 'return': 0} for r in ea] == [{**r, 'return': 0} for r in eb]
+        # the same episodes; returns to float rounding (the actors differ by ~1e-7)
+        np.testing.assert_allclose([float(r['return']) for r in eb],
+                                   [float(r['return']) for r in ea], rtol=1e-5)
