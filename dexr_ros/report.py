@@ -94,6 +94,7 @@ def curves(groups, path, title):
     tasks = sorted({t for t, _ in groups})
     fig, axes = plt.subplots(1, len(tasks), figsize=(5 * len(tasks), 3.6), squeeze=False)
     for ax, task in zip(axes[0], tasks):
+        seen = {}       # an algorithm's second beta gets its colour with another line style
         for (t, name), rs in groups.items():
             if t != task:
                 continue
@@ -105,7 +106,9 @@ def curves(groups, path, title):
             ys = np.stack([r.evals[key][:n] for r in rs])
             cis = np.array([bootstrap_ci(ys[:, j]) for j in range(n)])
             color = COLORS.get(rs[0].algorithm, None)
-            ax.plot(x, cis[:, 0], color=color, label=f'{name} (n={len(rs)})')
+            k = seen[rs[0].algorithm] = seen.get(rs[0].algorithm, -1) + 1
+            style = ('-', '--', ':', '-.')[k % 4]
+            ax.plot(x, cis[:, 0], color=color, linestyle=style, label=f'{name} (n={len(rs)})')
             ax.fill_between(x, cis[:, 1], cis[:, 2], color=color, alpha=0.2)
         ax.set(title=task, xlabel='env steps', ylabel=key.replace('_', ' '))
         ax.legend(fontsize=8)
@@ -191,7 +194,8 @@ def main(argv=None):
         if (root / 'grid.yaml').is_file():
             shutil.copy2(root / 'grid.yaml', data / root.name / 'grid.yaml')
         groups = cells(runs)
-        fig = curves(groups, out / f'{root.name}.png', f'{root.name}: evaluation return')
+        fig = curves(groups, out / f'{root.name}.png',
+                     f'{root.name}: evaluation of the exploitation actor')
         sections.append(f'## {root.name}\n\n{table(groups, root.name)}\n\n'
                         f'![{root.name}]({fig.relative_to(out)})\n')
         claims += [('td3', row) for row in td3_sanity_claim(groups)]
