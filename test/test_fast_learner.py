@@ -7,6 +7,7 @@ from dexr_ros.core.algorithms import Learner, make_learner
 from dexr_ros.core.collection import make_actors
 from dexr_ros.core.config import AgentConfig, IntrinsicConfig, TD3Config
 from dexr_ros.core.fast_learner import FastLearner
+from dexr_ros.core.population import has_cxx_compiler
 from dexr_ros.core.replay import Batch
 from dexr_ros.core.serialization import pack, unpack_into
 
@@ -148,18 +149,13 @@ def test_adam_moments_both_targets_and_the_intrinsic_model_match(model):
             torch.testing.assert_close(fa['state'][pid][key], st[key], rtol=1e-4, atol=1e-6)
 
 
-def _compiler_or_skip():
-    import shutil
-    if not (shutil.which('g++') or shutil.which('clang++')):
-        pytest.skip("impl 'compiled' needs a C++ compiler")
-
-
 @pytest.mark.slow
 def test_the_compiled_update_computes_what_the_fast_one_does():
     """impl compiled against fast after 20 updates (actor and critic steps, smoothing noise
     from torch's global stream): every stack, both targets, both Adams, the intrinsic model
     and its Adam, and the reference-format actors the policy side gets."""
-    _compiler_or_skip()
+    if not has_cxx_compiler():
+        pytest.skip("impl 'compiled' needs a C++ compiler")
     _, fast = pair('dexr')
     comp = FastLearner(OBS, ACT, np.array([1.0, 0.5], np.float32),
                        AgentConfig(**{**vars(fast.cfg), 'impl': 'compiled'}))

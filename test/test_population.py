@@ -8,7 +8,7 @@ import torch
 
 from dexr_ros.core.config import (AgentConfig, IntrinsicConfig, RunConfig, TD3Config,
                                   TruncationConfig, replace)
-from dexr_ros.core.population import PopulationLearner
+from dexr_ros.core.population import PopulationLearner, has_cxx_compiler
 from dexr_ros.runio import load_checkpoint
 from dexr_ros.train import PopulationTrainer, Trainer, main, run_streams
 
@@ -217,8 +217,7 @@ def test_resume_refuses_a_directory_without_a_checkpoint(tmp_path, capsys):
 def test_a_compiled_population_trains_the_same_runs(tmp_path):
     """impl compiled for a population (each member's smoothing noise from its own
     generator): the same runs as impl fast, weights, targets and Adam states."""
-    import shutil
-    if not (shutil.which('g++') or shutil.which('clang++')):
+    if not has_cxx_compiler():
         pytest.skip("impl 'compiled' needs a C++ compiler")
     cfgs = members('dexr', 'icm')[:2]
     compiled = [replace(c, agent=replace(c.agent, impl='compiled')) for c in cfgs]

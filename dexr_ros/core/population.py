@@ -63,13 +63,18 @@ def _merge_states(states):
     return first
 
 
+def has_cxx_compiler():
+    """Whether torch.compile's CPU backend (inductor: generated C++) can build here."""
+    return any(shutil.which(c) for c in (os.environ.get('CXX', 'g++'), 'g++', 'clang++'))
+
+
 def compiled(update, precision):
     """torch.compile of the whole update (impl 'compiled'): inductor fuses the elementwise
     work between the matmuls into C++ kernels; the backward passes and fused Adam steps stay
     torch's own (graph breaks). It compiles at the first call (about a minute)."""
     if precision != 'fp32':
         raise ValueError("impl 'compiled' trains in fp32 only; use impl fast for bf16")
-    if not any(shutil.which(c) for c in (os.environ.get('CXX', 'g++'), 'g++', 'clang++')):
+    if not has_cxx_compiler():
         raise ValueError("impl 'compiled' needs a C++ compiler (g++ or clang++) for "
                          "torch.compile's CPU backend, and none is installed; use impl fast")
     # Random draws (the target-smoothing noise) from torch's own stream, as impl fast's.
