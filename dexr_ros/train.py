@@ -51,6 +51,11 @@ MEMBER_FIELDS = ('seed', 'truncation')
 CLOCK_AFTER_UPDATES = 10     # training_steps_per_second leaves out the first updates
 
 
+def replay_capacity(cfg):
+    """Each member's buffer: the whole budget, up to 1M transitions (TD3's own size)."""
+    return max(1, min(cfg.steps, 1_000_000))
+
+
 def check_population(cfgs):
     """Refuse, with one line, a population whose members are not runs of one shape."""
     if len(cfgs) == 0:
@@ -81,7 +86,7 @@ def _mem_available():
 def population_memory(cfgs, obs_dim, act_dim):
     """(bytes needed, bytes available or None): replay buffers plus networks."""
     cfg, k = cfgs[0], len(cfgs)
-    need = buffer_bytes(k, obs_dim, act_dim, max(1, min(cfg.steps, 1_000_000))) \
+    need = buffer_bytes(k, obs_dim, act_dim, replay_capacity(cfg)) \
         + network_bytes_estimate(obs_dim, act_dim, cfg.agent, k)
     return need, _mem_available()
 
@@ -146,7 +151,7 @@ class PopulationTrainer:
                 noise_generators=[s['noise'] for s in streams], precision=precision,
                 device=device)
         self.buffer = PopulationReplay(self.k, obs_dim, act_dim,
-                                       max(1, min(self.cfg.steps, 1_000_000)),
+                                       replay_capacity(self.cfg),
                                        [s['sampler'] for s in streams])
         self.schedules = [TruncationSchedule(c.truncation) for c in cfgs]
         self.acting = PopulationActing(self.learner, self.schedules, high,
@@ -248,7 +253,7 @@ class PopulationTrainer:
                 t = c['resume']['t']
                 if steps < t:
                     raise ValueError(f'{d} is at step {t}; it cannot continue to {steps}')
-                if len(load_arrays(Path(d) / 'replay.npz')['reward']) < t:
+                if t > replay_capacity(from_dict(RunConfig, c['config'])):
                     # A larger buffer cannot bring back what a full one overwrote.
                     raise ValueError(f'{d}: its replay buffer dropped transitions, so a '
                                      'longer run would not equal one with the larger budget')
