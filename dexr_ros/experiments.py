@@ -234,12 +234,17 @@ def _say(message):
     print(f'[experiments] {message}', flush=True)    # a worker's line in the grid's log
 
 
+def _in_process_population(spec):
+    """A job PopulationTrainer trains, checkpoints and so can continue."""
+    return not (spec.via_ros or spec.algorithm in ('sb3_td3', 'eipo'))
+
+
 def _resumable(specs, outs):
     """The job's population, continued from its checkpoints, if every member has one from
     this same job (an interrupted grid goes on where it stopped); else None."""
     from .runio import load_checkpoint
     from .train import PopulationTrainer
-    if specs[0].via_ros or specs[0].algorithm in ('sb3_td3', 'eipo'):
+    if not _in_process_population(specs[0]):
         return None
     try:
         members = [load_checkpoint(o / 'checkpoint.pt')['resume']['population'] for o in outs]
@@ -273,15 +278,15 @@ def _extended(specs, outs, old_root):
     from .train import PopulationTrainer
     olds = [s.directory(old_root) for s in specs]
     reason = None
-    if specs[0].via_ros or specs[0].algorithm in ('sb3_td3', 'eipo'):
+    if not _in_process_population(specs[0]):
         reason = 'only in-process off-policy populations can be continued'
     elif not all((o / 'checkpoint.pt').is_file() for o in olds):
         reason = 'not all of its runs kept their checkpoint'
     else:
         ckpts = [load_checkpoint(o / 'checkpoint.pt') for o in olds]
-        old_members = [sorted(str(Path(m).relative_to(old_root)) if Path(m).is_relative_to(
-            old_root) else m for m in c.get('resume', {}).get('population', [])) for c in ckpts]
-        wanted = sorted(str(o.relative_to(old_root)) for o in olds)
+        old_members = [sorted(Path(m).resolve() for m in c.get('resume', {}).get(
+            'population', [])) for c in ckpts]
+        wanted = sorted(o.resolve() for o in olds)
         for spec, c, members in zip(specs, ckpts, old_members):
             new = to_dict(_run_config(spec))
             old = dict(c['config'], steps=new['steps'])
