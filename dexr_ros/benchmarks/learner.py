@@ -57,6 +57,9 @@ def main(argv=None):
     p.add_argument('--threads', type=int, default=2)
     p.add_argument('--impl', nargs='+', default=['reference', 'fast'],
                    choices=IMPLS)
+    p.add_argument('--rounds', type=int, default=1,
+                   help='measure every learner this many times, interleaved, and report the '
+                        'median (on a noisy machine one round of each can mislead)')
     args = p.parse_args(argv)
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
@@ -67,19 +70,26 @@ def main(argv=None):
     print(f'task {args.task} (obs {obs_dim}, act {act_dim}), nets (256, 256), batch 256, '
           f'torch {torch.__version__}, {args.threads} threads, {args.seconds:.0f} s each')
     rows = [('td3', None)] + [('dexr', m) for m in ('disagreement', 'icm', 'dynamics')]
-    results = {}
+    learners = {}
     for impl in args.impl:
         for algorithm, model in rows:
             cfg = AgentConfig(algorithm=algorithm, impl=impl,
                               intrinsic=IntrinsicConfig(model=model or 'disagreement'))
-            learner = make_learner(obs_dim, act_dim, high, cfg)
-            results[(impl, algorithm, model)] = updates_per_second(learner, buf, args.seconds,
-                                                                   256)
-    print(f'{"learner":<32}{"updates/s":>12}{"ms/update":>12}{"vs td3":>10}')
+            learners[(impl, algorithm, model)] = make_learner(obs_dim, act_dim, high, cfg)
+    rounds = {key: [] for key in learners}
+    for _ in range(args.rounds):
+        for key, learner in learners.items():
+            rounds[key].append(updates_per_second(learner, buf, args.seconds, 256))
+    results = {key: float(np.median(v)) for key, v in rounds.items()}
+    label = 'updates/s' if args.rounds == 1 else f'median of {args.rounds}'
+    print(f'{"learner":<32}{label:>14}{"ms/update":>12}{"vs td3":>10}'
+          + ('  rounds' if args.rounds > 1 else ''))
     for (impl, algorithm, model), ups in results.items():
         base = results[(impl, 'td3', None)]
         name = f'{impl} {algorithm}' + (f'+{model}' if model else '')
-        print(f'{name:<32}{ups:>12.1f}{1000 / ups:>12.2f}{ups / base:>9.2f}x')
+        each = ('  ' + ' '.join(f'{x:.1f}' for x in rounds[(impl, algorithm, model)])
+                if args.rounds > 1 else '')
+        print(f'{name:<32}{ups:>14.1f}{1000 / ups:>12.2f}{ups / base:>9.2f}x{each}')
     cps = collection_steps_per_second(env, args.seconds)
     print(f'collection, no learning (random actions): {cps:.0f} env steps/s')
 

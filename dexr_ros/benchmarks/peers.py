@@ -3,7 +3,7 @@ model), env steps per second with one update per step, on the same task and size
 achieved GFLOP/s of our update against a plain matmul of the same shapes (the practical limit).
 
     python -m dexr_ros.benchmarks.peers [--task Hopper] [--steps 2000] [--threads 2] \
-        [--skip-reference] [--precisions fp32 bf16] [--compiled]
+        [--skip-reference] [--precisions fp32 bf16] [--compiled] [--rounds 3]
 
 stable-baselines3 is an optional benchmark dependency: pip install -r tools/requirements-bench.txt
 Numbers, not asserts.
@@ -111,16 +111,15 @@ def main(argv=None):
     p.add_argument('--compiled', action='store_true',
                    help="also impl compiled (the fast learner's update through torch.compile; "
                    'its compilation is left out of the timing)')
+    p.add_argument('--rounds', type=int, default=1,
+                   help='train every contender this many times, interleaved (every other '
+                        'round in reverse order, so no contender always runs first or last), '
+                        'and report the median')
     args = p.parse_args(argv)
     torch.set_num_threads(args.threads)
     print(f'task {args.task}, (256, 256) nets, batch 256, 1 update per env step, '
           f'{args.steps} timed steps after {WARMUP} random ones, {args.threads} threads')
-    rows = []
-    sb3 = sb3_steps_per_second(args.task, args.steps)
-    if sb3 is None:
-        print('stable-baselines3 not installed: pip install -r tools/requirements-bench.txt')
-    else:
-        rows.append(('stable-baselines3 TD3', sb3))
+    contenders = {'stable-baselines3 TD3': lambda: sb3_steps_per_second(args.task, args.steps)}
     impls = ['fast'] if args.skip_reference else ['reference', 'fast']
     # The reference learner is fp32 only.
     variants = [(impl, 'fp32') for impl in impls] + \
@@ -128,15 +127,28 @@ def main(argv=None):
         ([('compiled', 'fp32')] if args.compiled else [])
     for impl, prec in variants:
         label = impl if prec == 'fp32' else f'{impl} {prec}'
-        rows.append((f'{label} td3', ours_steps_per_second(args.task, args.steps, 'td3',
-                                                           impl=impl, precision=prec)))
-        for model in ('disagreement', 'icm', 'dynamics'):
-            rows.append((f'{label} dexr+{model}', ours_steps_per_second(
-                args.task, args.steps, 'dexr', model, impl, precision=prec)))
-    print(f'{"trainer":<30}{"env steps/s":>12}{"vs SB3":>9}')
-    for name, sps in rows:
+        for algorithm, model in (('td3', 'disagreement'), ('dexr', 'disagreement'),
+                                 ('dexr', 'icm'), ('dexr', 'dynamics')):
+            name = f'{label} {algorithm}' + (f'+{model}' if algorithm == 'dexr' else '')
+            contenders[name] = (lambda a=algorithm, m=model, i=impl, pr=prec:
+                                ours_steps_per_second(args.task, args.steps, a, m, i,
+                                                      precision=pr))
+    runs = {name: [] for name in contenders}
+    for r in range(args.rounds):
+        order = list(contenders) if r % 2 == 0 else list(reversed(contenders))
+        for name in order:
+            runs[name].append(contenders[name]())
+    if runs['stable-baselines3 TD3'][0] is None:
+        print('stable-baselines3 not installed: pip install -r tools/requirements-bench.txt')
+        del runs['stable-baselines3 TD3']
+    median = {name: float(np.median(v)) for name, v in runs.items()}
+    sb3 = median.get('stable-baselines3 TD3')
+    label = 'env steps/s' if args.rounds == 1 else f'median of {args.rounds}'
+    print(f'{"trainer":<30}{label:>14}{"vs SB3":>9}' + ('  rounds' if args.rounds > 1 else ''))
+    for name, sps in median.items():
         ratio = f'{sps / sb3:8.2f}x' if sb3 else '      -'
-        print(f'{name:<30}{sps:>12.1f}{ratio}')
+        each = '  ' + ' '.join(f'{x:.1f}' for x in runs[name]) if args.rounds > 1 else ''
+        print(f'{name:<30}{sps:>14.1f}{ratio}{each}')
     limit = matmul_limit()
     print('matmul limit: ' + ', '.join(f'{k} {v:.0f} GFLOP/s' for k, v in limit.items()))
     for impl in impls:
