@@ -95,38 +95,58 @@ def _windowed_mean(path, key, skip):
     return sum(float(r[key]) for r in rows) / max(1, len(rows)), len(rows)
 
 
-def learning_rates(task, steps, start_steps, hidden, workdir, seed=0, log_every=500,
-                   learner_threads=(2,)):
-    """The same dexr run (task, seed, budget, warm-up, sizes) in-process and through the
-    bringup; each side's windowed rate over its learning phase: the runner's env steps/s (one
-    update each), the learner node's updates/s, once per learner thread count. Returns
-    (in-process, {threads: graph}, in-process windows, {threads: graph windows})."""
+def _learning_config(task, steps, start_steps, hidden, seed, log_every):
     from ..core.config import AgentConfig, RunConfig, TD3Config
+    return RunConfig(task=task, steps=steps, seed=seed, start_steps=start_steps, eval_every=0,
+                     eval_episodes=0, log_every=log_every, threads=2,
+                     agent=AgentConfig(algorithm='dexr', td3=TD3Config(hidden=tuple(hidden))))
+
+
+def in_process_learning_rate(cfg, out):
+    """The runner's windowed env steps/s (one update each) over its learning phase, and the
+    number of windows."""
     from ..train import Trainer
-    cfg = RunConfig(task=task, steps=steps, seed=seed, start_steps=start_steps, eval_every=0,
-                    eval_episodes=0, log_every=log_every, threads=2,
-                    agent=AgentConfig(algorithm='dexr', td3=TD3Config(hidden=tuple(hidden))))
-    Trainer(cfg, workdir / 'inproc', progress=False, tensorboard=False).train()
+    Trainer(cfg, out, progress=False, tensorboard=False).train()
     # train.csv has rows for learning windows only, each log_every steps of its own time.
-    inproc, n_in = _windowed_mean(workdir / 'inproc' / 'train.csv', 'steps_per_second', 0)
-    graphs, windows = {}, {}
-    for threads in learner_threads:
-        config = workdir / f'learning-{threads}.yaml'
-        config.write_text(yaml.safe_dump({
-            'learner': {'ros__parameters': {'task': task, 'algorithm': 'dexr', 'hidden': hidden,
-                                            'steps': steps, 'start_steps': start_steps,
-                                            'seed': seed, 'eval_every': 0, 'eval_episodes': 0,
-                                            'log_every': log_every, 'threads': threads}}}))
-        out = workdir / f'graph_learning-{threads}'
-        code = subprocess.call([sys.executable, '-m', 'dexr_ros.bringup', '--config',
-                                str(config), '--out', str(out), '--no-progress'],
-                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        if code != 0:
-            raise RuntimeError(f'the bringup exited with {code}')
-        # The learner's first window starts at its start-up (warm-up included): skip it.
-        graphs[threads], windows[threads] = _windowed_mean(out / 'train.csv',
-                                                           'updates_per_second', 1)
-    return inproc, graphs, n_in, windows
+    return _windowed_mean(out / 'train.csv', 'steps_per_second', 0)
+
+
+def graph_learning_rate(cfg, out, threads):
+    """The same run through the bringup: the learner node's windowed updates/s over its
+    learning phase (a learner with `threads` torch threads), and the number of windows."""
+    config = out.parent / f'{out.name}.yaml'
+    config.write_text(yaml.safe_dump({
+        'learner': {'ros__parameters': {'task': cfg.task, 'algorithm': 'dexr',
+                                        'hidden': list(cfg.agent.td3.hidden), 'steps': cfg.steps,
+                                        'start_steps': cfg.start_steps, 'seed': cfg.seed,
+                                        'eval_every': 0, 'eval_episodes': 0,
+                                        'log_every': cfg.log_every, 'threads': threads}}}))
+    code = subprocess.call([sys.executable, '-m', 'dexr_ros.bringup', '--config', str(config),
+                            '--out', str(out), '--no-progress'],
+                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    if code != 0:
+        raise RuntimeError(f'the bringup exited with {code}')
+    # The learner's first window starts at its start-up (warm-up included): skip it.
+    return _windowed_mean(out / 'train.csv', 'updates_per_second', 1)
+
+
+def learning_rates(task, steps, start_steps, hidden, workdir, seed=0, log_every=500,
+                   learner_threads=(2,), rounds=1):
+    """The same dexr run (task, seed, budget, warm-up, sizes) in-process and through the
+    bringup, `rounds` times, the in-process run first in even rounds and last in odd ones (this
+    VM's speed drifts within minutes). Returns ({'in-process' or threads: [rate per round]},
+    {same keys: windows})."""
+    cfg = _learning_config(task, steps, start_steps, hidden, seed, log_every)
+    rates, windows = {}, {}
+    for r in range(rounds):
+        sides = ['in-process'] + list(learner_threads)
+        for side in sides if r % 2 == 0 else reversed(sides):
+            out = workdir / f'round{r}-{side}'
+            rate, n = (in_process_learning_rate(cfg, out) if side == 'in-process'
+                       else graph_learning_rate(cfg, out, side))
+            rates.setdefault(side, []).append(rate)
+            windows[side] = n
+    return rates, windows
 
 
 def _torch_cat_pack(modules, version):
@@ -332,6 +352,9 @@ def main(argv=None):
     p.add_argument('--learner-threads', type=int, nargs='+', default=[2],
                    help='--learning: the graph once per learner torch thread count (the '
                    'in-process runner uses 2)')
+    p.add_argument('--rounds', type=int, default=1,
+                   help='--learning: every side this many times, interleaved (the in-process '
+                   'run first in even rounds, last in odd ones); the medians compare')
     args = p.parse_args(argv)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     os.environ.setdefault('ROS_DOMAIN_ID', str(150 + os.getpid() % 50))
@@ -356,16 +379,24 @@ def main(argv=None):
         task = 'Hopper' if args.task == 'PointMaze-MediumUMaze' else args.task
         steps = 6000 if args.steps == 3000 else args.steps
         with tempfile.TemporaryDirectory() as tmp:
-            inproc, graphs, n_in, n_g = learning_rates(task, steps, 2000, hidden, Path(tmp),
-                                                       learner_threads=args.learner_threads)
+            rates, windows = learning_rates(task, steps, 2000, hidden, Path(tmp),
+                                            learner_threads=args.learner_threads,
+                                            rounds=args.rounds)
         print(f'task {task}, dexr + disagreement, (256, 256), seed 0, {steps} steps, 2000 '
-              f'random; windowed rates over the learning phase')
+              f'random; windowed rates over the learning phase'
+              + (f'; median of {args.rounds} interleaved rounds' if args.rounds > 1 else ''))
+
+        def each(side):
+            return ('  rounds ' + ' '.join(f'{x:.1f}' for x in rates[side])
+                    if args.rounds > 1 else '')
+        inproc = statistics.median(rates['in-process'])
         print(f'in-process runner (2 threads): {inproc:7.1f} env steps/s (one update each; '
-              f'{n_in} windows)')
-        for threads, graph in graphs.items():
+              f"{windows['in-process']} windows){each('in-process')}")
+        for threads in args.learner_threads:
+            graph = statistics.median(rates[threads])
             print(f'ROS graph learner ({threads} thread{"s" if threads > 1 else ""}): '
-                  f'{graph:7.1f} updates/s ({n_g[threads]} windows); graph / in-process: '
-                  f'{graph / inproc:.2f}')
+                  f'{graph:7.1f} updates/s ({windows[threads]} windows); graph / in-process: '
+                  f'{graph / inproc:.2f}{each(threads)}')
         times = pack_times(hidden)
         print(f"weights pack, 2 torch threads: torch.cat {times['torch.cat']:.2f} ms, numpy "
               f"{times['numpy']:.2f} ms ({times['torch.cat'] / times['numpy']:.1f}x)")
