@@ -195,7 +195,7 @@ def main(argv=None):
             shutil.copy2(root / 'grid.yaml', data / root.name / 'grid.yaml')
         groups = cells(runs)
         fig = curves(groups, out / f'{root.name}.png',
-                     f'{root.name}: evaluation of the exploitation actor')
+                     f'{root.name}\nevaluation of the exploitation actor')
         sections.append(f'## {root.name}\n\n{table(groups, root.name)}\n\n'
                         f'![{root.name}]({fig.relative_to(out)})\n')
         claims += [('td3', row) for row in td3_sanity_claim(groups)]
