@@ -8,6 +8,7 @@ Both sides use the same actors ((256, 256), dexr) and no learning (the learner o
 transitions and reports status, so lockstep still applies). Numbers, not asserts.
 """
 import argparse
+import itertools
 import os
 import statistics
 import subprocess
@@ -25,6 +26,7 @@ from ..core.config import TruncationConfig
 from ..core.serialization import pack
 from ..core.tasks import make_task
 from ..core.truncation import TruncationSchedule
+from .learner import interleaved
 
 
 def in_process_steps_per_second(task, steps, hidden):
@@ -137,15 +139,14 @@ def learning_rates(task, steps, start_steps, hidden, workdir, seed=0, log_every=
     VM's speed drifts within minutes). Returns ({'in-process' or threads: [rate per round]},
     {same keys: windows})."""
     cfg = _learning_config(task, steps, start_steps, hidden, seed, log_every)
-    rates, windows = {}, {}
-    for r in range(rounds):
-        sides = ['in-process'] + list(learner_threads)
-        for side in sides if r % 2 == 0 else reversed(sides):
-            out = workdir / f'round{r}-{side}'
-            rate, n = (in_process_learning_rate(cfg, out) if side == 'in-process'
-                       else graph_learning_rate(cfg, out, side))
-            rates.setdefault(side, []).append(rate)
-            windows[side] = n
+    windows, runs = {}, itertools.count()
+
+    def measure(side):
+        out = workdir / f'run{next(runs)}-{side}'
+        rate, windows[side] = (in_process_learning_rate(cfg, out) if side == 'in-process'
+                               else graph_learning_rate(cfg, out, side))
+        return rate
+    rates = interleaved(measure, ['in-process', *learner_threads], rounds)
     return rates, windows
 
 

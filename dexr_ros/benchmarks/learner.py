@@ -38,6 +38,17 @@ def updates_per_second(learner, buf, seconds, batch_size):
     return n / (time.perf_counter() - start)
 
 
+def interleaved(measure, names, rounds):
+    """{name: [measure(name) per round]}, every other round in reverse order: this VM's speed
+    drifts by a third within minutes, so no contender may always run first or last."""
+    names = list(names)
+    runs = {name: [] for name in names}
+    for r in range(rounds):
+        for name in names if r % 2 == 0 else reversed(names):
+            runs[name].append(measure(name))
+    return runs
+
+
 def collection_steps_per_second(env, seconds, seed=0):
     env.reset(seed=seed)
     env.action_space.seed(seed)
@@ -58,8 +69,8 @@ def main(argv=None):
     p.add_argument('--impl', nargs='+', default=['reference', 'fast'],
                    choices=IMPLS)
     p.add_argument('--rounds', type=int, default=1,
-                   help='measure every learner this many times, interleaved, and report the '
-                        'median (on a noisy machine one round of each can mislead)')
+                   help='measure every learner this many times, interleaved (every other round in '
+                        'reverse order), and report the median')
     args = p.parse_args(argv)
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
@@ -76,10 +87,8 @@ def main(argv=None):
             cfg = AgentConfig(algorithm=algorithm, impl=impl,
                               intrinsic=IntrinsicConfig(model=model or 'disagreement'))
             learners[(impl, algorithm, model)] = make_learner(obs_dim, act_dim, high, cfg)
-    rounds = {key: [] for key in learners}
-    for _ in range(args.rounds):
-        for key, learner in learners.items():
-            rounds[key].append(updates_per_second(learner, buf, args.seconds, 256))
+    rounds = interleaved(lambda key: updates_per_second(learners[key], buf, args.seconds, 256),
+                         learners, args.rounds)
     results = {key: float(np.median(v)) for key, v in rounds.items()}
     label = 'updates/s' if args.rounds == 1 else f'median of {args.rounds}'
     print(f'{"learner":<32}{label:>14}{"ms/update":>12}{"vs td3":>10}'

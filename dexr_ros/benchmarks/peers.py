@@ -19,7 +19,7 @@ from ..core.algorithms import make_learner
 from ..core.config import PRECISIONS, AgentConfig, IntrinsicConfig, RunConfig
 from ..core.tasks import make_task
 from ..train import Trainer
-from .learner import filled_buffer
+from .learner import filled_buffer, interleaved
 
 WARMUP = 1000  # random-action steps before learning, for every contender
 
@@ -133,11 +133,7 @@ def main(argv=None):
             contenders[name] = (lambda a=algorithm, m=model, i=impl, pr=prec:
                                 ours_steps_per_second(args.task, args.steps, a, m, i,
                                                       precision=pr))
-    runs = {name: [] for name in contenders}
-    for r in range(args.rounds):
-        order = list(contenders) if r % 2 == 0 else list(reversed(contenders))
-        for name in order:
-            runs[name].append(contenders[name]())
+    runs = interleaved(lambda name: contenders[name](), contenders, args.rounds)
     if runs['stable-baselines3 TD3'][0] is None:
         print('stable-baselines3 not installed: pip install -r tools/requirements-bench.txt')
         del runs['stable-baselines3 TD3']
