@@ -118,7 +118,7 @@ def graph_learning_rate(cfg, out, threads):
     learning phase (a learner with `threads` torch threads), and the number of windows."""
     config = out.parent / f'{out.name}.yaml'
     config.write_text(yaml.safe_dump({
-        'learner': {'ros__parameters': {'task': cfg.task, 'algorithm': 'dexr',
+        'learner': {'ros__parameters': {'task': cfg.task, 'algorithm': cfg.agent.algorithm,
                                         'hidden': list(cfg.agent.td3.hidden), 'steps': cfg.steps,
                                         'start_steps': cfg.start_steps, 'seed': cfg.seed,
                                         'eval_every': 0, 'eval_episodes': 0,
