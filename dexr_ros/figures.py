@@ -123,6 +123,16 @@ def _plt():
     return plt
 
 
+def save_figure(fig, path, layout=True):
+    """Lay out, write (110 dpi) and close a figure; its path. layout=False for figures whose
+    colorbar tight_layout cannot place."""
+    if layout:
+        fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    _plt().close(fig)
+    return path
+
+
 def _band(ax, runs, key, label, color, style='-'):
     """Mean and +-1 std over seeds of one metric against env steps."""
     curves = [(r.evals['env_steps'], r.evals[key]) for r in runs if key in r.evals]
@@ -179,11 +189,7 @@ def learning_curves(runs, out):
             ax.grid(alpha=0.3)
             _legend(ax, fontsize=7)
         fig.suptitle(f'Deterministic exploitation policy, beta = {beta:g} (mean +- sd over seeds)')
-        fig.tight_layout()
-        path = out / f'learning_curves_beta{beta:g}.png'
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        paths.append(path)
+        paths.append(save_figure(fig, out / f'learning_curves_beta{beta:g}.png'))
     return paths
 
 
@@ -240,10 +246,7 @@ def visitation_heatmaps(runs, out):
             ax.set_title(f'{r.algorithm}{beta}: {len(xy)} steps', fontsize=9)
         fig.colorbar(h[3], ax=axes[0].tolist(), label='visits (log)', shrink=0.8)
         fig.suptitle(f'{task}: state visitation of the collected data (seed {picks[0].seed})')
-        path = out / f'visitation_{task}.png'
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        paths.append(path)
+        paths.append(save_figure(fig, out / f'visitation_{task}.png', layout=False))
     return paths
 
 
@@ -304,11 +307,7 @@ def exploitation_rollouts(runs, out):
                             alpha=0.9 if reached else 0.5)
                 ax.set_title(f'{alg}' + ('' if alg == 'td3' else f', beta {beta:g}'), fontsize=9)
         fig.suptitle(f'{task}: deterministic exploitation rollouts at the end of training')
-        fig.tight_layout()
-        path = out / f'rollouts_{task}.png'
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        paths.append(path)
+        paths.append(save_figure(fig, out / f'rollouts_{task}.png'))
     return paths
 
 
@@ -343,11 +342,7 @@ def q_and_bellman(runs, out):
             ax.grid(alpha=0.3)
             _legend(ax, fontsize=7)
         fig.suptitle(f'{task}, beta = {beta:g}')
-        fig.tight_layout()
-        path = out / f'q_bellman_{task}.png'
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        paths.append(path)
+        paths.append(save_figure(fig, out / f'q_bellman_{task}.png'))
     return paths
 
 
@@ -384,11 +379,7 @@ def truncation_sensitivity(runs, out):
                title=f'{task}: DEXR vs truncation schedule')
         _legend(ax, fontsize=7)
         ax.grid(alpha=0.3, axis='y')
-        fig.tight_layout()
-        path = out / f'truncation_{task}.png'
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        paths.append(path)
+        paths.append(save_figure(fig, out / f'truncation_{task}.png'))
     return paths
 
 
@@ -420,11 +411,7 @@ def beta_sensitivity(runs, out):
         ax.grid(alpha=0.3)
         _legend(ax, fontsize=7)
     fig.suptitle('Sensitivity to the intrinsic reward scale (mean +- sd over seeds)')
-    fig.tight_layout()
-    path = out / 'beta_sensitivity.png'
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return [path]
+    return [save_figure(fig, out / 'beta_sensitivity.png')]
 
 
 def final_table(runs, out):

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .figures import COLORS, _plt, load_runs
+from .figures import COLORS, _plt, load_runs, save_figure
 
 KEPT = ('evaluations.csv', 'episodes.csv', 'train.csv', 'config.yaml', 'summary.json')
 
@@ -113,10 +113,7 @@ def curves(groups, path, title):
         ax.set(title=task, xlabel='env steps', ylabel=key.replace('_', ' '))
         ax.legend(fontsize=8)
     fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def td3_sanity_claim(groups):

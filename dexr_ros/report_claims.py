@@ -8,7 +8,7 @@ from collections import defaultdict
 
 import numpy as np
 
-from .figures import COLORS, _plt, coverage_of
+from .figures import COLORS, _plt, coverage_of, save_figure
 from .report import bootstrap_ci, fmt_ci
 
 BETA_ALGORITHMS = ('dexr', 'exp', 'derl')
@@ -169,10 +169,7 @@ def beta_figure(runs, path):
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
     fig.suptitle('Final score against beta (mean, 95% bootstrap interval over seeds)')
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 # --- step 3: sparse navigation (Fig. 3, 4a) ----------------------------------------------------
