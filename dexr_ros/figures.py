@@ -29,6 +29,7 @@ class Run:
     truncation: tuple
     via_ros: bool = False
     precision: str = 'fp32'
+    hidden: tuple = (256, 256)      # actor/critic widths (EIPO's policy's for eipo)
     evals: dict = field(default_factory=dict)
     train: dict = field(default_factory=dict)
 
@@ -93,6 +94,8 @@ def load_runs(root):
                         intrinsic=agent['intrinsic']['model'], beta=float(agent['beta']),
                         seed=int(cfg['seed']), via_ros=bool(meta.get('via_ros', False)),
                         precision=str(cfg.get('precision', meta.get('precision', 'fp32'))),
+                        hidden=tuple(agent['eipo' if agent['algorithm'] == 'eipo'
+                                           else 'td3']['hidden']),
                         truncation=tuple(explicit) if explicit else (
                             trunc['truncation_p'], trunc['truncation_p_final'],
                             trunc['truncation_decay']),

@@ -25,13 +25,17 @@ def budget(run):
     return int(steps.max()) if steps is not None and len(steps) else 0
 
 
+def _setting(run):
+    """'Hopper, 30k steps, (64, 64) nets': what the tables and claims name a cell by."""
+    return f'{run.task}, {budget(run) // 1000}k steps, ({", ".join(map(str, run.hidden))}) nets'
+
+
 def _by(runs, *keys):
-    """Runs grouped by attributes; 'task' also splits by budget, so runs of one task at
-    different budgets (different grids) are never pooled."""
+    """Runs grouped by attributes; 'task' also splits by budget and network size, so runs of
+    one task from different grids are never pooled."""
     out = defaultdict(list)
     for r in runs:
-        out[tuple(f'{r.task}, {budget(r) // 1000}k steps' if k == 'task' else getattr(r, k)
-                  for k in keys)].append(r)
+        out[tuple(_setting(r) if k == 'task' else getattr(r, k) for k in keys)].append(r)
     return out
 
 

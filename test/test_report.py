@@ -23,7 +23,8 @@ def _fake_run(root, algorithm, seed, finals):
     path = root / 'Hopper' / algorithm / f's{seed}'
     path.mkdir(parents=True)
     cfg = {'task': 'Hopper', 'seed': seed,
-           'agent': {'algorithm': 'td3', 'beta': 0.0, 'intrinsic': {'model': 'disagreement'}},
+           'agent': {'algorithm': 'td3', 'beta': 0.0, 'intrinsic': {'model': 'disagreement'},
+                     'td3': {'hidden': [256, 256]}},
            'truncation': {'truncation_p': 0.01, 'truncation_p_final': 0.01,
                           'truncation_decay': 1.0}}
     (path / 'config.yaml').write_text(yaml.safe_dump(cfg))
@@ -96,7 +97,7 @@ def _beta_grid(drop):
 def test_beta_robustness_claim_holds_only_when_exp_loses_and_dexr_does_not():
     from dexr_ros import report_claims as rc
     text, claims = rc.beta_robustness(_beta_grid({'dexr': 0, 'exp': 80, 'derl': 40}))
-    assert 'Hopper, 10k steps: robustness to beta' in text
+    assert 'Hopper, 10k steps, (256, 256) nets: robustness to beta' in text
     # dexr: mean over betas 310, no spread; exp: 310 - 120 = 190 on average, drop 240.
     assert '| dexr | 5 | 310.0 [' in text and '| exp | 5 | 190.0 [' in text
     assert '| 240.0 [240.0, 240.0] |' in text
@@ -119,6 +120,22 @@ def test_beta_robustness_claim_holds_only_when_exp_loses_and_dexr_does_not():
     assert '| inconclusive: the intervals overlap (derl, exp) |' in mean_row
     q_text, [(key, q_row)] = rc.q_overestimation(_beta_grid({'dexr': 0, 'exp': 80, 'derl': 0}))
     assert key == 'q' and '| yes: its interval' in q_row    # dexr's gap 12, exp's 72 on average
+
+
+def test_cells_of_other_network_sizes_are_never_pooled():
+    import dataclasses
+    from dexr_ros import report_claims as rc
+    runs = _beta_grid({'dexr': 0, 'exp': 80, 'derl': 40})
+    small = [dataclasses.replace(r, hidden=(64, 64)) for r in _beta_grid({'dexr': 80, 'exp': 0,
+                                                                           'derl': 0})]
+    text, claims = rc.beta_robustness(runs + small)
+    assert 'Hopper, 10k steps, (64, 64) nets: robustness' in text
+    assert 'Hopper, 10k steps, (256, 256) nets: robustness' in text
+    exp_rows = [row for key, row in claims if key == 'beta' and 'where Exp loses' in row]
+    [big] = [r for r in exp_rows if '(Hopper, 10k steps, (256, 256) nets)' in r]
+    [little] = [r for r in exp_rows if '(Hopper, 10k steps, (64, 64) nets)' in r]
+    assert big.endswith('| yes: Exp loses return and DEXR loses less |')
+    assert little.endswith('| no: Exp does not lose return here |')
 
 
 def test_maze_and_ros_twin_claims():
