@@ -433,9 +433,12 @@ class PopulationTrainer:
         key, name = ('success_rate', 'success') if self.info.has_success else \
             ('mean_return', 'return')
         score = np.mean([r[key] for r in self.last_eval])
+        left = (self.cfg.steps - t) / rate if rate > 0 else float('inf')
+        eta = f', ~{left // 3600:.0f}h{left % 3600 // 60:02.0f}m left' \
+            if 0 < left < float('inf') else ''
         return (f'{self.cfg.task} {self.cfg.agent.algorithm} x{self.k}: step {t}/'
-                f'{self.cfg.steps} ({rate:.1f} steps/s), eval {name} {score:.2f} (mean of '
-                f'{self.k})')
+                f'{self.cfg.steps} ({rate:.1f} steps/s{eta}), eval {name} {score:.2f} '
+                f'(mean of {self.k})')
 
     def _log_window(self, window, t, rate):
         # One host sync per key per log window, not per step. steps_per_second is each

@@ -144,3 +144,20 @@ def test_resume_with_steps_takes_a_finished_run_on_to_a_larger_budget(tmp_path, 
     evals = list(csv.DictReader(open(out / 'evaluations.csv')))
     assert [int(r['env_steps']) for r in evals] == [100, 200, 300]
     assert yaml.safe_load((out / 'config.yaml').read_text())['steps'] == 300
+
+
+def test_a_grid_jobs_progress_line_says_how_long_is_left():
+    import time
+    from types import SimpleNamespace
+    from dexr_ros.train import PopulationTrainer
+    job = SimpleNamespace(cfg=SimpleNamespace(task='Hopper', steps=100_000,
+                                              agent=SimpleNamespace(algorithm='dexr')),
+                          k=2, info=SimpleNamespace(has_success=False),
+                          last_eval=[{'mean_return': 100.0}, {'mean_return': 200.0}])
+    # 5000 steps in the last 500 s: 10 steps/s, 75k steps to go at step 25k.
+    job._progress_mark = (time.monotonic() - 500.0, 20_000)
+    line = PopulationTrainer._progress_line(job, 25_000)
+    assert line.startswith('Hopper dexr x2: step 25000/100000 (10.0 steps/s, ~2h0')
+    assert 'm left), eval return 150.00 (mean of 2)' in line
+    job._progress_mark = (time.monotonic() - 500.0, 95_000)
+    assert '(10.0 steps/s), eval' in PopulationTrainer._progress_line(job, 100_000)   # done
