@@ -1,6 +1,7 @@
 """Run a grid of in-process training runs in parallel, resume it, and aggregate it.
 
     python -m dexr_ros.experiments run config/experiments/small.yaml [--workers 2]
+    python -m dexr_ros.experiments status config/experiments/small.yaml   # while it runs
     python -m dexr_ros.experiments figures runs/grid-small
 
 A grid file lists cells (tasks x algorithms x intrinsic models x beta x truncation schedules)
@@ -346,9 +347,47 @@ def is_finished(spec, root):
     return (spec.directory(root) / 'summary.json').is_file()
 
 
-def run_grid(grid_path, root=None, workers=None, extend_from=None):
+def _grid_and_root(grid_path, root=None):
     grid = yaml.safe_load(Path(grid_path).read_text())
-    root = Path(root or grid.get('root') or f'runs/grid-{Path(grid_path).stem}')
+    return grid, Path(root or grid.get('root') or f'runs/grid-{Path(grid_path).stem}')
+
+
+def grid_status(grid_path, root=None):
+    """Lines saying where each job of a grid stands: finished, at which step (with its last
+    window's rate and the time left at it), or not started. Reads the runs' train.csv only,
+    so it is safe beside a running grid."""
+    from .runio import progress_of, time_left
+    grid, root = _grid_and_root(grid_path, root)
+    specs = expand_grid(grid)
+    jobs = pack_jobs(specs, int(grid.get('population', 1)))
+    finished = sum(is_finished(s, root) for s in specs)
+    lines = [f'{root}: {len(specs)} runs in {len(jobs)} job(s), {finished} finished']
+    for job in jobs:
+        head = job[0]
+        name = (f'{head.task} {head.algorithm}' + (f' ({head.intrinsic})' if
+                                                   head.algorithm not in NO_INTRINSIC else '')
+                + (f' {head.precision}' if head.precision != 'fp32' else '')
+                + (f' x{len(job)}' if len(job) > 1 else f' {head.variant} s{head.seed}'))
+        todo = [s for s in job if not is_finished(s, root)]
+        if not todo:
+            lines.append(f'  {name}: finished')
+            continue
+        progress = [progress_of(s.directory(root)) for s in todo]
+        step = min(p[0] for p in progress)
+        if step == 0:
+            lines.append(f'  {name}: not started' if len(todo) == len(job) else
+                         f'  {name}: {len(job) - len(todo)} finished, the rest not started')
+            continue
+        rate = progress[0][1]
+        eta = time_left(head.steps - step, rate)
+        lines.append(f'  {name}: step {step} of {head.steps} ({100 * step / head.steps:.0f}%)'
+                     + (f', {rate:.1f} steps/s in its last window, {eta} at that rate'
+                        if eta else ''))
+    return lines
+
+
+def run_grid(grid_path, root=None, workers=None, extend_from=None):
+    grid, root = _grid_and_root(grid_path, root)
     specs = expand_grid(grid)
     todo = [s for s in specs if not is_finished(s, root)]
     # Largest jobs first, so that a population does not start last and run alone.
@@ -412,11 +451,18 @@ def main(argv=None):
                    help="a grid root whose finished runs of the same cells, at a smaller "
                    "budget, continue to this grid's budget instead of starting over (where "
                    'nothing else depends on the budget); may be given more than once')
+    st = sub.add_parser('status', help="where each job of a grid stands (finished, at which "
+                        'step, how long is left); safe while the grid runs')
+    st.add_argument('grid')
+    st.add_argument('--root', help='the grid root (default as for run)')
     f = sub.add_parser('figures', help='aggregate run directories and draw the figures')
     f.add_argument('root')
     f.add_argument('--out', help='figure directory (default <root>/figures)')
     args = ap.parse_args(argv)
     from . import figures
+    if args.cmd == 'status':
+        print('\n'.join(grid_status(args.grid, args.root)))
+        return 0
     if args.cmd == 'run':
         root, failures = run_grid(args.grid, args.root, args.workers, args.extend_from)
         if not args.no_figures:

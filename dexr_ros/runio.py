@@ -118,3 +118,27 @@ def load_arrays(path):
 def load_checkpoint(path):
     """Our own checkpoints only (a local file we wrote); weights_only refuses arbitrary code."""
     return torch.load(path, map_location='cpu', weights_only=True)
+
+
+def progress_of(run_dir):
+    """(env steps logged, steps/s of the last log window) from a run's train.csv; (0, None)
+    before its first log row."""
+    path = Path(run_dir) / 'train.csv'
+    if not path.is_file():
+        return 0, None
+    with open(path, newline='') as f:
+        rows = list(csv.DictReader(f))
+    if not rows:
+        return 0, None
+    try:
+        return int(float(rows[-1]['env_steps'])), float(rows[-1]['steps_per_second'])
+    except (KeyError, TypeError, ValueError):      # a row cut short by a crash
+        return 0, None
+
+
+def time_left(steps_left, rate):
+    """'~1h37m left' at `rate` steps/s, or '' where there is nothing to tell."""
+    if not rate or rate <= 0 or steps_left <= 0:
+        return ''
+    seconds = steps_left / rate
+    return f'~{seconds // 3600:.0f}h{seconds % 3600 // 60:02.0f}m left'

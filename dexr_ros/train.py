@@ -28,7 +28,7 @@ from .core.replay import PopulationReplay, buffer_bytes
 from .core.tasks import (TASK_IDS, env_state, make_task, paper_start_steps, paper_truncation,
                          set_env_state, task_info)
 from .core.truncation import TruncationSchedule
-from .runio import RunDirectory, load_arrays, load_checkpoint
+from .runio import RunDirectory, load_arrays, load_checkpoint, time_left
 
 
 def run_streams(seed, device='cpu'):
@@ -433,9 +433,8 @@ class PopulationTrainer:
         key, name = ('success_rate', 'success') if self.info.has_success else \
             ('mean_return', 'return')
         score = np.mean([r[key] for r in self.last_eval])
-        left = (self.cfg.steps - t) / rate if rate > 0 else float('inf')
-        eta = f', ~{left // 3600:.0f}h{left % 3600 // 60:02.0f}m left' \
-            if 0 < left < float('inf') else ''
+        eta = time_left(self.cfg.steps - t, rate)
+        eta = f', {eta}' if eta else ''
         return (f'{self.cfg.task} {self.cfg.agent.algorithm} x{self.k}: step {t}/'
                 f'{self.cfg.steps} ({rate:.1f} steps/s{eta}), eval {name} {score:.2f} '
                 f'(mean of {self.k})')

@@ -224,3 +224,28 @@ def test_extend_from_continues_finished_runs_to_a_larger_budget(tmp_path, capfd)
     # The shorter grid's runs are left as they were.
     assert json.loads((tmp_path / 'small' / 'PointMaze-MediumUMaze' / 'td3' / 's0' /
                        'summary.json').read_text())['env_steps'] == 150
+
+
+def test_status_says_where_each_job_stands_without_touching_the_runs(tmp_path):
+    grid = {'seeds': [0, 1], 'budget': {'locomotion': 10000}, 'population': 2,
+            'cells': [{'tasks': ['Hopper'], 'algorithms': ['td3', 'exp', 'dexr'],
+                       'beta': [1]}]}
+    path, root = tmp_path / 'grid.yaml', tmp_path / 'runs'
+    path.write_text(yaml.safe_dump(grid))
+    td3, exp, _ = experiments.pack_jobs(experiments.expand_grid(grid), 2)
+    for spec in td3:                                   # both members finished
+        spec.directory(root).mkdir(parents=True)
+        (spec.directory(root) / 'summary.json').write_text('{}')
+    for spec, step in zip(exp, (4000, 3000)):          # in lockstep: the slower one counts
+        spec.directory(root).mkdir(parents=True)
+        (spec.directory(root) / 'train.csv').write_text(
+            f'env_steps,updates,steps_per_second\n1000,0,50.0\n{step},{step - 1000},2.0\n')
+    lines = experiments.grid_status(path, root)
+    assert lines[0] == f'{root}: 6 runs in 3 job(s), 2 finished'
+    assert lines[1] == '  Hopper td3 x2: finished'
+    # 7000 steps left at 2 steps/s: 3500 s.
+    assert lines[2] == ('  Hopper exp (disagreement) x2: step 3000 of 10000 (30%), 2.0 steps/s '
+                        'in its last window, ~0h58m left at that rate')
+    assert lines[3] == '  Hopper dexr (disagreement) x2: not started'
+    assert experiments.main(['status', str(path), '--root', str(root)]) == 0
+    assert sorted(p.name for p in exp[0].directory(root).iterdir()) == ['train.csv']
