@@ -11,8 +11,8 @@ and a budget; every combination runs once per seed in its own run directory
 (dexr_ros.train.PopulationTrainer); `precision: bf16` (the grid's, or a cell's list, e.g.
 [fp32, bf16] side by side) runs their matmuls in bf16. A run
 that finished wrote summary.json and is never redone, so an interrupted grid resumes where it
-stopped (a job re-runs only its unfinished members); a run without summary.json is started
-afresh.
+stopped (a job re-runs only its unfinished members): a population job whose members all hold
+checkpoints of that same job continues from them; any other unfinished run starts afresh.
 """
 import argparse
 import itertools
