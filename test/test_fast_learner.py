@@ -161,25 +161,67 @@ def test_the_compiled_update_computes_what_the_fast_one_does():
                        AgentConfig(**{**vars(fast.cfg), 'impl': 'compiled'}))
     comp.load_state_dict(fast.state_dict())
     data = batches()
-    m_fast, m_comp = run(fast, data), run(comp, data)
+    assert_same_training(fast, run(fast, data), comp, run(comp, data))
+
+
+def assert_same_training(fast, m_fast, other, m_other):
+    """Every stack, both targets, both Adams, the intrinsic model and its Adam, the
+    reference-format actors the policy side gets and the metrics, after the same updates."""
     for name in ('actor', 'critic', 'actor_target', 'critic_target', 'intrinsic'):
         for (key, a), b in zip(getattr(fast, name).state_dict().items(),
-                               getattr(comp, name).state_dict().values()):
+                               getattr(other, name).state_dict().values()):
             torch.testing.assert_close(b, a, rtol=0, atol=ATOL, msg=f'{name}.{key}')
     for name in ('actor_opt', 'critic_opt'):
-        for a, b in zip(getattr(fast, name).state.values(), getattr(comp, name).state.values()):
+        for a, b in zip(getattr(fast, name).state.values(),
+                        getattr(other, name).state.values()):
             for key in ('exp_avg', 'exp_avg_sq'):
                 torch.testing.assert_close(b[key], a[key], rtol=1e-4, atol=1e-6)
     for a, b in zip(fast.intrinsic.optimizer.state.values(),
-                    comp.intrinsic.optimizer.state.values()):
+                    other.intrinsic.optimizer.state.values()):
         torch.testing.assert_close(b['exp_avg'], a['exp_avg'], rtol=1e-4, atol=1e-6)
     obs = torch.randn(7, OBS)
     for name in ('ext', 'int'):
-        torch.testing.assert_close(comp.actors()[name](obs), fast.actors()[name](obs),
+        torch.testing.assert_close(other.actors()[name](obs), fast.actors()[name](obs),
                                    rtol=0, atol=ATOL)
-    assert comp.updates == fast.updates == 20
+    assert other.updates == fast.updates == 20
     for key in m_fast:
-        assert m_comp[key].item() == pytest.approx(m_fast[key].item(), rel=1e-4, abs=1e-6), key
+        assert m_other[key].item() == pytest.approx(m_fast[key].item(), rel=1e-4,
+                                                    abs=1e-6), key
+
+
+def test_one_output_layers_as_a_sum_compute_what_baddbmm_does():
+    """The critics' last layer as a multiply and sum (the default for training batches)
+    against the baddbmm it replaced: one layer's output and gradients, with and without a
+    member subset, then 20 dexr updates of a whole learner."""
+    from dexr_ros.core.stacked import ONE_OUTPUT_MIN_BATCH, StackedLinear, use_one_output
+    torch.manual_seed(0)
+    layer = StackedLinear(6, 32, 1)
+    x = torch.randn(6, ONE_OUTPUT_MIN_BATCH, 32)
+    grads = {}
+    try:
+        for mode in ('baddbmm', 'sum'):
+            use_one_output(mode)
+            layer.zero_grad()
+            y = layer(x[:3], members=slice(0, 6, 2))          # members 0, 2, 4
+            (y.square().sum() + layer(x).sum()).backward()
+            grads[mode] = (y.detach(), layer.weight.grad.clone(), layer.bias.grad.clone())
+    finally:
+        use_one_output('sum')
+    for a, b in zip(grads['baddbmm'], grads['sum']):
+        torch.testing.assert_close(b, a, rtol=1e-5, atol=ATOL)   # float32, another sum order
+    assert grads['sum'][1][1].abs().sum() > 0        # member 1, in the second call only
+    _, plain = pair('dexr')                          # batches of B = 64: the sum's path
+    summed = FastLearner(OBS, ACT, np.array([1.0, 0.5], np.float32), plain.cfg)
+    summed.load_state_dict(plain.state_dict())
+    data = batches()
+    try:
+        use_one_output('baddbmm')
+        m_plain = run(plain, data)
+    finally:
+        use_one_output('sum')
+    assert_same_training(plain, m_plain, summed, run(summed, data))
+    with pytest.raises(ValueError, match='unknown one-output mode'):
+        use_one_output('gemv')
 
 
 def test_impl_compiled_is_refused_where_it_cannot_run(monkeypatch):

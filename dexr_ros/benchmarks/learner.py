@@ -1,6 +1,7 @@
 """Learner updates per second (td3 vs dexr with each intrinsic model) and raw collection speed.
 
     python -m dexr_ros.benchmarks.learner [--task Hopper] [--seconds 10] [--threads 2]
+        [--impl fast] [--one-output sum baddbmm] [--rounds 3]
 
 One update = what the learner does per env step: td3 one TD3 update; dexr two TD3 updates, the
 intrinsic reward of the batch and one intrinsic-model update. Numbers, not asserts.
@@ -14,6 +15,7 @@ import torch
 from ..core.algorithms import make_learner
 from ..core.config import IMPLS, AgentConfig, IntrinsicConfig
 from ..core.replay import ReplayBuffer
+from ..core.stacked import ONE_OUTPUT_MODES, use_one_output
 from ..core.tasks import make_task
 
 
@@ -68,6 +70,9 @@ def main(argv=None):
     p.add_argument('--threads', type=int, default=2)
     p.add_argument('--impl', nargs='+', default=['reference', 'fast'],
                    choices=IMPLS)
+    p.add_argument('--one-output', nargs='+', default=['sum'], choices=ONE_OUTPUT_MODES,
+                   help="fp32 one-output layers (the critics' last) as a multiply and sum "
+                        '(now) or a baddbmm (before); both: side by side')
     p.add_argument('--rounds', type=int, default=1,
                    help='measure every learner this many times, interleaved (every other round in '
                         'reverse order), and report the median')
@@ -83,22 +88,32 @@ def main(argv=None):
     rows = [('td3', None)] + [('dexr', m) for m in ('disagreement', 'icm', 'dynamics')]
     learners = {}
     for impl in args.impl:
-        for algorithm, model in rows:
-            cfg = AgentConfig(algorithm=algorithm, impl=impl,
-                              intrinsic=IntrinsicConfig(model=model or 'disagreement'))
-            learners[(impl, algorithm, model)] = make_learner(obs_dim, act_dim, high, cfg)
-    rounds = interleaved(lambda key: updates_per_second(learners[key], buf, args.seconds, 256),
-                         learners, args.rounds)
+        for mode in args.one_output if impl != 'reference' else ['sum']:
+            for algorithm, model in rows:
+                cfg = AgentConfig(algorithm=algorithm, impl=impl,
+                                  intrinsic=IntrinsicConfig(model=model or 'disagreement'))
+                learners[(impl, mode, algorithm, model)] = make_learner(obs_dim, act_dim, high,
+                                                                        cfg)
+
+    def measure(key):
+        use_one_output(key[1])
+        try:
+            return updates_per_second(learners[key], buf, args.seconds, 256)
+        finally:
+            use_one_output('sum')
+
+    rounds = interleaved(measure, learners, args.rounds)
     results = {key: float(np.median(v)) for key, v in rounds.items()}
     label = 'updates/s' if args.rounds == 1 else f'median of {args.rounds}'
-    print(f'{"learner":<32}{label:>14}{"ms/update":>12}{"vs td3":>10}'
+    print(f'{"learner":<40}{label:>14}{"ms/update":>12}{"vs td3":>10}'
           + ('  rounds' if args.rounds > 1 else ''))
-    for (impl, algorithm, model), ups in results.items():
-        base = results[(impl, 'td3', None)]
-        name = f'{impl} {algorithm}' + (f'+{model}' if model else '')
-        each = ('  ' + ' '.join(f'{x:.1f}' for x in rounds[(impl, algorithm, model)])
+    for (impl, mode, algorithm, model), ups in results.items():
+        base = results[(impl, mode, 'td3', None)]
+        name = (f'{impl}' + (' (1-out baddbmm)' if mode == 'baddbmm' else '')
+                + f' {algorithm}' + (f'+{model}' if model else ''))
+        each = ('  ' + ' '.join(f'{x:.1f}' for x in rounds[(impl, mode, algorithm, model)])
                 if args.rounds > 1 else '')
-        print(f'{name:<32}{ups:>14.1f}{1000 / ups:>12.2f}{ups / base:>9.2f}x{each}')
+        print(f'{name:<40}{ups:>14.1f}{1000 / ups:>12.2f}{ups / base:>9.2f}x{each}')
     cps = collection_steps_per_second(env, args.seconds)
     print(f'collection, no learning (random actions): {cps:.0f} env steps/s')
 

@@ -3,7 +3,8 @@ model), env steps per second with one update per step, on the same task and size
 achieved GFLOP/s of our update against a plain matmul of the same shapes (the practical limit).
 
     python -m dexr_ros.benchmarks.peers [--task Hopper] [--steps 2000] [--threads 2] \
-        [--skip-reference] [--precisions fp32 bf16] [--compiled] [--rounds 3]
+        [--skip-reference] [--precisions fp32 bf16] [--compiled] [--one-output-baddbmm] \
+        [--rounds 3]
 
 stable-baselines3 is an optional benchmark dependency: pip install -r tools/requirements-bench.txt
 Numbers, not asserts.
@@ -17,6 +18,7 @@ import torch
 
 from ..core.algorithms import make_learner
 from ..core.config import PRECISIONS, AgentConfig, IntrinsicConfig, RunConfig
+from ..core.stacked import use_one_output
 from ..core.tasks import make_task
 from ..train import Trainer
 from .learner import filled_buffer, interleaved
@@ -47,14 +49,18 @@ def sb3_steps_per_second(task, steps, seed=0):
 
 
 def ours_steps_per_second(task, steps, algorithm, model='disagreement', impl='fast', seed=0,
-                          precision='fp32'):
+                          precision='fp32', one_output='sum'):
     cfg = RunConfig(task=task, steps=WARMUP + steps, seed=seed, start_steps=WARMUP,
                     eval_every=0, eval_episodes=0, log_every=10 ** 9,
                     agent=AgentConfig(algorithm=algorithm, impl=impl,
                                       intrinsic=IntrinsicConfig(model=model)))
-    with tempfile.TemporaryDirectory() as tmp:
-        summary = Trainer(cfg, tmp, progress=False, tensorboard=False,
-                          precision=precision).train()
+    use_one_output(one_output)
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            summary = Trainer(cfg, tmp, progress=False, tensorboard=False,
+                              precision=precision).train()
+    finally:
+        use_one_output('sum')
     return summary['training_steps_per_second']
 
 
@@ -111,6 +117,9 @@ def main(argv=None):
     p.add_argument('--compiled', action='store_true',
                    help="also impl compiled (the fast learner's update through torch.compile; "
                    'its compilation is left out of the timing)')
+    p.add_argument('--one-output-baddbmm', action='store_true',
+                   help="also the fast fp32 learner with its one-output layers (the critics' "
+                        'last) as a baddbmm, as before they became a multiply and sum')
     p.add_argument('--rounds', type=int, default=1,
                    help='train every contender this many times, interleaved (every other '
                         'round in reverse order, so no contender always runs first or last), '
@@ -122,17 +131,19 @@ def main(argv=None):
     contenders = {'stable-baselines3 TD3': lambda: sb3_steps_per_second(args.task, args.steps)}
     impls = ['fast'] if args.skip_reference else ['reference', 'fast']
     # The reference learner is fp32 only.
-    variants = [(impl, 'fp32') for impl in impls] + \
-        [('fast', prec) for prec in args.precisions if prec != 'fp32'] + \
-        ([('compiled', 'fp32')] if args.compiled else [])
-    for impl, prec in variants:
+    variants = [(impl, 'fp32', 'sum') for impl in impls] + \
+        [('fast', prec, 'sum') for prec in args.precisions if prec != 'fp32'] + \
+        ([('compiled', 'fp32', 'sum')] if args.compiled else []) + \
+        ([('fast', 'fp32', 'baddbmm')] if args.one_output_baddbmm else [])
+    for impl, prec, one_output in variants:
         label = impl if prec == 'fp32' else f'{impl} {prec}'
+        label += ' (1-out baddbmm)' if one_output == 'baddbmm' else ''
         for algorithm, model in (('td3', 'disagreement'), ('dexr', 'disagreement'),
                                  ('dexr', 'icm'), ('dexr', 'dynamics')):
             name = f'{label} {algorithm}' + (f'+{model}' if algorithm == 'dexr' else '')
-            contenders[name] = (lambda a=algorithm, m=model, i=impl, pr=prec:
+            contenders[name] = (lambda a=algorithm, m=model, i=impl, pr=prec, o=one_output:
                                 ours_steps_per_second(args.task, args.steps, a, m, i,
-                                                      precision=pr))
+                                                      precision=pr, one_output=o))
     runs = interleaved(lambda name: contenders[name](), contenders, args.rounds)
     if runs['stable-baselines3 TD3'][0] is None:
         print('stable-baselines3 not installed: pip install -r tools/requirements-bench.txt')
@@ -140,11 +151,11 @@ def main(argv=None):
     median = {name: float(np.median(v)) for name, v in runs.items()}
     sb3 = median.get('stable-baselines3 TD3')
     label = 'env steps/s' if args.rounds == 1 else f'median of {args.rounds}'
-    print(f'{"trainer":<30}{label:>14}{"vs SB3":>9}' + ('  rounds' if args.rounds > 1 else ''))
+    print(f'{"trainer":<42}{label:>14}{"vs SB3":>9}' + ('  rounds' if args.rounds > 1 else ''))
     for name, sps in median.items():
         ratio = f'{sps / sb3:8.2f}x' if sb3 else '      -'
         each = '  ' + ' '.join(f'{x:.1f}' for x in runs[name]) if args.rounds > 1 else ''
-        print(f'{name:<30}{sps:>14.1f}{ratio}{each}')
+        print(f'{name:<42}{sps:>14.1f}{ratio}{each}')
     limit = matmul_limit()
     print('matmul limit: ' + ', '.join(f'{k} {v:.0f} GFLOP/s' for k, v in limit.items()))
     for impl in impls:

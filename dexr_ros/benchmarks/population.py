@@ -2,6 +2,7 @@
 against one fast single run (K sequential single runs have that run's aggregate rate).
 
     python -m dexr_ros.benchmarks.population [--task Hopper] [--members 1 4 8 16] [--steps 200]
+        [--hidden 64 64] [--intrinsic-hidden 64 64] [--one-output sum baddbmm]
 
 Every member trains with one update per env step; env stepping, acting, sampling and
 evaluation-free training are all inside the timed loop. For each K it also times the pieces
@@ -16,17 +17,19 @@ import numpy as np
 import torch
 
 from ..core.config import AgentConfig, IntrinsicConfig, RunConfig, TD3Config
+from ..core.stacked import ONE_OUTPUT_MODES, use_one_output
 from ..train import PopulationTrainer
 
 WARMUP = 500   # random-action steps before learning, per member
 
 
-def _cfgs(task, k, steps, algorithm, model, hidden):
+def _cfgs(task, k, steps, algorithm, model, hidden, intrinsic_hidden):
     return [RunConfig(task=task, steps=WARMUP + steps, seed=s, start_steps=WARMUP,
                       eval_every=0, eval_episodes=0, log_every=10 ** 9,
                       agent=AgentConfig(algorithm=algorithm, beta=1.0,
                                         td3=TD3Config(hidden=hidden),
-                                        intrinsic=IntrinsicConfig(model=model)))
+                                        intrinsic=IntrinsicConfig(model=model,
+                                                                  hidden=intrinsic_hidden)))
             for s in range(k)]
 
 
@@ -39,10 +42,12 @@ def _rate(fn, seconds):
     return n / (time.perf_counter() - start)
 
 
-def measure(task, k, precision, steps, algorithm, model, hidden, device):
+def measure(task, k, precision, steps, algorithm, model, hidden, device,
+            intrinsic_hidden=(256, 256)):
     """(aggregate training env steps/s, pieces per second) of one population."""
     with tempfile.TemporaryDirectory() as tmp:
-        trainer = PopulationTrainer(_cfgs(task, k, steps, algorithm, model, hidden),
+        trainer = PopulationTrainer(_cfgs(task, k, steps, algorithm, model, hidden,
+                                          intrinsic_hidden),
                                     [f'{tmp}/m{i}' for i in range(k)], progress=False,
                                     tensorboard=False, precision=precision, device=device)
         summary = trainer.train()[0]
@@ -79,27 +84,37 @@ def main(argv=None):
     p.add_argument('--precisions', nargs='+', default=['fp32', 'bf16'])
     p.add_argument('--steps', type=int, default=200, help='timed training steps per member')
     p.add_argument('--hidden', type=int, nargs='+', default=[256, 256])
+    p.add_argument('--intrinsic-hidden', type=int, nargs='+', default=[256, 256])
     p.add_argument('--threads', type=int, default=2)
     p.add_argument('--device', default='cpu')
+    p.add_argument('--one-output', nargs='+', default=['sum'], choices=ONE_OUTPUT_MODES,
+                   help="fp32 one-output layers (the critics' last) as a multiply and sum "
+                        '(now) or a baddbmm (before), in this order')
     args = p.parse_args(argv)
     torch.set_num_threads(args.threads)
     hidden = tuple(args.hidden)
     where = args.device if args.device != 'cuda' else torch.cuda.get_device_name()
-    print(f'task {args.task}, {args.algorithm}+{args.intrinsic}, {hidden} nets, batch 256, '
+    print(f'task {args.task}, {args.algorithm}+{args.intrinsic}, {hidden} nets, intrinsic '
+          f'{tuple(args.intrinsic_hidden)}, batch 256, '
           f'1 update per env step per member, {args.steps} timed steps after {WARMUP} random '
           f'ones, {args.threads} threads, device {where}', flush=True)
     base = None
     print(f'{"K":>3} {"prec":>5} {"agg steps/s":>12} {"vs 1 run":>9} | per second: '
           f'{"updates":>8} {"samples":>8} {"act":>8} {"env (all K)":>11}', flush=True)
     for precision in args.precisions:
-        for k in args.members:
-            agg, pc = measure(args.task, k, precision, args.steps, args.algorithm,
-                              args.intrinsic, hidden, args.device)
-            if base is None:
-                base = agg           # K = 1, fp32 (the first row): one fast single run
-            print(f'{k:>3} {precision:>5} {agg:>12.1f} {agg / base:>8.2f}x | '
-                  f'{"":>11} {pc["update"]:>8.1f} {pc["sample"]:>8.0f} {pc["act"]:>8.0f} '
-                  f'{pc["env"]:>11.0f}', flush=True)
+        for mode in args.one_output if precision == 'fp32' else ['sum']:
+            use_one_output(mode)
+            for k in args.members:
+                agg, pc = measure(args.task, k, precision, args.steps, args.algorithm,
+                                  args.intrinsic, hidden, args.device,
+                                  tuple(args.intrinsic_hidden))
+                if base is None:
+                    base = agg           # the first row: one fast single run, or K as given
+                tag = ' (1-out baddbmm)' if mode == 'baddbmm' else ''
+                print(f'{k:>3} {precision:>5} {agg:>12.1f} {agg / base:>8.2f}x | '
+                      f'{"":>11} {pc["update"]:>8.1f} {pc["sample"]:>8.0f} {pc["act"]:>8.0f} '
+                      f'{pc["env"]:>11.0f}{tag}', flush=True)
+    use_one_output('sum')
     if args.device == 'cpu':
         print('matmul limit (256x256 @ 256x256): ' + ', '.join(
             f'bmm x{k} {name} {bmm_limit(k, dt):.0f} GFLOP/s'

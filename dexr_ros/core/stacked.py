@@ -9,8 +9,17 @@ import torch
 from torch import nn
 
 
+# A one-output layer (every critic's last) of a training batch is a multiply and a sum on
+# the CPU in fp32: baddbmm's kernel for one output column runs 2-4x slower than that here,
+# ~1.1x on a whole dexr update (docs/performance.md, "One-output layers"). Smaller batches
+# (acting, evaluation), bf16 and other devices keep the baddbmm.
+ONE_OUTPUT_MIN_BATCH = 64
+ONE_OUTPUT_MODES = ('sum', 'baddbmm')
+
+
 class StackedLinear(nn.Module):
     """K independent linear layers: x [K, N, in] -> [K, N, out] in one baddbmm."""
+    one_output_as_sum = True
 
     def __init__(self, k, in_dim, out_dim):
         super().__init__()
@@ -28,9 +37,20 @@ class StackedLinear(nn.Module):
 
     def forward(self, x, members=None, weights=None):
         w, b = weights if weights is not None else (self.weight, self.bias)
-        if members is None:
-            return torch.baddbmm(b, x, w)
-        return torch.baddbmm(b[members], x, w[members])
+        if members is not None:
+            w, b = w[members], b[members]
+        if (self.one_output_as_sum and w.shape[2] == 1 and x.shape[1] >= ONE_OUTPUT_MIN_BATCH
+                and w.dtype == torch.float32 and w.device.type == 'cpu'):
+            return (x * w.transpose(1, 2)).sum(dim=2, keepdim=True) + b
+        return torch.baddbmm(b, x, w)
+
+
+def use_one_output(mode):
+    """'sum' (the default) or 'baddbmm' for every one-output layer of this process from now
+    on: benchmarks measure both, the equivalence test compares them."""
+    if mode not in ONE_OUTPUT_MODES:
+        raise ValueError(f'unknown one-output mode {mode!r}; choose from {ONE_OUTPUT_MODES}')
+    StackedLinear.one_output_as_sum = mode == 'sum'
 
 
 class StackedMLP(nn.Module):
