@@ -364,10 +364,10 @@ def grid_status(grid_path, root=None):
     lines = [f'{root}: {len(specs)} runs in {len(jobs)} job(s), {finished} finished']
     for job in jobs:
         head = job[0]
-        name = (f'{head.task} {head.algorithm}' + (f' ({head.intrinsic})' if
-                                                   head.algorithm not in NO_INTRINSIC else '')
-                + (f' {head.precision}' if head.precision != 'fp32' else '')
-                + (f' x{len(job)}' if len(job) > 1 else f' {head.variant} s{head.seed}'))
+        name = f'{head.task} {head.variant} s{head.seed}' if len(job) == 1 else (
+            f'{head.task} {head.algorithm}'
+            + (f' ({head.intrinsic})' if head.algorithm not in NO_INTRINSIC else '')
+            + (f' {head.precision}' if head.precision != 'fp32' else '') + f' x{len(job)}')
         todo = [s for s in job if not is_finished(s, root)]
         if not todo:
             lines.append(f'  {name}: finished')
