@@ -193,20 +193,17 @@ def test_one_output_layers_as_a_sum_compute_what_baddbmm_does():
     """The critics' last layer as a multiply and sum (the default for training batches)
     against the baddbmm it replaced: one layer's output and gradients, with and without a
     member subset, then 20 dexr updates of a whole learner."""
-    from dexr_ros.core.stacked import ONE_OUTPUT_MIN_BATCH, StackedLinear, use_one_output
+    from dexr_ros.core.stacked import ONE_OUTPUT_MIN_BATCH, StackedLinear, one_output
     torch.manual_seed(0)
     layer = StackedLinear(6, 32, 1)
     x = torch.randn(6, ONE_OUTPUT_MIN_BATCH, 32)
     grads = {}
-    try:
-        for mode in ('baddbmm', 'sum'):
-            use_one_output(mode)
+    for mode in ('baddbmm', 'sum'):
+        with one_output(mode):
             layer.zero_grad()
             y = layer(x[:3], members=slice(0, 6, 2))          # members 0, 2, 4
             (y.square().sum() + layer(x).sum()).backward()
             grads[mode] = (y.detach(), layer.weight.grad.clone(), layer.bias.grad.clone())
-    finally:
-        use_one_output('sum')
     for a, b in zip(grads['baddbmm'], grads['sum']):
         torch.testing.assert_close(b, a, rtol=1e-5, atol=ATOL)   # float32, another sum order
     assert grads['sum'][1][1].abs().sum() > 0        # member 1, in the second call only
@@ -214,14 +211,13 @@ def test_one_output_layers_as_a_sum_compute_what_baddbmm_does():
     summed = FastLearner(OBS, ACT, np.array([1.0, 0.5], np.float32), plain.cfg)
     summed.load_state_dict(plain.state_dict())
     data = batches()
-    try:
-        use_one_output('baddbmm')
+    with one_output('baddbmm'):
         m_plain = run(plain, data)
-    finally:
-        use_one_output('sum')
+    assert StackedLinear.one_output_as_sum                 # restored on leaving
     assert_same_training(plain, m_plain, summed, run(summed, data))
     with pytest.raises(ValueError, match='unknown one-output mode'):
-        use_one_output('gemv')
+        with one_output('gemv'):
+            pass
 
 
 def test_impl_compiled_is_refused_where_it_cannot_run(monkeypatch):

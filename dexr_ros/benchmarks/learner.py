@@ -15,7 +15,7 @@ import torch
 from ..core.algorithms import make_learner
 from ..core.config import IMPLS, AgentConfig, IntrinsicConfig
 from ..core.replay import ReplayBuffer
-from ..core.stacked import ONE_OUTPUT_MODES, use_one_output
+from ..core.stacked import ONE_OUTPUT_MODES, one_output
 from ..core.tasks import make_task
 
 
@@ -96,11 +96,8 @@ def main(argv=None):
                                                                         cfg)
 
     def measure(key):
-        use_one_output(key[1])
-        try:
+        with one_output(key[1]):
             return updates_per_second(learners[key], buf, args.seconds, 256)
-        finally:
-            use_one_output('sum')
 
     rounds = interleaved(measure, learners, args.rounds)
     results = {key: float(np.median(v)) for key, v in rounds.items()}

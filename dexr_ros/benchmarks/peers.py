@@ -18,7 +18,7 @@ import torch
 
 from ..core.algorithms import make_learner
 from ..core.config import PRECISIONS, AgentConfig, IntrinsicConfig, RunConfig
-from ..core.stacked import use_one_output
+from ..core.stacked import one_output as one_output_mode
 from ..core.tasks import make_task
 from ..train import Trainer
 from .learner import filled_buffer, interleaved
@@ -54,13 +54,9 @@ def ours_steps_per_second(task, steps, algorithm, model='disagreement', impl='fa
                     eval_every=0, eval_episodes=0, log_every=10 ** 9,
                     agent=AgentConfig(algorithm=algorithm, impl=impl,
                                       intrinsic=IntrinsicConfig(model=model)))
-    use_one_output(one_output)
-    try:
-        with tempfile.TemporaryDirectory() as tmp:
-            summary = Trainer(cfg, tmp, progress=False, tensorboard=False,
-                              precision=precision).train()
-    finally:
-        use_one_output('sum')
+    with one_output_mode(one_output), tempfile.TemporaryDirectory() as tmp:
+        summary = Trainer(cfg, tmp, progress=False, tensorboard=False,
+                          precision=precision).train()
     return summary['training_steps_per_second']
 
 

@@ -17,7 +17,7 @@ import numpy as np
 import torch
 
 from ..core.config import AgentConfig, IntrinsicConfig, RunConfig, TD3Config
-from ..core.stacked import ONE_OUTPUT_MODES, use_one_output
+from ..core.stacked import ONE_OUTPUT_MODES, one_output
 from ..train import PopulationTrainer
 
 WARMUP = 500   # random-action steps before learning, per member
@@ -103,18 +103,17 @@ def main(argv=None):
           f'{"updates":>8} {"samples":>8} {"act":>8} {"env (all K)":>11}', flush=True)
     for precision in args.precisions:
         for mode in args.one_output if precision == 'fp32' else ['sum']:
-            use_one_output(mode)
             for k in args.members:
-                agg, pc = measure(args.task, k, precision, args.steps, args.algorithm,
-                                  args.intrinsic, hidden, args.device,
-                                  tuple(args.intrinsic_hidden))
+                with one_output(mode):
+                    agg, pc = measure(args.task, k, precision, args.steps, args.algorithm,
+                                      args.intrinsic, hidden, args.device,
+                                      tuple(args.intrinsic_hidden))
                 if base is None:
                     base = agg           # the first row: one fast single run, or K as given
                 tag = ' (1-out baddbmm)' if mode == 'baddbmm' else ''
                 print(f'{k:>3} {precision:>5} {agg:>12.1f} {agg / base:>8.2f}x | '
                       f'{"":>11} {pc["update"]:>8.1f} {pc["sample"]:>8.0f} {pc["act"]:>8.0f} '
                       f'{pc["env"]:>11.0f}{tag}', flush=True)
-    use_one_output('sum')
     if args.device == 'cpu':
         print('matmul limit (256x256 @ 256x256): ' + ', '.join(
             f'bmm x{k} {name} {bmm_limit(k, dt):.0f} GFLOP/s'

@@ -5,6 +5,8 @@ one of two), by populations (K runs x those stacks) and by the intrinsic models.
 member m is exactly nn.Linear's x @ W.T + b with W = weight[m].T, so members import from and
 export to the reference modules.
 """
+from contextlib import contextmanager
+
 import torch
 from torch import nn
 
@@ -45,12 +47,18 @@ class StackedLinear(nn.Module):
         return torch.baddbmm(b, x, w)
 
 
-def use_one_output(mode):
-    """'sum' (the default) or 'baddbmm' for every one-output layer of this process from now
-    on: benchmarks measure both, the equivalence test compares them."""
+@contextmanager
+def one_output(mode):
+    """Within it, every one-output layer of this process computes as `mode`: 'sum' (the
+    default) or 'baddbmm'. Benchmarks measure both, the equivalence test compares them."""
     if mode not in ONE_OUTPUT_MODES:
         raise ValueError(f'unknown one-output mode {mode!r}; choose from {ONE_OUTPUT_MODES}')
+    before = StackedLinear.one_output_as_sum
     StackedLinear.one_output_as_sum = mode == 'sum'
+    try:
+        yield
+    finally:
+        StackedLinear.one_output_as_sum = before
 
 
 class StackedMLP(nn.Module):
