@@ -28,7 +28,7 @@ from pathlib import Path
 
 import yaml
 
-from .core.config import PRECISIONS, paper_start_steps
+from .core.config import ALGORITHMS, PRECISIONS, paper_start_steps
 
 
 # Algorithms without an intrinsic reward; sb3_td3 is stable-baselines3's TD3, the peer of ours.
@@ -78,6 +78,10 @@ def _as_list(value, default):
 
 def expand_grid(grid):
     """Every RunSpec of a grid dict (the YAML file), td3 once regardless of beta/intrinsic."""
+    if not isinstance(grid, dict) or not isinstance(grid.get('cells', []), list) or \
+            not all(isinstance(c, dict) for c in grid.get('cells', [])):
+        raise ValueError('a grid file is a mapping whose `cells` is a list of mappings '
+                         '(see config/experiments/small.yaml)')
     seeds = _as_list(grid.get('seeds'), [0])
     budgets = grid.get('budget', {})
     common = {k: grid[k] for k in ('start_steps', 'eval_every', 'eval_episodes', 'impl')
@@ -99,6 +103,9 @@ def expand_grid(grid):
                 _as_list(cell.get('intrinsic'), ['disagreement']),
                 _as_list(cell.get('beta'), [1.0]), truncs, precisions,
                 _as_list(cell.get('seeds'), seeds)):
+            if alg not in ALGORITHMS + NO_INTRINSIC:
+                raise ValueError(f'unknown algorithm {alg!r} in a grid cell; choose from '
+                                 f'{sorted(set(ALGORITHMS + NO_INTRINSIC))}')
             if precision not in PRECISIONS:
                 raise ValueError(f'unknown precision {precision!r} in a grid cell; choose '
                                  f'from {PRECISIONS}')
@@ -348,7 +355,13 @@ def is_finished(spec, root):
 
 
 def _grid_and_root(grid_path, root=None):
-    grid = yaml.safe_load(Path(grid_path).read_text())
+    try:
+        grid = yaml.safe_load(Path(grid_path).read_text())
+    except OSError as e:
+        raise ValueError(f'cannot read the grid file {grid_path}: {e.strerror}') from None
+    except yaml.YAMLError as e:
+        raise ValueError(f'the grid file {grid_path} is not YAML: {e}') from None
+    expand_grid(grid)     # refuses a malformed grid before anything is written
     return grid, Path(root or grid.get('root') or f'runs/grid-{Path(grid_path).stem}')
 
 
@@ -460,11 +473,16 @@ def main(argv=None):
     f.add_argument('--out', help='figure directory (default <root>/figures)')
     args = ap.parse_args(argv)
     from . import figures
-    if args.cmd == 'status':
-        print('\n'.join(grid_status(args.grid, args.root)))
-        return 0
+    try:
+        if args.cmd == 'status':
+            print('\n'.join(grid_status(args.grid, args.root)))
+            return 0
+        if args.cmd == 'run':
+            root, failures = run_grid(args.grid, args.root, args.workers, args.extend_from)
+    except ValueError as e:
+        print(f'error: {e}', file=sys.stderr)
+        return 2
     if args.cmd == 'run':
-        root, failures = run_grid(args.grid, args.root, args.workers, args.extend_from)
         if not args.no_figures:
             for path in figures.make_all(root):
                 print(f'[experiments] wrote {path}')

@@ -249,3 +249,19 @@ def test_status_says_where_each_job_stands_without_touching_the_runs(tmp_path):
     assert lines[3] == '  Hopper dexr (disagreement) x2: not started'
     assert experiments.main(['status', str(path), '--root', str(root)]) == 0
     assert sorted(p.name for p in exp[0].directory(root).iterdir()) == ['train.csv']
+
+
+def test_a_missing_or_malformed_grid_is_refused_in_one_line(tmp_path, capsys):
+    bad = tmp_path / 'bad.yaml'
+    for text, reason in (('cells: 3', 'is a mapping whose `cells` is a list of mappings'),
+                         ('cells: [{tasks: [Hopper], algorithms: [ppo]}]',
+                          "unknown algorithm 'ppo'"),
+                         ('cells: [', 'is not YAML')):
+        bad.write_text(text)
+        for cmd in ('status', 'run'):
+            assert experiments.main([cmd, str(bad), '--root', str(tmp_path / 'r')]) == 2
+            err = capsys.readouterr().err
+            assert err.startswith('error: ') and reason in err and 'Traceback' not in err
+    assert experiments.main(['status', str(tmp_path / 'none.yaml')]) == 2
+    assert 'cannot read the grid file' in capsys.readouterr().err
+    assert not (tmp_path / 'r').exists()                  # nothing written for a bad grid
