@@ -150,16 +150,21 @@ def beta_robustness(runs):
 
 
 def beta_figure(runs, path):
-    """Final score against beta, mean and 95% bootstrap interval over seeds."""
+    """Final score against beta, mean and 95% bootstrap interval over seeds: one panel per
+    task, budget and network size (runs of different grids are never pooled)."""
     runs = [r for r in runs if _plain(r) and r.algorithm in BETA_ALGORITHMS + ('eipo',)]
-    tasks = sorted({r.task for r in runs})
-    if not tasks:
+    settings = sorted(_by(runs, 'task').items())
+    if not settings:
         return None
     plt = _plt()
-    fig, axes = plt.subplots(1, len(tasks), figsize=(4.2 * len(tasks), 3.4), squeeze=False)
-    for ax, task in zip(axes[0], tasks):
+    cols = min(4, len(settings))
+    rows = -(-len(settings) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.6 * rows), squeeze=False)
+    for ax in axes.flat[len(settings):]:
+        ax.set_visible(False)
+    for ax, ((setting,), group) in zip(axes.flat, settings):
         for alg in BETA_ALGORITHMS + ('eipo',):
-            rs = [r for r in runs if r.task == task and r.algorithm == alg]
+            rs = [r for r in group if r.algorithm == alg]
             betas = sorted({r.beta for r in rs})
             if not betas:
                 continue
@@ -167,9 +172,11 @@ def beta_figure(runs, path):
                             for b in betas])
             ax.errorbar(betas, cis[:, 0], yerr=[cis[:, 0] - cis[:, 1], cis[:, 2] - cis[:, 0]],
                         marker='o', capsize=3, color=COLORS[alg], label=alg)
+        task, rest = setting.split(', ', 1)
         ax.set_xscale('log')
-        ax.set(title=task, xlabel='beta', ylabel='final success rate'
+        ax.set(title=f'{task}\n{rest}', xlabel='beta', ylabel='final success rate'
                if task.startswith('PointMaze') else 'final return')
+        ax.title.set_fontsize(9)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
     fig.suptitle('Final score against beta (mean, 95% bootstrap interval over seeds)')

@@ -204,3 +204,22 @@ def test_the_ros_twin_table_sets_the_graphs_coverage_beside_the_in_process_one(t
     assert '; coverage: graph 0.51 [' in row
     assert '| ROS graph | 3 | 0.20 [0.20, 0.20] | 0.20 [0.20, 0.20] | 0.51 [' in text
     assert '| in-process | 3 | 0.20 [0.20, 0.20] | 0.20 [0.20, 0.20] | 0.71 [' in text
+
+
+def test_the_beta_figure_has_a_panel_per_task_budget_and_network_size(tmp_path, monkeypatch):
+    import dataclasses
+    from dexr_ros import report_claims as rc
+    runs = _beta_grid({'dexr': 0, 'exp': 80, 'derl': 40})
+    longer = []
+    for r in _beta_grid({'dexr': 0, 'exp': 0, 'derl': 0}):
+        evals = dict(r.evals, env_steps=r.evals['env_steps'] * 2)      # a 20k-step grid
+        longer.append(dataclasses.replace(r, evals=evals))
+    seen = {}
+
+    def keep(fig, path, layout=True):
+        seen['titles'] = [ax.get_title() for ax in fig.axes if ax.get_visible()]
+        return path
+    monkeypatch.setattr(rc, 'save_figure', keep)
+    rc.beta_figure(runs + longer, tmp_path / 'beta.png')
+    assert seen['titles'] == ['Hopper\n10k steps, (256, 256) nets',
+                              'Hopper\n20k steps, (256, 256) nets']
