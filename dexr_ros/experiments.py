@@ -354,15 +354,16 @@ def is_finished(spec, root):
     return (spec.directory(root) / 'summary.json').is_file()
 
 
-def _grid_and_root(grid_path, root=None):
+def _load_grid(grid_path, root=None):
+    """(grid dict, root, its RunSpecs); a bad grid file is refused before anything is written."""
     try:
         grid = yaml.safe_load(Path(grid_path).read_text())
     except OSError as e:
         raise ValueError(f'cannot read the grid file {grid_path}: {e.strerror}') from None
     except yaml.YAMLError as e:
         raise ValueError(f'the grid file {grid_path} is not YAML: {e}') from None
-    expand_grid(grid)     # refuses a malformed grid before anything is written
-    return grid, Path(root or grid.get('root') or f'runs/grid-{Path(grid_path).stem}')
+    specs = expand_grid(grid)
+    return grid, Path(root or grid.get('root') or f'runs/grid-{Path(grid_path).stem}'), specs
 
 
 def grid_status(grid_path, root=None):
@@ -370,8 +371,7 @@ def grid_status(grid_path, root=None):
     window's rate and the time left at it), or not started. Reads the runs' train.csv only,
     so it is safe beside a running grid."""
     from .runio import progress_of, time_left
-    grid, root = _grid_and_root(grid_path, root)
-    specs = expand_grid(grid)
+    grid, root, specs = _load_grid(grid_path, root)
     jobs = pack_jobs(specs, int(grid.get('population', 1)))
     finished = sum(is_finished(s, root) for s in specs)
     lines = [f'{root}: {len(specs)} runs in {len(jobs)} job(s), {finished} finished']
@@ -400,8 +400,7 @@ def grid_status(grid_path, root=None):
 
 
 def run_grid(grid_path, root=None, workers=None, extend_from=None):
-    grid, root = _grid_and_root(grid_path, root)
-    specs = expand_grid(grid)
+    grid, root, specs = _load_grid(grid_path, root)
     todo = [s for s in specs if not is_finished(s, root)]
     # Largest jobs first, so that a population does not start last and run alone.
     jobs = sorted(pack_jobs(todo, int(grid.get('population', 1))), key=len, reverse=True)
