@@ -7,8 +7,9 @@ evaluation) and the mean over evaluations (after the first); per cell (task, alg
 intrinsic, beta) it reports the mean over seeds with a 95% percentile-bootstrap interval
 (10,000 resamples of the seeds, fixed generator). It copies the small per-run CSVs to
 <docs>/results/data/<root name>/<task>/<variant>/s<seed>/ so the page can be redrawn without
-re-running, draws learning curves with seed bands, and writes <docs>/results/tables.md plus the
-claims the runs can answer. Numbers are traceable: every row names its grid root and runs.
+re-running (the same command with those folders as its roots), draws learning curves with
+seed bands, and writes <docs>/results/tables.md plus the claims the runs can answer. Numbers
+are traceable: every row names its grid root and runs.
 """
 import argparse
 import shutil
@@ -160,6 +161,8 @@ def page(sections, claim_rows, roots, note):
             + ' --page docs/results.md --note docs/results/notes.md` from the run '
             'directories; each grid file is kept beside its data under '
             '`docs/results/data/<grid>/grid.yaml`, and every table row names its runs (seeds). '
+            'Without the run directories, the same command with `docs/results/data/<grid>` in '
+            'place of each `runs/<grid>` redraws the page from those kept CSVs. '
             'Intervals: 95% percentile bootstrap over seeds (10,000 resamples).', '']
     if note:
         head += [note.strip(), '']
@@ -187,9 +190,11 @@ def main(argv=None):
         if not runs:
             print(f'error: no finished runs under {root}', file=sys.stderr)
             return 2
-        keep_data(root, runs, data)
-        if (root / 'grid.yaml').is_file():
-            shutil.copy2(root / 'grid.yaml', data / root.name / 'grid.yaml')
+        # Redrawn from its own kept data (docs/results/data/<grid>), there is nothing to copy.
+        if root.resolve() != (data / root.name).resolve():
+            keep_data(root, runs, data)
+            if (root / 'grid.yaml').is_file():
+                shutil.copy2(root / 'grid.yaml', data / root.name / 'grid.yaml')
         groups = cells(runs)
         fig = curves(groups, out / f'{root.name}.png',
                      f'{root.name}\nevaluation of the exploitation actor')

@@ -223,3 +223,22 @@ def test_the_beta_figure_has_a_panel_per_task_budget_and_network_size(tmp_path, 
     rc.beta_figure(runs + longer, tmp_path / 'beta.png')
     assert seen['titles'] == ['Hopper\n10k steps, (256, 256) nets',
                               'Hopper\n20k steps, (256, 256) nets']
+
+
+def test_the_page_redraws_from_its_kept_data_into_the_same_docs(tmp_path):
+    root = tmp_path / 'runs' / 'evidence-td3'
+    for s in range(5):
+        _fake_run(root, 'td3', s, [100, 1000 + 10 * s])
+        _fake_run(root, 'sb3_td3', s, [100, 1000 + 20 * s])
+    (root / 'grid.yaml').write_text('seeds: [0, 1, 2, 3, 4]\n')
+    docs = tmp_path / 'docs'
+    assert report.main([str(root), '--docs', str(docs), '--page', str(docs / 'results.md')]) == 0
+    tables = (docs / 'results' / 'tables.md').read_text()
+    page = (docs / 'results.md').read_text()
+    # Without the run directories: the kept CSVs are the roots, and the docs are where they live.
+    kept = docs / 'results' / 'data' / 'evidence-td3'
+    assert report.main([str(kept), '--docs', str(docs), '--page', str(docs / 'results.md')]) == 0
+    assert (docs / 'results' / 'tables.md').read_text() == tables
+    assert (docs / 'results.md').read_text() == page
+    assert (kept / 'grid.yaml').read_text() == 'seeds: [0, 1, 2, 3, 4]\n'
+    assert (kept / 'Hopper' / 'td3' / 's4' / 'evaluations.csv').is_file()
