@@ -330,8 +330,9 @@ class PopulationTrainer:
             from tqdm import tqdm
             bar = tqdm(total=cfg.steps, initial=self.t, unit='step', dynamic_ncols=True,
                        file=sys.stderr)
-        start = window_start = time.monotonic()
-        self._progress_mark = (start, self.t)
+        start = time.monotonic()
+        # (time, step) of the log window's start: a run resumed mid-window logs a short one.
+        window_start = self._progress_mark = (start, self.t)
         # Ctrl-C is taken at the next step boundary, so the checkpoint it writes is exact.
         self._interrupted = False
         previous = None
@@ -397,9 +398,10 @@ class PopulationTrainer:
             if cfg.log_every and (t + 1) % cfg.log_every == 0:
                 now = time.monotonic()
                 if window:
-                    self._log_window(window, t, cfg.log_every / max(1e-9, now - window_start))
+                    self._log_window(window, t, (t + 1 - window_start[1]) / max(
+                        1e-9, now - window_start[0]))
                     window.clear()
-                window_start = now      # every window is log_every steps, warm-up included
+                window_start = (now, t + 1)     # the warm-up's windows are timed too
 
             if cfg.eval_every and (t + 1) % cfg.eval_every == 0:
                 self._evaluate(t + 1)

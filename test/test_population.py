@@ -232,3 +232,22 @@ def test_a_compiled_population_trains_the_same_runs(tmp_path):
         # the same episodes; returns to float rounding (the actors differ by ~1e-7)
         np.testing.assert_allclose([float(r['return']) for r in eb],
                                    [float(r['return']) for r in ea], rtol=1e-5)
+
+
+def test_a_run_resumed_mid_window_logs_the_rate_of_the_steps_it_took(tmp_path, monkeypatch):
+    # A clock that runs at exactly 100 env steps/s: every window must log about 100. The
+    # window after a resume mid-window holds fewer than log_every steps (it logged 224).
+    import types
+    import dexr_ros.train as train_module
+    cfgs = [replace(c, task='Hopper', steps=260, eval_every=100, log_every=65)
+            for c in members('exp', 'disagreement')[:2]]
+    cut = [tmp_path / f'cut{k}' for k in range(2)]
+    trainer = PopulationTrainer(cfgs, cut, progress=False, tensorboard=False)
+    monkeypatch.setattr(train_module, 'time',
+                        types.SimpleNamespace(monotonic=lambda: trainer.t / 100))
+    assert trainer.train(stop_after=100) is None                 # stopped between two logs
+    trainer = PopulationTrainer.resume(cut, progress=False, tensorboard=False)
+    trainer.train()
+    rows = _rows(cut[0] / 'train.csv')
+    assert [int(r['env_steps']) for r in rows] == [65, 130, 195, 260]
+    assert all(90 < float(r['steps_per_second']) < 110 for r in rows), rows
