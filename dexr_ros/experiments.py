@@ -28,7 +28,7 @@ from pathlib import Path
 
 import yaml
 
-from .core.config import ALGORITHMS, PRECISIONS, paper_start_steps
+from .core.config import ALGORITHMS, PRECISIONS, RunConfig, paper_start_steps
 
 
 # Algorithms without an intrinsic reward; sb3_td3 is stable-baselines3's TD3, the peer of ours.
@@ -395,8 +395,18 @@ def grid_status(grid_path, root=None):
         eta = time_left(head.steps - step, rate)
         lines.append(f'  {name}: step {step} of {head.steps} ({100 * step / head.steps:.0f}%)'
                      + (f', {rate:.1f} steps/s in its last window, {eta} at that rate'
-                        if eta else ''))
+                        if eta else '') + _stalled(todo[0].directory(root), rate))
     return lines
+
+
+def _stalled(run_dir, rate, now=None):
+    """'; nothing logged for 2h05m: not running?' where a run's train.csv has not grown for
+    three of its log windows (10 minutes at least), else ''. A grid's runs log every 1000
+    steps; status cannot see the process, so the age of its last log is what tells."""
+    age = (now or time.time()) - (run_dir / 'train.csv').stat().st_mtime
+    if age < max(600.0, 3 * RunConfig.log_every / rate if rate else 0.0):
+        return ''
+    return f'; nothing logged for {age // 3600:.0f}h{age % 3600 // 60:02.0f}m: not running?'
 
 
 def run_grid(grid_path, root=None, workers=None, extend_from=None):

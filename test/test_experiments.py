@@ -1,5 +1,6 @@
 """The experiments tool: a tiny grid runs in worker processes, resumes, and draws every figure."""
 import json
+import os
 
 import pytest
 import yaml
@@ -249,6 +250,15 @@ def test_status_says_where_each_job_stands_without_touching_the_runs(tmp_path):
     assert lines[3] == '  Hopper dexr (disagreement) x2: not started'
     assert experiments.main(['status', str(path), '--root', str(root)]) == 0
     assert sorted(p.name for p in exp[0].directory(root).iterdir()) == ['train.csv']
+    # A job whose log has not grown for three windows (here 1000 steps at 2 steps/s: 25 min)
+    # is said to be stopped: status cannot see the grid's process.
+    csv_path = exp[0].directory(root) / 'train.csv'
+    mtime = csv_path.stat().st_mtime
+    os.utime(csv_path, (mtime - 1400, mtime - 1400))
+    assert experiments.grid_status(path, root)[2] == lines[2]
+    os.utime(csv_path, (mtime - 7500, mtime - 7500))
+    assert experiments.grid_status(path, root)[2] == lines[2] + (
+        '; nothing logged for 2h05m: not running?')
 
 
 def test_a_missing_or_malformed_grid_is_refused_in_one_line(tmp_path, capsys):
