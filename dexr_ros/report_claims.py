@@ -99,7 +99,7 @@ def beta_robustness(runs):
                   '', '| algorithm | seeds | mean over betas, final | mean over betas, mean over '
                   'evaluations | spread across betas, final | drop beta '
                   f'{betas[0]:g} -> {betas[-1]:g}, final |', '|---|---|---|---|---|---|']
-        drops, seeds, means = {}, {}, {}
+        drops, seeds, means, eval_means = {}, {}, {}, {}
         for alg in BETA_ALGORITHMS:
             rs = [r for r in group if r.algorithm == alg]
             final = _paired(rs, betas, lambda r: r.final_score())
@@ -110,9 +110,10 @@ def beta_robustness(runs):
             m = np.array(list(mean.values()))
             drops[alg] = bootstrap_ci(f[:, 0] - f[:, -1])
             means[alg] = bootstrap_ci(f.mean(1))
+            eval_means[alg] = bootstrap_ci(m.mean(1))
             seeds[alg] = len(final)
             lines.append(f'| {alg} | {len(final)} | {fmt_ci(means[alg])} | '
-                         f'{fmt_ci(bootstrap_ci(m.mean(1)))} | '
+                         f'{fmt_ci(eval_means[alg])} | '
                          f'{fmt_ci(bootstrap_ci(f.max(1) - f.min(1)))} | '
                          f'{fmt_ci(drops[alg])} |')
         lines.append('')
@@ -136,16 +137,21 @@ def beta_robustness(runs):
                        f'(n = {seeds["dexr"]}, {seeds[other]} seeds)')
                 claims.append(('beta', f'| DEXR keeps its return as beta grows where {name} '
                                        f'loses it ({task}) | Fig. 5, 8 | {why} | {verdict} |'))
-        others = {alg: ci for alg, ci in means.items() if alg != 'dexr'}
-        if 'dexr' in means and others:
-            # The figures' other reading: across the betas, DEXR's curve lies above the rest.
-            why = (f'final return averaged over betas {", ".join(f"{b:g}" for b in betas)}: dexr '
-                   f'{fmt_ci(means["dexr"], 0)} vs ' + ', '.join(
+        # The figures' other reading: across the betas, DEXR's curve lies above the rest, by
+        # its final return and by its mean over evaluations (the area under the curve).
+        for key, measure, cis in (('beta_mean', 'final return', means),
+                                  ('beta_mean_evals', 'mean over evaluations', eval_means)):
+            others = {alg: ci for alg, ci in cis.items() if alg != 'dexr'}
+            if 'dexr' not in cis or not others:
+                continue
+            why = (f'{measure} averaged over betas {", ".join(f"{b:g}" for b in betas)}: dexr '
+                   f'{fmt_ci(cis["dexr"], 0)} vs ' + ', '.join(
                        f'{alg} {fmt_ci(ci, 0)}' for alg, ci in sorted(others.items())))
-            verdict = _explained(means['dexr'], others, what="'s mean")
-            claims.append(('beta_mean', f'| DEXR returns more than {" and ".join(sorted(others))}'
-                                        f' over the range of betas ({task}) | Fig. 5, 8 | {why} '
-                                        f'| {verdict} |'))
+            verdict = _explained(cis['dexr'], others, what="'s mean")
+            by = '' if key == 'beta_mean' else ', mean over evaluations'
+            claims.append((key, f'| DEXR returns more than {" and ".join(sorted(others))} over '
+                                f'the range of betas ({task}{by}) | Fig. 5, 8 | {why} | '
+                                f'{verdict} |'))
     return '\n'.join(lines), claims
 
 

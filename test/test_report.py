@@ -101,22 +101,24 @@ def test_beta_robustness_claim_holds_only_when_exp_loses_and_dexr_does_not():
     # dexr: mean over betas 310, no spread; exp: 310 - 120 = 190 on average, drop 240.
     assert '| dexr | 5 | 310.0 [' in text and '| exp | 5 | 190.0 [' in text
     assert '| 240.0 [240.0, 240.0] |' in text
-    [(key, row), (_, derl_row), (mean_key, mean_row)] = claims
+    [(key, row), (_, derl_row), (mean_key, mean_row), (evals_key, evals_row)] = claims
     assert key == 'beta' and row.endswith('| yes: Exp loses return and DEXR loses less |')
     assert derl_row.endswith('| yes: DeRL loses return and DEXR loses less |')
     # Averaged over betas dexr (310) is above exp (190) and derl (250), intervals apart.
     assert mean_key == 'beta_mean' and 'dexr 310 [' in mean_row and 'derl 250 [' in mean_row
     assert mean_row.endswith('| yes: its interval lies beyond every other |')
-    _, [(_, row), _, (_, mean_row)] = rc.beta_robustness(_beta_grid({'dexr': 80, 'exp': 0,
+    assert evals_key == 'beta_mean_evals' and '(Hopper, 10k steps, (256, 256) nets, mean over ' \
+        'evaluations) |' in evals_row and 'mean over evaluations averaged over betas' in evals_row
+    _, [(_, row), _, (_, mean_row), _] = rc.beta_robustness(_beta_grid({'dexr': 80, 'exp': 0,
                                                                       'derl': 0}))
     assert row.endswith('| no: Exp does not lose return here |')
     assert mean_row.startswith('| DEXR returns more than derl and exp over the range')
     assert mean_row.endswith("| no: derl and exp's mean is higher |")
-    _, [(_, row), (_, derl_row), (_, mean_row)] = rc.beta_robustness(
+    _, [(_, row), (_, derl_row), (_, mean_row), _] = rc.beta_robustness(
         _beta_grid({'dexr': 90, 'exp': 80, 'derl': 40}))
     assert row.endswith("| no: exp's drop is lower |")
     assert derl_row.endswith("| no: derl's drop is lower |")
-    _, [_, _, (_, mean_row)] = rc.beta_robustness(_beta_grid({'dexr': 0, 'exp': 1, 'derl': 1}))
+    _, [_, _, (_, mean_row), _] = rc.beta_robustness(_beta_grid({'dexr': 0, 'exp': 1, 'derl': 1}))
     assert '| inconclusive: the intervals overlap (derl, exp) |' in mean_row
     q_text, [(key, q_row)] = rc.q_overestimation(_beta_grid({'dexr': 0, 'exp': 80, 'derl': 0}))
     assert key == 'q' and '| yes: its interval' in q_row    # dexr's gap 12, exp's 72 on average
@@ -242,3 +244,15 @@ def test_the_page_redraws_from_its_kept_data_into_the_same_docs(tmp_path):
     assert (docs / 'results.md').read_text() == page
     assert (kept / 'grid.yaml').read_text() == 'seeds: [0, 1, 2, 3, 4]\n'
     assert (kept / 'Hopper' / 'td3' / 's4' / 'evaluations.csv').is_file()
+
+
+def test_the_mean_over_evaluations_is_a_claim_of_its_own():
+    # Level at the end, DEXR ahead on the way (its mid-run evaluation is higher): the final
+    # return cannot tell them apart, the mean over evaluations does.
+    from dexr_ros import report_claims as rc
+    runs = [_run('Hopper', alg, beta, s, [100, 300 + 100 * (alg == 'dexr') + s, 400 + 5 * s])
+            for alg in ('dexr', 'exp') for beta in (1.0, 1000.0) for s in range(5)]
+    rows = dict(rc.beta_robustness(runs)[1])
+    assert "| inconclusive: the intervals overlap (exp) |" in rows['beta_mean']
+    assert 'dexr 406 [' in rows['beta_mean_evals'] and 'exp 356 [' in rows['beta_mean_evals']
+    assert rows['beta_mean_evals'].endswith('| yes: its interval lies beyond every other |')
