@@ -250,4 +250,5 @@ def test_a_run_resumed_mid_window_logs_the_rate_of_the_steps_it_took(tmp_path, m
     trainer.train()
     rows = _rows(cut[0] / 'train.csv')
     assert [int(r['env_steps']) for r in rows] == [65, 130, 195, 260]
-    assert all(90 < float(r['steps_per_second']) < 110 for r in rows), rows
+    logged = [float(r['steps_per_second']) for r in rows]    # of the fake clock, not timing
+    assert all(90 < rate < 110 for rate in logged), logged
