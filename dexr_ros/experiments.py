@@ -399,11 +399,11 @@ def grid_status(grid_path, root=None):
     return lines
 
 
-def _stalled(run_dir, rate, now=None):
+def _stalled(run_dir, rate):
     """'; nothing logged for 2h05m: not running?' where a run's train.csv has not grown for
     three of its log windows (10 minutes at least), else ''. A grid's runs log every 1000
     steps; status cannot see the process, so the age of its last log is what tells."""
-    age = (now or time.time()) - (run_dir / 'train.csv').stat().st_mtime
+    age = time.time() - (run_dir / 'train.csv').stat().st_mtime
     if age < max(600.0, 3 * RunConfig.log_every / rate if rate else 0.0):
         return ''
     return f'; nothing logged for {age // 3600:.0f}h{age % 3600 // 60:02.0f}m: not running?'
