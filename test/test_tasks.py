@@ -1,5 +1,7 @@
 """Task registry: spaces, the hidden goal, sparse rewards, mazes no constant push solves."""
 import re
+import warnings
+
 import numpy as np
 import pytest
 
@@ -103,3 +105,15 @@ def test_a_users_factory_is_a_task_and_asymmetric_bounds_are_rescaled():
 def test_tasks_that_cannot_be_trained_are_refused_with_one_line(task, reason):
     with pytest.raises(ValueError, match=re.escape(reason)):
         task_info(task)
+
+
+def test_mujoco_warnings_are_python_warnings_shown_once_per_message(capfd):
+    # HalfCheetah-v5's model makes MuJoCo warn at every compile; printed by MuJoCo itself, a
+    # population run wrote it 40 times to its log.
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter('default')
+        for _ in range(3):
+            make_task('HalfCheetah').close()
+    notices = [w for w in caught if 'settotalmass' in str(w.message)]
+    assert len(notices) == 1 and issubclass(notices[0].category, RuntimeWarning)
+    assert 'settotalmass' not in capfd.readouterr().err

@@ -21,6 +21,7 @@ once the agent moves forward on purpose, and below the speed of a trained gait (
 SPARSE_THRESHOLDS for the measured rates).
 """
 import functools
+import warnings
 from dataclasses import dataclass
 
 import gymnasium as gym
@@ -225,6 +226,19 @@ def _gymnasium_robotics():
     return gymnasium_robotics
 
 
+@functools.cache
+def _mujoco_warnings_through_python():
+    # MuJoCo prints its warnings straight to stderr: HalfCheetah-v5's model alone writes a
+    # 'settotalmass is deprecated' notice for every env built (40 lines for a 20-member
+    # population and its evaluation envs). As Python warnings they show once per message and
+    # obey -W / PYTHONWARNINGS like any other.
+    import mujoco
+
+    def warn(message):
+        warnings.warn(f'MuJoCo: {message}', RuntimeWarning, stacklevel=2)
+    mujoco.set_mju_user_warning(warn)
+
+
 def make_task(task_id, horizon=None):
     """A fresh gymnasium env for a task id (seed it with reset(seed=...)).
 
@@ -233,6 +247,7 @@ def make_task(task_id, horizon=None):
     with asymmetric action bounds are rescaled to [-1, 1] (the agents act symmetrically).
     """
     info = _parse(task_id)
+    _mujoco_warnings_through_python()
     if info.family == 'external':
         env = _external_env(task_id)
         act = env.action_space
