@@ -435,7 +435,9 @@ class PopulationTrainer:
         key, name = ('success_rate', 'success') if self.info.has_success else \
             ('mean_return', 'return')
         score = np.mean([r[key] for r in self.last_eval])
-        eta = time_left(self.cfg.steps - t, rate)
+        # Random start steps run ~20x faster than learning ones: no estimate from them.
+        eta = time_left(self.cfg.steps - t, rate) if t > self.cfg.start_steps else \
+            'random start steps, no estimate yet'
         eta = f', {eta}' if eta else ''
         return (f'{self.cfg.task} {self.cfg.agent.algorithm} x{self.k}: step {t}/'
                 f'{self.cfg.steps} ({rate:.1f} steps/s{eta}), eval {name} {score:.2f} '

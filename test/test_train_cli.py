@@ -150,7 +150,7 @@ def test_a_grid_jobs_progress_line_says_how_long_is_left():
     import time
     from types import SimpleNamespace
     from dexr_ros.train import PopulationTrainer
-    job = SimpleNamespace(cfg=SimpleNamespace(task='Hopper', steps=100_000,
+    job = SimpleNamespace(cfg=SimpleNamespace(task='Hopper', steps=100_000, start_steps=10_000,
                                               agent=SimpleNamespace(algorithm='dexr')),
                           k=2, info=SimpleNamespace(has_success=False),
                           last_eval=[{'mean_return': 100.0}, {'mean_return': 200.0}])
@@ -161,3 +161,8 @@ def test_a_grid_jobs_progress_line_says_how_long_is_left():
     assert 'm left), eval return 150.00 (mean of 2)' in line
     job._progress_mark = (time.monotonic() - 500.0, 95_000)
     assert '(10.0 steps/s), eval' in PopulationTrainer._progress_line(job, 100_000)   # done
+    # Uniformly random start steps say nothing of the learning steps' pace (HalfCheetah's
+    # 10k read '~0h00m left' with 20k learning steps, an hour, to go).
+    job._progress_mark = (time.monotonic() - 10.0, 5_000)
+    line = PopulationTrainer._progress_line(job, 10_000)
+    assert '(500.0 steps/s, random start steps, no estimate yet)' in line and 'left' not in line
