@@ -3,7 +3,8 @@
 # Disagreement at beta in {1, 10, 100, 1000}, 5 seeds each, one 20-member population job per
 # algorithm, as evidence-beta.yaml. Deviations for this 2-core machine, stated in the results:
 # (64, 64) networks and 30k env steps, of which TD3's first 10k on HalfCheetah are uniformly
-# random (config.PAPER_START_STEPS), so each run learns for 20k steps (20 episodes).
+# random (config.PAPER_START_STEPS), so each run learns for 20k steps (20 episodes). td3
+# beside them says what plain TD3 reaches on the same budget and networks.
 seeds: [0, 1, 2, 3, 4]
 budget: {locomotion: 30000}
 eval_every: 5000
@@ -16,3 +17,5 @@ cells:
     algorithms: [dexr, exp, derl]
     intrinsic: [disagreement]
     beta: [1, 10, 100, 1000]
+  - tasks: [HalfCheetah]
+    algorithms: [td3]
