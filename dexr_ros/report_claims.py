@@ -221,7 +221,10 @@ def maze_results(runs):
                  'Fig. 4a')):
             for beta in sorted({b for a, b in stats if a == 'dexr'}):
                 ours = stats['dexr', beta][key]
-                others = {a: v[key] for (a, b), v in stats.items()
+                # td3 has no beta and EIPO runs at its own (A.4.2: its intrinsic reward is
+                # normalised), so they stand beside dexr at every beta; EIPO's is named.
+                others = {(f'{a} (beta {b:g})' if a == 'eipo' and b != beta else a): v[key]
+                          for (a, b), v in stats.items()
                           if a != 'dexr' and (b == beta or a in ('td3', 'eipo'))
                           and np.isfinite(v[key][0])}     # e.g. no coverage recorded
                 if not others or not np.isfinite(ours[0]):

@@ -154,6 +154,14 @@ def test_maze_and_ros_twin_claims():
     # The claim names the cells it was compared with (no derl or eipo runs here).
     assert rows['maze'].startswith('| DEXR solves the sparse maze more often than exp and td3 (')
     assert 'coverage' not in rows          # no visits recorded: no claim (the page says so)
+    # EIPO, at its own beta 1, stands beside dexr at beta 10000 and is named with its beta.
+    eipo = [_run(task, 'eipo', 1.0, s, [0, 1.0]) for s in range(5)]
+    far = [_run(task, 'dexr', 10000.0, s, [0, 0.0]) for s in range(5)]
+    _, more = rc.maze_results(runs + eipo + far)
+    [at_far] = [row for key, row in more if key == 'maze' and 'beta 10000)' in row]
+    assert 'more often than eipo (beta 1) and td3' in at_far and 'eipo (beta 1) 1.00 [' in at_far
+    [at_one] = [row for key, row in more if key == 'maze' and ', beta 1) |' in row]
+    assert 'more often than eipo, exp and td3' in at_one
     ros_text, [(key, row)] = rc.ros_twin(runs)
     assert key == 'ros' and '| yes: the intervals overlap' in row
     assert '| ROS graph | 3 | 0.85 [' in ros_text and '| in-process | 3 | 0.84 [' in ros_text

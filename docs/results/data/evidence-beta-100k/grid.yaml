@@ -5,7 +5,8 @@
 # evidence-beta.yaml. A.5's truncation decays over the budget, so these runs cannot continue
 # the 30k ones: they train from step 0. Per task ~2.5 h of one core for dexr, ~1.5 h for exp
 # and for derl (~11 and ~16-20 env steps/s for 20 members, measured); the jobs checkpoint at
-# every evaluation and an interrupted grid resumes where it stopped:
+# every evaluation and an interrupted grid resumes where it stopped. td3 (5 seeds, ~17 min of a
+# core per task) says what plain TD3 reaches with the same networks and budget:
 #   python -m dexr_ros.experiments run config/experiments/evidence-beta-100k.yaml \
 #     --workers 2 --root runs/evidence-beta-100k
 seeds: [0, 1, 2, 3, 4]
@@ -24,3 +25,5 @@ cells:
     algorithms: [dexr, exp, derl]
     intrinsic: [disagreement]
     beta: [1, 10, 100, 1000]
+  - tasks: [Hopper, SparseHopper]
+    algorithms: [td3]

@@ -4,7 +4,9 @@
 # in the results: (64, 64) actor/critic and intrinsic networks instead of A.4.1's (256, 256),
 # and 30k env steps instead of step 1's 100k (a 20-member dexr population at (64, 64) runs at
 # ~20 env steps/s, ~400 member steps/s, on one core). TD3's start steps (1k) and A.5's
-# truncation schedule decaying over the budget, as everywhere.
+# truncation schedule decaying over the budget, as everywhere. td3 beside them (5 seeds, added
+# later: finished cells are skipped when the grid runs again) says what plain TD3 reaches on the
+# same networks and budget.
 seeds: [0, 1, 2, 3, 4]
 budget: {locomotion: 30000}
 eval_every: 5000
@@ -21,3 +23,5 @@ cells:
     algorithms: [dexr, exp, derl]
     intrinsic: [disagreement]
     beta: [1, 10, 100, 1000]
+  - tasks: [Hopper, SparseHopper]
+    algorithms: [td3]
