@@ -143,6 +143,7 @@ CLAIMS = [
     ('DEXR solves the sparse mazes more often than td3, exp and derl (Medium/Large-UMaze)',
      'Fig. 3', 'maze'),
     ('DEXR covers more of the maze with its collected data', 'Fig. 4a', 'coverage'),
+    ('DEXR returns more than EIPO on locomotion (Hopper, SparseHopper)', 'Fig. 8', 'eipo'),
     ('DEXR over-estimates Q less than Exp', 'Fig. 9', 'q'),
     ('the ROS graph learns like the in-process runner (dexr, beta 1, 3 seeds)', '-', 'ros'),
 ]

@@ -88,6 +88,8 @@ def beta_robustness(runs):
     """(markdown, claim rows): per task and algorithm, the mean over betas of the final return
     and of the mean over evaluations, the spread across betas (max - min) and the drop from the
     smallest to the largest beta, each per seed and then bootstrapped over seeds."""
+    eipo = _by([r for r in runs if r.algorithm == 'eipo' and _plain(r) and not r.is_maze],
+               'task')
     runs = [r for r in runs if r.algorithm in BETA_ALGORITHMS and _plain(r)
             and not r.is_maze]
     lines, claims = [], []
@@ -152,6 +154,17 @@ def beta_robustness(runs):
             claims.append((key, f'| DEXR returns more than {" and ".join(sorted(others))} over '
                                 f'the range of betas ({task}{by}) | Fig. 5, 8 | {why} | '
                                 f'{verdict} |'))
+        # Fig. 8 has EIPO too, at its one beta (A.4.2: it normalises the intrinsic reward), so
+        # DEXR's mean over betas stands against EIPO's runs of the same task and budget.
+        if 'dexr' in means and eipo.get((task,)):
+            rs = eipo[task,]
+            ci = bootstrap_ci([r.final_score() for r in rs])
+            name = f'eipo (beta {", ".join(sorted({f"{r.beta:g}" for r in rs}))})'
+            why = (f'final return: dexr averaged over betas {fmt_ci(means["dexr"], 0)} vs {name} '
+                   f'{fmt_ci(ci, 0)} (n = {seeds["dexr"]}, {len(rs)} seeds)')
+            verdict = _explained(means['dexr'], {name: ci}, what="'s mean")
+            claims.append(('eipo', f'| DEXR returns more than EIPO ({task}) | Fig. 8 | {why} | '
+                                   f'{verdict} |'))
     return '\n'.join(lines), claims
 
 

@@ -124,6 +124,20 @@ def test_beta_robustness_claim_holds_only_when_exp_loses_and_dexr_does_not():
     assert key == 'q' and '| yes: its interval' in q_row    # dexr's gap 12, exp's 72 on average
 
 
+def test_eipo_on_locomotion_is_a_claim_beside_dexrs_mean_over_betas():
+    from dexr_ros import report_claims as rc
+    grid = _beta_grid({'dexr': 0, 'exp': 80, 'derl': 40})     # dexr's mean over betas: 310
+    _, claims = rc.beta_robustness(grid)
+    assert 'eipo' not in dict(claims)                          # no EIPO runs: no row
+    for eipo_final, verdict in ((700, "no: eipo (beta 1)'s mean is higher"),
+                                (100, 'yes: its interval lies beyond every other')):
+        eipo = [_run('Hopper', 'eipo', 1.0, s, [100, eipo_final + s]) for s in range(5)]
+        row = dict(rc.beta_robustness(grid + eipo)[1])['eipo']
+        assert row.startswith('| DEXR returns more than EIPO (Hopper, 10k steps, (256, 256) '
+                              'nets) | Fig. 8 | final return: dexr averaged over betas 310 [')
+        assert f'eipo (beta 1) {eipo_final + 2} [' in row and row.endswith(f'| {verdict} |')
+
+
 def test_cells_of_other_network_sizes_are_never_pooled():
     import dataclasses
     from dexr_ros import report_claims as rc
