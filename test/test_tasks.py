@@ -117,3 +117,9 @@ def test_mujoco_warnings_are_python_warnings_shown_once_per_message(capfd):
     notices = [w for w in caught if 'settotalmass' in str(w.message)]
     assert len(notices) == 1 and issubclass(notices[0].category, RuntimeWarning)
     assert 'settotalmass' not in capfd.readouterr().err
+    # Under -W error a warning would raise inside MuJoCo's C code, which aborts the process;
+    # it is printed instead and the env still builds.
+    with warnings.catch_warnings():
+        warnings.simplefilter('error')
+        make_task('HalfCheetah').close()
+    assert 'MuJoCo warning: compiler attribute \'settotalmass\'' in capfd.readouterr().err

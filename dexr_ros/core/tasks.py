@@ -21,6 +21,7 @@ once the agent moves forward on purpose, and below the speed of a trained gait (
 SPARSE_THRESHOLDS for the measured rates).
 """
 import functools
+import sys
 import warnings
 from dataclasses import dataclass
 
@@ -235,7 +236,10 @@ def _mujoco_warnings_through_python():
     import mujoco
 
     def warn(message):
-        warnings.warn(f'MuJoCo: {message}', RuntimeWarning, stacklevel=2)
+        try:
+            warnings.warn(f'MuJoCo: {message}', RuntimeWarning, stacklevel=2)
+        except Exception:       # -W error: an exception cannot cross MuJoCo's C (it aborts)
+            print(f'MuJoCo warning: {message}', file=sys.stderr, flush=True)
     mujoco.set_mju_user_warning(warn)
 
 
