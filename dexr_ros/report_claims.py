@@ -171,8 +171,9 @@ def beta_robustness(runs):
 def beta_figure(runs, path):
     """Final score against beta, mean and 95% bootstrap interval over seeds: one panel per
     task, budget and network size (runs of different grids are never pooled)."""
-    runs = [r for r in runs if _plain(r) and r.algorithm in BETA_ALGORITHMS + ('eipo',)]
-    settings = sorted(_by(runs, 'task').items())
+    runs = [r for r in runs if _plain(r) and r.algorithm in BETA_ALGORITHMS + ('eipo', 'td3')]
+    settings = sorted(_by([r for r in runs if r.algorithm != 'td3'], 'task').items())
+    td3 = _by([r for r in runs if r.algorithm == 'td3'], 'task')
     if not settings:
         return None
     plt = _plt()
@@ -191,6 +192,10 @@ def beta_figure(runs, path):
                             for b in betas])
             ax.errorbar(betas, cis[:, 0], yerr=[cis[:, 0] - cis[:, 1], cis[:, 2] - cis[:, 0]],
                         marker='o', capsize=3, color=COLORS[alg], label=alg)
+        if td3.get((setting,)):     # no beta: a level line with its interval across the panel
+            m, lo, hi = bootstrap_ci([r.final_score() for r in td3[setting,]])
+            ax.axhline(m, color=COLORS['td3'], ls='--', lw=1.2, label='td3 (no beta)')
+            ax.axhspan(lo, hi, color=COLORS['td3'], alpha=0.15, lw=0)
         task, rest = setting.split(', ', 1)
         ax.set_xscale('log')
         ax.set(title=f'{task}\n{rest}', xlabel='beta', ylabel='final success rate'

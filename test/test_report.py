@@ -238,15 +238,21 @@ def test_the_beta_figure_has_a_panel_per_task_budget_and_network_size(tmp_path, 
     for r in _beta_grid({'dexr': 0, 'exp': 0, 'derl': 0}):
         evals = dict(r.evals, env_steps=r.evals['env_steps'] * 2)      # a 20k-step grid
         longer.append(dataclasses.replace(r, evals=evals))
+    # td3 has no beta: a level line in its own setting's panel, never a panel of its own.
+    td3 = [_run('Hopper', 'td3', 0.0, s, [100, 400 + s]) for s in range(5)]
     seen = {}
 
     def keep(fig, path, layout=True):
-        seen['titles'] = [ax.get_title() for ax in fig.axes if ax.get_visible()]
+        axes = [ax for ax in fig.axes if ax.get_visible()]
+        seen['titles'] = [ax.get_title() for ax in axes]
+        seen['levels'] = [[line.get_ydata()[0] for line in ax.get_lines()
+                           if line.get_label() == 'td3 (no beta)'] for ax in axes]
         return path
     monkeypatch.setattr(rc, 'save_figure', keep)
-    rc.beta_figure(runs + longer, tmp_path / 'beta.png')
+    rc.beta_figure(runs + longer + td3, tmp_path / 'beta.png')
     assert seen['titles'] == ['Hopper\n10k steps, (256, 256) nets',
                               'Hopper\n20k steps, (256, 256) nets']
+    assert seen['levels'] == [[402.0], []]
 
 
 def test_the_page_redraws_from_its_kept_data_into_the_same_docs(tmp_path):
