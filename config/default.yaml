@@ -19,8 +19,9 @@ learner:
     threads: 2                   # the learner does the arithmetic; sim and policy are light
 policy:
   ros__parameters:
-    # truncation_p, truncation_p_final, truncation_decay: the task's A.5 schedule when not set
-    # (PointMaze: 0.01 -> 0.01; Hopper: 0.01 -> 0.001, decaying over the budget)
+    # truncation_p, truncation_p_final, truncation_decay_start, truncation_decay_steps: the
+    # task's A.5 schedule when not set (PointMaze: 0.01 constant; Hopper: 0.01 -> 0.001,
+    # geometric over the run's env steps from the end of the warm-up to the end of the budget)
     expl_noise: 0.1              # TD3 collection noise
 sim:
   ros__parameters:

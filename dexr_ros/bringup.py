@@ -22,7 +22,8 @@ from pathlib import Path
 
 import yaml
 
-from .core.config import ON_POLICY, EipoConfig, paper_start_steps, paper_truncation
+from .core.config import (ON_POLICY, TRUNCATION_FIELDS, EipoConfig, paper_start_steps,
+                          paper_truncation)
 
 NODE_MODULES = {'learner': 'dexr_ros.nodes.learner', 'sim': 'dexr_ros.nodes.sim',
                 'policy': 'dexr_ros.nodes.policy'}
@@ -140,11 +141,11 @@ def _off_policy_params(args, params):
     learner, policy = params['learner'], params['policy']
     learner.setdefault('start_steps', paper_start_steps(learner['task']))
     try:
-        trunc = paper_truncation(learner['task'], learner['steps'])
+        trunc = paper_truncation(learner['task'], learner['steps'], learner['start_steps'])
     except ValueError:
         trunc = None     # an unknown task: the learner node names it and refuses
     if trunc is not None:
-        for name in ('truncation_p', 'truncation_p_final', 'truncation_decay'):
+        for name in TRUNCATION_FIELDS:
             policy.setdefault(name, getattr(trunc, name))
     if args.resume:
         policy['resume'] = True
@@ -158,8 +159,7 @@ def _on_policy_params(params):
     learner, policy = params['learner'], params['policy']
     dropped = [f'learner.{k}' for k in ('start_steps', 'batch_size', 'weights_every')
                if learner.pop(k, None) is not None]
-    dropped += [f'policy.{k}' for k in ('truncation_p', 'truncation_p_final',
-                                        'truncation_decay', 'start_steps', 'expl_noise')
+    dropped += [f'policy.{k}' for k in (*TRUNCATION_FIELDS, 'start_steps', 'expl_noise')
                 if policy.pop(k, None) is not None]
     if dropped:
         print(f'[bringup] note: eipo has no warm-up, replay batch, collection noise or '

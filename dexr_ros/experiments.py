@@ -43,7 +43,9 @@ class RunSpec:
     beta: float
     seed: int
     steps: int
-    truncation: tuple = None      # (p, p_final, decay); None: the task's A.5 schedule
+    # (p, p_final, decay_steps): p falls from the end of the warm-up over decay_steps env
+    # steps (TruncationSchedule); None: the task's A.5 schedule over the budget.
+    truncation: tuple = None
     start_steps: int = 1000       # the grid's, or TD3's own for the task (A.1)
     eval_every: int = 5000
     eval_episodes: int = 5
@@ -60,14 +62,23 @@ class RunSpec:
         else:
             name = f'{self.algorithm}-{self.intrinsic}-b{self.beta:g}'
         if self.truncation is not None and self.algorithm == 'dexr':
-            p, p_final, decay = self.truncation
-            name += f'-p{p:g}-f{p_final:g}-d{decay:g}'
+            p, p_final, decay_steps = self.truncation
+            name += f'-p{p:g}-f{p_final:g}-d{decay_steps:g}'
         if self.precision != 'fp32':
             name += f'-{self.precision}'
         return name + ('-ros' if self.via_ros else '')
 
     def directory(self, root):
         return Path(root) / self.task / self.variant / f's{self.seed}'
+
+
+def _truncation_triple(t):
+    """A grid's truncation schedule: [p, p_final, decay_steps] (p falls over decay_steps env
+    steps from the end of the warm-up; 0: constant)."""
+    if not isinstance(t, (list, tuple)) or len(t) != 3 or float(t[2]) != int(t[2]):
+        raise ValueError(f'a truncation schedule is [p, p_final, decay_steps (whole env '
+                         f'steps)], got {t!r}')
+    return float(t[0]), float(t[1]), int(t[2])
 
 
 def _as_list(value, default):
@@ -96,7 +107,7 @@ def expand_grid(grid):
                                'via_ros', 'seeds', 'precision'}
         if unknown:
             raise ValueError(f'unknown keys in a grid cell: {sorted(unknown)}')
-        truncs = [tuple(t) for t in cell.get('truncation', [])] or [None]
+        truncs = [_truncation_triple(t) for t in cell.get('truncation', [])] or [None]
         precisions = _as_list(cell.get('precision'), [grid.get('precision', 'fp32')])
         for task, alg, model, beta, trunc, precision, seed in itertools.product(
                 _as_list(cell.get('tasks'), []), _as_list(cell.get('algorithms'), ['dexr']),
@@ -140,9 +151,7 @@ def run_via_ros(spec, out, trunc):
             'seed': spec.seed, 'start_steps': spec.start_steps, 'eval_every': spec.eval_every,
             'eval_episodes': spec.eval_episodes, 'threads': 1,
             'precision': spec.precision, 'impl': spec.impl}},
-        'policy': {'ros__parameters': {'truncation_p': trunc.truncation_p,
-                                       'truncation_p_final': trunc.truncation_p_final,
-                                       'truncation_decay': trunc.truncation_decay}},
+        'policy': {'ros__parameters': {f: getattr(trunc, f) for f in TRUNCATION_FIELDS}},
         'sim': {'ros__parameters': {}}}))
     # Its own ROS domain, discovery on this machine only: parallel cells never meet.
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
@@ -164,9 +173,12 @@ def run_via_ros(spec, out, trunc):
 def _run_config(spec):
     from .core.config import AgentConfig, IntrinsicConfig, RunConfig, TD3Config, TruncationConfig
     from .core.tasks import paper_truncation, task_info
-    trunc = paper_truncation(spec.task, spec.steps, task_info(spec.task).horizon) \
-        if spec.truncation is None else \
-        TruncationConfig(*spec.truncation)
+    if spec.truncation is None:
+        trunc = paper_truncation(spec.task, spec.steps, spec.start_steps,
+                                 task_info(spec.task).horizon)
+    else:
+        p, p_final, decay_steps = spec.truncation
+        trunc = TruncationConfig(float(p), float(p_final), spec.start_steps, int(decay_steps))
     return RunConfig(task=spec.task, steps=spec.steps, seed=spec.seed,
                      start_steps=spec.start_steps, eval_every=spec.eval_every,
                      eval_episodes=spec.eval_episodes, threads=1, truncation=trunc,

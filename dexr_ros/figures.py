@@ -79,6 +79,24 @@ def _read_csv(path):
     return {k: np.asarray(v) for k, v in out.items()}
 
 
+def schedule_of(trunc):
+    """A run's truncation schedule as (p, p_final, decay_steps); a run recorded while p
+    decayed per episode (before p followed the step count) as (p, p_final, decay, 'per
+    episode'): superseded, and told apart from the step schedule everywhere it is shown."""
+    if 'truncation_decay' in trunc:
+        decay = float(trunc['truncation_decay'])
+        if decay < 1.0:
+            return (trunc['truncation_p'], trunc['truncation_p_final'], decay, 'per episode')
+        return (trunc['truncation_p'], trunc['truncation_p_final'], 0)
+    return (trunc['truncation_p'], trunc['truncation_p_final'], trunc['truncation_decay_steps'])
+
+
+def schedule_label(schedule):
+    if len(schedule) == 4:
+        return 'p={:g}/{:g}/x{:g} per episode'.format(*schedule[:3])
+    return 'p={:g}/{:g} over {:g} steps'.format(*schedule)
+
+
 def load_runs(root):
     """Every finished run under root (a directory with summary.json and config.yaml)."""
     runs = []
@@ -96,9 +114,7 @@ def load_runs(root):
                         precision=str(cfg.get('precision', meta.get('precision', 'fp32'))),
                         hidden=tuple(agent['eipo' if agent['algorithm'] == 'eipo'
                                            else 'td3']['hidden']),
-                        truncation=tuple(explicit) if explicit else (
-                            trunc['truncation_p'], trunc['truncation_p_final'],
-                            trunc['truncation_decay']),
+                        truncation=tuple(explicit) if explicit else schedule_of(trunc),
                         evals=_dedup_last(_read_csv(path / 'evaluations.csv')),
                         train=_read_csv(path / 'train.csv')))
     return runs
@@ -375,7 +391,7 @@ def truncation_sensitivity(runs, out):
                 ax.axhline(np.nanmean(exp), ls='--', color=f'C{bi}', lw=1,
                            label=f'exp, beta {beta:g}')
         ax.set_xticks(np.arange(len(schedules)) + width * (len(betas) - 1) / 2)
-        ax.set_xticklabels([f'p={p:g}\nfloor={f:g}\ndecay={d:g}' for p, f, d in schedules],
+        ax.set_xticklabels([schedule_label(s).replace(' ', '\n', 1) for s in schedules],
                            fontsize=7)
         maze = task.startswith('PointMaze')
         ax.set(ylabel='final success rate' if maze else 'final return',
@@ -421,7 +437,7 @@ def final_table(runs, out):
     """Markdown table of final scores, mean +- std over seeds, per task and variant."""
     rows = defaultdict(list)
     for r in runs:
-        trunc = '' if r.algorithm != 'dexr' else ' p={:g}/{:g}/{:g}'.format(*r.truncation)
+        trunc = '' if r.algorithm != 'dexr' else ' ' + schedule_label(r.truncation)
         name = r.label + ('' if r.algorithm == 'td3' else f', beta {r.beta:g}') + trunc
         steps = int(r.evals['env_steps'].max()) if 'env_steps' in r.evals else 0
         rows[(r.task, name)].append((r.final_score(), r.mean_score(), steps))

@@ -20,11 +20,11 @@ import yaml
 
 from .core.algorithms import ReferenceAsPopulation
 from .core.collection import PopulationActing
-from .core.config import (ALGORITHMS, IMPLS, INTRINSIC_MODELS, ON_POLICY, PRECISIONS, RunConfig,
-                          from_dict, replace, to_dict)
+from .core.config import (ALGORITHMS, IMPLS, INTRINSIC_MODELS, ON_POLICY, PRECISIONS,
+                          TRUNCATION_FIELDS, RunConfig, from_dict, replace, to_dict)
 from .core.evaluation import evaluate_members
 from .core.population import PopulationLearner, network_bytes_estimate
-from .core.replay import PopulationReplay, buffer_bytes
+from .core.replay import PHASE_INT, PopulationReplay, buffer_bytes
 from .core.tasks import (TASK_IDS, env_state, make_task, paper_start_steps, paper_truncation,
                          set_env_state, task_info)
 from .core.truncation import TruncationSchedule
@@ -266,7 +266,8 @@ class PopulationTrainer:
             self.streams[k]['noise'].set_state(r['noise'])
             for n, state in r['rngs'].items():
                 self.streams[k][n].bit_generator.state = state
-            self.schedules[k].set(**c['schedule'])
+            if 'config' in c['schedule']:     # (a checkpoint before p followed the steps:
+                self.schedules[k].load_state_dict(c['schedule'])   # its config's schedule)
             sel = self.acting.selectors[k]
             sel.phase, sel.ext_steps, sel.switched = (r['selector']['phase'],
                                                       r['selector']['ext_steps'],
@@ -333,6 +334,7 @@ class PopulationTrainer:
         start = time.monotonic()
         # (time, step) of the log window's start: a run resumed mid-window logs a short one.
         window_start = self._progress_mark = (start, self.t)
+        self._int_in_window = np.zeros(k)
         # Ctrl-C is taken at the next step boundary, so the checkpoint it writes is exact.
         self._interrupted = False
         previous = None
@@ -373,7 +375,8 @@ class PopulationTrainer:
                 raise KeyboardInterrupt
             if t == clock_step:
                 self._learning_clock = (time.monotonic(), t)
-            actions, phases = self.acting.step(obs)
+            actions, phases = self.acting.step(obs, t)
+            self._int_in_window += phases == PHASE_INT
             for m, env in enumerate(envs):
                 o, r, term, trunc, info = env.step(actions[m])
                 next_obs[m], rewards[m], terms[m], dones[m] = o, r, term, term or trunc
@@ -390,7 +393,6 @@ class PopulationTrainer:
 
             for m in np.flatnonzero(dones):
                 self._log_episode(m, t, float(ep_return[m]), int(ep_len[m]), ep_success[m])
-                self.acting.end_episode(m)
                 obs[m] = envs[m].reset()[0]
                 self.acting.begin_episode(m)
                 ep_return[m], ep_len[m], ep_success[m] = 0.0, 0, False
@@ -398,10 +400,11 @@ class PopulationTrainer:
             if cfg.log_every and (t + 1) % cfg.log_every == 0:
                 now = time.monotonic()
                 if window:
-                    self._log_window(window, t, (t + 1 - window_start[1]) / max(
+                    self._log_window(window, t, t + 1 - window_start[1], max(
                         1e-9, now - window_start[0]))
                     window.clear()
                 window_start = (now, t + 1)     # the warm-up's windows are timed too
+                self._int_in_window[:] = 0
 
             if cfg.eval_every and (t + 1) % cfg.eval_every == 0:
                 self._evaluate(t + 1)
@@ -443,13 +446,16 @@ class PopulationTrainer:
                 f'{self.cfg.steps} ({rate:.1f} steps/s{eta}), eval {name} {score:.2f} '
                 f'(mean of {self.k})')
 
-    def _log_window(self, window, t, rate):
+    def _log_window(self, window, t, steps, seconds):
         # One host sync per key per log window, not per step. steps_per_second is each
-        # member's rate over this window (the learner node's updates/s is windowed too).
+        # member's rate over this window (the learner node's updates/s is windowed too);
+        # int_share the share of its env steps that int acted (DEXR: is the switch active?).
+        rate = steps / seconds
         means = {key: torch.stack(v).mean(dim=0).cpu() for key, v in window.items()}
         for m, run in enumerate(self.runs):
             row = {'env_steps': t + 1, 'updates': self.learner.updates,
-                   'steps_per_second': rate, 'beta': self.learner.beta_values[m]}
+                   'steps_per_second': rate, 'beta': self.learner.beta_values[m],
+                   'int_share': float(self._int_in_window[m]) / max(1, steps)}
             row.update({key: float(v[m]) for key, v in sorted(means.items())})
             row.update({f'buffer_{key}': v for key, v in self.buffer.phase_counts(m).items()})
             run.log('train', row, t + 1)
@@ -498,7 +504,11 @@ def build_parser():
     p.add_argument('--beta', type=float, help='intrinsic reward scale (Eq. 7)')
     p.add_argument('--truncation-p', type=float, help='initial truncation probability p')
     p.add_argument('--truncation-p-final', type=float, help='floor of p')
-    p.add_argument('--truncation-decay', type=float, help='per-episode multiplicative decay of p')
+    p.add_argument('--truncation-decay-start', type=int,
+                   help='env step at which p starts to fall (default: the end of the warm-up)')
+    p.add_argument('--truncation-decay-steps', type=int,
+                   help='env steps over which p falls geometrically to its floor (default: '
+                   'the rest of the budget; 0: p stays constant)')
     p.add_argument('--paper-truncation', action='store_true',
                    help="use the task's A.5 truncation schedule even if --config sets one "
                    '(the default otherwise)')
@@ -564,8 +574,8 @@ def config_from_args(args):
                                                  hidden=tuple(args.intrinsic_hidden)))
     trunc = cfg.truncation
     if args.paper_truncation or 'truncation' not in given:
-        trunc = paper_truncation(cfg.task, cfg.steps, task_info(cfg.task).horizon)
-    for name in ('truncation_p', 'truncation_p_final', 'truncation_decay'):
+        trunc = paper_truncation(cfg.task, cfg.steps, cfg.start_steps, task_info(cfg.task).horizon)
+    for name in TRUNCATION_FIELDS:
         if getattr(args, name) is not None:
             trunc = replace(trunc, **{name: getattr(args, name)})
     return replace(cfg, agent=agent, truncation=trunc).validate()
@@ -598,7 +608,8 @@ def eipo_trainer(args, cfgs, outs):
     if args.precision != 'fp32' or args.device != 'cpu' or args.impl:
         raise ValueError('eipo has no --precision, --device or --impl choice (fp32 on the CPU)')
     ignored = [f'--{n.replace("_", "-")}' for n in ('truncation_p', 'truncation_p_final',
-                                                    'truncation_decay', 'paper_truncation')
+                                                    'truncation_decay_start',
+                                                    'truncation_decay_steps', 'paper_truncation')
                if getattr(args, n) not in (None, False)]
     if ignored:
         print(f'note: eipo has no truncation schedule; {", ".join(ignored)} ignored',
@@ -648,9 +659,10 @@ def resume_main(args):
         return 2
     print(f'[resume] {trainer.k} member(s) from step {trainer.t} to {trainer.cfg.steps}',
           flush=True)
-    if args.steps is not None and trainer.schedules[0].decay < 1.0:
-        print('note: p keeps the decay chosen for the first budget (it reaches its floor '
-              'sooner than in a run given this budget from the start)', file=sys.stderr)
+    if args.steps is not None and trainer.schedules[0].end < trainer.cfg.steps:
+        print(f'note: p keeps the schedule of the first budget (it reaches its floor at step '
+              f'{trainer.schedules[0].end}, sooner than in a run given this budget from the '
+              'start)', file=sys.stderr)
     try:
         results = trainer.train()
     except KeyboardInterrupt:

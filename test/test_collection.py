@@ -26,7 +26,7 @@ def constant_actors(algorithm):
                                                   ('exp', -1, PHASE_INT)])
 def test_the_algorithms_actor_acts(algorithm, sign, phase):
     policy = ActingPolicy(algorithm, constant_actors(algorithm),
-                          TruncationSchedule(TruncationConfig(0.5, 0.5, 1.0)), HIGH,
+                          TruncationSchedule(TruncationConfig(0.5, 0.5)), HIGH,
                           expl_noise=0.0, start_steps=0)
     for _ in range(3):
         policy.begin_episode()
@@ -34,12 +34,11 @@ def test_the_algorithms_actor_acts(algorithm, sign, phase):
             action, got = policy.step(np.zeros(3))
             assert got == phase
             np.testing.assert_allclose(action, sign * HIGH, rtol=1e-5)
-        policy.end_episode()
 
 
 def test_dexr_switches_from_the_ext_actor_to_the_int_actor():
     policy = ActingPolicy('dexr', constant_actors('dexr'),
-                          TruncationSchedule(TruncationConfig(0.2, 0.2, 1.0)), HIGH,
+                          TruncationSchedule(TruncationConfig(0.2, 0.2)), HIGH,
                           expl_noise=0.0, seed=4)
     policy.begin_episode()
     steps = [policy.step(np.zeros(3)) for _ in range(100)]

@@ -30,23 +30,24 @@ def test_validation_names_the_bad_field():
 
 def test_paper_truncation_table():
     assert len(TASK_IDS) == 14
-    assert paper_truncation('PointMaze-LargeMaze').truncation_p == 0.01
-    hopper = paper_truncation('Hopper')
+    assert paper_truncation('PointMaze-LargeMaze', 50_000).truncation_p == 0.01
+    hopper = paper_truncation('Hopper', 100_000, 1_000)
     assert (hopper.truncation_p, hopper.truncation_p_final) == (0.01, 0.001)
-    assert hopper.truncation_decay < 1.0
-    assert paper_truncation('Ant').truncation_decay == 1.0
+    # A.5's decay runs from the end of the warm-up to the end of the budget, in env steps.
+    assert (hopper.truncation_decay_start, hopper.truncation_decay_steps) == (1_000, 99_000)
+    assert paper_truncation('Ant', 100_000).truncation_decay_steps == 0
+    assert paper_truncation('SparseHopper', 100_000).truncation_decay_steps == 0
 
 
-def test_paper_truncation_decays_to_the_floor_over_the_budget():
-    from dexr_ros.core.truncation import TruncationSchedule
-    cfg = paper_truncation('Hopper', steps=100_000)     # 100 full-length episodes
-    schedule = TruncationSchedule(cfg)
-    for _ in range(99):
-        schedule.end_episode()
-    assert schedule.p > cfg.truncation_p_final
-    schedule.end_episode()
-    assert schedule.p == pytest.approx(cfg.truncation_p_final, rel=1e-3)
-    assert paper_truncation('SparseHopper', steps=100_000).truncation_decay == 1.0
+def test_a_config_recorded_with_the_per_episode_decay_reads_as_its_intent():
+    old = {'steps': 30_000, 'start_steps': 1_000,
+           'truncation': {'truncation_p': 0.01, 'truncation_p_final': 0.001,
+                          'truncation_decay': 0.977}}
+    t = from_dict(RunConfig, old).truncation
+    assert (t.truncation_decay_start, t.truncation_decay_steps) == (1_000, 29_000)
+    old['truncation'] = {'truncation_p': 0.01, 'truncation_p_final': 0.01,
+                         'truncation_decay': 1.0}
+    assert from_dict(RunConfig, old).truncation.truncation_decay_steps == 0
 
 
 def test_start_steps_are_td3s_own():

@@ -19,7 +19,7 @@ TINY = {
          'intrinsic': ['disagreement'], 'beta': [1, 100]},
         {'tasks': ['Hopper'], 'algorithms': ['td3', 'exp'], 'beta': [1]},
         {'tasks': ['Hopper'], 'algorithms': ['dexr'], 'beta': [1],
-         'truncation': [[0.01, 0.001, 0.999], [0.1, 0.01, 0.99]]},
+         'truncation': [[0.01, 0.001, 200], [0.1, 0.01, 100]]},
     ],
 }
 
@@ -29,9 +29,13 @@ def test_grid_expansion_counts_td3_once_and_names_variants():
     variants = sorted((s.task, s.variant) for s in specs)
     assert len(specs) == 7 + 2 + 2
     assert variants.count(('PointMaze-MediumUMaze', 'td3')) == 1
-    assert ('Hopper', 'dexr-disagreement-b1-p0.1-f0.01-d0.99') in variants
+    assert ('Hopper', 'dexr-disagreement-b1-p0.1-f0.01-d100') in variants
     with pytest.raises(ValueError, match='unknown keys'):
         experiments.expand_grid({'cells': [{'tasks': ['Hopper'], 'betas': [1]}]})
+    # The per-episode decay factor of old grid files is not a number of steps: refused.
+    with pytest.raises(ValueError, match=r'decay_steps \(whole env steps\)'):
+        experiments.expand_grid({'cells': [{'tasks': ['Hopper'], 'algorithms': ['dexr'],
+                                            'truncation': [[0.01, 0.001, 0.999]]}]})
 
 
 def test_a_precision_list_trains_fp32_and_bf16_side_by_side(tmp_path, capfd):

@@ -18,7 +18,7 @@ from dexr_ros.train import PopulationTrainer, Trainer, main, run_streams
 ATOL = 1e-5
 
 
-def tiny(algorithm, model='disagreement', seed=0, beta=1.0, trunc=(0.05, 0.01, 0.99)):
+def tiny(algorithm, model='disagreement', seed=0, beta=1.0, trunc=(0.05, 0.01, 50, 210)):
     return RunConfig(task='Hopper', steps=260, seed=seed, start_steps=50, eval_every=130,
                      eval_episodes=1, log_every=100, threads=1,
                      truncation=TruncationConfig(*trunc),
@@ -30,7 +30,7 @@ def tiny(algorithm, model='disagreement', seed=0, beta=1.0, trunc=(0.05, 0.01, 0
 def members(algorithm, model):
     # Different seeds, betas and truncation schedules in one population.
     return [tiny(algorithm, model, seed=3, beta=1.0),
-            tiny(algorithm, model, seed=4, beta=10.0, trunc=(0.2, 0.05, 0.9)),
+            tiny(algorithm, model, seed=4, beta=10.0, trunc=(0.2, 0.05, 100, 100)),
             tiny(algorithm, model, seed=5, beta=100.0)]
 
 

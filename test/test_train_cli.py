@@ -138,8 +138,8 @@ def test_resume_with_steps_takes_a_finished_run_on_to_a_larger_budget(tmp_path, 
     assert main(['--resume', str(out), '--steps', '300', '--no-progress']) == 0
     got = capsys.readouterr()
     assert '1 member(s) from step 200 to 300' in got.out
-    # Hopper's p decays at a rate chosen for the first budget: said, not hidden.
-    assert 'p keeps the decay chosen for the first budget' in got.err
+    # Hopper's p reaches its floor at the first budget's end: said, not hidden.
+    assert 'p keeps the schedule of the first budget (it reaches its floor at step 200' in got.err
     assert load_checkpoint(out / 'checkpoint.pt')['env_steps'] == 300
     evals = list(csv.DictReader(open(out / 'evaluations.csv')))
     assert [int(r['env_steps']) for r in evals] == [100, 200, 300]

@@ -4,9 +4,13 @@ import numpy as np
 
 
 class Drift(gym.Env):
-    """A point on a line pushed by actions in [0, 2] (asymmetric bounds); reward -|x|."""
+    """A point on a line pushed by actions in [0, 2] (asymmetric bounds); reward -|x|. With
+    `length`, every episode ends (terminates) after that many steps."""
     observation_space = gym.spaces.Box(-10.0, 10.0, (2,), np.float32)
     action_space = gym.spaces.Box(0.0, 2.0, (1,), np.float32)
+
+    def __init__(self, length=None):
+        self.length = length
 
     def reset(self, seed=None, options=None):
         super().reset(seed=seed)
@@ -17,11 +21,22 @@ class Drift(gym.Env):
         self.last_action = float(action[0])
         self.x = float(np.clip(self.x + 0.2 * (self.last_action - 1.0), -10, 10))
         self.t += 1
-        return np.array([self.x, self.t / 50]), -abs(self.x), False, False, {}
+        ended = self.length is not None and self.t >= self.length
+        return np.array([self.x, self.t / 50]), -abs(self.x), ended, False, {}
 
 
 def make_drift():
     return Drift()
+
+
+def make_falling_drift():
+    """Episodes of 20 steps, as where the agent falls (Hopper, Walker2d)."""
+    return Drift(length=20)
+
+
+def make_long_drift():
+    """Episodes of the full horizon (1000 steps)."""
+    return Drift(length=1000)
 
 
 def make_dict_env():

@@ -35,4 +35,4 @@ cells:
   - tasks: [Hopper]
     algorithms: [dexr]
     beta: [1]
-    truncation: [[0.05, 0.001, 0.999], [0.01, 0.01, 1.0]]
+    truncation: [[0.05, 0.001, 15000], [0.01, 0.01, 0]]

@@ -43,7 +43,6 @@ def in_process_steps_per_second(task, steps, hidden):
         action, _ = policy.step(obs)
         obs, _, term, trunc, _ = env.step(action)
         if term or trunc:
-            policy.end_episode()
             obs, _ = env.reset()
             policy.begin_episode()
     return steps / (time.perf_counter() - start)

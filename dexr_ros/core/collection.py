@@ -60,9 +60,6 @@ class ActingPolicy(_Exploration):
     def begin_episode(self):
         self.selector.begin_episode()
 
-    def end_episode(self):
-        self.selector.end_episode()
-
     def actor_for_phase(self, phase):
         return self.actors.get(PHASE_AGENT[phase]) or next(iter(self.actors.values()))
 
@@ -97,11 +94,11 @@ class PopulationActing:
     def begin_episode(self, k):
         self.selectors[k].begin_episode()
 
-    def end_episode(self, k):
-        self.selectors[k].end_episode()
-
-    def step(self, obs):
-        """(actions [K, act], phases [K]) for the next step of every member."""
+    def step(self, obs, run_step):
+        """(actions [K, act], phases [K]) for the next step (the run's `run_step`-th, from 0)
+        of every member."""
+        for s in self.selectors:
+            s.schedule.advance(run_step)
         phases = np.array([s.next_phase() for s in self.selectors], np.uint8)
         det = [None] * len(self.selectors)
         if not self.explore[0].warming_up():

@@ -22,9 +22,6 @@ PAPER_TRUNCATION = {
     'SparseHalfCheetah': (0.01, 0.001), 'SparseAnt': (0.01, 0.01),
     'SparseHumanoid': (0.01, 0.01),
 }
-# Per-episode decay where A.5 has p_final < p_initial and no budget is given. With a budget,
-# paper_truncation spreads the decay over it instead (see there).
-DEFAULT_DECAY = 0.999
 EPISODE_HORIZON = 1000
 # A.1: the original TD3 hyperparameters; the TD3 paper (Fujimoto et al. 2018, Sec. 6.1) starts
 # with 10k uniformly random steps on HalfCheetah and Ant and 1k on the other tasks.
@@ -43,14 +40,11 @@ def paper_start_steps(task_id):
     return PAPER_START_STEPS.get(body, DEFAULT_START_STEPS)
 
 
-def paper_truncation(task_id, steps=None, horizon=None):
-    """A.5's truncation schedule of a task, as a TruncationConfig.
-
-    A.5 gives the initial and final p, not the decay rate. Where p_final < p_initial the
-    decay is per episode, chosen so that p reaches p_final after steps / H full-length
-    episodes, i.e. by the end of the budget if every episode ran the whole horizon H = 1000
-    and sooner where episodes end early (the agent falls). Without a budget: DEFAULT_DECAY.
-    """
+def paper_truncation(task_id, steps, start_steps=0, horizon=None):
+    """A.5's truncation schedule of a task over a run of `steps` env steps, as a
+    TruncationConfig: where p_final < p_initial, p falls from the end of the random warm-up
+    (`start_steps`) to the end of the budget, whatever the episodes' lengths
+    (TruncationSchedule says how)."""
     if ':' in task_id:
         # A task of the user's (gym:<EnvId>, module:callable): A.1's rule, 1 - gamma
         # decaying toward 1/H (H = 1000 unless told).
@@ -61,11 +55,9 @@ def paper_truncation(task_id, steps=None, horizon=None):
         except KeyError:
             raise ValueError(f'no A.5 truncation schedule for task {task_id!r}')
     if p1 >= p0:
-        return TruncationConfig(p0, p1, 1.0)
-    if steps is None:
-        return TruncationConfig(p0, p1, DEFAULT_DECAY)
-    episodes = max(1.0, steps / (horizon or EPISODE_HORIZON))
-    return TruncationConfig(p0, p1, round(float((p1 / p0) ** (1.0 / episodes)), 6))
+        return TruncationConfig(p0, p1)
+    start = min(int(start_steps), int(steps))
+    return TruncationConfig(p0, p1, start, int(steps) - start)
 
 
 def validated_beta(beta):
@@ -110,7 +102,10 @@ class TruncationConfig:
 
     truncation_p: float = 0.01             # initial p: 1 - gamma (A.1)
     truncation_p_final: float = 0.01       # floor: 1/H or the A.5 value of the task
-    truncation_decay: float = 1.0          # p <- max(p_final, p * decay) after every episode
+    # p falls geometrically over the run's env steps [start, start + steps] (A.1, A.5), e.g.
+    # from the end of the random warm-up to the end of the budget; 0 steps: p stays constant.
+    truncation_decay_start: int = 0
+    truncation_decay_steps: int = 0
 
     def validate(self):
         if not 0.0 <= self.truncation_p <= 1.0:
@@ -118,9 +113,16 @@ class TruncationConfig:
         if not 0.0 <= self.truncation_p_final <= 1.0:
             raise ValueError('truncation_p_final must be in [0, 1], '
                              f'got {self.truncation_p_final}')
-        if not 0.0 < self.truncation_decay <= 1.0:
-            raise ValueError(f'truncation_decay must be in (0, 1], got {self.truncation_decay}')
+        for name in ('truncation_decay_start', 'truncation_decay_steps'):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+                raise ValueError(f'{name} must be a whole number of env steps >= 0, got '
+                                 f'{value!r}')
         return self
+
+
+TRUNCATION_FIELDS = ('truncation_p', 'truncation_p_final', 'truncation_decay_start',
+                     'truncation_decay_steps')
 
 
 @dataclass(frozen=True)
@@ -211,9 +213,26 @@ def to_dict(cfg):
     return plain(asdict(cfg))
 
 
+def _upgrade_truncation(data):
+    """A run recorded before p followed the step count kept a per-episode `truncation_decay`.
+    It meant "decay over the budget" (but reached the floor early where episodes were short):
+    read it as that intent, over the run's steps after its warm-up; 1.0 meant constant."""
+    trunc = dict(data.get('truncation') or {})
+    if 'truncation_decay' not in trunc:
+        return data
+    decay = float(trunc.pop('truncation_decay'))
+    if decay < 1.0:
+        steps = int(data.get('steps', RunConfig.steps))
+        start = min(steps, int(data.get('start_steps', RunConfig.start_steps)))
+        trunc.update(truncation_decay_start=start, truncation_decay_steps=steps - start)
+    return dict(data, truncation=trunc)
+
+
 def from_dict(cls, data):
     """Build `cls` from a nested dict, refusing unknown keys with their names."""
     data = dict(data or {})
+    if cls is RunConfig:
+        data = _upgrade_truncation(data)
     known = {f.name: f for f in fields(cls)}
     unknown = sorted(set(data) - set(known))
     if unknown:
@@ -232,7 +251,7 @@ def from_dict(cls, data):
     return cls(**kwargs)
 
 
-__all__ = ['validated_beta', 'paper_truncation', 'paper_start_steps', 'PAPER_TRUNCATION',
+__all__ = ['validated_beta', 'paper_truncation', 'TRUNCATION_FIELDS', 'paper_start_steps', 'PAPER_TRUNCATION',
            'ALGORITHMS', 'INTRINSIC_MODELS', 'IMPLS', 'TD3Config',
            'IntrinsicConfig', 'TruncationConfig', 'EipoConfig', 'ON_POLICY',
            'OFF_POLICY',

@@ -1,36 +1,90 @@
 """DEXR's truncation schedule and the per-episode choice of which actor acts (Algorithm 1)."""
 import numpy as np
 
-from .config import TruncationConfig
+from .config import TRUNCATION_FIELDS, TruncationConfig
 from .replay import PHASE_EXT, PHASE_INT
 
 
 class TruncationSchedule:
-    """p, its floor and its per-episode multiplicative decay (A.1: from 1 - gamma toward 1/H)."""
+    """p as a function of the run's env-step count t (Section 4, A.1, A.5).
+
+    p holds at truncation_p until t0 = truncation_decay_start (the end of the random warm-up),
+    falls geometrically in t to truncation_p_final at t1 = t0 + truncation_decay_steps, and
+    stays there. A.5 gives only the two ends; geometric, because it makes the ext prefix's
+    expected length 1/p grow by the same factor per env step (from the effective horizon
+    1/(1 - gamma) toward H), the step-count analogue of the usual multiplicative decay. It is a
+    function of steps, not episodes: where episodes end early (Hopper, Walker2d fall) a
+    per-episode decay reaches the floor within the first few percent of the budget.
+    With several actors t is the run's total (the learner's count), not one actor's.
+    """
 
     def __init__(self, cfg=TruncationConfig()):
-        cfg.validate()
-        self.p = cfg.truncation_p
-        self.p_final = cfg.truncation_p_final
-        self.decay = cfg.truncation_decay
+        self.cfg = cfg.validate()
+        self.step = 0                        # the run's env steps so far (advance() moves it)
+        # (step, p) the decay starts from: the config's, or where p was last changed.
+        self._anchor = (cfg.truncation_decay_start, cfg.truncation_p)
 
-    def set(self, truncation_p=None, truncation_p_final=None, truncation_decay=None):
-        """Change the schedule mid-run (the ROS parameters call this); setting p resets it."""
+    @property
+    def p_final(self):
+        return self.cfg.truncation_p_final
+
+    @property
+    def end(self):
+        """The run step at which p reaches its floor."""
+        return self.cfg.truncation_decay_start + self.cfg.truncation_decay_steps
+
+    def p_at(self, t):
+        t0, p0 = self._anchor
+        p1 = self.cfg.truncation_p_final
+        # Never up to the floor (a p set below it stays), and a p set after the decay's end
+        # stays where it was set.
+        if p0 <= p1 or t <= t0 or t0 >= self.end:
+            return p0
+        if t >= self.end:
+            return p1
+        return p0 * (p1 / p0) ** ((t - t0) / (self.end - t0))
+
+    @property
+    def p(self):
+        return self.p_at(self.step)
+
+    def advance(self, run_step):
+        """The run has taken `run_step` env steps (never goes back)."""
+        self.step = max(self.step, int(run_step))
+
+    def set(self, truncation_p=None, truncation_p_final=None, truncation_decay_start=None,
+            truncation_decay_steps=None):
+        """Change the schedule mid-run (the ROS parameters call this). It applies from the
+        current step: p falls from its current value (or the one set: setting p resets it)
+        to the floor at the (new) end step. Invalid values raise and change nothing."""
+        c = self.cfg
         new = TruncationConfig(
-            self.p if truncation_p is None else float(truncation_p),
-            self.p_final if truncation_p_final is None else float(truncation_p_final),
-            self.decay if truncation_decay is None else float(truncation_decay)).validate()
-        self.p, self.p_final, self.decay = new.truncation_p, new.truncation_p_final, \
-            new.truncation_decay
-
-    def end_episode(self):
-        # Decay toward the floor, never up to it: a p set below the floor stays where it is.
-        if self.p > self.p_final:
-            self.p = max(self.p_final, self.p * self.decay)
+            c.truncation_p if truncation_p is None else float(truncation_p),
+            c.truncation_p_final if truncation_p_final is None else float(truncation_p_final),
+            c.truncation_decay_start if truncation_decay_start is None
+            else _whole(truncation_decay_start, 'truncation_decay_start'),
+            c.truncation_decay_steps if truncation_decay_steps is None
+            else _whole(truncation_decay_steps, 'truncation_decay_steps')).validate()
+        p_now = new.truncation_p if truncation_p is not None else self.p
+        self.cfg = new
+        self._anchor = (max(self.step, new.truncation_decay_start), p_now)
 
     def state_dict(self):
-        return {'truncation_p': self.p, 'truncation_p_final': self.p_final,
-                'truncation_decay': self.decay}
+        return {'config': {f: getattr(self.cfg, f) for f in TRUNCATION_FIELDS},
+                'step': self.step, 'anchor': list(self._anchor)}
+
+    def load_state_dict(self, state):
+        cfg = TruncationConfig(**{f: state['config'][f] for f in TRUNCATION_FIELDS}).validate()
+        step, (a_step, a_p) = int(state['step']), state['anchor']
+        if step < 0 or not 0.0 <= float(a_p) <= 1.0:
+            raise ValueError(f'bad truncation schedule state: step {step}, anchor {a_p}')
+        self.cfg, self.step, self._anchor = cfg, step, (int(a_step), float(a_p))
+
+
+def _whole(value, name):
+    if float(value) != int(value):
+        raise ValueError(f'{name} must be a whole number of env steps, got {value}')
+    return int(value)
 
 
 class PhaseSelector:
@@ -66,6 +120,3 @@ class PhaseSelector:
         else:
             self.switched = True  # int acted in this episode (DEXR: the truncation fired)
         return self.phase
-
-    def end_episode(self):
-        self.schedule.end_episode()

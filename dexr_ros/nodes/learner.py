@@ -29,7 +29,7 @@ from . import qos
 from .auth import SignedPublisher, checked, node_signer
 from .diagnostics import Diagnostics
 from .messages import Rejected, RejectCounter, check_transition, weights_fields
-from .params import (accept, bool_param, coerce_numbers_to_double, float_param, int_list_param,
+from .params import (accept, bool_param, coerce_yaml_numbers, float_param, int_list_param,
                      int_param, refuse, str_param, task_param)
 from .spin import run_node
 
@@ -41,7 +41,7 @@ class LearnerNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('learner', **kwargs)
-        coerce_numbers_to_double(self)
+        coerce_yaml_numbers(self)
         d = RunConfig()
         task = task_param(self, d.task)
         algorithm = str_param(self, 'algorithm', self.ALGORITHMS[0], 'algorithm',
@@ -123,6 +123,10 @@ class LearnerNode(Node):
         self.done = False
         self.window = defaultdict(list)
         self.last_metrics = {}
+        # Transitions since the last log line, and how many of them int acted (DEXR: is the
+        # switch active?).
+        self.window_steps, self.window_int = 0, 0
+        self.int_share = float('nan')
         self.rate_mark = (time.monotonic(), 0)
         self.updates_per_second = 0.0
         self.unchecked_gap = set()    # actors whose first step after a resume may jump
@@ -168,6 +172,7 @@ class LearnerNode(Node):
                 'duplicates': self.duplicates, 'updates': self.learner.updates,
                 'updates/s': self.updates_per_second, 'weights version': self.version,
                 'beta': self.learner.beta, 'done': self.done,
+                'int share (last window)': self.int_share,
                 'actors': ' '.join(f'{a}:{s}' for a, s in self.processed.items())}
 
     def evaluated_agent(self):
@@ -236,6 +241,8 @@ class LearnerNode(Node):
     def consume(self, msg, obs, action, reward, next_obs):
         self.buffer.add(obs, action, reward, next_obs, msg.terminated, msg.phase)
         self.received += 1
+        self.window_steps += 1
+        self.window_int += msg.phase == Transition.PHASE_INT
         if self.received > self.cfg.start_steps:
             self.train_step()
         if self.cfg.eval_every and self.received % self.cfg.eval_every == 0:
@@ -246,13 +253,17 @@ class LearnerNode(Node):
             self.finish()
 
     def on_episode(self, msg):
+        if not 0.0 <= msg.truncation_p <= 1.0:
+            return self.reject('episode', f'truncation_p {msg.truncation_p} is not a '
+                               'probability')
         self.episodes += 1             # all actors, across restarts and resumes
         self.run.log('episodes', {
             'env_steps': self.received, 'episodes_total': self.episodes,
             'actor_id': msg.actor_id, 'episode': msg.episode,
             'actor_steps': msg.actor_steps, 'return': msg.episode_return, 'length': msg.length,
             'success': int(msg.success) if self.info.has_success else float('nan'),
-            'ext_steps': msg.ext_steps, 'switched': int(msg.switched)}, self.received)
+            'ext_steps': msg.ext_steps, 'switched': int(msg.switched),
+            'truncation_p': msg.truncation_p}, self.received)
 
     # --- learning -------------------------------------------------------------------------
     def train_step(self):
@@ -269,9 +280,12 @@ class LearnerNode(Node):
             self.rate_mark = (now, updates)
             self.last_metrics = {k: float(torch.stack(v).mean()) for k, v in self.window.items()}
             self.window.clear()
+            self.int_share = self.window_int / max(1, self.window_steps)
+            self.window_steps, self.window_int = 0, 0
             self.run.log('train', {'env_steps': self.received, 'updates': updates,
                                    'updates_per_second': self.updates_per_second,
-                                   'beta': self.learner.beta, **self.last_metrics}, updates)
+                                   'beta': self.learner.beta, 'int_share': self.int_share,
+                                   **self.last_metrics}, updates)
 
     def evaluate_and_checkpoint(self, at=None):
         """at: the env steps the row is filed under (default: the transitions received; the

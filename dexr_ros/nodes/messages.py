@@ -42,6 +42,8 @@ def check_action(msg, act_dim, max_action):
         raise Rejected(f'action outside the bounds +-{np.round(max_action, 3).tolist()}')
     if msg.phase not in PHASES:
         raise Rejected(f'unknown phase {msg.phase}')
+    if not 0.0 <= msg.truncation_p <= 1.0:     # NaN fails this too
+        raise Rejected(f'truncation_p {msg.truncation_p} is not a probability')
     if len(msg.sample):
         finite_vector(msg.sample, act_dim, 'sample')
     return a

@@ -1,8 +1,9 @@
 """Declaring parameters with descriptors, and accepting what `ros2 param set` really sends.
 
 `ros2 param set /learner beta 10000` parses the value as YAML and sends an integer; `1e-3`
-arrives as a string. A pre-set callback turns both into a double for double parameters, so the
-descriptor's range check and the node's validation then see a float. Validation (refuse with a
+arrives as a string. A pre-set callback turns both into a double for double parameters (and a
+whole 1e5 or 50000.0 into an integer for integer ones), so the descriptor's range check and the
+node's validation then see the declared type. Validation (refuse with a
 reason) runs in the on-set callback; state changes happen in the post-set callback only.
 """
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
@@ -55,21 +56,28 @@ def int_list_param(node, name, default, description, read_only=True):
     return [int(v) for v in node.declare_parameter(name, list(default), desc).value]
 
 
-def coerce_numbers_to_double(node):
-    """Install the pre-set callback that lets a double parameter take 10000 or '1e-3'."""
+def coerce_yaml_numbers(node):
+    """Install the pre-set callback that lets a double parameter take 10000 or '1e-3', and an
+    integer one 1e5 (a string to YAML) or 50000.0."""
 
     def pre_set(parameters):
         out = []
         for p in parameters:
-            declared = node.has_parameter(p.name) and \
-                node.get_parameter(p.name).type_ == Parameter.Type.DOUBLE
-            if declared and p.type_ == Parameter.Type.INTEGER:
-                p = Parameter(p.name, Parameter.Type.DOUBLE, float(p.value))
-            elif declared and p.type_ == Parameter.Type.STRING:
+            declared = node.get_parameter(p.name).type_ if node.has_parameter(p.name) else None
+            if declared == Parameter.Type.DOUBLE and p.type_ in (Parameter.Type.INTEGER,
+                                                                  Parameter.Type.STRING):
                 try:
                     p = Parameter(p.name, Parameter.Type.DOUBLE, float(p.value))
                 except ValueError:
                     pass  # left a string: the type check refuses it with rclpy's reason
+            elif declared == Parameter.Type.INTEGER and p.type_ in (Parameter.Type.DOUBLE,
+                                                                     Parameter.Type.STRING):
+                try:
+                    value = float(p.value)
+                    if value.is_integer():
+                        p = Parameter(p.name, Parameter.Type.INTEGER, int(value))
+                except (ValueError, OverflowError):
+                    pass  # not a whole number: the type check refuses it
             out.append(p)
         return out
 

@@ -3,16 +3,18 @@
 It answers each Observation with an Action carrying the phase and the weights version used,
 through the core's ActingPolicy (the same code the in-process runner collects with). New
 weights are loaded only after the manifest, shapes, checksum and a newer version are checked;
-otherwise the old ones stay. Parameters truncation_p, truncation_p_final and truncation_decay
-can be changed at runtime; a change applies from the next step (setting p resets it).
+otherwise the old ones stay. DEXR's p follows the run's env-step count (all actors: the
+learner's signed LearnerStatus says it, this actor's own actions since fill the gap), as
+core/truncation.py defines; truncation_p, truncation_p_final, truncation_decay_start and
+truncation_decay_steps can be changed at runtime, from the next step (setting p resets it).
 """
 import numpy as np
 import torch
-from dexr_msgs.msg import Action, Observation, PolicyWeights
+from dexr_msgs.msg import Action, LearnerStatus, Observation, PolicyWeights
 from rclpy.node import Node
 
 from ..core.collection import ActingPolicy, make_actors
-from ..core.config import ALGORITHMS, TruncationConfig
+from ..core.config import ALGORITHMS, TRUNCATION_FIELDS, TruncationConfig
 from ..core.eipo import EipoActor, OnPolicyActing, to_bounds
 from ..core.serialization import WeightsError, from_manifest, unpack_into
 from ..core.tasks import task_spaces
@@ -21,17 +23,17 @@ from . import qos
 from .auth import SignedPublisher, checked, node_signer
 from .diagnostics import Diagnostics
 from .messages import Rejected, RejectCounter, check_observation, to_f32
-from .params import (accept, bool_param, coerce_numbers_to_double, float_param, int_list_param,
+from .params import (accept, bool_param, coerce_yaml_numbers, float_param, int_list_param,
                      int_param, refuse, str_param, task_param)
 from .spin import run_node
 
-SCHEDULE_PARAMS = ('truncation_p', 'truncation_p_final', 'truncation_decay')
+SCHEDULE_PARAMS = TRUNCATION_FIELDS
 
 
 class PolicyNode(Node):
     def __init__(self, **kwargs):
         super().__init__('policy', **kwargs)
-        coerce_numbers_to_double(self)
+        coerce_yaml_numbers(self)
         self.task = task_param(self)
         self.algorithm = str_param(self, 'algorithm', 'dexr', 'who acts and learns', ALGORITHMS)
         self.actor_id = int_param(self, 'actor_id', 0, 'id of this actor pair', 0, 2 ** 31)
@@ -47,10 +49,16 @@ class PolicyNode(Node):
                                  'max_action (TD3)', 0.0, 10.0, read_only=True)
         trunc = TruncationConfig(
             float_param(self, 'truncation_p', 0.01, 'DEXR: probability of handing over to int '
-                        'before each step; setting it resets p (A.1: 1 - gamma)', 0.0, 1.0),
-            float_param(self, 'truncation_p_final', 0.01, 'floor of p (A.1: 1/H)', 0.0, 1.0),
-            float_param(self, 'truncation_decay', 1.0, 'p <- max(p_final, p * decay) after '
-                        'each episode', 1e-9, 1.0)).validate()
+                        'before each step, until truncation_decay_start; setting it resets p '
+                        'to this value from the current step (A.1: 1 - gamma)', 0.0, 1.0),
+            float_param(self, 'truncation_p_final', 0.01, 'floor of p, reached at run step '
+                        'truncation_decay_start + truncation_decay_steps (A.1: 1/H)', 0.0, 1.0),
+            int_param(self, 'truncation_decay_start', 0, "the run's env step (all actors) from "
+                      'which p falls (default: the end of the random warm-up)', 0,
+                      read_only=False),
+            int_param(self, 'truncation_decay_steps', 0, "p falls geometrically over this many "
+                      "of the run's env steps (all actors) to truncation_p_final; 0: p stays at "
+                      'truncation_p', 0, read_only=False)).validate()
         # Where the decayed schedule and the warm-up count are kept across restarts and
         # --resume (the bringup names a file in the run directory; '' keeps nothing).
         self.state_file = str_param(self, 'state_file', '', 'JSON file of the current p and '
@@ -73,7 +81,8 @@ class PolicyNode(Node):
             'actor id': self.actor_id, 'weights version': self.version,
             'actions': self.policy.steps, 'truncation p (current)': self.policy.schedule.p,
             'truncation p final': self.policy.schedule.p_final,
-            'truncation decay': self.policy.schedule.decay,
+            'truncation floor at run step': self.policy.schedule.end,
+            'run env steps': self.policy.schedule.step,
             'episode': -1 if self.episode is None else self.episode})
         self.get_logger().info(f'policy {self.actor_id}: {self.algorithm} on {self.task}, '
                                f'p={trunc.truncation_p}')
@@ -109,17 +118,21 @@ class PolicyNode(Node):
             self.signer, self.reject, 'observation', self.on_observation), qos.STEP)
         self.create_subscription(PolicyWeights, 'policy_weights', checked(
             self.signer, self.reject, 'policy_weights', self.on_weights), qos.WEIGHTS)
+        if self.policy is not None:
+            # The run's step count (all actors) that DEXR's p follows.
+            self.status_mark = None     # (run steps the learner reported, our actions then)
+            self.create_subscription(LearnerStatus, 'learner_status', checked(
+                self.signer, self.reject, 'learner_status', self.on_status), qos.STATUS)
         self.diagnostics = Diagnostics(self, diagnostics, self.reject)
 
     # --- parameters: validate in on-set, change state in post-set --------------------------
     def validate_params(self, params):
         values = {p.name: p.value for p in params if p.name in SCHEDULE_PARAMS}
         if values:
-            s = self.policy.schedule
+            current = self.policy.schedule.cfg
             try:
-                TruncationConfig(values.get('truncation_p', s.p),
-                                 values.get('truncation_p_final', s.p_final),
-                                 values.get('truncation_decay', s.decay)).validate()
+                TruncationConfig(**{f: values.get(f, getattr(current, f))
+                                    for f in TRUNCATION_FIELDS}).validate()
             except (ValueError, TypeError) as e:
                 return refuse(str(e))
         return accept()
@@ -128,8 +141,10 @@ class PolicyNode(Node):
         values = {p.name: p.value for p in params if p.name in SCHEDULE_PARAMS}
         if values:
             self.policy.schedule.set(**values)
-            self.get_logger().info('truncation schedule now ' + ', '.join(
-                f'{k}={v:g}' for k, v in self.policy.schedule.state_dict().items()))
+            s = self.policy.schedule
+            self.get_logger().info(
+                f'truncation schedule now p={s.p:g} at run step {s.step}, floor '
+                f'{s.p_final:g} at run step {s.end}')
 
     # --- the step protocol -------------------------------------------------------------------
     def on_observation(self, msg):
@@ -148,13 +163,14 @@ class PolicyNode(Node):
             return self._act_on_policy(msg, key, obs)
         if msg.episode != self.episode:
             if self.episode is not None:
-                self.policy.end_episode()
                 self.save_state()
             self.policy.begin_episode()
             self.episode = msg.episode
+        self.policy.schedule.advance(self.run_steps())
+        p = self.policy.schedule.p
         action, phase = self.policy.step(obs)
         out = Action(actor_id=self.actor_id, episode=msg.episode, step=msg.step,
-                     phase=int(phase), policy_version=self.version)
+                     phase=int(phase), policy_version=self.version, truncation_p=p)
         out.stamp = self.get_clock().now().to_msg()
         out.action = to_f32(action)
         self.last_key, self.last_action = key, out
@@ -175,6 +191,21 @@ class PolicyNode(Node):
         out.sample = to_f32(sample)
         self.last_key, self.last_action = key, out
         self.action_pub.publish(out)
+
+    def run_steps(self):
+        """The run's env steps so far, all actors: the learner's last count plus this actor's
+        actions since (others' since then are missed: a few dozen steps at most, as the status
+        comes several times a second and lockstep bounds how far actors run ahead)."""
+        if self.status_mark is None:
+            return self.policy.steps
+        reported, ours_then = self.status_mark
+        return reported + self.policy.steps - ours_then
+
+    def on_status(self, msg):
+        if msg.run_id and self.run_id and msg.run_id != self.run_id:
+            return self.reject('learner_status', f'of run {msg.run_id}, acting for '
+                               f'{self.run_id}')
+        self.status_mark = (int(msg.transitions_received), self.policy.steps)
 
     def on_weights(self, msg):
         if msg.run_id == self.run_id and msg.version <= self.version:
@@ -206,15 +237,14 @@ class PolicyNode(Node):
         try:
             with open(self.state_file) as f:
                 state = json.load(f)
-            self.policy.schedule.set(float(state['truncation_p']),
-                                     float(state['truncation_p_final']),
-                                     float(state['truncation_decay']))
+            self.policy.schedule.load_state_dict(state['schedule'])
             self.policy.steps = int(state['actions'])
         except (OSError, ValueError, KeyError, TypeError) as e:
             self.get_logger().warning(f'ignoring {self.state_file}: {e}')
             return
-        self.get_logger().info(f'continuing from {self.state_file}: p={self.policy.schedule.p:g}'
-                               f' after {self.policy.steps} actions')
+        s = self.policy.schedule
+        self.get_logger().info(f'continuing from {self.state_file}: p={s.p:g} at run step '
+                               f'{s.step}, after {self.policy.steps} actions')
 
     def save_state(self):
         import json
@@ -223,7 +253,8 @@ class PolicyNode(Node):
             return
         tmp = self.state_file + '.tmp'
         with open(tmp, 'w') as f:
-            json.dump({**self.policy.schedule.state_dict(), 'actions': self.policy.steps}, f)
+            json.dump({'schedule': self.policy.schedule.state_dict(),
+                       'actions': self.policy.steps}, f)
         os.replace(tmp, self.state_file)
 
     def close(self):

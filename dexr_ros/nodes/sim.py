@@ -151,7 +151,7 @@ class SimNode(Node):
                 actor_id=self.actor_id, episode=self.episode, actor_steps=self.actor_steps,
                 episode_return=self.ep_return, length=self.ep_len,
                 success=self.ep_success and self.has_success, ext_steps=self.ext_steps,
-                switched=self.int_acted)))
+                switched=self.int_acted, truncation_p=msg.truncation_p)))
             self.obs, _ = self.env.reset()
             self.episode += 1
             self.step = 0
