@@ -32,6 +32,19 @@ class Run:
     hidden: tuple = (256, 256)      # actor/critic widths (EIPO's policy's for eipo)
     evals: dict = field(default_factory=dict)
     train: dict = field(default_factory=dict)
+    start_steps: int = 0
+
+    def int_share(self):
+        """DEXR: the share of the learning phase's env steps (after the random warm-up) that
+        int acted, from episodes.csv (ext_steps is each episode's ext prefix): is the switch
+        active? NaN where the run kept no episodes."""
+        ep = _read_csv(self.path / 'episodes.csv')
+        if 'ext_steps' not in ep or not len(ep['length']):
+            return float('nan')
+        learning = ep['env_steps'] > self.start_steps
+        total = ep['length'][learning].sum()
+        return float((ep['length'] - ep['ext_steps'])[learning].sum() / total) if total \
+            else float('nan')
 
     @property
     def is_maze(self):
@@ -115,6 +128,7 @@ def load_runs(root):
                         hidden=tuple(agent['eipo' if agent['algorithm'] == 'eipo'
                                            else 'td3']['hidden']),
                         truncation=tuple(explicit) if explicit else schedule_of(trunc),
+                        start_steps=int(cfg.get('start_steps', 0)),
                         evals=_dedup_last(_read_csv(path / 'evaluations.csv')),
                         train=_read_csv(path / 'train.csv')))
     return runs

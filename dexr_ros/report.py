@@ -76,16 +76,21 @@ def keep_data(root, runs, data_dir):
 
 
 def table(groups, root_name):
-    lines = [f'Runs: `{root_name}`. Mean over seeds with a 95% bootstrap interval.', '',
-             '| task | algorithm | n | final | mean over evaluations | final per seed |',
-             '|---|---|---|---|---|---|']
+    lines = [f'Runs: `{root_name}`. Mean over seeds with a 95% bootstrap interval; int acted: '
+             "DEXR's share of the learning phase's env steps that int acted (mean over seeds).",
+             '', '| task | algorithm | n | final | mean over evaluations | int acted | '
+             'final per seed |', '|---|---|---|---|---|---|---|']
     for (task, name), rs in groups.items():
         rs = sorted(rs, key=lambda r: r.seed)
         finals = [r.final_score() for r in rs]
         means = [r.mean_score() for r in rs]
         per_seed = ', '.join(f's{r.seed} {f:.0f}' for r, f in zip(rs, finals))
+        share = '-'
+        if rs[0].algorithm == 'dexr':
+            shares = [r.int_share() for r in rs]
+            share = f'{np.nanmean(shares):.0%}' if np.isfinite(shares).any() else '-'
         lines.append(f'| {task} | {name} | {len(rs)} | {fmt_ci(bootstrap_ci(finals))} | '
-                     f'{fmt_ci(bootstrap_ci(means))} | {per_seed} |')
+                     f'{fmt_ci(bootstrap_ci(means))} | {share} | {per_seed} |')
     return '\n'.join(lines)
 
 

@@ -73,7 +73,8 @@ def test_an_interrupted_run_resumes_where_its_checkpoint_left_it(tmp_path, ros_d
                                         'batch_size': 16, 'steps': 1200, 'start_steps': 50,
                                         'eval_every': 0, 'log_every': 50, 'threads': 1}},
         'policy': {'ros__parameters': {'truncation_p': 0.5, 'truncation_p_final': 0.01,
-                                       'truncation_decay': 0.5}},
+                                       'truncation_decay_start': 50,
+                                       'truncation_decay_steps': 1150}},
         'sim': {'ros__parameters': {'horizon': 50}}}))
     proc = subprocess.Popen([sys.executable, '-m', 'dexr_ros.bringup', '--config', str(config),
                              '--out', str(out), '--no-progress'],
@@ -91,8 +92,10 @@ def test_an_interrupted_run_resumes_where_its_checkpoint_left_it(tmp_path, ros_d
     episodes_before = first['counters']['episodes']
     assert len(load_arrays(out / 'replay.npz')['reward']) == stopped_at
     import json
-    p_then = json.loads((out / 'policy_state.json').read_text())['truncation_p']
-    assert p_then < 0.5                                    # it had decayed
+    from dexr_ros.core.truncation import TruncationSchedule
+    schedule = TruncationSchedule()
+    schedule.load_state_dict(json.loads((out / 'policy_state.json').read_text())['schedule'])
+    assert schedule.p < 0.5 and schedule.step > 50                 # it had decayed
 
     resumed = subprocess.run([sys.executable, '-m', 'dexr_ros.bringup', '--resume', str(out),
                               '--no-progress'], capture_output=True, text=True, timeout=300)
@@ -107,6 +110,10 @@ def test_an_interrupted_run_resumes_where_its_checkpoint_left_it(tmp_path, ros_d
     assert totals[-1] > episodes_before
     log = (out / 'logs' / 'learner.log').read_text()
     assert f'resumed run {first["run_id"]} at {stopped_at} transitions' in log
-    # The policy's schedule went on from where it stood (not from the initial p).
+    # The policy's schedule went on from where it stood (not from the initial p), and ended
+    # near the floor at the budget's end, as one uninterrupted run would.
     assert 'continuing from' in (out / 'logs' / 'policy.log').read_text()
+    p_rows = [(int(r['env_steps']), float(r['truncation_p'])) for r in rows]
+    assert all(p < 0.5 for s, p in p_rows if s > stopped_at)
+    assert p_rows[-1][1] == pytest.approx(schedule.p_at(p_rows[-1][0]), rel=0.05)
     assert not wait_no_processes(out, 10)

@@ -14,7 +14,7 @@ pytestmark = pytest.mark.ros
 def test_state_refusals_per_reason_and_the_current_p(ros_context, executor, spin_until,
                                                      tmp_path):
     nodes = make_graph(ros_context, executor, tmp_path / 'run',
-                       policy_extra={'truncation_decay': 0.5, 'truncation_p_final': 0.001})
+                       policy_extra={'truncation_decay_steps': 100, 'truncation_p_final': 0.001})
     learner, policy, sim = nodes
     probe = rclpy.create_node('probe', context=ros_context)
     executor.add_node(probe)
@@ -24,7 +24,7 @@ def test_state_refusals_per_reason_and_the_current_p(ros_context, executor, spin
     try:
         spin_until(lambda: {'/learner', '/policy', '/sim'} <= set(latest), 20.0,
                    'diagnostics from all three nodes')
-        spin_until(lambda: policy.policy.schedule.p < 0.1, 60.0, 'an episode (p decays)')
+        spin_until(lambda: policy.policy.schedule.p < 0.1, 60.0, 'some steps (p decays)')
         bad = Transition(actor_id=7, actor_steps=1, reward=0.0)
         bad.observation, bad.next_observation = to_f32(np.zeros(4)), to_f32(np.zeros(4))
         bad.action = to_f32(np.zeros(2))

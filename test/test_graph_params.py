@@ -44,14 +44,16 @@ def test_truncation_p_one_gives_int_and_zero_gives_ext(graph, executor, spin_unt
     result = set_param(probe, executor, spin_until, 'policy', 'truncation_p', 1.0)
     assert result.successful, result.reason
     assert next_episode_phases(actions, spin_until) == {Action.PHASE_INT}
-    assert set_param(probe, executor, spin_until, 'policy', 'truncation_decay', 1.0).successful
+    assert set_param(probe, executor, spin_until, 'policy', 'truncation_decay_steps', 0).successful
     assert set_param(probe, executor, spin_until, 'policy', 'truncation_p', 0.0).successful
     assert next_episode_phases(actions, spin_until) == {Action.PHASE_EXT}
 
 
 def test_out_of_range_values_are_refused_with_a_reason(graph, executor, spin_until):
     (learner, policy, sim), probe, _, _ = graph
-    for node, name, value in (('policy', 'truncation_p', 1.5), ('policy', 'truncation_decay', 0.0),
+    for node, name, value in (('policy', 'truncation_p', 1.5),
+                              ('policy', 'truncation_decay_steps', -5),
+                              ('policy', 'truncation_decay_start', 2.5),
                               ('policy', 'truncation_p_final', -0.5), ('learner', 'beta', -1.0)):
         result = set_param(probe, executor, spin_until, node, name, value)
         assert not result.successful and result.reason, (name, value)
@@ -78,6 +80,23 @@ def test_beta_change_is_reported_and_takes_what_users_type(graph, executor, spin
     result = set_param(probe, executor, spin_until, 'learner', 'beta', 'lots',
                        Parameter.Type.STRING)
     assert not result.successful and learner.learner.beta == 0.001
+
+
+def test_the_decay_window_takes_whole_steps_as_users_type_them(graph, executor, spin_until):
+    (learner, policy, sim), probe, _, _ = graph
+    # `ros2 param set /policy truncation_decay_steps 1e5` sends the string '1e5'...
+    result = set_param(probe, executor, spin_until, 'policy', 'truncation_decay_steps', '1e5',
+                       Parameter.Type.STRING)
+    assert result.successful, result.reason
+    assert policy.get_parameter('truncation_decay_steps').value == 100_000
+    assert policy.policy.schedule.end == 100_000
+    # ...50000.0 a double; a fraction of a step is refused and changes nothing.
+    assert set_param(probe, executor, spin_until, 'policy', 'truncation_decay_steps', 50000.0,
+                     Parameter.Type.DOUBLE).successful
+    assert policy.policy.schedule.end == 50_000
+    result = set_param(probe, executor, spin_until, 'policy', 'truncation_decay_steps', 0.5,
+                       Parameter.Type.DOUBLE)
+    assert not result.successful and policy.policy.schedule.end == 50_000
 
 
 def test_the_learner_node_trains_in_bf16_when_asked(ros_context, executor, spin_until,

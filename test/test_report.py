@@ -284,3 +284,24 @@ def test_the_mean_over_evaluations_is_a_claim_of_its_own():
     assert "| inconclusive: the intervals overlap (exp) |" in rows['beta_mean']
     assert 'dexr 406 [' in rows['beta_mean_evals'] and 'exp 356 [' in rows['beta_mean_evals']
     assert rows['beta_mean_evals'].endswith('| yes: its interval lies beyond every other |')
+
+
+def test_every_dexr_cell_shows_the_share_of_learning_steps_int_acted(tmp_path):
+    """From episodes.csv, the warm-up left out: a reader sees whether the switch was active."""
+    root = tmp_path / 'evidence-beta'
+    for s in range(2):
+        _fake_run(root, 'dexr', s, [100, 200])
+        path = root / 'Hopper' / 'dexr' / f's{s}'
+        cfg = yaml.safe_load((path / 'config.yaml').read_text())
+        cfg['agent']['algorithm'], cfg['start_steps'] = 'dexr', 100
+        (path / 'config.yaml').write_text(yaml.safe_dump(cfg))
+        with open(path / 'episodes.csv', 'w', newline='') as f:
+            w = csv.writer(f)
+            w.writerow(['env_steps', 'length', 'ext_steps'])
+            w.writerow([100, 100, 100])          # the warm-up: not counted
+            w.writerow([150, 50, 10])            # int acted 40 of 50
+            w.writerow([200, 50, 50 - 10 * s])   # s0: 0 of 50, s1: 10 of 50
+    report.main([str(root), '--docs', str(tmp_path / 'docs')])
+    page = (tmp_path / 'docs' / 'results' / 'tables.md').read_text()
+    row = next(line for line in page.splitlines() if line.startswith('| Hopper | dexr'))
+    assert '| 45% |' in row          # s0 40%, s1 50%
