@@ -28,7 +28,8 @@ from pathlib import Path
 
 import yaml
 
-from .core.config import ALGORITHMS, PRECISIONS, RunConfig, paper_start_steps
+from .core.config import (ALGORITHMS, EIPO_SWITCH_RULES, PRECISIONS, RunConfig,
+                          paper_start_steps)
 
 
 # Algorithms without an intrinsic reward; sb3_td3 is stable-baselines3's TD3, the peer of ours.
@@ -54,6 +55,7 @@ class RunSpec:
     impl: str = 'fast'
     via_ros: bool = False         # train through the ROS graph (bringup) instead of in-process
     precision: str = 'fp32'       # matmul precision of the TD3 family's learner (fp32, bf16)
+    eipo_switch: str = 'raw'      # EIPO's stage-switch rule (EipoConfig.switch_rule)
 
     @property
     def variant(self):
@@ -66,6 +68,8 @@ class RunSpec:
             name += f'-p{p:g}-f{p_final:g}-d{decay_steps:g}'
         if self.precision != 'fp32':
             name += f'-{self.precision}'
+        if self.algorithm == 'eipo' and self.eipo_switch != 'raw':
+            name += f'-{self.eipo_switch}-switch'
         return name + ('-ros' if self.via_ros else '')
 
     def directory(self, root):
@@ -104,16 +108,20 @@ def expand_grid(grid):
     specs, seen = [], set()
     for cell in grid.get('cells', []):
         unknown = set(cell) - {'tasks', 'algorithms', 'intrinsic', 'beta', 'truncation',
-                               'via_ros', 'seeds', 'precision'}
+                               'via_ros', 'seeds', 'precision', 'eipo_switch'}
         if unknown:
             raise ValueError(f'unknown keys in a grid cell: {sorted(unknown)}')
         truncs = [_truncation_triple(t) for t in cell.get('truncation', [])] or [None]
         precisions = _as_list(cell.get('precision'), [grid.get('precision', 'fp32')])
-        for task, alg, model, beta, trunc, precision, seed in itertools.product(
+        switches = _as_list(cell.get('eipo_switch'), ['raw'])
+        for task, alg, model, beta, trunc, precision, switch, seed in itertools.product(
                 _as_list(cell.get('tasks'), []), _as_list(cell.get('algorithms'), ['dexr']),
                 _as_list(cell.get('intrinsic'), ['disagreement']),
-                _as_list(cell.get('beta'), [1.0]), truncs, precisions,
+                _as_list(cell.get('beta'), [1.0]), truncs, precisions, switches,
                 _as_list(cell.get('seeds'), seeds)):
+            if switch not in EIPO_SWITCH_RULES:
+                raise ValueError(f'unknown eipo_switch {switch!r} in a grid cell; choose from '
+                                 f'{EIPO_SWITCH_RULES}')
             if alg not in ALGORITHMS + NO_INTRINSIC:
                 raise ValueError(f'unknown algorithm {alg!r} in a grid cell; choose from '
                                  f'{sorted(set(ALGORITHMS + NO_INTRINSIC))}')
@@ -131,7 +139,8 @@ def expand_grid(grid):
             extra.setdefault('start_steps', paper_start_steps(task))
             spec = RunSpec(task, alg, model, float(beta), int(seed), steps,
                            trunc if alg == 'dexr' else None, **extra,
-                           via_ros=bool(cell.get('via_ros', False)), precision=precision)
+                           via_ros=bool(cell.get('via_ros', False)), precision=precision,
+                           eipo_switch=switch if alg == 'eipo' else 'raw')
             if spec not in seen:
                 seen.add(spec)
                 specs.append(spec)
@@ -171,7 +180,8 @@ def run_via_ros(spec, out, trunc):
 
 
 def _run_config(spec):
-    from .core.config import AgentConfig, IntrinsicConfig, RunConfig, TD3Config, TruncationConfig
+    from .core.config import (AgentConfig, EipoConfig, IntrinsicConfig, RunConfig, TD3Config,
+                              TruncationConfig)
     from .core.tasks import paper_truncation, task_info
     if spec.truncation is None:
         trunc = paper_truncation(spec.task, spec.steps, spec.start_steps,
@@ -184,6 +194,7 @@ def _run_config(spec):
                      eval_episodes=spec.eval_episodes, threads=1, truncation=trunc,
                      agent=AgentConfig(algorithm=spec.algorithm, beta=spec.beta,
                                        impl=spec.impl, td3=TD3Config(hidden=spec.hidden),
+                                       eipo=EipoConfig(switch_rule=spec.eipo_switch),
                                        intrinsic=IntrinsicConfig(model=spec.intrinsic,
                                                                  hidden=spec.intrinsic_hidden)))
 

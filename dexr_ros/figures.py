@@ -33,6 +33,7 @@ class Run:
     evals: dict = field(default_factory=dict)
     train: dict = field(default_factory=dict)
     start_steps: int = 0
+    eipo_switch: str = 'raw'        # EIPO's stage-switch rule (EipoConfig.switch_rule)
 
     def int_share(self):
         """DEXR: the share of the learning phase's env steps (after the random warm-up) that
@@ -54,7 +55,8 @@ class Run:
     def suffix(self):
         """How the run was trained, when not the default: ' bf16', ' via ROS'."""
         return (f' {self.precision}' if self.precision != 'fp32' else '') + \
-            (' via ROS' if self.via_ros else '')
+            (' via ROS' if self.via_ros else '') + \
+            (f' ({self.eipo_switch} switch)' if self.eipo_switch != 'raw' else '')
 
     @property
     def label(self):
@@ -129,6 +131,7 @@ def load_runs(root):
                                            else 'td3']['hidden']),
                         truncation=tuple(explicit) if explicit else schedule_of(trunc),
                         start_steps=int(cfg.get('start_steps', 0)),
+                        eipo_switch=str(agent.get('eipo', {}).get('switch_rule', 'raw')),
                         evals=_dedup_last(_read_csv(path / 'evaluations.csv')),
                         train=_read_csv(path / 'train.csv')))
     return runs

@@ -20,6 +20,11 @@ def _plain(run):
     return not run.via_ros and run.precision == 'fp32'
 
 
+def _name(run):
+    """The algorithm as the claims name it: EIPO with the stage-switch rule it ran."""
+    return f'eipo ({run.eipo_switch} switch)' if run.algorithm == 'eipo' else run.algorithm
+
+
 def budget(run):
     steps = run.evals.get('env_steps')
     return int(steps.max()) if steps is not None and len(steps) else 0
@@ -89,7 +94,7 @@ def beta_robustness(runs):
     and of the mean over evaluations, the spread across betas (max - min) and the drop from the
     smallest to the largest beta, each per seed and then bootstrapped over seeds."""
     eipo = _by([r for r in runs if r.algorithm == 'eipo' and _plain(r) and not r.is_maze],
-               'task')
+               'task', 'eipo_switch')
     runs = [r for r in runs if r.algorithm in BETA_ALGORITHMS and _plain(r)
             and not r.is_maze]
     lines, claims = [], []
@@ -156,15 +161,17 @@ def beta_robustness(runs):
                                 f'{verdict} |'))
         # Fig. 8 has EIPO too, at its one beta (A.4.2: it normalises the intrinsic reward), so
         # DEXR's mean over betas stands against EIPO's runs of the same task and budget.
-        if 'dexr' in means and eipo.get((task,)):
-            rs = eipo[task,]
+        rules = sorted(rule for t, rule in eipo if t == task)
+        for rule in rules if 'dexr' in means else ():
+            rs = eipo[task, rule]
             ci = bootstrap_ci([r.final_score() for r in rs])
-            name = f'eipo (beta {", ".join(sorted({f"{r.beta:g}" for r in rs}))})'
+            name = (f'eipo (beta {", ".join(sorted({f"{r.beta:g}" for r in rs}))}, {rule} '
+                    'switch)')
             why = (f'final return: dexr averaged over betas {fmt_ci(means["dexr"], 0)} vs {name} '
                    f'{fmt_ci(ci, 0)} (n = {seeds["dexr"]}, {len(rs)} seeds)')
             verdict = _explained(means['dexr'], {name: ci}, what="'s mean")
-            claims.append(('eipo', f'| DEXR returns more than EIPO ({task}) | Fig. 8 | {why} | '
-                                   f'{verdict} |'))
+            claims.append(('eipo', f'| DEXR returns more than EIPO ({task}, {rule} switch) | '
+                                   f'Fig. 8 | {why} | {verdict} |'))
     return '\n'.join(lines), claims
 
 
@@ -219,9 +226,11 @@ def maze_results(runs):
                   '| free maze visited by the collected data | collection episodes reaching '
                   'the goal |', '|---|---|---|---|---|---|---|']
         stats = {}
-        for (alg, beta), rs in sorted(_by(group, 'algorithm', 'beta').items(),
-                                      key=lambda kv: (MAZE_ALGORITHMS.index(kv[0][0]),
-                                                      kv[0][1])):
+        by_name = defaultdict(list)
+        for r in group:
+            by_name[_name(r), r.beta].append(r)
+        for (alg, beta), rs in sorted(by_name.items(), key=lambda kv: (
+                MAZE_ALGORITHMS.index(kv[0][0].split(' ')[0]), kv[0])):
             cov = [coverage_of(r) for r in rs]
             cov = [c for c in cov if c is not None]
             stats[alg, beta] = {'final': bootstrap_ci([r.final_score() for r in rs]),
@@ -241,9 +250,10 @@ def maze_results(runs):
                 ours = stats['dexr', beta][key]
                 # td3 has no beta and EIPO runs at its own (A.4.2: its intrinsic reward is
                 # normalised), so they stand beside dexr at every beta; EIPO's is named.
-                others = {(f'{a} (beta {b:g})' if a == 'eipo' and b != beta else a): v[key]
+                others = {(f'{a[:-1]}, beta {b:g})' if a.startswith('eipo') and b != beta
+                           else a): v[key]
                           for (a, b), v in stats.items()
-                          if a != 'dexr' and (b == beta or a in ('td3', 'eipo'))
+                          if a != 'dexr' and (b == beta or a == 'td3' or a.startswith('eipo'))
                           and np.isfinite(v[key][0])}     # e.g. no coverage recorded
                 if not others or not np.isfinite(ours[0]):
                     continue

@@ -20,8 +20,9 @@ import yaml
 
 from .core.algorithms import ReferenceAsPopulation
 from .core.collection import PopulationActing
-from .core.config import (ALGORITHMS, IMPLS, INTRINSIC_MODELS, ON_POLICY, PRECISIONS,
-                          TRUNCATION_FIELDS, RunConfig, from_dict, replace, to_dict)
+from .core.config import (ALGORITHMS, EIPO_SWITCH_RULES, IMPLS, INTRINSIC_MODELS, ON_POLICY,
+                          PRECISIONS, TRUNCATION_FIELDS, RunConfig, from_dict, replace,
+                          to_dict)
 from .core.evaluation import evaluate_members
 from .core.population import PopulationLearner, network_bytes_estimate
 from .core.replay import PHASE_INT, PopulationReplay, buffer_bytes
@@ -529,6 +530,9 @@ def build_parser():
                    help='train one member per seed (x --betas) as one population')
     p.add_argument('--betas', type=float, nargs='+',
                    help='train one member per beta (x --seeds) as one population')
+    p.add_argument('--eipo-switch', choices=EIPO_SWITCH_RULES,
+                   help="eipo's stage switch: compare the raw objective means (default) or, "
+                   'as the official code, the means after normalising them')
     p.add_argument('--precision', choices=PRECISIONS, default='fp32',
                    help='matmul precision: bf16 keeps fp32 masters, Adam state and losses')
     p.add_argument('--device', default='cpu', help='cpu (default) or cuda')
@@ -572,6 +576,8 @@ def config_from_args(args):
     if args.intrinsic_hidden:
         agent = replace(agent, intrinsic=replace(agent.intrinsic,
                                                  hidden=tuple(args.intrinsic_hidden)))
+    if args.eipo_switch:
+        agent = replace(agent, eipo=replace(agent.eipo, switch_rule=args.eipo_switch))
     trunc = cfg.truncation
     if args.paper_truncation or 'truncation' not in given:
         trunc = paper_truncation(cfg.task, cfg.steps, cfg.start_steps, task_info(cfg.task).horizon)

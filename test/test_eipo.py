@@ -70,13 +70,16 @@ def test_the_truncated_gaussian_never_leaves_the_bounds():
     assert (bounded == high).any() and (bounded == -high).any()
 
 
-def _trained_learner(seed=0):
+def _trained_learner(seed=0, switch_rule='raw', spy=None):
     """An EIPO learner after two updates on random rollouts (alpha, stage, normalisers moved)."""
     from dexr_ros.core.eipo import Rollout
     cfg = AgentConfig(algorithm='eipo', eipo=EipoConfig(num_envs=2, num_steps=8, epochs=2,
-                                                        minibatch=8),
+                                                        minibatch=8, switch_rule=switch_rule),
                       intrinsic=IntrinsicConfig(hidden=(8, 8)))
     lrn = EipoLearner(3, 2, cfg, torch.Generator().manual_seed(seed))
+    if spy is not None:
+        switch = lrn._switch
+        lrn._switch = lambda up, um: (spy.append((up, um)), switch(up, um))
     rng = np.random.default_rng(seed)
     for _ in range(2):
         raw = rng.normal(size=(8, 2, 3))
@@ -90,6 +93,19 @@ def _trained_learner(seed=0):
                                                         dtype=torch.float32),
                            last_obs=lrn.normalise(rng.normal(size=(2, 3)))))
     return lrn, cfg
+
+
+def test_the_stage_switch_compares_raw_or_normalised_objective_means():
+    """'raw' (ours) compares U+/U- means; 'normalised' (the official code) their means after
+    normalising, which are 0 up to rounding."""
+    raw, normalised = [], []
+    _trained_learner(switch_rule='raw', spy=raw)
+    _trained_learner(switch_rule='normalised', spy=normalised)
+    assert len(raw) == len(normalised) == 2
+    assert max(abs(u) for pair in raw for u in pair) > 1e-3
+    assert max(abs(u) for pair in normalised for u in pair) < 1e-5
+    with pytest.raises(ValueError, match='switch_rule'):
+        EipoConfig(switch_rule='official').validate()
 
 
 def test_an_actor_loaded_from_the_learner_samples_what_the_learner_would():

@@ -32,6 +32,11 @@ def test_grid_expansion_counts_td3_once_and_names_variants():
     assert ('Hopper', 'dexr-disagreement-b1-p0.1-f0.01-d100') in variants
     with pytest.raises(ValueError, match='unknown keys'):
         experiments.expand_grid({'cells': [{'tasks': ['Hopper'], 'betas': [1]}]})
+    # EIPO under the official code's stage switch is a variant of its own.
+    [official] = experiments.expand_grid({'seeds': [0], 'cells': [
+        {'tasks': ['Hopper'], 'algorithms': ['eipo'], 'eipo_switch': ['normalised']}]})
+    assert official.variant == 'eipo-disagreement-b1-normalised-switch'
+    assert experiments._run_config(official).agent.eipo.switch_rule == 'normalised'
     # The per-episode decay factor of old grid files is not a number of steps: refused.
     with pytest.raises(ValueError, match=r'decay_steps \(whole env steps\)'):
         experiments.expand_grid({'cells': [{'tasks': ['Hopper'], 'algorithms': ['dexr'],

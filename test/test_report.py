@@ -129,13 +129,23 @@ def test_eipo_on_locomotion_is_a_claim_beside_dexrs_mean_over_betas():
     grid = _beta_grid({'dexr': 0, 'exp': 80, 'derl': 40})     # dexr's mean over betas: 310
     _, claims = rc.beta_robustness(grid)
     assert 'eipo' not in dict(claims)                          # no EIPO runs: no row
-    for eipo_final, verdict in ((700, "no: eipo (beta 1)'s mean is higher"),
+    for eipo_final, verdict in ((700, "no: eipo (beta 1, raw switch)'s mean is higher"),
                                 (100, 'yes: its interval lies beyond every other')):
         eipo = [_run('Hopper', 'eipo', 1.0, s, [100, eipo_final + s]) for s in range(5)]
         row = dict(rc.beta_robustness(grid + eipo)[1])['eipo']
         assert row.startswith('| DEXR returns more than EIPO (Hopper, 10k steps, (256, 256) '
-                              'nets) | Fig. 8 | final return: dexr averaged over betas 310 [')
-        assert f'eipo (beta 1) {eipo_final + 2} [' in row and row.endswith(f'| {verdict} |')
+                              'nets, raw switch) | Fig. 8 | final return: dexr averaged over '
+                              'betas 310 [')
+        assert f'eipo (beta 1, raw switch) {eipo_final + 2} [' in row
+        assert row.endswith(f'| {verdict} |')
+    # EIPO under the official (normalised) switch too: a claim of its own, naming its rule.
+    import dataclasses
+    official = [dataclasses.replace(_run('Hopper', 'eipo', 1.0, s, [100, 700 + s]),
+                                    eipo_switch='normalised') for s in range(5)]
+    rows = [r for k, r in rc.beta_robustness(grid + eipo + official)[1] if k == 'eipo']
+    assert len(rows) == 2 and 'normalised switch) | Fig. 8' in rows[0]
+    assert rows[0].endswith("| no: eipo (beta 1, normalised switch)'s mean is higher |")
+    assert rows[1].endswith('| yes: its interval lies beyond every other |')
 
 
 def test_cells_of_other_network_sizes_are_never_pooled():
@@ -173,9 +183,10 @@ def test_maze_and_ros_twin_claims():
     far = [_run(task, 'dexr', 10000.0, s, [0, 0.0]) for s in range(5)]
     _, more = rc.maze_results(runs + eipo + far)
     [at_far] = [row for key, row in more if key == 'maze' and 'beta 10000)' in row]
-    assert 'more often than eipo (beta 1) and td3' in at_far and 'eipo (beta 1) 1.00 [' in at_far
+    assert 'more often than eipo (raw switch, beta 1) and td3' in at_far
+    assert 'eipo (raw switch, beta 1) 1.00 [' in at_far
     [at_one] = [row for key, row in more if key == 'maze' and ', beta 1) |' in row]
-    assert 'more often than eipo, exp and td3' in at_one
+    assert 'more often than eipo (raw switch), exp and td3' in at_one
     ros_text, [(key, row)] = rc.ros_twin(runs)
     assert key == 'ros' and '| yes: the intervals overlap' in row
     assert '| ROS graph | 3 | 0.85 [' in ros_text and '| in-process | 3 | 0.84 [' in ros_text

@@ -11,6 +11,7 @@ PRECISIONS = ('fp32', 'bf16')
 # Learners of the TD3 family: stacked networks, the same with its update compiled by
 # torch.compile (fp32; needs a C++ compiler), or the plain reference they are checked against.
 IMPLS = ('fast', 'compiled', 'reference')
+EIPO_SWITCH_RULES = ('raw', 'normalised')   # EipoConfig.switch_rule
 
 
 # A.5: (initial, final) truncation probability of each task.
@@ -144,6 +145,10 @@ class EipoConfig:
     alpha: float = 0.5                     # initial multiplier (official run: 0.5)
     alpha_lr: float = 0.005                # official run
     alpha_grad_clip: float = 0.05          # official run: -alpha_clip=g-0.05,0.05
+    # The stage switch compares this update's objective mean with the last one's: 'raw' the
+    # means of U+ / U- (what the rule is about), 'normalised' the means after normalising them,
+    # as the official code does (0 up to rounding: the switch is then near a coin flip).
+    switch_rule: str = 'raw'
 
     def validate(self):
         for name in ('num_envs', 'num_steps', 'minibatch', 'epochs'):
@@ -151,6 +156,9 @@ class EipoConfig:
                 raise ValueError(f'eipo.{name} must be >= 1, got {getattr(self, name)}')
         if not 0.0 < self.clip < 1.0:
             raise ValueError(f'eipo.clip must be in (0, 1), got {self.clip}')
+        if self.switch_rule not in EIPO_SWITCH_RULES:
+            raise ValueError(f'eipo.switch_rule must be one of {EIPO_SWITCH_RULES}, got '
+                             f'{self.switch_rule!r}')
         return self
 
 

@@ -44,6 +44,10 @@ def clipped_surrogate_loss(logp_new, logp_old, advantage, clip):
     return -torch.min(ratio * advantage, ratio.clamp(1.0 - clip, 1.0 + clip) * advantage).mean()
 
 
+def _normalised(x):
+    return (x - x.mean()) / max(float(x.std()), 1e-6)
+
+
 def alpha_step(alpha, alpha_loss, lr, grad_clip):
     """The multiplier's update of the official code: alpha <- alpha - lr * clip(L_alpha), with
     L_alpha the clipped surrogate loss of the mixed policy on pi_E's extrinsic advantage:
@@ -267,7 +271,7 @@ class EipoLearner:
             main = a['adv_ext']
         else:
             main = u_plus if stage_max else u_minus
-        main = (main - main.mean()) / max(float(main.std()), 1e-6)
+        main = _normalised(main)
 
         flat = lambda x: x.reshape(T * N, *x.shape[2:])   # noqa: E731
         obs, act, logp_old = flat(ro.obs), flat(ro.action), flat(ro.logp)
@@ -315,6 +319,8 @@ class EipoLearner:
                         'u_minus': float(u_minus.mean()),
                         'intrinsic_reward': float(a['bonus'].mean()),
                         'ext_log_std': float(self.policies['ext'].log_std.detach().mean())})
+        if e.switch_rule == 'normalised':
+            u_plus, u_minus = _normalised(u_plus), _normalised(u_minus)
         self._switch(float(u_plus.mean()), float(u_minus.mean()))
         self.obs_rms.update(ro.raw_obs.reshape(-1, ro.raw_obs.shape[-1]).numpy())
         self.updates += 1
@@ -326,7 +332,8 @@ class EipoLearner:
     def _switch(self, u_plus, u_minus):
         """The official 'diff' rule: leave a stage once its objective stopped improving.
         (The official code compares the means after normalising the advantage, which are 0
-        up to rounding; we compare the raw means, which is what the rule is about.)"""
+        up to rounding: switch_rule 'normalised'; by default we compare the raw means, which
+        is what the rule is about.)"""
         if self.max_stage and u_plus - self.last_u['plus'] <= 0:
             self.max_stage = False
         elif not self.max_stage and u_minus - self.last_u['minus'] <= 0:
