@@ -30,6 +30,7 @@ import yaml
 
 from .core.config import (ALGORITHMS, EIPO_SWITCH_RULES, PRECISIONS, RunConfig,
                           paper_start_steps)
+from .host import cpu_description
 
 
 # Algorithms without an intrinsic reward; sb3_td3 is stable-baselines3's TD3, the peer of ours.
@@ -203,7 +204,8 @@ def _finish(spec, out, summary):
     summary.update({'task': spec.task, 'algorithm': spec.algorithm,
                     'intrinsic': spec.intrinsic, 'beta': spec.beta, 'seed': spec.seed,
                     'variant': spec.variant, 'truncation': spec.truncation,
-                    'via_ros': spec.via_ros, 'precision': spec.precision})
+                    'via_ros': spec.via_ros, 'precision': spec.precision,
+                    'cpu': cpu_description()})
     tmp = out / 'summary.json.tmp'
     tmp.write_text(json.dumps(summary, indent=1))
     os.replace(tmp, out / 'summary.json')   # written last: its presence means "finished"

@@ -34,6 +34,7 @@ class Run:
     train: dict = field(default_factory=dict)
     start_steps: int = 0
     eipo_switch: str = 'raw'        # EIPO's stage-switch rule (EipoConfig.switch_rule)
+    cpu: str = ''                   # the host it ran on (summary.json; '' where not recorded)
 
     def int_share(self):
         """DEXR: the share of the learning phase's env steps (after the random warm-up) that
@@ -132,6 +133,7 @@ def load_runs(root):
                         truncation=tuple(explicit) if explicit else schedule_of(trunc),
                         start_steps=int(cfg.get('start_steps', 0)),
                         eipo_switch=str(agent.get('eipo', {}).get('switch_rule', 'raw')),
+                        cpu=str(meta.get('cpu', '')),
                         evals=_dedup_last(_read_csv(path / 'evaluations.csv')),
                         train=_read_csv(path / 'train.csv')))
     return runs

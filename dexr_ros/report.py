@@ -75,9 +75,20 @@ def keep_data(root, runs, data_dir):
                 {'share': cov[0], 'goal_hits': cov[1], 'episodes': cov[2]}))
 
 
+def hosts_line(runs):
+    """Which CPU the runs ran on: a seed's run repeats bitwise on the same CPU model, and
+    agrees only statistically on another (float reductions differ)."""
+    count = defaultdict(int)
+    for r in runs:
+        count[r.cpu or 'not recorded'] += 1
+    return 'Ran on: ' + '; '.join(f'{cpu} ({n} runs)' for cpu, n in sorted(count.items())) + \
+        '. Same CPU model: the same numbers bit for bit; another: statistically the same.'
+
+
 def table(groups, root_name):
     lines = [f'Runs: `{root_name}`. Mean over seeds with a 95% bootstrap interval; int acted: '
              "DEXR's share of the learning phase's env steps that int acted (mean over seeds).",
+             hosts_line([r for rs in groups.values() for r in rs]),
              '', '| task | algorithm | n | final | mean over evaluations | int acted | '
              'final per seed |', '|---|---|---|---|---|---|---|']
     for (task, name), rs in groups.items():

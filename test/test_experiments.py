@@ -118,6 +118,9 @@ def test_tiny_grid_runs_resumes_and_draws_every_figure(tmp_path, capsys):
     assert all((s.directory(root) / 'summary.json').stat().st_mtime_ns == t
                for s, t in stamps.items())
     assert json.loads((victim / 'summary.json').read_text())['variant'] == specs[3].variant
+    # Which CPU it ran on, for the results page (another CPU model diverges bitwise).
+    from dexr_ros.host import cpu_description
+    assert json.loads((victim / 'summary.json').read_text())['cpu'] == cpu_description()
 
     paths = figures.make_all(root, tmp_path / 'figs')
     names = sorted(p.name for p in paths)

@@ -316,3 +316,23 @@ def test_every_dexr_cell_shows_the_share_of_learning_steps_int_acted(tmp_path):
     page = (tmp_path / 'docs' / 'results' / 'tables.md').read_text()
     row = next(line for line in page.splitlines() if line.startswith('| Hopper | dexr'))
     assert '| 45% |' in row          # s0 40%, s1 50%
+
+
+def test_the_page_says_which_cpu_each_grid_ran_on(tmp_path):
+    root = tmp_path / 'evidence-td3'
+    for s in range(3):
+        _fake_run(root, 'td3', s, [100, 200])
+    meta = root / 'Hopper' / 'td3' / 's0' / 'summary.json'
+    meta.write_text(json.dumps({**json.loads(meta.read_text()), 'cpu': 'Xeon, 2 cores, AMX bf16'}))
+    report.main([str(root), '--docs', str(tmp_path / 'docs')])
+    page = (tmp_path / 'docs' / 'results' / 'tables.md').read_text()
+    assert 'Ran on: Xeon, 2 cores, AMX bf16 (1 runs); not recorded (2 runs).' in page
+
+
+def test_cpu_description_names_the_model_and_its_matrix_units(tmp_path):
+    from dexr_ros.host import cpu_description
+    info = tmp_path / 'cpuinfo'
+    info.write_text('processor\t: 0\nmodel name\t: AMD EPYC 9B14\nflags\t\t: fpu avx2 avx512f '
+                    'avx512_bf16\n\nprocessor\t: 1\nmodel name\t: AMD EPYC 9B14\n')
+    assert cpu_description(info).startswith('AMD EPYC 9B14, ')
+    assert cpu_description(info).endswith(', AVX-512 BF16')

@@ -26,6 +26,7 @@ from ..core.config import TruncationConfig
 from ..core.serialization import pack
 from ..core.tasks import make_task
 from ..core.truncation import TruncationSchedule
+from ..host import cpu_description
 from .learner import interleaved
 
 
@@ -356,6 +357,7 @@ def main(argv=None):
                    help='--learning: every side this many times, interleaved (the in-process '
                    'run first in even rounds, last in odd ones); the medians compare')
     args = p.parse_args(argv)
+    print(f'host: {cpu_description()}', flush=True)   # numbers compare within one host
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     os.environ.setdefault('ROS_DOMAIN_ID', str(150 + os.getpid() % 50))
     hidden = [256, 256]

@@ -17,6 +17,7 @@ from ..core.config import IMPLS, AgentConfig, IntrinsicConfig
 from ..core.replay import ReplayBuffer
 from ..core.stacked import ONE_OUTPUT_MODES, one_output
 from ..core.tasks import make_task
+from ..host import cpu_description
 
 
 def filled_buffer(env, n, seed=0):
@@ -77,6 +78,7 @@ def main(argv=None):
                    help='measure every learner this many times, interleaved (every other round in '
                         'reverse order), and report the median')
     args = p.parse_args(argv)
+    print(f'host: {cpu_description()}', flush=True)   # numbers compare within one host
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
     env = make_task(args.task)

@@ -21,6 +21,7 @@ from ..core.config import PRECISIONS, AgentConfig, IntrinsicConfig, RunConfig
 from ..core.stacked import one_output as one_output_mode
 from ..core.tasks import make_task
 from ..train import Trainer
+from ..host import cpu_description
 from .learner import filled_buffer, interleaved
 
 WARMUP = 1000  # random-action steps before learning, for every contender
@@ -121,6 +122,7 @@ def main(argv=None):
                         'round in reverse order, so no contender always runs first or last), '
                         'and report the median')
     args = p.parse_args(argv)
+    print(f'host: {cpu_description()}', flush=True)   # numbers compare within one host
     torch.set_num_threads(args.threads)
     print(f'task {args.task}, (256, 256) nets, batch 256, 1 update per env step, '
           f'{args.steps} timed steps after {WARMUP} random ones, {args.threads} threads')

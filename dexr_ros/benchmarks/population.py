@@ -19,6 +19,7 @@ import torch
 from ..core.config import AgentConfig, IntrinsicConfig, RunConfig, TD3Config
 from ..core.stacked import ONE_OUTPUT_MODES, one_output
 from ..train import PopulationTrainer
+from ..host import cpu_description
 
 WARMUP = 500   # random-action steps before learning, per member
 
@@ -91,6 +92,7 @@ def main(argv=None):
                    help="fp32 one-output layers (the critics' last) as a multiply and sum "
                         '(now) or a baddbmm (before), in this order')
     args = p.parse_args(argv)
+    print(f'host: {cpu_description()}', flush=True)   # numbers compare within one host
     torch.set_num_threads(args.threads)
     hidden = tuple(args.hidden)
     where = args.device if args.device != 'cuda' else torch.cuda.get_device_name()

@@ -14,6 +14,7 @@ import numpy as np
 
 from ..core.replay import ReplayBuffer
 from ..core.tasks import task_spaces
+from ..host import cpu_description
 from ..runio import RunDirectory, load_arrays
 
 
@@ -23,6 +24,7 @@ def main(argv=None):
     p.add_argument('--transitions', type=int, default=1_000_000)
     p.add_argument('--dir', help='where to write (default: a temporary folder)')
     args = p.parse_args(argv)
+    print(f'host: {cpu_description()}', flush=True)   # numbers compare within one host
     obs_dim, act_dim, _ = task_spaces(args.task)
     n = args.transitions
     buf = ReplayBuffer(obs_dim, act_dim, capacity=n)
