@@ -66,7 +66,7 @@ def test_a_killed_bringup_leaves_no_node_training(tmp_path, ros_domain_id):
 def test_an_interrupted_run_resumes_where_its_checkpoint_left_it(tmp_path, ros_domain_id):
     import csv
 
-    from dexr_ros.runio import load_arrays, load_checkpoint
+    from dexr_ros.runners.runio import load_arrays, load_checkpoint
     config, out = tmp_path / 'config.yaml', tmp_path / 'run'
     config.write_text(yaml.safe_dump({
         'learner': {'ros__parameters': {'task': 'PointMaze-MediumUMaze', 'hidden': [8, 8],

@@ -5,7 +5,9 @@ import os
 import pytest
 import yaml
 
-from dexr_ros import experiments, figures
+from dexr_ros.analysis import figures
+from dexr_ros.analysis.runs import load_runs
+from dexr_ros.analysis import grid as experiments
 
 pytestmark = pytest.mark.slow
 
@@ -65,7 +67,7 @@ def test_a_precision_list_trains_fp32_and_bf16_side_by_side(tmp_path, capfd):
     path.write_text(yaml.safe_dump(grid))
     assert experiments.main(['run', str(path), '--root', str(tmp_path / 'runs'),
                              '--workers', '1', '--no-figures']) == 0
-    runs = figures.load_runs(tmp_path / 'runs')
+    runs = load_runs(tmp_path / 'runs')
     assert sorted((r.precision, r.label) for r in runs) == [
         ('bf16', 'td3 bf16'), ('bf16', 'td3 bf16'), ('fp32', 'td3'), ('fp32', 'td3')]
     bf16_cfg = yaml.safe_load((tmp_path / 'runs' / 'Hopper' / 'td3-bf16' / 's0' /
@@ -119,7 +121,7 @@ def test_tiny_grid_runs_resumes_and_draws_every_figure(tmp_path, capsys):
                for s, t in stamps.items())
     assert json.loads((victim / 'summary.json').read_text())['variant'] == specs[3].variant
     # Which CPU it ran on, for the results page (another CPU model diverges bitwise).
-    from dexr_ros.host import cpu_description
+    from dexr_ros.runners.host import cpu_description
     assert json.loads((victim / 'summary.json').read_text())['cpu'] == cpu_description()
 
     paths = figures.make_all(root, tmp_path / 'figs')
@@ -137,8 +139,8 @@ def test_tiny_grid_runs_resumes_and_draws_every_figure(tmp_path, capsys):
 
 
 def test_an_interrupted_population_job_resumes_from_its_checkpoint(tmp_path, capfd):
-    from dexr_ros.runio import load_checkpoint
-    from dexr_ros.train import PopulationTrainer
+    from dexr_ros.runners.runio import load_checkpoint
+    from dexr_ros.runners.train import PopulationTrainer
     grid = {'seeds': [0, 1], 'budget': {'locomotion': 300}, 'start_steps': 100,
             'eval_every': 150, 'eval_episodes': 1, 'hidden': [8, 8], 'population': 2,
             'cells': [{'tasks': ['Hopper'], 'algorithms': ['td3']}]}

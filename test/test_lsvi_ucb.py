@@ -2,9 +2,9 @@
 import numpy as np
 import pytest
 
-from dexr_ros.core.linear_mdp import (optimal_values, policy_value, random_tabular, river_swim,
+from dexr_ros.theory.linear_mdp import (optimal_values, policy_value, random_tabular, river_swim,
                                       two_phase_value)
-from dexr_ros.core.lsvi_ucb import DexrLsviUcb, theoretical_beta
+from dexr_ros.theory.lsvi_ucb import DexrLsviUcb, theoretical_beta
 
 
 def visited(agent):

@@ -9,8 +9,8 @@ import torch
 from dexr_ros.core.config import (AgentConfig, IntrinsicConfig, RunConfig, TD3Config,
                                   TruncationConfig, replace)
 from dexr_ros.core.population import PopulationLearner, has_cxx_compiler
-from dexr_ros.runio import load_checkpoint
-from dexr_ros.train import PopulationTrainer, Trainer, main, run_streams
+from dexr_ros.runners.runio import load_checkpoint
+from dexr_ros.runners.train import PopulationTrainer, Trainer, main, run_streams
 
 # float32, bmm over K members vs over one: the same kernels, different batch counts. After
 # 200+ updates the members agree with their single runs to ~1e-7; a shared stream, moment,
@@ -153,7 +153,7 @@ def test_a_population_that_does_not_fit_is_refused_before_training(tmp_path, cap
 
 
 def test_sixteen_hopper_members_with_full_buffers_fit():
-    from dexr_ros.train import population_memory
+    from dexr_ros.runners.train import population_memory
     need, _ = population_memory([RunConfig(task='Hopper', steps=1_000_000)] * 16, 11, 3)
     assert need < 4 * 2 ** 30
 
@@ -161,7 +161,7 @@ def test_sixteen_hopper_members_with_full_buffers_fit():
 @pytest.mark.parametrize('task,algorithm', [('Hopper', 'dexr'),
                                             ('PointMaze-MediumUMaze', 'derl')])
 def test_an_interrupted_and_resumed_run_equals_the_uninterrupted_one(tmp_path, task, algorithm):
-    from dexr_ros.runio import load_arrays
+    from dexr_ros.runners.runio import load_arrays
     cfgs = [replace(c, task=task, steps=390, eval_every=130, log_every=65)
             for c in members(algorithm, 'disagreement')[:2]]
     whole = [tmp_path / f'whole{k}' for k in range(2)]
@@ -182,7 +182,7 @@ def test_an_interrupted_and_resumed_run_equals_the_uninterrupted_one(tmp_path, t
 
 
 def test_a_finished_run_continued_to_a_larger_budget_equals_one_given_it(tmp_path):
-    from dexr_ros.runio import load_arrays
+    from dexr_ros.runners.runio import load_arrays
     cfgs = [replace(c, task='PointMaze-MediumUMaze', steps=390, eval_every=130, log_every=65)
             for c in members('derl', 'disagreement')[:2]]
     whole = [tmp_path / f'whole{k}' for k in range(2)]
@@ -238,7 +238,7 @@ def test_a_run_resumed_mid_window_logs_the_rate_of_the_steps_it_took(tmp_path, m
     # A clock that runs at exactly 100 env steps/s: every window must log about 100. The
     # window after a resume mid-window holds fewer than log_every steps (it logged 224).
     import types
-    import dexr_ros.train as train_module
+    import dexr_ros.runners.train as train_module
     cfgs = [replace(c, task='Hopper', steps=260, eval_every=100, log_every=65)
             for c in members('exp', 'disagreement')[:2]]
     cut = [tmp_path / f'cut{k}' for k in range(2)]

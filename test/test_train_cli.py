@@ -6,7 +6,7 @@ import sys
 import pytest
 import yaml
 
-from dexr_ros.runio import load_checkpoint
+from dexr_ros.runners.runio import load_checkpoint
 
 
 @pytest.mark.slow
@@ -96,7 +96,7 @@ def test_ctrl_c_keeps_a_checkpoint_and_resume_finishes_the_same_run(tmp_path):
 
     import numpy as np
 
-    from dexr_ros.runio import load_arrays
+    from dexr_ros.runners.runio import load_arrays
     base = [sys.executable, '-m', 'dexr_ros.train', '--task', 'PointMaze-MediumUMaze',
             '--algorithm', 'dexr', '--steps', '1600', '--start-steps', '100',
             '--eval-every', '800', '--eval-episodes', '1', '--hidden', '8', '8',
@@ -127,7 +127,7 @@ def test_ctrl_c_keeps_a_checkpoint_and_resume_finishes_the_same_run(tmp_path):
 
 
 def test_resume_with_steps_takes_a_finished_run_on_to_a_larger_budget(tmp_path, capsys):
-    from dexr_ros.train import main
+    from dexr_ros.runners.train import main
     out = tmp_path / 'run'
     assert main(['--task', 'Hopper', '--algorithm', 'td3', '--steps', '200', '--start-steps',
                  '50', '--eval-every', '100', '--eval-episodes', '1', '--hidden', '8', '8',
@@ -149,7 +149,7 @@ def test_resume_with_steps_takes_a_finished_run_on_to_a_larger_budget(tmp_path, 
 def test_a_grid_jobs_progress_line_says_how_long_is_left():
     import time
     from types import SimpleNamespace
-    from dexr_ros.train import PopulationTrainer
+    from dexr_ros.runners.train import PopulationTrainer
     job = SimpleNamespace(cfg=SimpleNamespace(task='Hopper', steps=100_000, start_steps=10_000,
                                               agent=SimpleNamespace(algorithm='dexr')),
                           k=2, info=SimpleNamespace(has_success=False),

@@ -6,7 +6,7 @@ import pytest
 from dexr_ros.core.config import AgentConfig, IntrinsicConfig, RunConfig, TD3Config
 from dexr_ros.core.tasks import paper_truncation
 from dexr_ros.core.truncation import TruncationSchedule
-from dexr_ros.train import Trainer
+from dexr_ros.runners.train import Trainer
 
 STEPS, WARM_UP = 2200, 200
 

@@ -26,7 +26,7 @@ from ..core.config import TruncationConfig
 from ..core.serialization import pack
 from ..core.tasks import make_task
 from ..core.truncation import TruncationSchedule
-from ..host import cpu_description
+from ..runners.host import cpu_description
 from .learner import interleaved
 
 
@@ -107,7 +107,7 @@ def _learning_config(task, steps, start_steps, hidden, seed, log_every):
 def in_process_learning_rate(cfg, out):
     """The runner's windowed env steps/s (one update each) over its learning phase, and the
     number of windows."""
-    from ..train import Trainer
+    from ..runners.train import Trainer
     Trainer(cfg, out, progress=False, tensorboard=False).train()
     # train.csv has rows for learning windows only, each log_every steps of its own time.
     return _windowed_mean(out / 'train.csv', 'steps_per_second', 0)
@@ -296,7 +296,7 @@ def monitor_cpu(seconds=8.0, rate=100.0):
     statuses seen)}."""
     import resource
 
-    from ..bringup import POLL_SECONDS, Monitor
+    from ..nodes.bringup import POLL_SECONDS, Monitor
     from ..nodes.auth import Signer
 
     def cpu():

@@ -17,7 +17,7 @@ from ..core.config import IMPLS, AgentConfig, IntrinsicConfig
 from ..core.replay import ReplayBuffer
 from ..core.stacked import ONE_OUTPUT_MODES, one_output
 from ..core.tasks import make_task
-from ..host import cpu_description
+from ..runners.host import cpu_description
 
 
 def filled_buffer(env, n, seed=0):

@@ -20,8 +20,8 @@ from ..core.algorithms import make_learner
 from ..core.config import PRECISIONS, AgentConfig, IntrinsicConfig, RunConfig
 from ..core.stacked import one_output as one_output_mode
 from ..core.tasks import make_task
-from ..train import Trainer
-from ..host import cpu_description
+from ..runners.train import Trainer
+from ..runners.host import cpu_description
 from .learner import filled_buffer, interleaved
 
 WARMUP = 1000  # random-action steps before learning, for every contender

@@ -18,8 +18,8 @@ import torch
 
 from ..core.config import AgentConfig, IntrinsicConfig, RunConfig, TD3Config
 from ..core.stacked import ONE_OUTPUT_MODES, one_output
-from ..train import PopulationTrainer
-from ..host import cpu_description
+from ..runners.train import PopulationTrainer
+from ..runners.host import cpu_description
 
 WARMUP = 500   # random-action steps before learning, per member
 

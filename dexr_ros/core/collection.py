@@ -9,7 +9,7 @@ PopulationActing for K members at once, the deterministic actions from one batch
 import numpy as np
 import torch
 
-from .algorithms import PHASE_AGENT, spec_of
+from .spec import PHASE_AGENT, spec_of
 from .networks import Actor
 from .truncation import PhaseSelector
 

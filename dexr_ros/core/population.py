@@ -16,7 +16,7 @@ import shutil
 
 import torch
 
-from .algorithms import spec_of
+from .spec import spec_of
 from .config import PRECISIONS, validated_beta
 from .intrinsic import make_intrinsic
 from .optim import adam

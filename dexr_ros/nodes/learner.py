@@ -24,7 +24,7 @@ from ..core.evaluation import evaluate
 from ..core.replay import ReplayBuffer
 from ..core.serialization import pack
 from ..core.tasks import make_task, task_info
-from ..runio import RunDirectory, load_arrays, load_checkpoint
+from ..runners.runio import RunDirectory, load_arrays, load_checkpoint
 from . import qos
 from .auth import SignedPublisher, checked, node_signer
 from .diagnostics import Diagnostics

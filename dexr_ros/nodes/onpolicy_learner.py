@@ -19,7 +19,7 @@ import torch
 
 from ..core.config import ON_POLICY, EipoConfig
 from ..core.eipo import EipoActor, EipoLearner, Rollout
-from ..onpolicy import EvalAgent
+from ..runners.onpolicy import EvalAgent
 from .learner import LearnerNode
 from .messages import Rejected, finite_vector
 from .params import float_param, int_param

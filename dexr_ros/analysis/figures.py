@@ -5,172 +5,13 @@ the collected data (Fig. 4a), exploitation rollouts over the maze (Fig. 7), Q es
 observed return and the Bellman error (Fig. 9), sensitivity to the truncation schedule (Fig. 10)
 and final score against beta.
 """
-import csv
-import json
 from collections import defaultdict
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import yaml
 
-COLORS = {'dexr': 'tab:red', 'derl': 'tab:green', 'exp': 'tab:blue', 'td3': 'tab:gray',
-          'eipo': 'gold', 'sb3_td3': 'black'}   # the paper draws EIPO in yellow
-
-
-@dataclass
-class Run:
-    path: Path
-    task: str
-    algorithm: str
-    intrinsic: str
-    beta: float
-    seed: int
-    truncation: tuple
-    via_ros: bool = False
-    precision: str = 'fp32'
-    hidden: tuple = (256, 256)      # actor/critic widths (EIPO's policy's for eipo)
-    evals: dict = field(default_factory=dict)
-    train: dict = field(default_factory=dict)
-    start_steps: int = 0
-    eipo_switch: str = 'raw'        # EIPO's stage-switch rule (EipoConfig.switch_rule)
-    cpu: str = ''                   # the host it ran on (summary.json; '' where not recorded)
-
-    def int_share(self):
-        """DEXR: the share of the learning phase's env steps (after the random warm-up) that
-        int acted, from episodes.csv (ext_steps is each episode's ext prefix): is the switch
-        active? NaN where the run kept no episodes."""
-        ep = _read_csv(self.path / 'episodes.csv')
-        if 'ext_steps' not in ep or not len(ep['length']):
-            return float('nan')
-        learning = ep['env_steps'] > self.start_steps
-        total = ep['length'][learning].sum()
-        return float((ep['length'] - ep['ext_steps'])[learning].sum() / total) if total \
-            else float('nan')
-
-    @property
-    def is_maze(self):
-        return self.task.startswith('PointMaze')
-
-    @property
-    def suffix(self):
-        """How the run was trained, when not the default: ' bf16', ' via ROS'."""
-        return (f' {self.precision}' if self.precision != 'fp32' else '') + \
-            (' via ROS' if self.via_ros else '') + \
-            (f' ({self.eipo_switch} switch)' if self.eipo_switch != 'raw' else '')
-
-    @property
-    def label(self):
-        name = 'td3' if self.algorithm == 'td3' else f'{self.algorithm} ({self.intrinsic})'
-        return name + self.suffix
-
-    def score_key(self):
-        return 'success_rate' if self.is_maze else 'mean_return'
-
-    def final_score(self):
-        values = self.evals.get(self.score_key())
-        return float(values[-1]) if values is not None and len(values) else float('nan')
-
-    def mean_score(self):
-        """Mean over all evaluations after the warm-up: the normalised area under the curve."""
-        values = self.evals.get(self.score_key())
-        steps = self.evals.get('env_steps')
-        if values is None or not len(values):
-            return float('nan')
-        return float(np.nanmean(values[steps > steps.min()] if len(values) > 1 else values))
-
-
-def _read_csv(path):
-    if not path.is_file():
-        return {}
-    with open(path) as f:
-        rows = list(csv.DictReader(f))
-    out = defaultdict(list)
-    for row in rows:
-        for k, v in row.items():
-            try:
-                out[k].append(float(v))
-            except (TypeError, ValueError):
-                out[k].append(float('nan'))
-    return {k: np.asarray(v) for k, v in out.items()}
-
-
-def schedule_of(trunc):
-    """A run's truncation schedule as (p, p_final, decay_steps); a run recorded while p
-    decayed per episode (before p followed the step count) as (p, p_final, decay, 'per
-    episode'): superseded, and told apart from the step schedule everywhere it is shown."""
-    if 'truncation_decay' in trunc:
-        decay = float(trunc['truncation_decay'])
-        if decay < 1.0:
-            return (trunc['truncation_p'], trunc['truncation_p_final'], decay, 'per episode')
-        return (trunc['truncation_p'], trunc['truncation_p_final'], 0)
-    return (trunc['truncation_p'], trunc['truncation_p_final'], trunc['truncation_decay_steps'])
-
-
-def schedule_label(schedule):
-    if len(schedule) == 4:
-        return 'p={:g}/{:g}/x{:g} per episode'.format(*schedule[:3])
-    return 'p={:g}/{:g} over {:g} steps'.format(*schedule)
-
-
-def load_runs(root):
-    """Every finished run under root (a directory with summary.json and config.yaml)."""
-    runs = []
-    for summary in sorted(Path(root).rglob('summary.json')):
-        path = summary.parent
-        cfg = yaml.safe_load((path / 'config.yaml').read_text())
-        meta = json.loads(summary.read_text())
-        agent, trunc = cfg['agent'], cfg['truncation']
-        explicit = meta.get('truncation')
-        # The grid's name for the algorithm (sb3_td3 trains from a td3 config).
-        runs.append(Run(path=path, task=cfg['task'],
-                        algorithm=meta.get('algorithm', agent['algorithm']),
-                        intrinsic=agent['intrinsic']['model'], beta=float(agent['beta']),
-                        seed=int(cfg['seed']), via_ros=bool(meta.get('via_ros', False)),
-                        precision=str(cfg.get('precision', meta.get('precision', 'fp32'))),
-                        hidden=tuple(agent['eipo' if agent['algorithm'] == 'eipo'
-                                           else 'td3']['hidden']),
-                        truncation=tuple(explicit) if explicit else schedule_of(trunc),
-                        start_steps=int(cfg.get('start_steps', 0)),
-                        eipo_switch=str(agent.get('eipo', {}).get('switch_rule', 'raw')),
-                        cpu=str(meta.get('cpu', '')),
-                        evals=_dedup_last(_read_csv(path / 'evaluations.csv')),
-                        train=_read_csv(path / 'train.csv')))
-    return runs
-
-
-def _dedup_last(evals):
-    """The runner logs the final evaluation twice at the last step; keep one row per step."""
-    if 'env_steps' not in evals:
-        return evals
-    steps = evals['env_steps']
-    keep = np.ones(steps.size, bool)
-    keep[:-1] = steps[1:] != steps[:-1]
-    return {k: v[keep] for k, v in evals.items()}
-
-
-def _legend(ax, **kw):
-    if ax.get_legend_handles_labels()[0]:
-        ax.legend(**kw)
-
-
-def _plt():
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
-    return plt
-
-
-def save_figure(fig, path, layout=True):
-    """Lay out, write (110 dpi) and close a figure; its path. layout=False for figures whose
-    colorbar tight_layout cannot place."""
-    if layout:
-        fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    _plt().close(fig)
-    return path
-
-
+from .plotting import COLORS, legend, pyplot, save_figure
+from .runs import coverage_of, load_runs, maze_geometry, schedule_label
 def _band(ax, runs, key, label, color, style='-'):
     """Mean and +-1 std over seeds of one metric against env steps."""
     curves = [(r.evals['env_steps'], r.evals[key]) for r in runs if key in r.evals]
@@ -201,7 +42,7 @@ def _main_runs(runs, include_ros=False):
 
 def learning_curves(runs, out):
     """One figure per beta level: a panel per task, a line per algorithm (Fig. 3 / 5 / 8)."""
-    plt = _plt()
+    plt = pyplot()
     runs = _main_runs(runs, include_ros=True)
     tasks = sorted({r.task for r in runs})
     betas = sorted({r.beta for r in runs if r.algorithm != 'td3'}) or [0.0]
@@ -225,21 +66,14 @@ def learning_curves(runs, out):
             if maze:
                 ax.set_ylim(-0.05, 1.05)
             ax.grid(alpha=0.3)
-            _legend(ax, fontsize=7)
+            legend(ax, fontsize=7)
         fig.suptitle(f'Deterministic exploitation policy, beta = {beta:g} (mean +- sd over seeds)')
         paths.append(save_figure(fig, out / f'learning_curves_beta{beta:g}.png'))
     return paths
 
 
-def _maze_geometry(task):
-    from .core.tasks import MAZES
-    grid = MAZES[task[len('PointMaze-'):]]
-    rows, cols = len(grid), len(grid[0])
-    return grid, rows, cols
-
-
 def _draw_walls(ax, task):
-    grid, rows, cols = _maze_geometry(task)
+    grid, rows, cols = maze_geometry(task)
     import matplotlib.patches as patches
     for i, row in enumerate(grid):
         for j, cell in enumerate(row):
@@ -258,7 +92,7 @@ def _draw_walls(ax, task):
 
 def visitation_heatmaps(runs, out):
     """Where each algorithm's collected data went, per PointMaze layout (Fig. 4a)."""
-    plt = _plt()
+    plt = pyplot()
     from matplotlib.colors import LogNorm
     runs = _main_runs(runs)
     paths = []
@@ -272,7 +106,7 @@ def visitation_heatmaps(runs, out):
                 picks.append(min((r for r in cands if r.beta == beta), key=lambda r: r.seed))
         if not picks:
             continue
-        _, rows, cols = _maze_geometry(task)
+        _, rows, cols = maze_geometry(task)
         fig, axes = plt.subplots(1, len(picks), figsize=(3.4 * len(picks), 3.6), squeeze=False)
         for ax, r in zip(axes[0], picks):
             xy = np.load(r.path / 'visits.npz')['xy']
@@ -292,10 +126,10 @@ def _rollout_paths(run, episodes=3):
     """Deterministic rollouts of a run's evaluated actor, from its checkpoint."""
     import torch
 
-    from .core.algorithms import make_learner
-    from .core.config import RunConfig, from_dict
-    from .core.tasks import make_task
-    from .runio import load_checkpoint
+    from ..core.algorithms import make_learner
+    from ..core.config import RunConfig, from_dict
+    from ..core.tasks import make_task
+    from ..runners.runio import load_checkpoint
     ckpt = load_checkpoint(run.path / 'checkpoint.pt')
     cfg = from_dict(RunConfig, ckpt['config'])
     env = make_task(cfg.task)
@@ -320,7 +154,7 @@ def _rollout_paths(run, episodes=3):
 
 def exploitation_rollouts(runs, out):
     """The exploitation policy drawn over the maze, a row per beta (Fig. 7)."""
-    plt = _plt()
+    plt = pyplot()
     runs = _main_runs(runs)
     paths = []
     for task in sorted({r.task for r in runs if r.is_maze}):
@@ -351,7 +185,7 @@ def exploitation_rollouts(runs, out):
 
 def q_and_bellman(runs, out):
     """Q(s0, pi(s0)) against the observed discounted return, and the critic loss (Fig. 9)."""
-    plt = _plt()
+    plt = pyplot()
     runs = _main_runs(runs)
     paths = []
     for task in sorted({r.task for r in runs}):
@@ -378,7 +212,7 @@ def q_and_bellman(runs, out):
                     title='Bellman error of the evaluated agent')
         for ax in axes:
             ax.grid(alpha=0.3)
-            _legend(ax, fontsize=7)
+            legend(ax, fontsize=7)
         fig.suptitle(f'{task}, beta = {beta:g}')
         paths.append(save_figure(fig, out / f'q_bellman_{task}.png'))
     return paths
@@ -386,7 +220,7 @@ def q_and_bellman(runs, out):
 
 def truncation_sensitivity(runs, out):
     """Final score of dexr per truncation schedule, with exp at the same beta (Fig. 10)."""
-    plt = _plt()
+    plt = pyplot()
     paths = []
     for task in sorted({r.task for r in runs}):
         dexr = [r for r in runs if r.task == task and r.algorithm == 'dexr' and not r.via_ros]
@@ -415,7 +249,7 @@ def truncation_sensitivity(runs, out):
         maze = task.startswith('PointMaze')
         ax.set(ylabel='final success rate' if maze else 'final return',
                title=f'{task}: DEXR vs truncation schedule')
-        _legend(ax, fontsize=7)
+        legend(ax, fontsize=7)
         ax.grid(alpha=0.3, axis='y')
         paths.append(save_figure(fig, out / f'truncation_{task}.png'))
     return paths
@@ -423,7 +257,7 @@ def truncation_sensitivity(runs, out):
 
 def beta_sensitivity(runs, out):
     """Final score against beta, a line per algorithm, a panel per task."""
-    plt = _plt()
+    plt = pyplot()
     runs = _main_runs(runs)
     tasks = sorted({r.task for r in runs})
     fig, axes = plt.subplots(1, len(tasks), figsize=(4 * len(tasks), 3.4), squeeze=False)
@@ -447,7 +281,7 @@ def beta_sensitivity(runs, out):
         maze = task.startswith('PointMaze')
         ax.set(title=task, xlabel='beta', ylabel='final success rate' if maze else 'final return')
         ax.grid(alpha=0.3)
-        _legend(ax, fontsize=7)
+        legend(ax, fontsize=7)
     fig.suptitle('Sensitivity to the intrinsic reward scale (mean +- sd over seeds)')
     return [save_figure(fig, out / 'beta_sensitivity.png')]
 
@@ -470,28 +304,6 @@ def final_table(runs, out):
     path = out / 'final_scores.md'
     path.write_text('\n'.join(lines) + '\n')
     return [path]
-
-
-def coverage_of(run):
-    """(share of the free maze visited by the collected data, collection episodes that reached
-    the goal, collection episodes) of a PointMaze run; None without its visits.npz. A run's
-    kept data (docs/results/data) holds the numbers in coverage.json instead."""
-    if (run.path / 'coverage.json').is_file() and not (run.path / 'visits.npz').is_file():
-        c = json.loads((run.path / 'coverage.json').read_text())
-        return c['share'], c['goal_hits'], c['episodes']
-    if not run.is_maze or not (run.path / 'visits.npz').is_file():
-        return None
-    grid, rows, cols = _maze_geometry(run.task)
-    xy = np.load(run.path / 'visits.npz')['xy']
-    bins = 4   # quarter-cell bins
-    ix = np.clip(((xy[:, 0] + cols / 2) * bins).astype(int), 0, cols * bins - 1)
-    iy = np.clip(((rows / 2 - xy[:, 1]) * bins).astype(int), 0, rows * bins - 1)
-    free = np.kron(np.array([[c != 1 for c in row] for row in grid]), np.ones((bins, bins)))
-    seen = np.zeros_like(free, bool)
-    seen[iy, ix] = True
-    share = float((seen & free.astype(bool)).sum() / free.sum())
-    eps = _read_csv(run.path / 'episodes.csv')
-    return share, int(np.nansum(eps.get('success', np.zeros(0)))), len(eps.get('success', []))
 
 
 def coverage_table(runs, out):
@@ -527,5 +339,3 @@ def make_all(root, out=None):
                truncation_sensitivity, beta_sensitivity, final_table, coverage_table):
         paths += fn(runs, out)
     return paths
-
-

@@ -10,10 +10,10 @@ optional dependency: pip install -r tools/requirements-bench.txt.
 import numpy as np
 import torch
 
-from .core.config import to_dict
-from .core.evaluation import evaluate
-from .core.tasks import make_task
-from .runio import RunDirectory
+from ..core.config import to_dict
+from ..core.evaluation import evaluate
+from ..core.tasks import make_task
+from ..runners.runio import RunDirectory
 
 
 class _Sb3Agent:

@@ -14,10 +14,10 @@ import time
 import numpy as np
 import torch
 
-from .core.config import to_dict
-from .core.eipo import EipoLearner, Rollout, to_bounds
-from .core.evaluation import evaluate
-from .core.tasks import make_task, task_info
+from ..core.config import to_dict
+from ..core.eipo import EipoLearner, Rollout, to_bounds
+from ..core.evaluation import evaluate
+from ..core.tasks import make_task, task_info
 from .runio import RunDirectory
 
 

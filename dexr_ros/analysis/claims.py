@@ -8,8 +8,9 @@ from collections import defaultdict
 
 import numpy as np
 
-from .figures import COLORS, _plt, coverage_of, save_figure
-from .report import bootstrap_ci, fmt_ci
+from .plotting import COLORS, pyplot, save_figure
+from .runs import coverage_of
+from .stats import bootstrap_ci, fmt_ci
 
 BETA_ALGORITHMS = ('dexr', 'exp', 'derl')
 MAZE_ALGORITHMS = ('td3', 'dexr', 'exp', 'derl', 'eipo')
@@ -183,7 +184,7 @@ def beta_figure(runs, path):
     td3 = _by([r for r in runs if r.algorithm == 'td3'], 'task')
     if not settings:
         return None
-    plt = _plt()
+    plt = pyplot()
     cols = min(4, len(settings))
     rows = -(-len(settings) // cols)
     fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.6 * rows), squeeze=False)

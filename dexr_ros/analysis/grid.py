@@ -1,0 +1,530 @@
+"""Run a grid of in-process training runs in parallel, resume it, and aggregate it.
+
+    python -m dexr_ros.experiments run config/experiments/small.yaml [--workers 2]
+    python -m dexr_ros.experiments status config/experiments/small.yaml   # while it runs
+    python -m dexr_ros.experiments figures runs/grid-small
+
+A grid file lists cells (tasks x algorithms x intrinsic models x beta x truncation schedules)
+and a budget; every combination runs once per seed in its own run directory
+<root>/<task>/<variant>/s<seed>. With `population: K` in the grid file, runs of one shape
+(task, algorithm, intrinsic, sizes, budget) train K at a time as one population job
+(dexr_ros.train.PopulationTrainer); `precision: bf16` (the grid's, or a cell's list, e.g.
+[fp32, bf16] side by side) runs their matmuls in bf16. A run
+that finished wrote summary.json and is never redone, so an interrupted grid resumes where it
+stopped (a job re-runs only its unfinished members): a population job whose members all hold
+checkpoints of that same job continues from them; any other unfinished run starts afresh.
+"""
+import argparse
+import itertools
+import json
+import os
+import shutil
+import signal
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import yaml
+
+from ..core.config import (ALGORITHMS, EIPO_SWITCH_RULES, PRECISIONS, TRUNCATION_FIELDS,
+                          RunConfig, paper_start_steps)
+from ..runners.host import cpu_description
+
+
+# Algorithms without an intrinsic reward; sb3_td3 is stable-baselines3's TD3, the peer of ours.
+NO_INTRINSIC = ('td3', 'sb3_td3')
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    task: str
+    algorithm: str
+    intrinsic: str
+    beta: float
+    seed: int
+    steps: int
+    # (p, p_final, decay_steps): p falls from the end of the warm-up over decay_steps env
+    # steps (TruncationSchedule); None: the task's A.5 schedule over the budget.
+    truncation: tuple = None
+    start_steps: int = 1000       # the grid's, or TD3's own for the task (A.1)
+    eval_every: int = 5000
+    eval_episodes: int = 5
+    hidden: tuple = (256, 256)
+    intrinsic_hidden: tuple = (256, 256)
+    impl: str = 'fast'
+    via_ros: bool = False         # train through the ROS graph (bringup) instead of in-process
+    precision: str = 'fp32'       # matmul precision of the TD3 family's learner (fp32, bf16)
+    eipo_switch: str = 'raw'      # EIPO's stage-switch rule (EipoConfig.switch_rule)
+
+    @property
+    def variant(self):
+        if self.algorithm in NO_INTRINSIC:
+            name = self.algorithm
+        else:
+            name = f'{self.algorithm}-{self.intrinsic}-b{self.beta:g}'
+        if self.truncation is not None and self.algorithm == 'dexr':
+            p, p_final, decay_steps = self.truncation
+            name += f'-p{p:g}-f{p_final:g}-d{decay_steps:g}'
+        if self.precision != 'fp32':
+            name += f'-{self.precision}'
+        if self.algorithm == 'eipo' and self.eipo_switch != 'raw':
+            name += f'-{self.eipo_switch}-switch'
+        return name + ('-ros' if self.via_ros else '')
+
+    def directory(self, root):
+        return Path(root) / self.task / self.variant / f's{self.seed}'
+
+
+def _truncation_triple(t):
+    """A grid's truncation schedule: [p, p_final, decay_steps] (p falls over decay_steps env
+    steps from the end of the warm-up; 0: constant)."""
+    if not isinstance(t, (list, tuple)) or len(t) != 3 or float(t[2]) != int(t[2]):
+        raise ValueError(f'a truncation schedule is [p, p_final, decay_steps (whole env '
+                         f'steps)], got {t!r}')
+    return float(t[0]), float(t[1]), int(t[2])
+
+
+def _as_list(value, default):
+    if value is None:
+        return list(default)
+    return list(value) if isinstance(value, (list, tuple)) else [value]
+
+
+def expand_grid(grid):
+    """Every RunSpec of a grid dict (the YAML file), td3 once regardless of beta/intrinsic."""
+    if not isinstance(grid, dict) or not isinstance(grid.get('cells', []), list) or \
+            not all(isinstance(c, dict) for c in grid.get('cells', [])):
+        raise ValueError('a grid file is a mapping whose `cells` is a list of mappings '
+                         '(see config/experiments/small.yaml)')
+    seeds = _as_list(grid.get('seeds'), [0])
+    budgets = grid.get('budget', {})
+    common = {k: grid[k] for k in ('start_steps', 'eval_every', 'eval_episodes', 'impl')
+              if k in grid}
+    if 'hidden' in grid:
+        common['hidden'] = tuple(grid['hidden'])
+    if 'intrinsic_hidden' in grid:
+        common['intrinsic_hidden'] = tuple(grid['intrinsic_hidden'])
+    specs, seen = [], set()
+    for cell in grid.get('cells', []):
+        unknown = set(cell) - {'tasks', 'algorithms', 'intrinsic', 'beta', 'truncation',
+                               'via_ros', 'seeds', 'precision', 'eipo_switch'}
+        if unknown:
+            raise ValueError(f'unknown keys in a grid cell: {sorted(unknown)}')
+        truncs = [_truncation_triple(t) for t in cell.get('truncation', [])] or [None]
+        precisions = _as_list(cell.get('precision'), [grid.get('precision', 'fp32')])
+        switches = _as_list(cell.get('eipo_switch'), ['raw'])
+        for task, alg, model, beta, trunc, precision, switch, seed in itertools.product(
+                _as_list(cell.get('tasks'), []), _as_list(cell.get('algorithms'), ['dexr']),
+                _as_list(cell.get('intrinsic'), ['disagreement']),
+                _as_list(cell.get('beta'), [1.0]), truncs, precisions, switches,
+                _as_list(cell.get('seeds'), seeds)):
+            if switch not in EIPO_SWITCH_RULES:
+                raise ValueError(f'unknown eipo_switch {switch!r} in a grid cell; choose from '
+                                 f'{EIPO_SWITCH_RULES}')
+            if alg not in ALGORITHMS + NO_INTRINSIC:
+                raise ValueError(f'unknown algorithm {alg!r} in a grid cell; choose from '
+                                 f'{sorted(set(ALGORITHMS + NO_INTRINSIC))}')
+            if precision not in PRECISIONS:
+                raise ValueError(f'unknown precision {precision!r} in a grid cell; choose '
+                                 f'from {PRECISIONS}')
+            if precision != 'fp32' and alg in ('eipo', 'sb3_td3'):
+                raise ValueError(f'{alg} trains in fp32 only; precision {precision} is for '
+                                 'the TD3 family')
+            family = 'PointMaze' if task.startswith('PointMaze') else 'locomotion'
+            steps = int(budgets.get(task, budgets.get(family, grid.get('steps', 100_000))))
+            if alg in NO_INTRINSIC:
+                model, beta = 'disagreement', 0.0
+            extra = dict(common)
+            extra.setdefault('start_steps', paper_start_steps(task))
+            spec = RunSpec(task, alg, model, float(beta), int(seed), steps,
+                           trunc if alg == 'dexr' else None, **extra,
+                           via_ros=bool(cell.get('via_ros', False)), precision=precision,
+                           eipo_switch=switch if alg == 'eipo' else 'raw')
+            if spec not in seen:
+                seen.add(spec)
+                specs.append(spec)
+    return specs
+
+
+def run_via_ros(spec, out, trunc):
+    """Train one RunSpec through the ROS graph: the bringup, its three node processes."""
+    import subprocess
+    out.mkdir(parents=True, exist_ok=True)
+    config = out / 'bringup.yaml'
+    config.write_text(yaml.safe_dump({
+        'learner': {'ros__parameters': {
+            'task': spec.task, 'algorithm': spec.algorithm, 'intrinsic': spec.intrinsic,
+            'beta': spec.beta, 'hidden': list(spec.hidden),
+            'intrinsic_hidden': list(spec.intrinsic_hidden), 'steps': spec.steps,
+            'seed': spec.seed, 'start_steps': spec.start_steps, 'eval_every': spec.eval_every,
+            'eval_episodes': spec.eval_episodes, 'threads': 1,
+            'precision': spec.precision, 'impl': spec.impl}},
+        'policy': {'ros__parameters': {f: getattr(trunc, f) for f in TRUNCATION_FIELDS}},
+        'sim': {'ros__parameters': {}}}))
+    # Its own ROS domain, discovery on this machine only: parallel cells never meet.
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+               ROS_DOMAIN_ID=str(160 + os.getpid() % 60))
+    start = time.monotonic()
+    with open(out / 'bringup.log', 'w') as log:
+        code = subprocess.call([sys.executable, '-m', 'dexr_ros.bringup', '--config',
+                                str(config), '--out', str(out), '--no-progress'],
+                               stdout=log, stderr=subprocess.STDOUT, env=env)
+    if code != 0:
+        raise RuntimeError(f'bringup exited with {code}; see {out / "bringup.log"}')
+    from .runs import dedup_last, read_csv
+    evals = dedup_last(read_csv(out / 'evaluations.csv'))
+    final = {k: float(v[-1]) for k, v in evals.items()} if evals else {}
+    return {'env_steps': spec.steps, 'wall_seconds': time.monotonic() - start,
+            'final_eval': final}
+
+
+def _run_config(spec):
+    from ..core.config import (AgentConfig, EipoConfig, IntrinsicConfig, RunConfig, TD3Config,
+                              TruncationConfig)
+    from ..core.tasks import paper_truncation, task_info
+    if spec.truncation is None:
+        trunc = paper_truncation(spec.task, spec.steps, spec.start_steps,
+                                 task_info(spec.task).horizon)
+    else:
+        p, p_final, decay_steps = spec.truncation
+        trunc = TruncationConfig(float(p), float(p_final), spec.start_steps, int(decay_steps))
+    return RunConfig(task=spec.task, steps=spec.steps, seed=spec.seed,
+                     start_steps=spec.start_steps, eval_every=spec.eval_every,
+                     eval_episodes=spec.eval_episodes, threads=1, truncation=trunc,
+                     agent=AgentConfig(algorithm=spec.algorithm, beta=spec.beta,
+                                       impl=spec.impl, td3=TD3Config(hidden=spec.hidden),
+                                       eipo=EipoConfig(switch_rule=spec.eipo_switch),
+                                       intrinsic=IntrinsicConfig(model=spec.intrinsic,
+                                                                 hidden=spec.intrinsic_hidden)))
+
+
+def _finish(spec, out, summary):
+    summary.update({'task': spec.task, 'algorithm': spec.algorithm,
+                    'intrinsic': spec.intrinsic, 'beta': spec.beta, 'seed': spec.seed,
+                    'variant': spec.variant, 'truncation': spec.truncation,
+                    'via_ros': spec.via_ros, 'precision': spec.precision,
+                    'cpu': cpu_description()})
+    tmp = out / 'summary.json.tmp'
+    tmp.write_text(json.dumps(summary, indent=1))
+    os.replace(tmp, out / 'summary.json')   # written last: its presence means "finished"
+    return summary
+
+
+STOP_MARK = '.interrupted'    # in a grid root while Ctrl-C stops it: queued jobs do not start
+_worker_interrupted = False   # this worker took a Ctrl-C: it starts no further job
+
+
+def run_job(specs, root, extend_from=None):
+    """Train one job (a population of RunSpecs of one shape, or one via_ros run) in this
+    process (a worker); returns the members' summaries. After a Ctrl-C (in this worker, or
+    the grid's mark in its root) a queued job is refused instead of started."""
+    global _worker_interrupted
+    if _worker_interrupted or (Path(root) / STOP_MARK).exists():
+        raise RuntimeError('the grid was interrupted before this job started')
+    try:
+        return _run_job(specs, root, extend_from)
+    except KeyboardInterrupt:
+        _worker_interrupted = True
+        raise
+
+
+def _run_job(specs, root, extend_from=None):
+    from ..runners.train import PopulationTrainer
+    outs = [s.directory(root) for s in specs]
+    resumable, note = _resumable(specs, outs), {}
+    old_root = _shorter_runs_in(specs, extend_from) if resumable is None else None
+    if old_root is not None:
+        resumable = _extended(specs, outs, old_root)
+        if resumable is not None:    # wall_seconds is then the continuation's alone
+            note = {'continued_from': str(old_root), 'continued_at_step': resumable.t}
+    if resumable is not None:
+        return [_finish(s, out, {**summary, **note})
+                for s, out, summary in zip(specs, outs, resumable.train())]
+    for out in outs:
+        if out.exists():
+            shutil.rmtree(out)       # an unfinished run without a resumable checkpoint restarts
+    if specs[0].via_ros:
+        spec, cfg = specs[0], _run_config(specs[0])
+        return [_finish(spec, outs[0], run_via_ros(spec, outs[0], cfg.truncation))]
+    if specs[0].algorithm == 'eipo':
+        from ..runners.onpolicy import EipoTrainer
+        spec = specs[0]
+        summary = EipoTrainer(_run_config(spec), outs[0], progress=False).train()
+        return [_finish(spec, outs[0], summary)]
+    if specs[0].algorithm == 'sb3_td3':
+        from ..benchmarks.peer_td3 import train_sb3_td3
+        spec = specs[0]
+        cfg = _run_config(replace(spec, algorithm='td3'))
+        return [_finish(spec, outs[0], train_sb3_td3(cfg, outs[0]))]
+    trainer = PopulationTrainer([_run_config(s) for s in specs], outs, progress=False,
+                                precision=specs[0].precision, say=_say)
+    return [_finish(s, out, summary) for s, out, summary in zip(specs, outs, trainer.train())]
+
+
+def _say(message):
+    print(f'[experiments] {message}', flush=True)    # a worker's line in the grid's log
+
+
+def _in_process_population(spec):
+    """A job PopulationTrainer trains, checkpoints and so can continue."""
+    return not (spec.via_ros or spec.algorithm in ('sb3_td3', 'eipo'))
+
+
+def _resumable(specs, outs):
+    """The job's population, continued from its checkpoints, if every member has one from
+    this same job (an interrupted grid goes on where it stopped); else None."""
+    from ..runners.runio import load_checkpoint
+    from ..runners.train import PopulationTrainer
+    if not _in_process_population(specs[0]):
+        return None
+    try:
+        members = [load_checkpoint(o / 'checkpoint.pt')['resume']['population'] for o in outs]
+    except (OSError, KeyError, RuntimeError):
+        return None
+    if any(sorted(m) != sorted(str(o) for o in outs) for m in members):
+        return None
+    trainer = PopulationTrainer.resume(outs, progress=False, say=_say)
+    print(f'[experiments] resuming {len(outs)} run(s) of {specs[0].task} {specs[0].algorithm} '
+          f'from step {trainer.t}', flush=True)
+    return trainer
+
+
+def _shorter_runs_in(specs, roots):
+    """The first of the roots where every run of this job has finished, or None."""
+    for root in map(Path, roots or ()):
+        if all((s.directory(root) / 'summary.json').is_file() for s in specs):
+            return root
+    if roots:
+        _say(f'{specs[0].task} {specs[0].algorithm}: trained from the start (no --extend-from '
+             'root has all its runs finished)')
+    return None
+
+
+def _extended(specs, outs, old_root):
+    """The job's population continued from the same runs finished at a smaller budget in
+    old_root (copied into the new root), where that equals training them to the new
+    budget from the start; else None, with the reason in the log."""
+    from ..core.config import to_dict
+    from ..runners.runio import load_checkpoint
+    from ..runners.train import PopulationTrainer
+    olds = [s.directory(old_root) for s in specs]
+    reason = None
+    if not _in_process_population(specs[0]):
+        reason = 'only in-process off-policy populations can be continued'
+    elif not all((o / 'checkpoint.pt').is_file() for o in olds):
+        reason = 'not all of its runs kept their checkpoint'
+    else:
+        ckpts = [load_checkpoint(o / 'checkpoint.pt') for o in olds]
+        old_members = [sorted(Path(m).resolve() for m in c.get('resume', {}).get(
+            'population', [])) for c in ckpts]
+        wanted = sorted(o.resolve() for o in olds)
+        for spec, c, members in zip(specs, ckpts, old_members):
+            new = to_dict(_run_config(spec))
+            old = dict(c['config'], steps=new['steps'])
+            if members != wanted:
+                reason = 'its runs trained in another population there'
+            elif c['config']['steps'] >= spec.steps:
+                reason = f"they already ran {c['config']['steps']} steps"
+            elif c.get('precision', 'fp32') != spec.precision:
+                reason = 'they ran in another precision'
+            elif old['truncation'] != new['truncation']:
+                reason = "the truncation schedule's decay is chosen for the budget (A.5)"
+            elif old != new:
+                reason = 'their configuration differs from the grid\'s'
+            if reason:
+                break
+    if reason:
+        _say(f'{specs[0].task} {specs[0].algorithm}: not continued from {old_root} ({reason}); '
+             'trained from the start')
+        return None
+    for old, out in zip(olds, outs):
+        if out.exists():
+            shutil.rmtree(out)
+        shutil.copytree(old, out)
+        (out / 'summary.json').unlink()
+    trainer = PopulationTrainer.resume(outs, progress=False, say=_say, steps=specs[0].steps)
+    _say(f'continuing {len(outs)} run(s) of {specs[0].task} {specs[0].algorithm} from '
+         f'{old_root} at step {trainer.t} to {specs[0].steps}')
+    return trainer
+
+
+def shape_of(spec):
+    """What members of one population job must share (they may differ in seed, beta and
+    truncation schedule)."""
+    return (spec.task, spec.algorithm, spec.intrinsic, spec.hidden, spec.intrinsic_hidden,
+            spec.steps,
+            spec.start_steps, spec.eval_every, spec.eval_episodes, spec.impl, spec.precision)
+
+
+def pack_jobs(specs, population=1):
+    """Group runs of one shape into population jobs of at most `population` members;
+    via_ros runs and the reference learner stay jobs of one."""
+    if population < 1:
+        raise ValueError(f'population must be >= 1, got {population}')
+    jobs, groups = [], {}
+    for spec in specs:
+        if spec.via_ros or spec.impl == 'reference' or spec.algorithm in ('sb3_td3', 'eipo') \
+                or population == 1:
+            jobs.append((spec,))
+        else:
+            groups.setdefault(shape_of(spec), []).append(spec)
+    for group in groups.values():
+        jobs.extend(tuple(group[i:i + population]) for i in range(0, len(group), population))
+    return jobs
+
+
+def is_finished(spec, root):
+    return (spec.directory(root) / 'summary.json').is_file()
+
+
+def _load_grid(grid_path, root=None):
+    """(grid dict, root, its RunSpecs); a bad grid file is refused before anything is written."""
+    try:
+        grid = yaml.safe_load(Path(grid_path).read_text())
+    except OSError as e:
+        raise ValueError(f'cannot read the grid file {grid_path}: {e.strerror}') from None
+    except yaml.YAMLError as e:
+        raise ValueError(f'the grid file {grid_path} is not YAML: {e}') from None
+    specs = expand_grid(grid)
+    return grid, Path(root or grid.get('root') or f'runs/grid-{Path(grid_path).stem}'), specs
+
+
+def grid_status(grid_path, root=None):
+    """Lines saying where each job of a grid stands: finished, at which step (with its last
+    window's rate and the time left at it), or not started. Reads the runs' train.csv only,
+    so it is safe beside a running grid."""
+    from ..runners.runio import progress_of, time_left
+    grid, root, specs = _load_grid(grid_path, root)
+    jobs = pack_jobs(specs, int(grid.get('population', 1)))
+    finished = sum(is_finished(s, root) for s in specs)
+    lines = [f'{root}: {len(specs)} runs in {len(jobs)} job(s), {finished} finished']
+    for job in jobs:
+        head = job[0]
+        name = f'{head.task} {head.variant} s{head.seed}' if len(job) == 1 else (
+            f'{head.task} {head.algorithm}'
+            + (f' ({head.intrinsic})' if head.algorithm not in NO_INTRINSIC else '')
+            + (f' {head.precision}' if head.precision != 'fp32' else '') + f' x{len(job)}')
+        todo = [s for s in job if not is_finished(s, root)]
+        if not todo:
+            lines.append(f'  {name}: finished')
+            continue
+        progress = [progress_of(s.directory(root)) for s in todo]
+        step = min(p[0] for p in progress)
+        if step == 0:
+            lines.append(f'  {name}: not started' if len(todo) == len(job) else
+                         f'  {name}: {len(job) - len(todo)} finished, the rest not started')
+            continue
+        rate = progress[0][1]
+        eta = time_left(head.steps - step, rate)
+        lines.append(f'  {name}: step {step} of {head.steps} ({100 * step / head.steps:.0f}%)'
+                     + (f', {rate:.1f} steps/s in its last window, {eta} at that rate'
+                        if eta else '') + _stalled(todo[0].directory(root), rate))
+    return lines
+
+
+def _stalled(run_dir, rate):
+    """'; nothing logged for 2h05m: not running?' where a run's train.csv has not grown for
+    three of its log windows (10 minutes at least), else ''. A grid's runs log every 1000
+    steps; status cannot see the process, so the age of its last log is what tells."""
+    age = time.time() - (run_dir / 'train.csv').stat().st_mtime
+    if age < max(600.0, 3 * RunConfig.log_every / rate if rate else 0.0):
+        return ''
+    return f'; nothing logged for {age // 3600:.0f}h{age % 3600 // 60:02.0f}m: not running?'
+
+
+def run_grid(grid_path, root=None, workers=None, extend_from=None):
+    grid, root, specs = _load_grid(grid_path, root)
+    todo = [s for s in specs if not is_finished(s, root)]
+    # Largest jobs first, so that a population does not start last and run alone.
+    jobs = sorted(pack_jobs(todo, int(grid.get('population', 1))), key=len, reverse=True)
+    workers = workers or max(1, min(len(jobs), os.cpu_count() or 1))
+    print(f'[experiments] {len(specs)} runs in {root}: {len(specs) - len(todo)} finished, '
+          f'{len(todo)} to run as {len(jobs)} job(s) on {workers} worker(s)', flush=True)
+    root.mkdir(parents=True, exist_ok=True)
+    (root / STOP_MARK).unlink(missing_ok=True)
+    (root / 'grid.yaml').write_text(yaml.safe_dump(grid, sort_keys=False))
+    start = time.monotonic()
+    failures = []
+    pool = ProcessPoolExecutor(max_workers=workers)
+    try:
+        futures = {pool.submit(run_job, job, root, extend_from): job for job in jobs}
+        done = 0
+        for fut in as_completed(futures):
+            job = futures[fut]
+            try:
+                results = fut.result()
+            except Exception as e:  # noqa: BLE001 - report every failed job, keep the rest
+                failures.extend((spec, e) for spec in job)
+                for spec in job:
+                    print(f'[experiments] FAILED {spec.task} {spec.variant} s{spec.seed}: {e}',
+                          file=sys.stderr, flush=True)
+                continue
+            for spec, res in zip(job, results):
+                done += 1
+                final = res.get('final_eval', {})
+                print(f'[experiments] {done}/{len(todo)} {spec.task} {spec.variant} '
+                      f"s{spec.seed}: return {final.get('mean_return', float('nan')):.3f}, "
+                      f"success {final.get('success_rate', float('nan')):.2f} "
+                      f'({time.monotonic() - start:.0f} s elapsed)', flush=True)
+    except KeyboardInterrupt:
+        # Ctrl-C: the running jobs checkpoint at their next step (the signal reaches them too,
+        # or is passed on here); the queued ones are dropped, not started.
+        (root / STOP_MARK).touch()
+        for proc in list(getattr(pool, '_processes', {}).values()):
+            if proc.is_alive():
+                os.kill(proc.pid, signal.SIGINT)
+        pool.shutdown(wait=True, cancel_futures=True)
+        print(f'[experiments] interrupted after {time.monotonic() - start:.0f} s: running jobs '
+              'kept their checkpoints; the same command resumes the grid', file=sys.stderr,
+              flush=True)
+        raise SystemExit(130)
+    pool.shutdown(wait=True)
+    (root / STOP_MARK).unlink(missing_ok=True)
+    return root, failures
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog='python -m dexr_ros.experiments',
+                                 description=__doc__.split('\n')[0])
+    sub = ap.add_subparsers(dest='cmd', required=True)
+    r = sub.add_parser('run', help='run (or resume) a grid, then draw its figures')
+    r.add_argument('grid', help='grid YAML, e.g. config/experiments/small.yaml')
+    r.add_argument('--root', help='where the run directories go (default runs/grid-<name>)')
+    r.add_argument('--workers', type=int, help='parallel runs (default: number of cores)')
+    r.add_argument('--no-figures', action='store_true')
+    r.add_argument('--extend-from', metavar='ROOT', action='append',
+                   help="a grid root whose finished runs of the same cells, at a smaller "
+                   "budget, continue to this grid's budget instead of starting over (where "
+                   'nothing else depends on the budget); may be given more than once')
+    st = sub.add_parser('status', help="where each job of a grid stands (finished, at which "
+                        'step, how long is left); safe while the grid runs')
+    st.add_argument('grid')
+    st.add_argument('--root', help='the grid root (default as for run)')
+    f = sub.add_parser('figures', help='aggregate run directories and draw the figures')
+    f.add_argument('root')
+    f.add_argument('--out', help='figure directory (default <root>/figures)')
+    args = ap.parse_args(argv)
+    from . import figures
+    try:
+        if args.cmd == 'status':
+            print('\n'.join(grid_status(args.grid, args.root)))
+            return 0
+        if args.cmd == 'run':
+            root, failures = run_grid(args.grid, args.root, args.workers, args.extend_from)
+    except ValueError as e:
+        print(f'error: {e}', file=sys.stderr)
+        return 2
+    if args.cmd == 'run':
+        if not args.no_figures:
+            for path in figures.make_all(root):
+                print(f'[experiments] wrote {path}')
+        return 1 if failures else 0
+    for path in figures.make_all(Path(args.root), args.out):
+        print(f'[experiments] wrote {path}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,237 @@
+"""The evidence page: docs/results.md's tables, figures and kept CSVs, rebuilt from grid roots.
+
+    python -m dexr_ros.report runs/evidence-td3 [more roots] [--docs docs]
+
+For every finished run it reads evaluations.csv and computes the final score (the last
+evaluation) and the mean over evaluations (after the first); per cell (task, algorithm,
+intrinsic, beta) it reports the mean over seeds with a 95% percentile-bootstrap interval
+(10,000 resamples of the seeds, fixed generator). It copies the small per-run CSVs to
+<docs>/results/data/<root name>/<task>/<variant>/s<seed>/ so the page can be redrawn without
+re-running (the same command with those folders as its roots), draws learning curves with
+seed bands, and writes <docs>/results/tables.md plus the claims the runs can answer. Numbers
+are traceable: every row names its grid root and runs.
+"""
+import argparse
+import shutil
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+from .plotting import COLORS, pyplot, save_figure
+from .runs import coverage_of, load_runs
+from .stats import bootstrap_ci, fmt_ci
+
+KEPT = ('evaluations.csv', 'episodes.csv', 'train.csv', 'config.yaml', 'summary.json')
+
+
+def cell_of(run):
+    name = run.algorithm if run.algorithm in ('td3', 'sb3_td3') else \
+        f'{run.algorithm} ({run.intrinsic}), beta {run.beta:g}'
+    return run.task, name + run.suffix
+
+
+def cells(runs):
+    out = defaultdict(list)
+    for r in runs:
+        out[cell_of(r)].append(r)
+    return dict(sorted(out.items()))
+
+
+def keep_data(root, runs, data_dir):
+    """Copy each run's small CSVs next to the page (no checkpoints, no TensorBoard); a maze
+    run's coverage numbers go in coverage.json (its visits.npz stays behind)."""
+    import json
+    root = Path(root)
+    for r in runs:
+        dest = data_dir / root.name / r.path.relative_to(root)
+        dest.mkdir(parents=True, exist_ok=True)
+        for name in KEPT:
+            if (r.path / name).is_file():
+                shutil.copy2(r.path / name, dest / name)
+        cov = coverage_of(r) if r.is_maze else None
+        if cov is not None:
+            (dest / 'coverage.json').write_text(json.dumps(
+                {'share': cov[0], 'goal_hits': cov[1], 'episodes': cov[2]}))
+
+
+def hosts_line(runs):
+    """Which CPU the runs ran on: a seed's run repeats bitwise on the same CPU model, and
+    agrees only statistically on another (float reductions differ)."""
+    count = defaultdict(int)
+    for r in runs:
+        count[r.cpu or 'not recorded'] += 1
+    return 'Ran on: ' + '; '.join(f'{cpu} ({n} runs)' for cpu, n in sorted(count.items())) + \
+        '. Same CPU model: the same numbers bit for bit; another: statistically the same.'
+
+
+def table(groups, root_name):
+    lines = [f'Runs: `{root_name}`. Mean over seeds with a 95% bootstrap interval; int acted: '
+             "DEXR's share of the learning phase's env steps that int acted (mean over seeds).",
+             hosts_line([r for rs in groups.values() for r in rs]),
+             '', '| task | algorithm | n | final | mean over evaluations | int acted | '
+             'final per seed |', '|---|---|---|---|---|---|---|']
+    for (task, name), rs in groups.items():
+        rs = sorted(rs, key=lambda r: r.seed)
+        finals = [r.final_score() for r in rs]
+        means = [r.mean_score() for r in rs]
+        per_seed = ', '.join(f's{r.seed} {f:.0f}' for r, f in zip(rs, finals))
+        share = '-'
+        if rs[0].algorithm == 'dexr':
+            shares = [r.int_share() for r in rs]
+            share = f'{np.nanmean(shares):.0%}' if np.isfinite(shares).any() else '-'
+        lines.append(f'| {task} | {name} | {len(rs)} | {fmt_ci(bootstrap_ci(finals))} | '
+                     f'{fmt_ci(bootstrap_ci(means))} | {share} | {per_seed} |')
+    return '\n'.join(lines)
+
+
+def curves(groups, path, title):
+    """Mean and 95% bootstrap band over seeds of each cell's evaluation curve."""
+    plt = pyplot()
+    tasks = sorted({t for t, _ in groups})
+    fig, axes = plt.subplots(1, len(tasks), figsize=(5 * len(tasks), 3.6), squeeze=False)
+    for ax, task in zip(axes[0], tasks):
+        seen = {}       # an algorithm's second beta gets its colour with another line style
+        for (t, name), rs in groups.items():
+            if t != task:
+                continue
+            key = rs[0].score_key()
+            n = min(len(r.evals.get(key, [])) for r in rs)
+            if n == 0:
+                continue
+            x = rs[0].evals['env_steps'][:n]
+            ys = np.stack([r.evals[key][:n] for r in rs])
+            cis = np.array([bootstrap_ci(ys[:, j]) for j in range(n)])
+            color = COLORS.get(rs[0].algorithm, None)
+            k = seen[rs[0].algorithm] = seen.get(rs[0].algorithm, -1) + 1
+            style = ('-', '--', ':', '-.')[k % 4]
+            ax.plot(x, cis[:, 0], color=color, linestyle=style, label=f'{name} (n={len(rs)})')
+            ax.fill_between(x, cis[:, 1], cis[:, 2], color=color, alpha=0.2)
+        ax.set(title=task, xlabel='env steps', ylabel=key.replace('_', ' '))
+        ax.legend(fontsize=8)
+    fig.suptitle(title)
+    return save_figure(fig, path)
+
+
+def td3_sanity_claim(groups):
+    """Our td3's mean final return inside the 95% interval of SB3's TD3 (evidence step 1)."""
+    ours = {t: rs for (t, name), rs in groups.items() if name == 'td3'}
+    peer = {t: rs for (t, name), rs in groups.items() if name == 'sb3_td3'}
+    rows = []
+    for task in sorted(set(ours) & set(peer)):
+        m, _, _ = bootstrap_ci([r.final_score() for r in ours[task]])
+        pm, lo, hi = bootstrap_ci([r.final_score() for r in peer[task]])
+        holds = lo <= m <= hi
+        rows.append(f'| our td3 matches stable-baselines3 TD3 on {task} (same hyperparameters) '
+                    f'| - (A.1: TD3 as the backbone) | ours {m:.0f}, SB3 {pm:.0f} '
+                    f'[{lo:.0f}, {hi:.0f}] (n={len(ours[task])}, {len(peer[task])}) | '
+                    f'{"yes" if holds else "no"}: our mean is '
+                    f'{"inside" if holds else "outside"} the peer\'s 95% interval |')
+    return rows
+
+
+# The claims the evidence issue asks about, and the paper figure each comes from; a claim
+# without runs is reported as not run, never dropped.
+CLAIMS = [
+    ('our td3 matches stable-baselines3 TD3 (same hyperparameters, Hopper)', 'A.1', 'td3'),
+    ('DEXR keeps its return as beta grows where Exp and DeRL lose it (Hopper, SparseHopper)',
+     'Fig. 5, 8', 'beta'),
+    ('DEXR solves the sparse mazes more often than td3, exp and derl (Medium/Large-UMaze)',
+     'Fig. 3', 'maze'),
+    ('DEXR covers more of the maze with its collected data', 'Fig. 4a', 'coverage'),
+    ('DEXR returns more than EIPO on locomotion (Hopper, SparseHopper)', 'Fig. 8', 'eipo'),
+    ('DEXR over-estimates Q less than Exp', 'Fig. 9', 'q'),
+    ('the ROS graph learns like the in-process runner (dexr, beta 1, 3 seeds)', '-', 'ros'),
+]
+
+
+def page(sections, claim_rows, roots, note):
+    done = {key for key, _ in claim_rows}
+    rows = [row for _, row in claim_rows]
+    for claim, figure, key in CLAIMS:
+        if key not in done:
+            rows.append(f'| {claim} | {figure} | not run in these grids | inconclusive: '
+                        'no runs |')
+    head = ['# Evidence: the paper\'s claims, tested here', '',
+            'Generated by `python -m dexr_ros.report ' + ' '.join(
+                f'runs/{Path(r).name}' for r in roots)
+            + ' --page docs/results.md --note docs/results/notes.md` from the run '
+            'directories; each grid file is kept beside its data under '
+            '`docs/results/data/<grid>/grid.yaml`, and every table row names its runs (seeds). '
+            'Without the run directories, the same command with `docs/results/data/<grid>` in '
+            'place of each `runs/<grid>` redraws the page from those kept CSVs. '
+            'Intervals: 95% percentile bootstrap over seeds (10,000 resamples).', '']
+    if note:
+        head += [note.strip(), '']
+    head += ['## Claims', '', '| claim | paper | our result (95% interval) | holds here? |',
+             '|---|---|---|---|', *rows, '']
+    return '\n'.join(head + sections)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog='python -m dexr_ros.report',
+                                 description=__doc__.split('\n')[0])
+    ap.add_argument('roots', nargs='+', help='grid roots (runs/<grid>) to report on')
+    ap.add_argument('--docs', default='docs', help='where results/ goes (default docs)')
+    ap.add_argument('--page', help='also write the whole results page here '
+                    '(e.g. docs/results.md)')
+    ap.add_argument('--note', help='a Markdown file whose text goes under the page title '
+                    '(what was run, what was not, and why)')
+    args = ap.parse_args(argv)
+    from . import claims as rc
+    out = Path(args.docs) / 'results'
+    data = out / 'data'
+    sections, claims, everything = [], [], []
+    for root in map(Path, args.roots):
+        runs = load_runs(root)
+        if not runs:
+            print(f'error: no finished runs under {root}', file=sys.stderr)
+            return 2
+        # Redrawn from its own kept data (docs/results/data/<grid>), there is nothing to copy.
+        if root.resolve() != (data / root.name).resolve():
+            keep_data(root, runs, data)
+            if (root / 'grid.yaml').is_file():
+                shutil.copy2(root / 'grid.yaml', data / root.name / 'grid.yaml')
+        groups = cells(runs)
+        fig = curves(groups, out / f'{root.name}.png',
+                     f'{root.name}\nevaluation of the exploitation actor')
+        sections.append(f'## {root.name}\n\n{table(groups, root.name)}\n\n'
+                        f'![{root.name}]({fig.relative_to(out)})\n')
+        claims += [('td3', row) for row in td3_sanity_claim(groups)]
+        everything += runs
+        print(f'[report] {root}: {len(runs)} runs in {len(groups)} cells; wrote {fig}')
+    # The questions across grids (EIPO's cells are a grid of their own), never pooling runs
+    # of one task at different budgets.
+    for title, analysis in (('Robustness to beta (evidence step 2)', rc.beta_robustness),
+                            ('Sparse navigation (evidence step 3)', rc.maze_results),
+                            ('Q over-estimation (evidence step 4)', rc.q_overestimation),
+                            ('The ROS graph beside the in-process runner (evidence step 5)',
+                             rc.ros_twin),
+                            ('bf16 beside fp32 (issue 11)', rc.precision_comparison)):
+        text, rows = analysis(everything)
+        if text.strip():
+            sections.append(f'## {title}\n\nMean over seeds with a 95% bootstrap interval '
+                            f'over seeds.\n\n{text}')
+            claims += rows
+    fig = rc.beta_figure(everything, out / 'beta_robustness.png')
+    if fig is not None and any(key == 'beta' for key, _ in claims):
+        sections.append(f'![final score against beta]({fig.relative_to(out)})\n')
+    tables = ['# Evidence tables (generated by `python -m dexr_ros.report`)', '', *sections]
+    if claims:
+        tables += ['## Claims these runs answer', '',
+                   '| claim | paper | our result (95% interval) | holds here? |',
+                   '|---|---|---|---|', *[row for _, row in claims], '']
+    (out / 'tables.md').write_text('\n'.join(tables))
+    if args.page:
+        note = Path(args.note).read_text() if args.note else ''
+        # Links in the page are relative to it; the figures live under <docs>/results.
+        body = [sec.replace('](', '](results/') for sec in sections]
+        Path(args.page).write_text(page(body, claims, args.roots, note))
+        print(f'[report] wrote {args.page}')
+    print(f'[report] wrote {out / "tables.md"} and the CSVs under {data}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,32 @@
+"""Which agents each algorithm of the TD3 family has, which is evaluated, and who acts in which
+phase: the table the learners, the collection and the weights topic read."""
+from dataclasses import dataclass
+
+from .replay import PHASE_EXT, PHASE_INT
+
+
+@dataclass(frozen=True)
+class AlgorithmSpec:
+    agents: tuple           # 'ext' learns from r (Eq. 6), 'int' from r + beta * b (Eq. 7)
+    evaluated: str          # the deterministic actor rolled out in evaluation
+
+    @property
+    def uses_intrinsic(self):
+        return 'int' in self.agents
+
+
+SPECS = {
+    'td3': AlgorithmSpec(agents=('ext',), evaluated='ext'),
+    # Exp's one agent is intrinsically motivated, so it is the 'int' agent; it is also evaluated.
+    'exp': AlgorithmSpec(agents=('int',), evaluated='int'),
+    'derl': AlgorithmSpec(agents=('ext', 'int'), evaluated='ext'),
+    'dexr': AlgorithmSpec(agents=('ext', 'int'), evaluated='ext'),
+}
+PHASE_AGENT = {PHASE_EXT: 'ext', PHASE_INT: 'int'}
+
+
+def spec_of(algorithm):
+    try:
+        return SPECS[algorithm]
+    except KeyError:
+        raise ValueError(f'unknown algorithm {algorithm!r}; choose from {sorted(SPECS)}')

@@ -1,0 +1,489 @@
+"""Start and supervise the dexr_ros node processes (a Python script, not ROS launch).
+
+    python -m dexr_ros.bringup [--config FILE] [--task T] [--algorithm A] [--steps N] ...
+
+One process per node: the learner, and per actor a sim and a policy (namespaced /actor_<i>
+when there are several). Each gets its own section of the params file. Progress comes from
+the learner's status; the run ends when the learner reports its step budget spent, or on
+Ctrl-C: every child is stopped in order (actors first, then the learner, which writes the final
+checkpoint) and the exit code is 0. If a child dies, the bringup says which and why, stops the
+rest and exits 1. It imports neither the core's models nor the nodes' internals: only rclpy,
+the message types (to watch progress) and the core's plain config tables (per-task defaults).
+"""
+import argparse
+import copy
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import yaml
+
+from ..core.config import (ON_POLICY, TRUNCATION_FIELDS, EipoConfig, paper_start_steps,
+                          paper_truncation)
+
+NODE_MODULES = {'learner': 'dexr_ros.nodes.learner', 'sim': 'dexr_ros.nodes.sim',
+                'policy': 'dexr_ros.nodes.policy'}
+# Remaps that join every actor pair to the one learner, whatever the namespace.
+GLOBAL_TOPICS = {'sim': ('transition', 'episode', 'learner_status'),
+                 'policy': ('policy_weights',)}
+
+
+def default_config_path():
+    here = Path(__file__).resolve().parents[1] / 'config' / 'default.yaml'
+    if here.is_file():
+        return here
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        return Path(get_package_share_directory('dexr_ros')) / 'config' / 'default.yaml'
+    except Exception:  # noqa: BLE001 - any lookup failure means "not installed that way"
+        return here
+
+
+def build_parser():
+    p = argparse.ArgumentParser(
+        prog='python -m dexr_ros.bringup',
+        description='Train DEXR (or a baseline) as a graph of rclpy nodes: sim, policy, learner.')
+    p.add_argument('--config', help=f'ROS params-file YAML (default: {default_config_path()})')
+    p.add_argument('--task', help='task id, e.g. PointMaze-MediumUMaze, Hopper, SparseHopper')
+    p.add_argument('--algorithm', choices=['dexr', 'td3', 'exp', 'derl', 'eipo'])
+    p.add_argument('--intrinsic', choices=['disagreement', 'icm', 'dynamics'])
+    p.add_argument('--beta', type=float, help='intrinsic reward scale (Eq. 7)')
+    p.add_argument('--steps', type=int, help='env step budget, all actors together')
+    p.add_argument('--start-steps', type=int, help='random-action warm-up, all actors together')
+    p.add_argument('--hidden', type=int, nargs='+', help='network widths, e.g. 256 256')
+    p.add_argument('--seed', type=int)
+    p.add_argument('--actors', type=int, default=1,
+                   help='sim+policy pairs (default 1); with --role learner: all the run has, '
+                   'on every host; with --role actors: the ones this host starts')
+    p.add_argument('--role', choices=['all', 'learner', 'actors'], default='all',
+                   help='all (default): the whole graph here; learner: only the learner; '
+                   'actors: only sim+policy pairs, for a learner on another host')
+    p.add_argument('--first-actor', type=int, default=0,
+                   help='--role actors: id of this host\'s first actor (ids first..first+N-1)')
+    p.add_argument('--key-file', help="the run's HMAC key (--role actors: the learner host's "
+                   '<run dir>/auth.key, copied with mode 0600); default: a new one')
+    p.add_argument('--discovery', choices=['localhost', 'subnet'], default='localhost',
+                   help='DDS discovery: this machine only (default) or the local subnet; '
+                   'ROS_STATIC_PEERS in the environment adds peers beyond it')
+    p.add_argument('--out', help='run directory (default runs/ros-<task>-<algorithm>-s<seed>)')
+    p.add_argument('--resume', metavar='RUN_DIR',
+                   help="continue an interrupted run from RUN_DIR's checkpoint, with its "
+                   'parameters (params/resolved.yaml) and key')
+    p.add_argument('--respawn', type=int, default=3,
+                   help='restarts of each dead node before the run is stopped (default 3; a '
+                   'learner restarts from its last checkpoint)')
+    p.add_argument('--no-progress', action='store_true', help='plain log lines, no bar')
+    return p
+
+
+def resolve_params(args):
+    """Per-node parameter dicts from the config file and the command line."""
+    if args.resume:
+        run = Path(args.resume)
+        if not (run / 'checkpoint.pt').is_file():
+            raise SystemExit(f'error: nothing to resume in {run}: it has no checkpoint.pt')
+        args.out = str(run)
+        if not args.config and (run / 'params' / 'resolved.yaml').is_file():
+            args.config = str(run / 'params' / 'resolved.yaml')
+        if not args.key_file and (run / 'auth.key').is_file():
+            args.key_file = str(run / 'auth.key')
+    path = Path(args.config) if args.config else default_config_path()
+    try:
+        raw = yaml.safe_load(path.read_text()) or {}
+    except (OSError, yaml.YAMLError) as e:
+        raise SystemExit(f'error: cannot read config {path}: {e}')
+    params = {}
+    for name in NODE_MODULES:
+        section = raw.get(name, {}) or {}
+        params[name] = dict(section.get('ros__parameters', {}) or {})
+    unknown = sorted(set(raw) - set(NODE_MODULES))
+    if unknown:
+        raise SystemExit(f'error: {path}: unknown node sections {unknown}; '
+                         f'expected {sorted(NODE_MODULES)}')
+    learner = params['learner']
+    for key in ('task', 'algorithm', 'intrinsic', 'beta', 'steps', 'seed', 'start_steps',
+                'hidden'):
+        value = getattr(args, key)
+        if value is not None:
+            learner[key] = value
+    if args.actors < 1:
+        raise SystemExit('error: --actors must be >= 1')
+    learner.setdefault('task', 'PointMaze-MediumUMaze')
+    learner.setdefault('algorithm', 'dexr')
+    learner.setdefault('seed', 0)
+    learner.setdefault('steps', 50000)
+    if learner['algorithm'] in ON_POLICY:
+        _on_policy_params(params)
+    else:
+        _off_policy_params(args, params)
+    learner['actors'] = args.actors       # transitions from any other actor id are refused
+    if args.resume:
+        learner['resume'] = True
+    # What the actors must agree on with the learner comes from the learner's section.
+    for name in ('sim', 'policy'):
+        params[name]['task'] = learner['task']
+        params[name]['seed'] = learner['seed']
+    params['policy']['algorithm'] = learner['algorithm']
+    if 'hidden' in learner:
+        params['policy']['hidden'] = learner['hidden']
+    out = Path(args.out or f"runs/ros-{learner['task']}-{learner['algorithm']}-s{learner['seed']}")
+    learner['run_dir'] = str(out)
+    return params, out
+
+
+def _off_policy_params(args, params):
+    """The TD3 family: the defaults the paper fixes per task, TD3's warm-up (A.1) and A.5's
+    truncation schedule decaying over the budget (core/config.py says how)."""
+    learner, policy = params['learner'], params['policy']
+    learner.setdefault('start_steps', paper_start_steps(learner['task']))
+    try:
+        trunc = paper_truncation(learner['task'], learner['steps'], learner['start_steps'])
+    except ValueError:
+        trunc = None     # an unknown task: the learner node names it and refuses
+    if trunc is not None:
+        for name in TRUNCATION_FIELDS:
+            policy.setdefault(name, getattr(trunc, name))
+    if args.resume:
+        policy['resume'] = True
+    # The warm-up is counted over all actors; each policy takes its share (unless set).
+    policy.setdefault('start_steps', int(math.ceil(learner['start_steps'] / args.actors)))
+
+
+def _on_policy_params(params):
+    """EIPO: an on-policy learner node. What only the TD3 family has (warm-up, replay batch,
+    collection noise, truncation schedule) is dropped with one line saying so."""
+    learner, policy = params['learner'], params['policy']
+    dropped = [f'learner.{k}' for k in ('start_steps', 'batch_size', 'weights_every')
+               if learner.pop(k, None) is not None]
+    dropped += [f'policy.{k}' for k in (*TRUNCATION_FIELDS, 'start_steps', 'expl_noise')
+                if policy.pop(k, None) is not None]
+    if dropped:
+        print(f'[bringup] note: eipo has no warm-up, replay batch, collection noise or '
+              f'truncation schedule; ignoring {", ".join(dropped)}', file=sys.stderr)
+    policy['rollout_steps'] = learner.setdefault('rollout_steps', EipoConfig().num_steps)
+
+
+PR_SET_PDEATHSIG = 1
+STOP_SIGNALS = {signal.SIGINT: 0, signal.SIGTERM: 0, signal.SIGHUP: 128 + signal.SIGHUP}
+
+
+def _die_with_parent(parent_pid):
+    """preexec_fn: the child gets SIGINT (a clean stop: the learner writes its checkpoint)
+    when the bringup dies, even by SIGKILL, so no node is ever left training on its own."""
+    def preexec():
+        try:
+            import ctypes
+            ctypes.CDLL('libc.so.6', use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGINT)
+        except (OSError, AttributeError):
+            pass                      # not Linux: the bringup's own stop still applies
+        if os.getppid() != parent_pid:
+            os._exit(1)               # the bringup died before prctl took effect
+    return preexec
+
+
+class Child:
+    def __init__(self, name, cmd, log_path, env):
+        self.name, self.cmd, self.env = name, cmd, env
+        self.log_path = log_path
+        self.restarts = 0
+        self.log = open(log_path, 'w')
+        self._start()
+
+    def _start(self):
+        # Own session: the terminal's Ctrl-C reaches the bringup only, which stops children
+        # in order (actors before the learner).
+        self.proc = subprocess.Popen(self.cmd, stdout=self.log, stderr=subprocess.STDOUT,
+                                     env=self.env, start_new_session=True,
+                                     preexec_fn=_die_with_parent(os.getpid()))
+
+    def restart(self, extra_args=()):
+        """Start the same node again (its log goes on in the same file)."""
+        self.restarts += 1
+        self.log.write(f'\n[bringup] restart {self.restarts}\n')
+        self.log.flush()
+        self.cmd = self.cmd + [a for a in extra_args if a not in self.cmd]
+        self._start()
+
+    def alive(self):
+        return self.proc.poll() is None
+
+    def interrupt(self):
+        if self.alive():
+            self.proc.send_signal(signal.SIGINT)
+
+    def wait(self, timeout):
+        try:
+            self.proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait(timeout=10)
+        self.log.close()
+
+    def tail(self, lines=15):
+        try:
+            return ''.join(open(self.log_path).readlines()[-lines:])
+        except OSError:
+            return ''
+
+
+def write_params_file(path, params):
+    # '/**' matches the node whatever its namespace.
+    with open(path, 'w') as f:
+        yaml.safe_dump({'/**': {'ros__parameters': params}}, f, sort_keys=False)
+
+
+def start_children(params, out, actors, role='all', first_actor=0):
+    (out / 'params').mkdir(parents=True, exist_ok=True)
+    (out / 'logs').mkdir(parents=True, exist_ok=True)
+    env = dict(os.environ, PYTHONUNBUFFERED='1')
+    children = []
+
+    def launch(kind, label, node_params, namespace):
+        pfile = out / 'params' / f'{label}.yaml'
+        write_params_file(pfile, node_params)
+        module = NODE_MODULES[kind]
+        if kind == 'learner' and node_params.get('algorithm') in ON_POLICY:
+            module = 'dexr_ros.nodes.onpolicy_learner'
+        cmd = [sys.executable, '-m', module, '--ros-args', '--params-file',
+               str(pfile)]
+        if namespace:
+            cmd += ['-r', f'__ns:={namespace}']
+        for topic in GLOBAL_TOPICS.get(kind, ()):
+            cmd += ['-r', f'{topic}:=/{topic}']
+        children.append(Child(label, cmd, out / 'logs' / f'{label}.log', env))
+
+    if role in ('all', 'learner'):
+        launch('learner', 'learner', params['learner'], None)
+    if role == 'learner':
+        return children
+    # Actors on other hosts may exist too: a host of --role actors always namespaces its own.
+    named = actors > 1 or role == 'actors'
+    for i in range(first_actor, first_actor + actors):
+        ns = f'/actor_{i}' if named else None
+        suffix = f'_{i}' if named else ''
+        for kind in ('sim', 'policy'):
+            node_params = dict(params[kind], actor_id=i)
+            if kind == 'policy':   # its schedule's decay survives restarts and --resume
+                node_params.setdefault('state_file', str(out / f'policy{suffix}_state.json'))
+            launch(kind, kind + suffix, node_params, ns)
+    return children
+
+
+class Monitor:
+    """A small rclpy node that watches learner status, evaluations and episodes."""
+
+    def __init__(self, signer):
+        import rclpy
+        from dexr_msgs.msg import EpisodeSummary, EvaluationResult, LearnerStatus
+
+        from .auth import AuthError
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+        from rclpy.signals import SignalHandlerOptions
+        # The bringup handles SIGINT/SIGTERM/SIGHUP itself (supervise): rclpy's handlers
+        # would shut the context down under it and leave the children running.
+        rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+        self.rclpy = rclpy
+        self.node = rclpy.create_node('bringup')
+        # One executor for the node's life (rclpy.spin_once adds and removes the node per call).
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(self.node)
+        self.handled = 0   # callbacks run (refused messages included): take_pending's progress
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        events = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
+        self.status = None
+        self.last_eval = None
+        self.episodes = 0
+        self.refused = 0
+        self.restarts = 0
+
+        def verified(callback):
+            # A forged status could say "done" and end the run: only the learner's count.
+            def on_message(msg):
+                self.handled += 1
+                try:
+                    signer.check(msg)
+                except AuthError:
+                    self.refused += 1
+                    return
+                callback(msg)
+            return on_message
+        self.node.create_subscription(LearnerStatus, '/learner_status',
+                                      verified(self._on_status), latched)
+        self.node.create_subscription(EvaluationResult, '/evaluation', verified(self._on_eval),
+                                      events)
+        self.node.create_subscription(EpisodeSummary, '/episode', verified(self._on_episode),
+                                      events)
+
+    def _on_status(self, msg):
+        self.status = msg
+
+    def _on_eval(self, msg):
+        self.last_eval = msg
+
+    def _on_episode(self, msg):
+        self.episodes += 1
+
+    def take_pending(self, limit=200):
+        """Run the callbacks of what has arrived since the last call, without waiting. The
+        monitor polls (POLL_SECONDS) instead of waking for every status the learner sends
+        (one per transition): the status is latched at depth 1, so a poll sees the newest."""
+        for _ in range(limit):
+            before = self.handled
+            self.executor.spin_once(timeout_sec=0)
+            if self.handled == before:
+                return
+
+    def close(self):
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.rclpy.try_shutdown()
+
+
+def catch_stop_signals():
+    """SIGINT, SIGTERM and SIGHUP all ask for a clean stop; returns the state they set."""
+    stop = {'signal': None}
+
+    def handler(signum, _frame):
+        if stop['signal'] is None:
+            stop['signal'] = signum
+    for signum in STOP_SIGNALS:
+        signal.signal(signum, handler)
+    return stop
+
+
+# The bringup's wake-up period. It woke for every LearnerStatus (one per transition) and
+# redrew its progress bar each time: ~10% of a core at 90 steps/s, taken from the learner.
+POLL_SECONDS = 0.25
+
+
+def supervise(children, monitor, steps, progress, stop, respawn=0):
+    """Run until done, a stop signal, or a child's death past `respawn` restarts of it.
+    A dead sim or policy is started again; a dead learner is started again from its last
+    checkpoint (resume:=true). Returns (reason, dead child)."""
+    bar = None
+    if progress:
+        from tqdm import tqdm
+        bar = tqdm(total=steps or None, unit='step', dynamic_ncols=True, file=sys.stderr)
+    last_print = 0.0
+    try:
+        while True:
+            time.sleep(POLL_SECONDS)
+            monitor.take_pending()
+            for child in children:
+                if child.alive():
+                    continue
+                # Code 2 is a node refusing its parameters: starting it again cannot help.
+                if child.restarts >= respawn or child.proc.returncode == 2 \
+                        or (monitor.status and monitor.status.done):
+                    return 'died', child
+                print(f'[bringup] {child.name} died with code {child.proc.returncode}; '
+                      f'restart {child.restarts + 1} of {respawn}. Last lines of '
+                      f'{child.log_path}:\n{child.tail(8)}', file=sys.stderr, flush=True)
+                # The learner from its checkpoint, a policy with its decayed schedule.
+                child.restart(['-p', 'resume:=true'] if child.name.startswith(('learner',
+                                                                               'policy')) else ())
+                monitor.restarts += 1
+            if stop['signal'] is not None:
+                return f'stopped by {signal.Signals(stop["signal"]).name}', None
+            s = monitor.status
+            if s is None:
+                continue
+            post = {'episodes': monitor.episodes, 'updates': s.updates,
+                    'upd/s': f'{s.updates_per_second:.0f}'}
+            if monitor.last_eval is not None:
+                post['eval_return'] = f'{monitor.last_eval.mean_return:.2f}'
+                if not math.isnan(monitor.last_eval.success_rate):
+                    post['eval_success'] = f'{monitor.last_eval.success_rate:.2f}'
+            if bar is not None:
+                bar.n = s.trained_steps
+                bar.set_postfix(post, refresh=True)
+            elif time.monotonic() - last_print > 10:
+                last_print = time.monotonic()
+                print(f'[bringup] steps {s.trained_steps}/{steps} ' + ' '.join(
+                    f'{k}={v}' for k, v in post.items()), flush=True)
+            if s.done:
+                return 'done', None
+    finally:
+        if bar is not None:
+            bar.close()
+
+
+def discovery_env(mode):
+    """ROS 2's own discovery variables: localhost-only unless asked (ROS_STATIC_PEERS, if set,
+    passes through to every child)."""
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'SUBNET' if mode == 'subnet' else 'LOCALHOST'
+
+
+def stop_children(children):
+    actors = [c for c in children if c.name != 'learner']
+    learner = [c for c in children if c.name == 'learner']
+    for group, timeout in ((actors, 15), (learner, 60)):
+        for c in group:
+            c.interrupt()
+        for c in group:
+            c.wait(timeout)
+
+
+def main(argv=None):
+    args = build_parser().parse_args(argv)
+    params, out = resolve_params(args)
+    (out / 'params').mkdir(parents=True, exist_ok=True)
+    with open(out / 'params' / 'resolved.yaml', 'w') as f:
+        yaml.safe_dump({k: {'ros__parameters': v} for k, v in copy.deepcopy(params).items()},
+                       f, sort_keys=False)
+    learner = params['learner']
+    if args.role == 'actors' and not args.key_file and not args.resume:
+        raise SystemExit("error: --role actors needs the learner's key: --key-file <the learner "
+                         "host's run dir>/auth.key (copied with mode 0600)")
+    if args.first_actor < 0 or (args.role != 'actors' and args.first_actor):
+        raise SystemExit('error: --first-actor is for --role actors, and must be >= 0')
+    discovery_env(args.discovery)
+    print(f"[bringup] {learner['algorithm']} on {learner['task']}: {learner['steps']} steps, "
+          f"{args.actors} actor(s), role {args.role}, discovery {args.discovery}"
+          f"{' + ROS_STATIC_PEERS' if os.environ.get('ROS_STATIC_PEERS') else ''}; "
+          f'run directory {out}', flush=True)
+    stop = catch_stop_signals()   # before any child exists: no signal can orphan one
+    # The run's secret: a 0600 file in the run directory, named in each node's parameters
+    # (the key itself never goes into a params file or onto a topic).
+    from .auth import AuthError, Signer, create_key_file, load_key
+    key_file = Path(args.key_file) if args.key_file else create_key_file(out / 'auth.key')
+    try:
+        signer = Signer(load_key(key_file))
+    except AuthError as e:
+        raise SystemExit(f'error: {e}')
+    if args.role == 'learner':
+        print(f'[bringup] actor hosts need this run\'s key: copy {key_file} to them (mode 0600)'
+              ' and start them with --role actors --key-file <it>', flush=True)
+    for name in params:
+        params[name]['key_file'] = str(key_file.resolve())
+    children = []
+    try:
+        monitor = Monitor(signer)
+        children = start_children(params, out, args.actors, args.role, args.first_actor)
+        try:
+            reason, dead = supervise(children, monitor, learner['steps'],
+                                     not args.no_progress, stop, args.respawn)
+        finally:
+            monitor.close()
+    finally:
+        if sys.exc_info()[0] is not None:
+            stop_children(children)   # an error of the bringup's own: stop, then report it
+    if reason == 'died':
+        code = dead.proc.returncode
+        print(f'[bringup] {dead.name} exited with code {code}; stopping the others. '
+              f'Last lines of {dead.log_path}:\n{dead.tail()}', file=sys.stderr, flush=True)
+    stop_children(children)   # further stop signals are absorbed by the handler meanwhile
+    if reason == 'died':
+        return 1
+    print(f'[bringup] {reason}: all nodes stopped; checkpoint and metrics in {out}', flush=True)
+    return STOP_SIGNALS.get(stop['signal'], 0)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

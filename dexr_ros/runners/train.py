@@ -1,0 +1,696 @@
+"""In-process runner: one env, the core's learner, one gradient step per env step (no ROS).
+
+    python -m dexr_ros.train --task PointMaze-MediumUMaze --algorithm dexr --steps 20000
+
+It is also the baseline that the ROS graph's overhead is measured against.
+"""
+import argparse
+import math
+import signal
+import sys
+import threading
+import time
+from collections import defaultdict
+from dataclasses import fields
+from pathlib import Path
+
+import numpy as np
+import torch
+import yaml
+
+from ..core.algorithms import ReferenceAsPopulation
+from ..core.collection import PopulationActing
+from ..core.config import (ALGORITHMS, EIPO_SWITCH_RULES, IMPLS, INTRINSIC_MODELS, ON_POLICY,
+                          PRECISIONS, TRUNCATION_FIELDS, RunConfig, from_dict, replace,
+                          to_dict)
+from ..core.evaluation import evaluate_members
+from ..core.population import PopulationLearner, network_bytes_estimate
+from ..core.replay import PHASE_INT, PopulationReplay, buffer_bytes
+from ..core.tasks import (TASK_IDS, env_state, make_task, paper_start_steps, paper_truncation,
+                         set_env_state, task_info)
+from ..core.truncation import TruncationSchedule
+from .runio import RunDirectory, load_arrays, load_checkpoint, time_left
+
+
+def run_streams(seed, device='cpu'):
+    """A run's independent random streams, spawned from SeedSequence(seed): network init,
+    target-smoothing noise, replay sampling, DEXR's switch, exploration noise. No stream is
+    shared between two uses, nor between runs with different seeds."""
+    init, noise, sampler, switch, explore = np.random.SeedSequence(seed).spawn(5)
+
+    def torch_gen(ss):
+        g = torch.Generator(device=device)
+        g.manual_seed(int(ss.generate_state(1, np.uint64)[0] >> np.uint64(1)))
+        return g
+    return {'init': torch_gen(init), 'noise': torch_gen(noise),
+            'sampler': np.random.default_rng(sampler), 'switch': np.random.default_rng(switch),
+            'explore': np.random.default_rng(explore)}
+
+
+# Members may differ in these (and in agent.beta); everything else is the population's shape.
+MEMBER_FIELDS = ('seed', 'truncation')
+CLOCK_AFTER_UPDATES = 10     # training_steps_per_second leaves out the first updates
+
+
+def replay_capacity(cfg):
+    """Each member's buffer: the whole budget, up to 1M transitions (TD3's own size)."""
+    return max(1, min(cfg.steps, 1_000_000))
+
+
+def check_population(cfgs):
+    """Refuse, with one line, a population whose members are not runs of one shape."""
+    if len(cfgs) == 0:
+        raise ValueError('a population needs at least one member (K = 0)')
+    shape = [replace(c, seed=0, truncation=cfgs[0].truncation,
+                     agent=replace(c.agent, beta=0.0)) for c in cfgs]
+    for i, c in enumerate(shape):
+        c.validate()
+        if c != shape[0]:
+            diff = [f.name for f in fields(c) if getattr(c, f.name) != getattr(shape[0], f.name)]
+            raise ValueError(f'population members must share their shape: member {i} differs '
+                             f'from member 0 in {", ".join(diff)}')
+    for i, c in enumerate(cfgs):
+        c.validate()        # beta < 0, a bad schedule: refused here, member by member
+
+
+def _mem_available():
+    try:
+        with open('/proc/meminfo') as f:
+            for line in f:
+                if line.startswith('MemAvailable:'):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return None
+
+
+def population_memory(cfgs, obs_dim, act_dim):
+    """(bytes needed, bytes available or None): replay buffers plus networks."""
+    cfg, k = cfgs[0], len(cfgs)
+    need = buffer_bytes(k, obs_dim, act_dim, replay_capacity(cfg)) \
+        + network_bytes_estimate(obs_dim, act_dim, cfg.agent, k)
+    return need, _mem_available()
+
+
+def check_memory(cfgs, obs_dim, act_dim, say=print):
+    need, avail = population_memory(cfgs, obs_dim, act_dim)
+    gib = 2 ** 30
+    msg = f'{len(cfgs)} member(s): replay + networks need about {need / gib:.2f} GiB'
+    if avail is not None:
+        msg += f' of {avail / gib:.1f} GiB available'
+    if avail is not None and need > 0.9 * avail:
+        raise MemoryError(f'population does not fit in memory: {msg}; use fewer members '
+                          'or a smaller step budget')
+    say(msg)
+    return need
+
+
+class PopulationTrainer:
+    """K independent runs of one shape (seeds x beta x truncation schedules) in one process.
+
+    Each member has its own env, buffer, streams, schedule, evaluation, run directory and
+    checkpoint; their networks train as one stacked computation (PopulationLearner). A
+    population of one is the single run (Trainer).
+    """
+
+    def __init__(self, cfgs, out_dirs, progress=True, tensorboard=True, precision='fp32',
+                 device='cpu', say=None, resume=False):
+        cfgs = list(cfgs)
+        check_population(cfgs)
+        if len(out_dirs) != len(cfgs):
+            raise ValueError(f'{len(out_dirs)} run directories for {len(cfgs)} members')
+        if device != 'cpu' and not torch.cuda.is_available():
+            raise ValueError(f'device {device!r} asked for, but torch sees no GPU')
+        self.cfgs, self.cfg, self.k = cfgs, cfgs[0], len(cfgs)
+        self.say = say
+        if self.cfg.threads > 0:
+            torch.set_num_threads(self.cfg.threads)
+        self.info = task_info(self.cfg.task)
+        self.envs = [make_task(c.task) for c in cfgs]
+        self.eval_envs = [make_task(c.task) for c in cfgs]
+        env = self.envs[0]
+        high = env.action_space.high.astype(np.float32)
+        if not np.allclose(env.action_space.low, -high):
+            raise ValueError('only action spaces symmetric about 0 are supported')
+        obs_dim, act_dim = env.observation_space.shape[0], env.action_space.shape[0]
+        check_memory(cfgs, obs_dim, act_dim, say or (lambda m: None))
+        streams = [run_streams(c.seed, device) for c in cfgs]
+        self.streams = streams
+        self.out_dirs = [Path(d) for d in out_dirs]
+        self.precision = precision
+        self.device = device
+        if self.cfg.agent.impl == 'reference':
+            if self.k > 1 or precision != 'fp32' or device != 'cpu':
+                raise ValueError('the reference learner trains one fp32 run on the CPU; use '
+                                 '--impl fast for populations, bf16 or cuda')
+            self.learner = ReferenceAsPopulation(obs_dim, act_dim, high, self.cfg.agent,
+                                                 self.cfg.seed)
+        else:
+            self.learner = PopulationLearner(
+                obs_dim, act_dim, high, [c.agent for c in cfgs],
+                generators=[s['init'] for s in streams],
+                noise_generators=[s['noise'] for s in streams], precision=precision,
+                device=device)
+        self.buffer = PopulationReplay(self.k, obs_dim, act_dim,
+                                       replay_capacity(self.cfg),
+                                       [s['sampler'] for s in streams])
+        self.schedules = [TruncationSchedule(c.truncation) for c in cfgs]
+        self.acting = PopulationActing(self.learner, self.schedules, high,
+                                       self.cfg.agent.td3.expl_noise, self.cfg.start_steps,
+                                       [s['switch'] for s in streams],
+                                       [s['explore'] for s in streams])
+        extra = {'precision': precision, 'device': device, 'population': self.k}
+        self.runs = [RunDirectory(out, {**to_dict(c), **extra}, tensorboard=tensorboard,
+                                  resume=resume)
+                     for c, out in zip(cfgs, out_dirs)]
+        self.progress = progress
+        self.episodes = [0] * self.k
+        self.last_eval = None
+        self.t = 0                   # the next step; a resumed run starts where it stopped
+        self.obs = None
+
+    def _evaluate(self, t):
+        lrn = self.learner
+        agent = lrn.names.index(lrn.spec.evaluated)
+        results = evaluate_members(
+            self.eval_envs, lambda obs: lrn.act(obs, [agent] * self.k),
+            lambda obs, a: lrn.q_value(obs, a, agent).cpu().numpy(),
+            self.cfg.eval_episodes, self.cfg.agent.td3.gamma,
+            [10_000 + c.seed for c in self.cfgs])
+        rows = []
+        for run, res in zip(self.runs, results):
+            row = {'env_steps': t, 'updates': lrn.updates, **res}
+            if not self.info.has_success:
+                row['success_rate'] = float('nan')
+            run.log('evaluations', row, t)
+            rows.append(row)
+        self.last_eval = rows
+        return rows
+
+    def _checkpoint(self, t):
+        """Each member's run directory: weights and optimizers, and all a resume needs to
+        continue exactly (replay.npz, generators, the env mid-episode, CSV sizes)."""
+        resumable = self.cfg.agent.impl != 'reference'
+        envs = []
+        if resumable:
+            try:
+                envs = [env_state(env) for env in self.envs]
+            except ValueError:
+                resumable = False    # an env we cannot snapshot mid-episode: weights only
+        for k, (run, cfg) in enumerate(zip(self.runs, self.cfgs)):
+            state = {'env_steps': t, 'episodes': self.episodes[k],
+                     'learner': self.learner.member_state_dict(k),
+                     'schedule': self.schedules[k].state_dict(), 'config': to_dict(cfg),
+                     'precision': self.precision}
+            if resumable:
+                run.flush()
+                state['resume'] = self._resume_state(k, t, run, envs[k])
+                run.save_arrays('replay.npz', self.buffer.member_state_dict(k))
+            run.save_checkpoint(state)
+
+    def _resume_state(self, k, t, run, env):
+        sel, ex = self.acting.selectors[k], self.acting.explore[k]
+        st = self.streams[k]
+        return {'t': t, 'population': [str(d) for d in self.out_dirs],
+                'noise': st['noise'].get_state(),
+                'rngs': {n: st[n].bit_generator.state for n in ('sampler', 'switch', 'explore')},
+                'selector': {'phase': int(sel.phase), 'ext_steps': sel.ext_steps,
+                             'switched': sel.switched}, 'explore_steps': ex.steps,
+                'env': env, 'obs': torch.as_tensor(self.obs[k]),
+                'episode': {'return': float(self.ep_return[k]), 'length': int(self.ep_len[k]),
+                            'success': bool(self.ep_success[k])},
+                'csv_sizes': run.csv_sizes(), 'last_eval': self.last_eval_of(k)}
+
+    def last_eval_of(self, k):
+        return None if self.last_eval is None else dict(self.last_eval[k])
+
+    @classmethod
+    def resume(cls, out_dirs, progress=True, tensorboard=True, say=None, steps=None):
+        """Continue a population (or a single run) from its members' last checkpoints, so
+        that the result equals the uninterrupted run (fp32). With `steps`, a run continues
+        to that larger budget (a finished one too): equal to a run given that budget from
+        the start where nothing else depends on the budget (the caller checks that)."""
+        ckpts = []
+        for d in out_dirs:
+            path = Path(d) / 'checkpoint.pt'
+            if not path.is_file():
+                raise ValueError(f'nothing to resume in {d}: it has no checkpoint.pt')
+            ckpts.append(load_checkpoint(path))
+            if 'resume' not in ckpts[-1]:
+                raise ValueError(f'{d}: its checkpoint has no resume state (the reference '
+                                 'learner, or an env that cannot be snapshot mid-episode: '
+                                 'only MuJoCo tasks can)')
+        members = ckpts[0]['resume']['population']
+        if len(out_dirs) == 1 and len(members) > 1:
+            out_dirs = members                      # one member names its whole population
+            ckpts = [load_checkpoint(Path(d) / 'checkpoint.pt') for d in out_dirs]
+        elif len(members) != len(out_dirs):
+            raise ValueError(f'{out_dirs[0]} trained in a population of {len(members)}; '
+                             f'resume all {len(members)} together, not {len(out_dirs)}')
+        cfgs = [from_dict(RunConfig, c['config']) for c in ckpts]
+        if steps is not None:
+            cfgs = [replace(c, steps=int(steps)) for c in cfgs]
+            for d, c in zip(out_dirs, ckpts):
+                t = c['resume']['t']
+                if steps < t:
+                    raise ValueError(f'{d} is at step {t}; it cannot continue to {steps}')
+                if t > replay_capacity(from_dict(RunConfig, c['config'])):
+                    # A larger buffer cannot bring back what a full one overwrote.
+                    raise ValueError(f'{d}: its replay buffer dropped transitions, so a '
+                                     'longer run would not equal one with the larger budget')
+        self = cls(cfgs, out_dirs, progress, tensorboard, ckpts[0].get('precision', 'fp32'),
+                   say=say, resume=True)
+        self.learner.load_member_states([c['learner'] for c in ckpts])
+        for k, (c, run) in enumerate(zip(ckpts, self.runs)):
+            r = c['resume']
+            run.truncate_csvs(r['csv_sizes'])
+            self.streams[k]['noise'].set_state(r['noise'])
+            for n, state in r['rngs'].items():
+                self.streams[k][n].bit_generator.state = state
+            if 'config' in c['schedule']:     # (a checkpoint before p followed the steps:
+                self.schedules[k].load_state_dict(c['schedule'])   # its config's schedule)
+            sel = self.acting.selectors[k]
+            sel.phase, sel.ext_steps, sel.switched = (r['selector']['phase'],
+                                                      r['selector']['ext_steps'],
+                                                      r['selector']['switched'])
+            self.acting.explore[k].steps = r['explore_steps']
+            self.episodes[k] = c['episodes']
+            replay = load_arrays(Path(out_dirs[k]) / 'replay.npz')
+            for name in ('obs', 'action', 'reward', 'next_obs', 'not_done', 'phase'):
+                getattr(self.buffer, name)[k, :len(replay['reward'])] = replay[name]
+            # A buffer that filled its capacity exactly wrapped its ptr to 0; a larger one
+            # (a longer budget) goes on writing after what it holds.
+            self.buffer.size = len(replay['reward'])
+            self.buffer.ptr = int(replay['ptr']) if steps is None else \
+                self.buffer.size % self.buffer.capacity
+            self.envs[k].reset(seed=cfgs[k].seed)
+            set_env_state(self.envs[k], r['env'])
+        r0 = [c['resume'] for c in ckpts]
+        self.t = r0[0]['t']
+        self.obs = np.stack([r['obs'].numpy() for r in r0])
+        self.ep_return = np.array([r['episode']['return'] for r in r0])
+        self.ep_len = np.array([r['episode']['length'] for r in r0], np.int64)
+        self.ep_success = np.array([r['episode']['success'] for r in r0], bool)
+        if all(r['last_eval'] is not None for r in r0):
+            self.last_eval = [r['last_eval'] for r in r0]
+        return self
+
+    def _save_visits(self):
+        """Where the collected data went (Figure 4a): x, y of every stored transition and who
+        acted, in collection order."""
+        n = len(self.buffer)
+        for k, run in enumerate(self.runs):
+            run.save_visits(self.buffer.obs[k, :n], self.buffer.phase[k, :n])
+
+    def _log_episode(self, k, t, ep_return, ep_len, ep_success):
+        sel = self.acting.selectors[k]
+        self.episodes[k] += 1
+        self.runs[k].log('episodes', {
+            'env_steps': t + 1, 'episode': self.episodes[k], 'return': ep_return,
+            'length': ep_len,
+            'success': int(ep_success) if self.info.has_success else float('nan'),
+            'ext_steps': sel.ext_steps, 'switched': int(sel.switched),
+            'truncation_p': self.schedules[k].p}, t + 1)
+
+    def train(self, stop_after=None):
+        """Train to the budget (or, with stop_after, return None right after the checkpoint
+        of that step, as an interrupted run would have left it)."""
+        cfg, envs, k = self.cfg, self.envs, self.k
+        if self.obs is None:       # a fresh run (a resumed one has its episodes in flight)
+            self.obs = np.stack([env.reset(seed=c.seed)[0] for env, c in zip(envs, self.cfgs)])
+            for m in range(k):
+                self.acting.begin_episode(m)
+            self.ep_return, self.ep_len = np.zeros(k), np.zeros(k, np.int64)
+            self.ep_success = np.zeros(k, bool)
+        obs, ep_return, ep_len, ep_success = self.obs, self.ep_return, self.ep_len, \
+            self.ep_success
+        next_obs, rewards = np.empty_like(obs), np.zeros(k, np.float32)
+        terms, dones = np.zeros(k, bool), np.zeros(k, bool)
+        window = defaultdict(list)
+        bar = None
+        if self.progress:
+            from tqdm import tqdm
+            bar = tqdm(total=cfg.steps, initial=self.t, unit='step', dynamic_ncols=True,
+                       file=sys.stderr)
+        start = time.monotonic()
+        # (time, step) of the log window's start: a run resumed mid-window logs a short one.
+        window_start = self._progress_mark = (start, self.t)
+        self._int_in_window = np.zeros(k)
+        # Ctrl-C is taken at the next step boundary, so the checkpoint it writes is exact.
+        self._interrupted = False
+        previous = None
+        if threading.current_thread() is threading.main_thread():
+            previous = signal.signal(signal.SIGINT,
+                                     lambda *_: setattr(self, '_interrupted', True))
+        try:
+            t = self._loop(cfg, envs, k, obs, ep_return, ep_len, ep_success, next_obs, rewards,
+                           terms, dones, window, bar, window_start, stop_after)
+        except KeyboardInterrupt:
+            if bar is not None:
+                bar.close()
+            # Ctrl-C: everything up to this step is kept, and --resume continues from it.
+            self._checkpoint(self.t)
+            for run in self.runs:
+                run.close()
+            raise
+        finally:
+            if previous is not None:
+                signal.signal(signal.SIGINT, previous)
+        if t is None:
+            for run in self.runs:
+                run.close()
+            return None
+        if bar is not None:
+            bar.close()
+        return self._finish(start, self._learning_clock)
+
+    def _loop(self, cfg, envs, k, obs, ep_return, ep_len, ep_success, next_obs, rewards, terms,
+              dones, window, bar, window_start, stop_after):
+        # (time, step) from which training_steps_per_second counts: the first updates (the
+        # allocator's warm-up, impl compiled's compilation) are left out.
+        clock_step = cfg.start_steps + CLOCK_AFTER_UPDATES
+        self._learning_clock = (time.monotonic(), self.t) if self.t > clock_step else None
+        for t in range(self.t, cfg.steps):
+            self.t = t
+            if self._interrupted:
+                raise KeyboardInterrupt
+            if t == clock_step:
+                self._learning_clock = (time.monotonic(), t)
+            actions, phases = self.acting.step(obs, t)
+            self._int_in_window += phases == PHASE_INT
+            for m, env in enumerate(envs):
+                o, r, term, trunc, info = env.step(actions[m])
+                next_obs[m], rewards[m], terms[m], dones[m] = o, r, term, term or trunc
+                ep_success[m] |= bool(info.get('success', False))
+            self.buffer.add(obs, actions, rewards, next_obs, terms, phases)
+            ep_return += rewards
+            ep_len += 1
+            obs[:] = next_obs
+
+            if t >= cfg.start_steps:
+                batch = self.buffer.sample(cfg.agent.td3.batch_size, self.device)
+                for key, value in self.learner.update(batch).items():
+                    window[key].append(value)
+
+            for m in np.flatnonzero(dones):
+                self._log_episode(m, t, float(ep_return[m]), int(ep_len[m]), ep_success[m])
+                obs[m] = envs[m].reset()[0]
+                self.acting.begin_episode(m)
+                ep_return[m], ep_len[m], ep_success[m] = 0.0, 0, False
+
+            if cfg.log_every and (t + 1) % cfg.log_every == 0:
+                now = time.monotonic()
+                if window:
+                    self._log_window(window, t, t + 1 - window_start[1], max(
+                        1e-9, now - window_start[0]))
+                    window.clear()
+                window_start = (now, t + 1)     # the warm-up's windows are timed too
+                self._int_in_window[:] = 0
+
+            if cfg.eval_every and (t + 1) % cfg.eval_every == 0:
+                self._evaluate(t + 1)
+                self.t = t + 1
+                self._checkpoint(t + 1)
+                if bar is None and self.say is not None:
+                    self.say(self._progress_line(t + 1))
+                if stop_after is not None and t + 1 >= stop_after:
+                    return None
+            if bar is not None:
+                bar.update(1)
+                if (t + 1) % 500 == 0:
+                    post = {'ep': sum(self.episodes), 'p': f'{self.schedules[0].p:.4f}'}
+                    if self.last_eval:
+                        post['eval_ret'] = '{:.2f}'.format(
+                            np.mean([r['mean_return'] for r in self.last_eval]))
+                        if self.info.has_success:
+                            post['eval_succ'] = '{:.2f}'.format(
+                                np.mean([r['success_rate'] for r in self.last_eval]))
+                    bar.set_postfix(post, refresh=False)
+        self.t = cfg.steps
+        return cfg.steps
+
+    def _progress_line(self, t):
+        """One line per evaluation for a run without a progress bar (a grid's log)."""
+        # The rate since the previous line (as train.csv's is per window), so a pause or a
+        # slower stretch shows where it happened instead of being averaged in.
+        (t0, s0), now = self._progress_mark, time.monotonic()
+        rate = (t - s0) / max(1e-9, now - t0)
+        self._progress_mark = (now, t)
+        key, name = ('success_rate', 'success') if self.info.has_success else \
+            ('mean_return', 'return')
+        score = np.mean([r[key] for r in self.last_eval])
+        # Random start steps run ~20x faster than learning ones: no estimate from them.
+        eta = time_left(self.cfg.steps - t, rate) if t > self.cfg.start_steps else \
+            'random start steps, no estimate yet'
+        eta = f', {eta}' if eta else ''
+        return (f'{self.cfg.task} {self.cfg.agent.algorithm} x{self.k}: step {t}/'
+                f'{self.cfg.steps} ({rate:.1f} steps/s{eta}), eval {name} {score:.2f} '
+                f'(mean of {self.k})')
+
+    def _log_window(self, window, t, steps, seconds):
+        # One host sync per key per log window, not per step. steps_per_second is each
+        # member's rate over this window (the learner node's updates/s is windowed too);
+        # int_share the share of its env steps that int acted (DEXR: is the switch active?).
+        rate = steps / seconds
+        means = {key: torch.stack(v).mean(dim=0).cpu() for key, v in window.items()}
+        for m, run in enumerate(self.runs):
+            row = {'env_steps': t + 1, 'updates': self.learner.updates,
+                   'steps_per_second': rate, 'beta': self.learner.beta_values[m],
+                   'int_share': float(self._int_in_window[m]) / max(1, steps)}
+            row.update({key: float(v[m]) for key, v in sorted(means.items())})
+            row.update({f'buffer_{key}': v for key, v in self.buffer.phase_counts(m).items()})
+            run.log('train', row, t + 1)
+
+    def _finish(self, start, learning_clock):
+        cfg, k = self.cfg, self.k
+        end = time.monotonic()
+        learning = {}
+        if learning_clock is not None and end > learning_clock[0]:
+            # Env steps per second (of each member) once every step is followed by an update.
+            learning['training_steps_per_second'] = (cfg.steps - learning_clock[1]) / (
+                end - learning_clock[0])
+        if cfg.eval_every and cfg.steps % cfg.eval_every == 0 and self.last_eval:
+            finals = self.last_eval            # the loop has just evaluated this very step
+        else:
+            finals = self._evaluate(cfg.steps) if cfg.eval_episodes else [{}] * k
+        self._checkpoint(cfg.steps)
+        if self.info.family == 'PointMaze':
+            self._save_visits()
+        for run in self.runs:
+            run.close()
+        wall = time.monotonic() - start
+        return [{'env_steps': cfg.steps, 'episodes': self.episodes[m], 'wall_seconds': wall,
+                 'final_eval': finals[m], 'population': k, **learning} for m in range(k)]
+
+
+class Trainer(PopulationTrainer):
+    """One run: a population of one (the same code path, so a member equals its single run)."""
+
+    def __init__(self, cfg, out_dir, progress=True, tensorboard=True, precision='fp32',
+                 device='cpu'):
+        super().__init__([cfg], [out_dir], progress, tensorboard, precision, device)
+
+    def train(self):
+        return super().train()[0]
+
+
+def build_parser():
+    p = argparse.ArgumentParser(prog='python -m dexr_ros.train',
+                                description=__doc__.split('\n')[0])
+    p.add_argument('--config', help='YAML file with RunConfig fields (flags override it)')
+    p.add_argument('--task', help=f'one of {", ".join(TASK_IDS)}; or gym:<EnvId> (a gymnasium '
+                   'env with Box spaces) or <module>:<callable> returning one')
+    p.add_argument('--algorithm', choices=ALGORITHMS)
+    p.add_argument('--intrinsic', choices=INTRINSIC_MODELS)
+    p.add_argument('--beta', type=float, help='intrinsic reward scale (Eq. 7)')
+    p.add_argument('--truncation-p', type=float, help='initial truncation probability p')
+    p.add_argument('--truncation-p-final', type=float, help='floor of p')
+    p.add_argument('--truncation-decay-start', type=int,
+                   help='env step at which p starts to fall (default: the end of the warm-up)')
+    p.add_argument('--truncation-decay-steps', type=int,
+                   help='env steps over which p falls geometrically to its floor (default: '
+                   'the rest of the budget; 0: p stays constant)')
+    p.add_argument('--paper-truncation', action='store_true',
+                   help="use the task's A.5 truncation schedule even if --config sets one "
+                   '(the default otherwise)')
+    p.add_argument('--steps', type=int, help='env step budget')
+    p.add_argument('--start-steps', type=int, help='uniformly random actions first (default: '
+                   "TD3's own, 10k on HalfCheetah/Ant, 1k elsewhere)")
+    p.add_argument('--eval-every', type=int)
+    p.add_argument('--eval-episodes', type=int)
+    p.add_argument('--hidden', type=int, nargs='+', help='actor/critic widths, e.g. 256 256')
+    p.add_argument('--intrinsic-hidden', type=int, nargs='+',
+                   help="intrinsic model's widths (default the paper's 256 256)")
+    p.add_argument('--impl', choices=IMPLS,
+                   help='learner implementation (default fast; compiled: fast with its update '
+                   'compiled by torch.compile, fp32, about a minute to compile; reference: '
+                   'the plain one)')
+    p.add_argument('--seed', type=int)
+    p.add_argument('--seeds', type=int, nargs='+',
+                   help='train one member per seed (x --betas) as one population')
+    p.add_argument('--betas', type=float, nargs='+',
+                   help='train one member per beta (x --seeds) as one population')
+    p.add_argument('--eipo-switch', choices=EIPO_SWITCH_RULES,
+                   help="eipo's stage switch: compare the raw objective means (default) or, "
+                   'as the official code, the means after normalising them')
+    p.add_argument('--precision', choices=PRECISIONS, default='fp32',
+                   help='matmul precision: bf16 keeps fp32 masters, Adam state and losses')
+    p.add_argument('--device', default='cpu', help='cpu (default) or cuda')
+    p.add_argument('--threads', type=int, help='torch threads (0: torch default)')
+    p.add_argument('--out', help='run directory (default runs/<task>-<algorithm>-s<seed>); '
+                   'for a population, the folder of its members (default runs/)')
+    p.add_argument('--resume', metavar='RUN_DIR',
+                   help='continue an interrupted run (any member of a population resumes all '
+                   'of it) from its last checkpoint; with --steps, a finished run goes on '
+                   'to that larger budget; other options are ignored')
+    p.add_argument('--no-progress', action='store_true')
+    return p
+
+
+def config_from_args(args):
+    """The run's config: RunConfig defaults < the --config file < flags. Where neither the file
+    nor a flag sets them, the truncation schedule is the task's A.5 one (decaying over the
+    budget) and the warm-up TD3's own for the task (A.1)."""
+    cfg, given = RunConfig(), {}
+    if args.config:
+        with open(args.config) as f:
+            given = yaml.safe_load(f) or {}
+        cfg = from_dict(RunConfig, given)
+    names = ('task', 'steps', 'seed', 'start_steps', 'eval_every', 'eval_episodes', 'threads')
+    top = {k: getattr(args, k) for k in names if getattr(args, k) is not None}
+    cfg = replace(cfg, **top)
+    task_info(cfg.task)  # refuses an unknown task id with the list of known ones
+    if 'start_steps' not in top and 'start_steps' not in given:
+        cfg = replace(cfg, start_steps=paper_start_steps(cfg.task))
+    agent = cfg.agent
+    if args.algorithm:
+        agent = replace(agent, algorithm=args.algorithm)
+    if args.beta is not None:
+        agent = replace(agent, beta=args.beta)
+    if args.impl:
+        agent = replace(agent, impl=args.impl)
+    if args.intrinsic:
+        agent = replace(agent, intrinsic=replace(agent.intrinsic, model=args.intrinsic))
+    if args.hidden:
+        agent = replace(agent, td3=replace(agent.td3, hidden=tuple(args.hidden)))
+    if args.intrinsic_hidden:
+        agent = replace(agent, intrinsic=replace(agent.intrinsic,
+                                                 hidden=tuple(args.intrinsic_hidden)))
+    if args.eipo_switch:
+        agent = replace(agent, eipo=replace(agent.eipo, switch_rule=args.eipo_switch))
+    trunc = cfg.truncation
+    if args.paper_truncation or 'truncation' not in given:
+        trunc = paper_truncation(cfg.task, cfg.steps, cfg.start_steps, task_info(cfg.task).horizon)
+    for name in TRUNCATION_FIELDS:
+        if getattr(args, name) is not None:
+            trunc = replace(trunc, **{name: getattr(args, name)})
+    return replace(cfg, agent=agent, truncation=trunc).validate()
+
+
+def population_from_args(args, cfg):
+    """(member configs, run directories): the cartesian product of --seeds and --betas."""
+    seeds = args.seeds if args.seeds is not None else [cfg.seed]
+    betas = args.betas if args.betas is not None else [cfg.agent.beta]
+    if len(seeds) == 0 or len(betas) == 0:
+        raise ValueError('a population needs at least one member (K = 0)')
+    cfgs = [replace(cfg, seed=s, agent=replace(cfg.agent, beta=b)).validate()
+            for b in betas for s in seeds]
+    if len(cfgs) == 1:
+        c = cfgs[0]
+        return cfgs, [Path(args.out or f'runs/{c.task}-{c.agent.algorithm}-s{c.seed}')]
+    root = Path(args.out or 'runs')
+    tag = '-b{beta:g}' if len(betas) > 1 else ''
+    dirs = [root / (f'{c.task}-{c.agent.algorithm}' + tag.format(beta=c.agent.beta)
+                    + f'-s{c.seed}') for c in cfgs]
+    return cfgs, dirs
+
+
+def eipo_trainer(args, cfgs, outs):
+    """EIPO's runner, refusing or naming what does not apply to it (one line each)."""
+    from .onpolicy import EipoTrainer
+    if len(cfgs) > 1:
+        raise ValueError('eipo trains one run at a time: give one --seeds / --betas value '
+                         '(populations stack the TD3 family)')
+    if args.precision != 'fp32' or args.device != 'cpu' or args.impl:
+        raise ValueError('eipo has no --precision, --device or --impl choice (fp32 on the CPU)')
+    ignored = [f'--{n.replace("_", "-")}' for n in ('truncation_p', 'truncation_p_final',
+                                                    'truncation_decay_start',
+                                                    'truncation_decay_steps', 'paper_truncation')
+               if getattr(args, n) not in (None, False)]
+    if ignored:
+        print(f'note: eipo has no truncation schedule; {", ".join(ignored)} ignored',
+              file=sys.stderr)
+    return EipoTrainer(cfgs[0], outs[0], progress=not args.no_progress)
+
+
+def _train(trainer):
+    """Summaries, one per member (EIPO's runner trains one run)."""
+    if not isinstance(trainer, PopulationTrainer):
+        return [trainer.train()]
+    return trainer.train()
+
+
+def main(argv=None):
+    args = build_parser().parse_args(argv)
+    if args.resume:
+        return resume_main(args)
+    try:
+        cfg = config_from_args(args)
+        cfgs, outs = population_from_args(args, cfg)
+        if cfg.agent.algorithm in ON_POLICY:
+            trainer = eipo_trainer(args, cfgs, outs)
+        else:
+            trainer = PopulationTrainer(
+                cfgs, outs, progress=not args.no_progress, precision=args.precision,
+                device=args.device, say=lambda m: print(f'[population] {m}', flush=True))
+    except (ValueError, TypeError, OSError, MemoryError) as e:
+        print(f'error: {e}', file=sys.stderr)
+        return 2
+    try:
+        results = _train(trainer)
+    except KeyboardInterrupt:
+        print(f'interrupted: checkpoint kept; continue with python -m dexr_ros.train --resume '
+              f'{outs[0]}', file=sys.stderr)
+        return 130
+    report(results, outs)
+    return 0
+
+
+def resume_main(args):
+    try:
+        trainer = PopulationTrainer.resume([args.resume], progress=not args.no_progress,
+                                           steps=args.steps)
+    except (ValueError, OSError) as e:
+        print(f'error: {e}', file=sys.stderr)
+        return 2
+    print(f'[resume] {trainer.k} member(s) from step {trainer.t} to {trainer.cfg.steps}',
+          flush=True)
+    if args.steps is not None and trainer.schedules[0].end < trainer.cfg.steps:
+        print(f'note: p keeps the schedule of the first budget (it reaches its floor at step '
+              f'{trainer.schedules[0].end}, sooner than in a run given this budget from the '
+              'start)', file=sys.stderr)
+    try:
+        results = trainer.train()
+    except KeyboardInterrupt:
+        print(f'interrupted again: checkpoint kept; --resume {args.resume} continues',
+              file=sys.stderr)
+        return 130
+    report(results, trainer.out_dirs)
+    return 0
+
+
+def report(results, outs):
+    for summary, out in zip(results, outs):
+        final = summary['final_eval']
+        msg = f"done: {summary['env_steps']} steps, {summary['episodes']} episodes in " \
+              f"{summary['wall_seconds']:.0f} s; run directory {out}"
+        if final:
+            msg += f"; final eval return {final['mean_return']:.3f}"
+            if not math.isnan(final['success_rate']):
+                msg += f", success {final['success_rate']:.2f}"
+        print(msg)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

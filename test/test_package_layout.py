@@ -1,0 +1,117 @@
+"""The package's import arrows run one way (docs/architecture.md draws them): no cycles, and no
+module imports a layer above its own. Every import counts, those inside functions too."""
+import ast
+from collections import defaultdict
+from pathlib import Path
+
+import dexr_ros
+
+ROOT = Path(dexr_ros.__file__).parent
+# Lower imports higher never: core is the algorithms, theory the linear-MDP track, runners
+# train in-process, nodes are the ROS graph, benchmarks measure, analysis reads runs, and the
+# top level holds only the commands (python -m dexr_ros.<command>).
+LAYERS = {'core': 0, 'theory': 1, 'runners': 1, 'nodes': 2, 'benchmarks': 3, 'analysis': 4}
+TOP = 5
+
+
+def module_name(path):
+    parts = list(path.relative_to(ROOT.parent).with_suffix('').parts)
+    return '.'.join(parts[:-1] if parts[-1] == '__init__' else parts)
+
+
+MODULES = {module_name(p): p for p in ROOT.rglob('*.py')}
+
+
+def layer(module):
+    parts = module.split('.')
+    return LAYERS[parts[1]] if len(parts) > 2 or parts[1] in LAYERS else TOP
+
+
+def imports_of(module):
+    """The package's modules that `module` imports (a name imported from a package counts as
+    the submodule where one exists)."""
+    path = MODULES[module]
+    package = module if path.name == '__init__.py' else module.rsplit('.', 1)[0]
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            targets = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split('.')[:len(package.split('.')) - node.level + 1]
+                target = '.'.join(base + ([node.module] if node.module else []))
+            else:
+                target = node.module or ''
+            targets = [f'{target}.{a.name}' if f'{target}.{a.name}' in MODULES else target
+                       for a in node.names]
+        else:
+            continue
+        out |= {t for t in targets if t in MODULES and t != module}
+    return out
+
+
+GRAPH = {m: imports_of(m) for m in MODULES}
+
+
+def test_the_package_has_the_layout_the_docs_draw():
+    top = sorted(m for m in MODULES if m.count('.') == 1 and m.split('.')[1] not in LAYERS)
+    assert top == ['dexr_ros.bringup', 'dexr_ros.ctl', 'dexr_ros.experiments',
+                   'dexr_ros.lsvi_compare', 'dexr_ros.report', 'dexr_ros.train']
+    assert {m.split('.')[1] for m in MODULES if m.count('.') >= 1} >= set(LAYERS)
+
+
+def test_no_import_goes_against_the_arrows():
+    wrong = []
+    for m, targets in GRAPH.items():
+        for t in targets:
+            same_package = m.split('.')[:2] == t.split('.')[:2]
+            # A package's __init__ is above nothing; the top-level package only holds commands.
+            if t == 'dexr_ros' or same_package:
+                continue
+            if layer(t) >= layer(m):
+                wrong.append(f'{m} -> {t}')
+    assert not wrong, 'imports against the arrows:\n' + '\n'.join(sorted(wrong))
+
+
+def test_no_import_cycles():
+    index, low, stack, on_stack, cycles = {}, {}, [], set(), []
+
+    def visit(v):       # Tarjan's strongly connected components
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on_stack.add(v)
+        for w in GRAPH[v]:
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                on_stack.discard(w)
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                cycles.append(sorted(component))
+
+    for v in sorted(GRAPH):
+        if v not in index:
+            visit(v)
+    assert not cycles, f'import cycles: {cycles}'
+
+
+def test_the_checker_sees_a_cycle_and_a_wrong_arrow(monkeypatch):
+    """The two tests above would pass on an empty graph: show they catch what they guard."""
+    fake = defaultdict(set, {'dexr_ros.core.a': {'dexr_ros.core.b'},
+                             'dexr_ros.core.b': {'dexr_ros.core.a'},
+                             'dexr_ros.core.c': {'dexr_ros.analysis.report'},
+                             'dexr_ros.analysis.report': set()})
+    monkeypatch.setattr(__import__(__name__), 'GRAPH', fake)
+    import pytest
+    with pytest.raises(AssertionError, match='import cycles'):
+        test_no_import_cycles()
+    with pytest.raises(AssertionError, match='dexr_ros.core.c -> dexr_ros.analysis.report'):
+        test_no_import_goes_against_the_arrows()
