@@ -11,6 +11,7 @@ ENTRY_POINTS = {
     'onpolicy_learner': 'dexr_ros.nodes.onpolicy_learner:main',
     'sim': 'dexr_ros.nodes.sim:main',
     'policy': 'dexr_ros.nodes.policy:main',
+    'onpolicy_policy': 'dexr_ros.nodes.onpolicy_policy:main',
     'train': 'dexr_ros.train:main',
     'experiments': 'dexr_ros.experiments:main',
     'ctl': 'dexr_ros.ctl:main',

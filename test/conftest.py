@@ -19,15 +19,15 @@ os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.pop('ROS_STATIC_PEERS', None)
 os.environ.setdefault('RCUTILS_LOGGING_BUFFERED_STREAM', '0')
 
-# Domain ids 1..100 (0 is the default a user's graph lives on). Spread runs by pid so two test
-# runs on one machine are unlikely to share ids; each test in a run gets the next one.
-_DOMAIN_BASE = os.getpid() % 100
+# The tests' range of domain ids (dexr_ros/nodes/domains.py; 0 is a user's). Spread runs by pid
+# so two test runs on one machine are unlikely to share ids; each test gets the next one.
 _domain_counter = [0]
 
 
 def _next_domain_id():
+    from dexr_ros.nodes.domains import private_domain
     _domain_counter[0] += 1
-    return 1 + (_DOMAIN_BASE + _domain_counter[0]) % 100
+    return private_domain('tests', os.getpid() + _domain_counter[0])
 
 
 @pytest.fixture

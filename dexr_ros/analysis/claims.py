@@ -8,6 +8,7 @@ from collections import defaultdict
 
 import numpy as np
 
+from ..core.config import is_maze
 from .plotting import COLORS, pyplot, save_figure
 from .runs import coverage_of
 from .stats import bootstrap_ci, fmt_ci
@@ -207,7 +208,7 @@ def beta_figure(runs, path):
         task, rest = setting.split(', ', 1)
         ax.set_xscale('log')
         ax.set(title=f'{task}\n{rest}', xlabel='beta', ylabel='final success rate'
-               if task.startswith('PointMaze') else 'final return')
+               if is_maze(task) else 'final return')
         ax.title.set_fontsize(9)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..core.config import is_maze
 from .plotting import COLORS, legend, pyplot, save_figure
 from .runs import coverage_of, load_runs, maze_geometry, schedule_label
 def _band(ax, runs, key, label, color, style='-'):
@@ -60,7 +61,7 @@ def learning_curves(runs, out):
             for (alg, label), group in sorted(groups.items()):
                 _band(ax, group, group[0].score_key(), label, COLORS.get(alg, 'k'),
                       '--' if group[0].via_ros else '-')
-            maze = task.startswith('PointMaze')
+            maze = is_maze(task)
             ax.set(title=task, xlabel='env steps',
                    ylabel='evaluation success rate' if maze else 'evaluation return')
             if maze:
@@ -246,7 +247,7 @@ def truncation_sensitivity(runs, out):
         ax.set_xticks(np.arange(len(schedules)) + width * (len(betas) - 1) / 2)
         ax.set_xticklabels([schedule_label(s).replace(' ', '\n', 1) for s in schedules],
                            fontsize=7)
-        maze = task.startswith('PointMaze')
+        maze = is_maze(task)
         ax.set(ylabel='final success rate' if maze else 'final return',
                title=f'{task}: DEXR vs truncation schedule')
         legend(ax, fontsize=7)
@@ -278,7 +279,7 @@ def beta_sensitivity(runs, out):
             ax.axhline(np.nanmean(td3), color=COLORS['td3'], ls='--', label='td3')
         if betas and min(betas) > 0:
             ax.set_xscale('log')
-        maze = task.startswith('PointMaze')
+        maze = is_maze(task)
         ax.set(title=task, xlabel='beta', ylabel='final success rate' if maze else 'final return')
         ax.grid(alpha=0.3)
         legend(ax, fontsize=7)

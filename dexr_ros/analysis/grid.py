@@ -29,7 +29,8 @@ from pathlib import Path
 import yaml
 
 from ..core.config import (ALGORITHMS, EIPO_SWITCH_RULES, PRECISIONS, TRUNCATION_FIELDS,
-                          RunConfig, paper_start_steps)
+                          RunConfig, is_maze, paper_start_steps)
+from ..nodes.domains import private_domain
 from ..runners.host import cpu_description
 
 
@@ -132,7 +133,7 @@ def expand_grid(grid):
             if precision != 'fp32' and alg in ('eipo', 'sb3_td3'):
                 raise ValueError(f'{alg} trains in fp32 only; precision {precision} is for '
                                  'the TD3 family')
-            family = 'PointMaze' if task.startswith('PointMaze') else 'locomotion'
+            family = 'PointMaze' if is_maze(task) else 'locomotion'
             steps = int(budgets.get(task, budgets.get(family, grid.get('steps', 100_000))))
             if alg in NO_INTRINSIC:
                 model, beta = 'disagreement', 0.0
@@ -165,7 +166,7 @@ def run_via_ros(spec, out, trunc):
         'sim': {'ros__parameters': {}}}))
     # Its own ROS domain, discovery on this machine only: parallel cells never meet.
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
-               ROS_DOMAIN_ID=str(160 + os.getpid() % 60))
+               ROS_DOMAIN_ID=str(private_domain('grid')))
     start = time.monotonic()
     with open(out / 'bringup.log', 'w') as log:
         code = subprocess.call([sys.executable, '-m', 'dexr_ros.bringup', '--config',

@@ -9,6 +9,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from ..core.config import is_maze
+
 
 @dataclass
 class Run:
@@ -42,7 +44,7 @@ class Run:
 
     @property
     def is_maze(self):
-        return self.task.startswith('PointMaze')
+        return is_maze(self.task)
 
     @property
     def suffix(self):

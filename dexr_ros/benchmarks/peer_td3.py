@@ -4,14 +4,15 @@ the peer that our td3 is checked against (docs/results.md, the TD3 sanity check)
     python -m dexr_ros.experiments run config/experiments/evidence.yaml   # algorithm sb3_td3
 
 The run directory has what ours has for the figures: config.yaml, evaluations.csv (the same
-deterministic rollouts of core.evaluation, seeds 10000 + seed + i) and episodes.csv. SB3 is an
+deterministic rollouts of core.evaluation, seeds eval_seed(seed) + i) and episodes.csv. SB3 is an
 optional dependency: pip install -r tools/requirements-bench.txt.
 """
 import numpy as np
 import torch
 
 from ..core.config import to_dict
-from ..core.evaluation import evaluate
+from ..core.evaluation import eval_seed, evaluate
+from ..core.replay import replay_capacity
 from ..core.tasks import make_task
 from ..runners.runio import RunDirectory
 
@@ -47,7 +48,7 @@ def train_sb3_td3(cfg, out):
     act_dim = env.action_space.shape[0]
     high = env.action_space.high.astype(np.float32)
     run = RunDirectory(out, {**to_dict(cfg), 'peer': 'stable-baselines3 TD3'}, tensorboard=False)
-    model = TD3('MlpPolicy', env, learning_rate=td3.lr, buffer_size=min(cfg.steps, 1_000_000),
+    model = TD3('MlpPolicy', env, learning_rate=td3.lr, buffer_size=replay_capacity(cfg.steps),
                 learning_starts=cfg.start_steps, batch_size=td3.batch_size, tau=td3.tau,
                 gamma=td3.gamma, train_freq=1, gradient_steps=1, policy_delay=td3.policy_delay,
                 target_policy_noise=td3.policy_noise, target_noise_clip=td3.noise_clip,
@@ -67,7 +68,7 @@ def train_sb3_td3(cfg, out):
                                          'length': info['episode']['l']}, t)
             if cfg.eval_every and t % cfg.eval_every == 0:
                 res = evaluate(eval_env, agent, cfg.eval_episodes, td3.gamma,
-                               seed=10_000 + cfg.seed)
+                               seed=eval_seed(cfg.seed))
                 row = {'env_steps': t, 'updates': max(0, t - cfg.start_steps), **res,
                        'success_rate': float('nan')}
                 run.log('evaluations', row, t)

@@ -30,8 +30,14 @@ PAPER_START_STEPS = {'HalfCheetah': 10_000, 'Ant': 10_000}
 DEFAULT_START_STEPS = 1_000
 
 
+def is_maze(task_id):
+    """A PointMaze task (sparse unit reward, success rate, goal hidden): the one place that
+    tells the families apart by name."""
+    return str(task_id).startswith('PointMaze')
+
+
 def _task_key(task_id):
-    return 'PointMaze' if task_id.startswith('PointMaze') else task_id
+    return 'PointMaze' if is_maze(task_id) else task_id
 
 
 def paper_start_steps(task_id):
@@ -259,8 +265,8 @@ def from_dict(cls, data):
     return cls(**kwargs)
 
 
-__all__ = ['validated_beta', 'paper_truncation', 'TRUNCATION_FIELDS', 'paper_start_steps', 'PAPER_TRUNCATION',
-           'ALGORITHMS', 'INTRINSIC_MODELS', 'IMPLS', 'TD3Config',
-           'IntrinsicConfig', 'TruncationConfig', 'EipoConfig', 'ON_POLICY',
-           'OFF_POLICY',
-           'AgentConfig', 'RunConfig', 'to_dict', 'from_dict', 'replace']
+__all__ = ['is_maze', 'validated_beta', 'paper_truncation', 'paper_start_steps',
+           'PAPER_TRUNCATION', 'TRUNCATION_FIELDS', 'ALGORITHMS', 'INTRINSIC_MODELS', 'IMPLS',
+           'PRECISIONS', 'EIPO_SWITCH_RULES', 'ON_POLICY', 'OFF_POLICY', 'TD3Config',
+           'IntrinsicConfig', 'TruncationConfig', 'EipoConfig', 'AgentConfig', 'RunConfig',
+           'to_dict', 'from_dict', 'replace']

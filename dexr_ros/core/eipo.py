@@ -23,6 +23,15 @@ from .intrinsic import make_intrinsic
 from .networks import mlp
 
 
+def seeded_generator(seed):
+    """EIPO's streams for a run's seed (the runner and the learner node alike): the networks'
+    init through torch's global generator, and the returned generator for the rollouts'
+    minibatch order and the learner's sampling."""
+    init, acting = np.random.SeedSequence(seed).spawn(2)
+    torch.manual_seed(int(init.generate_state(1)[0]))
+    return torch.Generator().manual_seed(int(acting.generate_state(1)[0]))
+
+
 def gae(rewards, values, dones, last_value, gamma, lam):
     """Generalised advantage estimation over a [T, N] rollout. dones[t] = 1 if the episode
     ended after step t (no bootstrap across it); last_value [N] is V(s_T).

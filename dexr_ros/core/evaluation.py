@@ -1,6 +1,14 @@
 """Deterministic rollouts of the exploitation actor, with its Q estimate against what happened."""
 import numpy as np
 
+# Evaluation episodes draw their resets from seeds of their own, away from the run's: episode i
+# of a run with seed s resets with eval_seed(s) + i (the runner, the learner node, EIPO, SB3).
+EVAL_SEED_OFFSET = 10_000
+
+
+def eval_seed(run_seed):
+    return EVAL_SEED_OFFSET + int(run_seed)
+
 
 def evaluate_members(envs, act, q_value, episodes, gamma, seeds):
     """Roll out K members' exploitation actors without noise, episode i of every member at

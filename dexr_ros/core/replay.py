@@ -24,6 +24,13 @@ class Batch(NamedTuple):
         """The first n samples (the intrinsic model trains on 25% of each batch, A.1)."""
         return Batch(*(x[:n] for x in self))
 
+REPLAY_CAPACITY = 1_000_000     # TD3's own buffer size (Fujimoto et al. 2018)
+
+
+def replay_capacity(steps):
+    """A run's buffer: its whole budget, up to REPLAY_CAPACITY (0 steps: no budget, the cap)."""
+    return max(1, min(int(steps), REPLAY_CAPACITY)) if steps else REPLAY_CAPACITY
+
 
 def buffer_bytes(members, obs_dim, act_dim, capacity):
     """Bytes of a PopulationReplay: obs, next_obs, action, reward, not_done (float32) and the
@@ -98,7 +105,7 @@ class ReplayBuffer:
     """One run's buffer (the learner node's): a population of one, with [N, ...] views of its
     arrays and [B, ...] batches."""
 
-    def __init__(self, obs_dim, act_dim, capacity=1_000_000, seed=0, rng=None):
+    def __init__(self, obs_dim, act_dim, capacity=REPLAY_CAPACITY, seed=0, rng=None):
         self.pop = PopulationReplay(1, obs_dim, act_dim, capacity,
                                     [rng if rng is not None else np.random.default_rng(seed)])
         self.capacity = self.pop.capacity

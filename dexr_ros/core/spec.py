@@ -9,6 +9,8 @@ from .replay import PHASE_EXT, PHASE_INT
 class AlgorithmSpec:
     agents: tuple           # 'ext' learns from r (Eq. 6), 'int' from r + beta * b (Eq. 7)
     evaluated: str          # the deterministic actor rolled out in evaluation
+    # Who collects: 'ext' or 'int' for every step, or 'switch': DEXR's ext prefix, then int.
+    collects: str
 
     @property
     def uses_intrinsic(self):
@@ -16,11 +18,11 @@ class AlgorithmSpec:
 
 
 SPECS = {
-    'td3': AlgorithmSpec(agents=('ext',), evaluated='ext'),
+    'td3': AlgorithmSpec(agents=('ext',), evaluated='ext', collects='ext'),
     # Exp's one agent is intrinsically motivated, so it is the 'int' agent; it is also evaluated.
-    'exp': AlgorithmSpec(agents=('int',), evaluated='int'),
-    'derl': AlgorithmSpec(agents=('ext', 'int'), evaluated='ext'),
-    'dexr': AlgorithmSpec(agents=('ext', 'int'), evaluated='ext'),
+    'exp': AlgorithmSpec(agents=('int',), evaluated='int', collects='int'),
+    'derl': AlgorithmSpec(agents=('ext', 'int'), evaluated='ext', collects='int'),
+    'dexr': AlgorithmSpec(agents=('ext', 'int'), evaluated='ext', collects='switch'),
 }
 PHASE_AGENT = {PHASE_EXT: 'ext', PHASE_INT: 'int'}
 

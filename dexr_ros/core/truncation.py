@@ -3,6 +3,7 @@ import numpy as np
 
 from .config import TRUNCATION_FIELDS, TruncationConfig
 from .replay import PHASE_EXT, PHASE_INT
+from .spec import spec_of
 
 
 class TruncationSchedule:
@@ -96,9 +97,8 @@ class PhaseSelector:
     """
 
     def __init__(self, algorithm, schedule, seed=0, rng=None):
-        if algorithm not in ('dexr', 'td3', 'exp', 'derl'):
-            raise ValueError(f'unknown algorithm {algorithm!r}')
         self.algorithm = algorithm
+        self.collects = spec_of(algorithm).collects     # refuses an unknown algorithm
         self.schedule = schedule
         self.rng = rng if rng is not None else np.random.default_rng(seed)
         self.phase = PHASE_EXT
@@ -106,13 +106,13 @@ class PhaseSelector:
         self.switched = False
 
     def begin_episode(self):
-        self.phase = PHASE_INT if self.algorithm in ('derl', 'exp') else PHASE_EXT
+        self.phase = PHASE_INT if self.collects == 'int' else PHASE_EXT
         self.ext_steps = 0
         self.switched = False
 
     def next_phase(self):
         """The phase of the coming step (draws DEXR's truncation flag while ext still acts)."""
-        if self.algorithm == 'dexr' and self.phase == PHASE_EXT:
+        if self.collects == 'switch' and self.phase == PHASE_EXT:
             if self.rng.random() < self.schedule.p:
                 self.phase = PHASE_INT
         if self.phase == PHASE_EXT:

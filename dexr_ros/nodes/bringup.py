@@ -22,8 +22,8 @@ from pathlib import Path
 
 import yaml
 
-from ..core.config import (ON_POLICY, TRUNCATION_FIELDS, EipoConfig, paper_start_steps,
-                          paper_truncation)
+from ..core.config import (ALGORITHMS, ON_POLICY, TRUNCATION_FIELDS, EipoConfig,
+                          paper_start_steps, paper_truncation)
 
 NODE_MODULES = {'learner': 'dexr_ros.nodes.learner', 'sim': 'dexr_ros.nodes.sim',
                 'policy': 'dexr_ros.nodes.policy'}
@@ -49,7 +49,7 @@ def build_parser():
         description='Train DEXR (or a baseline) as a graph of rclpy nodes: sim, policy, learner.')
     p.add_argument('--config', help=f'ROS params-file YAML (default: {default_config_path()})')
     p.add_argument('--task', help='task id, e.g. PointMaze-MediumUMaze, Hopper, SparseHopper')
-    p.add_argument('--algorithm', choices=['dexr', 'td3', 'exp', 'derl', 'eipo'])
+    p.add_argument('--algorithm', choices=ALGORITHMS)
     p.add_argument('--intrinsic', choices=['disagreement', 'icm', 'dynamics'])
     p.add_argument('--beta', type=float, help='intrinsic reward scale (Eq. 7)')
     p.add_argument('--steps', type=int, help='env step budget, all actors together')
@@ -246,8 +246,8 @@ def start_children(params, out, actors, role='all', first_actor=0):
         pfile = out / 'params' / f'{label}.yaml'
         write_params_file(pfile, node_params)
         module = NODE_MODULES[kind]
-        if kind == 'learner' and node_params.get('algorithm') in ON_POLICY:
-            module = 'dexr_ros.nodes.onpolicy_learner'
+        if kind in ('learner', 'policy') and node_params.get('algorithm') in ON_POLICY:
+            module = f'dexr_ros.nodes.onpolicy_{kind}'
         cmd = [sys.executable, '-m', module, '--ros-args', '--params-file',
                str(pfile)]
         if namespace:

@@ -19,9 +19,10 @@ from rclpy.node import Node
 
 from ..core.algorithms import make_learner
 from ..core.config import (IMPLS, OFF_POLICY, ON_POLICY, INTRINSIC_MODELS, PRECISIONS, AgentConfig,
-                           IntrinsicConfig, RunConfig, TD3Config, to_dict, validated_beta)
-from ..core.evaluation import evaluate
-from ..core.replay import ReplayBuffer
+                           IntrinsicConfig, RunConfig, TD3Config, is_maze, to_dict,
+                           validated_beta)
+from ..core.evaluation import eval_seed, evaluate
+from ..core.replay import ReplayBuffer, replay_capacity
 from ..core.serialization import pack
 from ..core.tasks import make_task, task_info
 from ..runners.runio import RunDirectory, load_arrays, load_checkpoint
@@ -163,7 +164,7 @@ class LearnerNode(Node):
         self.learner = make_learner(self.obs_dim, self.act_dim,
                                     self.eval_env.action_space.high.astype(np.float32),
                                     self.cfg.agent, precision)
-        capacity = min(self.cfg.steps, 1_000_000) if self.cfg.steps else 1_000_000
+        capacity = replay_capacity(self.cfg.steps)
         self.buffer = ReplayBuffer(self.obs_dim, self.act_dim, capacity=max(1, capacity),
                                    seed=self.cfg.seed)
 
@@ -295,7 +296,7 @@ class LearnerNode(Node):
             gamma = (self.cfg.agent.eipo if self.cfg.agent.algorithm in ON_POLICY
                      else self.cfg.agent.td3).gamma
             res = evaluate(self.eval_env, self.evaluated_agent(), self.cfg.eval_episodes,
-                           gamma, seed=10_000 + self.cfg.seed)
+                           gamma, seed=eval_seed(self.cfg.seed))
             if not self.info.has_success:
                 res['success_rate'] = float('nan')
             at = self.received if at is None else at
@@ -351,7 +352,7 @@ class LearnerNode(Node):
         """The budget is spent: final evaluation and checkpoint, then no more updates."""
         if self.cfg.eval_every == 0 or self.received % self.cfg.eval_every != 0:
             self.evaluate_and_checkpoint()
-        if self.buffer is not None and self.cfg.task.startswith('PointMaze'):
+        if self.buffer is not None and is_maze(self.cfg.task):
             n = len(self.buffer)     # coverage of the graph's data, as the runner keeps it
             self.run.save_visits(self.buffer.obs[:n], self.buffer.phase[:n])
         self.publish_weights()

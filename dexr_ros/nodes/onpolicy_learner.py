@@ -18,7 +18,7 @@ import numpy as np
 import torch
 
 from ..core.config import ON_POLICY, EipoConfig
-from ..core.eipo import EipoActor, EipoLearner, Rollout
+from ..core.eipo import EipoActor, EipoLearner, Rollout, seeded_generator
 from ..runners.onpolicy import EvalAgent
 from .learner import LearnerNode
 from .messages import Rejected, finite_vector
@@ -46,10 +46,8 @@ class OnPolicyLearnerNode(LearnerNode):
     def build_core(self, precision):
         if precision != 'fp32':
             raise ValueError('eipo has no precision choice: it trains in fp32')
-        init, acting = np.random.SeedSequence(self.cfg.seed).spawn(2)
-        torch.manual_seed(int(init.generate_state(1)[0]))
-        gen = torch.Generator().manual_seed(int(acting.generate_state(1)[0]))
-        self.learner = EipoLearner(self.obs_dim, self.act_dim, self.cfg.agent, gen)
+        self.learner = EipoLearner(self.obs_dim, self.act_dim, self.cfg.agent,
+                                   seeded_generator(self.cfg.seed))
         self.buffer = None
         self.acting_copy = EipoActor(self.obs_dim, self.act_dim, self.cfg.agent.eipo.hidden)
         self.high = self.eval_env.action_space.high.astype(np.float32)

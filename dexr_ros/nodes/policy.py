@@ -7,15 +7,18 @@ otherwise the old ones stay. DEXR's p follows the run's env-step count (all acto
 learner's signed LearnerStatus says it, this actor's own actions since fill the gap), as
 core/truncation.py defines; truncation_p, truncation_p_final, truncation_decay_start and
 truncation_decay_steps can be changed at runtime, from the next step (setting p resets it).
+EIPO's actor is the subclass in onpolicy_policy.py (the bringup starts that module for eipo).
 """
+import json
+import os
+
 import numpy as np
 import torch
 from dexr_msgs.msg import Action, LearnerStatus, Observation, PolicyWeights
 from rclpy.node import Node
 
 from ..core.collection import ActingPolicy, make_actors
-from ..core.config import ALGORITHMS, TRUNCATION_FIELDS, TruncationConfig
-from ..core.eipo import EipoActor, OnPolicyActing, to_bounds
+from ..core.config import OFF_POLICY, TRUNCATION_FIELDS, RunConfig, TD3Config, TruncationConfig
 from ..core.serialization import WeightsError, from_manifest, unpack_into
 from ..core.tasks import task_spaces
 from ..core.truncation import TruncationSchedule
@@ -27,126 +30,41 @@ from .params import (accept, bool_param, coerce_yaml_numbers, float_param, int_l
                      int_param, refuse, str_param, task_param)
 from .spin import run_node
 
-SCHEDULE_PARAMS = TRUNCATION_FIELDS
+ACTOR_SEED_STRIDE = 7919     # actor i's streams: seed + 7919 i (a prime: no two actors share)
 
 
-class PolicyNode(Node):
+class ActorNodeBase(Node):
+    """What every actor shares: its task and id, the Observation -> Action protocol (a re-sent
+    observation gets the same answer again) and checked, versioned weights."""
+    ALGORITHMS = OFF_POLICY
+    DEFAULT_HIDDEN = TD3Config().hidden
+
     def __init__(self, **kwargs):
         super().__init__('policy', **kwargs)
         coerce_yaml_numbers(self)
         self.task = task_param(self)
-        self.algorithm = str_param(self, 'algorithm', 'dexr', 'who acts and learns', ALGORITHMS)
+        self.algorithm = str_param(self, 'algorithm', self.ALGORITHMS[0], 'who acts and learns',
+                                   self.ALGORITHMS)
         self.actor_id = int_param(self, 'actor_id', 0, 'id of this actor pair', 0, 2 ** 31)
-        on_policy = self.algorithm == 'eipo'
-        hidden = int_list_param(self, 'hidden', [64, 64] if on_policy else [256, 256],
-                                'actor MLP widths')
-        seed = int_param(self, 'seed', 0, 'seed of the switch and the noise', 0)
-        if on_policy:
-            return self._init_on_policy(hidden, seed)
-        start_steps = int_param(self, 'start_steps', 5000, 'uniformly random actions first '
-                                '(this actor)', 0)
-        expl_noise = float_param(self, 'expl_noise', 0.1, 'Gaussian collection noise x '
-                                 'max_action (TD3)', 0.0, 10.0, read_only=True)
-        trunc = TruncationConfig(
-            float_param(self, 'truncation_p', 0.01, 'DEXR: probability of handing over to int '
-                        'before each step, until truncation_decay_start; setting it resets p '
-                        'to this value from the current step (A.1: 1 - gamma)', 0.0, 1.0),
-            float_param(self, 'truncation_p_final', 0.01, 'floor of p, reached at run step '
-                        'truncation_decay_start + truncation_decay_steps (A.1: 1/H)', 0.0, 1.0),
-            int_param(self, 'truncation_decay_start', 0, "the run's env step (all actors) from "
-                      'which p falls (default: the end of the random warm-up)', 0,
-                      read_only=False),
-            int_param(self, 'truncation_decay_steps', 0, "p falls geometrically over this many "
-                      "of the run's env steps (all actors) to truncation_p_final; 0: p stays at "
-                      'truncation_p', 0, read_only=False)).validate()
-        # Where the decayed schedule and the warm-up count are kept across restarts and
-        # --resume (the bringup names a file in the run directory; '' keeps nothing).
-        self.state_file = str_param(self, 'state_file', '', 'JSON file of the current p and '
-                                    'the actions taken, read at start, written on close')
-        self.resume = bool_param(self, 'resume', False, 'continue the schedule from state_file')
-        self.add_on_set_parameters_callback(self.validate_params)
-        self.add_post_set_parameters_callback(self.apply_params)
-
-        obs_dim, act_dim, max_action = task_spaces(self.task)
-        self.obs_dim = obs_dim
-        torch.manual_seed(seed)
-        self.actors = make_actors(self.algorithm, obs_dim, act_dim, max_action, tuple(hidden))
-        self.policy = ActingPolicy(self.algorithm, self.actors, TruncationSchedule(trunc),
-                                   max_action, expl_noise, start_steps,
-                                   seed=seed + 7919 * self.actor_id)
-        self.onpolicy = None
-        self._load_state()
-        # The current p (decayed since it was last set) is here, not in the parameter.
-        self._common_init(lambda: {
-            'actor id': self.actor_id, 'weights version': self.version,
-            'actions': self.policy.steps, 'truncation p (current)': self.policy.schedule.p,
-            'truncation p final': self.policy.schedule.p_final,
-            'truncation floor at run step': self.policy.schedule.end,
-            'run env steps': self.policy.schedule.step,
-            'episode': -1 if self.episode is None else self.episode})
-        self.get_logger().info(f'policy {self.actor_id}: {self.algorithm} on {self.task}, '
-                               f'p={trunc.truncation_p}')
-
-    def _init_on_policy(self, hidden, seed):
-        """EIPO's actor: samples the collecting policy, and holds an observation that would be
-        acted on with stale weights until the learner's next version arrives."""
-        rollout_steps = int_param(self, 'rollout_steps', 32, 'actions per weights version: '
-                                  "this actor's share of the learner's rollout (A.4.2: 32)", 1)
-        self.obs_dim, act_dim, self.max_action = task_spaces(self.task)
-        torch.manual_seed(seed)
-        self.actors = {'eipo': EipoActor(self.obs_dim, act_dim, tuple(hidden))}
-        self.onpolicy = OnPolicyActing(self.actors['eipo'], rollout_steps,
-                                       seed + 7919 * self.actor_id)
-        self.held = None
-        self.state_file, self.policy = '', None
-        self._common_init(lambda: {
-            'actor id': self.actor_id, 'weights version': self.version,
-            'actions': self.onpolicy.steps, 'actions with this version': self.onpolicy.acted,
-            'holding an observation for new weights': self.held is not None})
-        self.get_logger().info(f'policy {self.actor_id}: eipo on {self.task}, '
-                               f'{rollout_steps} actions per weights version')
-
-    def _common_init(self, diagnostics):
+        self.hidden = tuple(int_list_param(self, 'hidden', self.DEFAULT_HIDDEN,
+                                           'actor MLP widths'))
+        self.seed = int_param(self, 'seed', 0, 'seed of the switch and the noise', 0)
+        self.obs_dim, self.act_dim, self.max_action = task_spaces(self.task)
         self.version, self.run_id = 0, ''
         self.episode = None           # episode currently being acted in
         self.last_key, self.last_action = None, None
         self.reject = RejectCounter(self.get_logger())
         self.signer = node_signer(self)
+
+    def start_topics(self, diagnostics):
         self.action_pub = SignedPublisher(
             self.create_publisher(Action, 'action', qos.STEP), self.signer)
         self.create_subscription(Observation, 'observation', checked(
             self.signer, self.reject, 'observation', self.on_observation), qos.STEP)
         self.create_subscription(PolicyWeights, 'policy_weights', checked(
             self.signer, self.reject, 'policy_weights', self.on_weights), qos.WEIGHTS)
-        if self.policy is not None:
-            # The run's step count (all actors) that DEXR's p follows.
-            self.status_mark = None     # (run steps the learner reported, our actions then)
-            self.create_subscription(LearnerStatus, 'learner_status', checked(
-                self.signer, self.reject, 'learner_status', self.on_status), qos.STATUS)
         self.diagnostics = Diagnostics(self, diagnostics, self.reject)
 
-    # --- parameters: validate in on-set, change state in post-set --------------------------
-    def validate_params(self, params):
-        values = {p.name: p.value for p in params if p.name in SCHEDULE_PARAMS}
-        if values:
-            current = self.policy.schedule.cfg
-            try:
-                TruncationConfig(**{f: values.get(f, getattr(current, f))
-                                    for f in TRUNCATION_FIELDS}).validate()
-            except (ValueError, TypeError) as e:
-                return refuse(str(e))
-        return accept()
-
-    def apply_params(self, params):
-        values = {p.name: p.value for p in params if p.name in SCHEDULE_PARAMS}
-        if values:
-            self.policy.schedule.set(**values)
-            s = self.policy.schedule
-            self.get_logger().info(
-                f'truncation schedule now p={s.p:g} at run step {s.step}, floor '
-                f'{s.p_final:g} at run step {s.end}')
-
-    # --- the step protocol -------------------------------------------------------------------
     def on_observation(self, msg):
         if msg.actor_id != self.actor_id:
             return self.reject('observation', f'for actor {msg.actor_id}, this is '
@@ -159,8 +77,122 @@ class PolicyNode(Node):
             obs = check_observation(msg, self.obs_dim)
         except Rejected as e:
             return self.reject('observation', str(e))
-        if self.onpolicy is not None:
-            return self._act_on_policy(msg, key, obs)
+        self.act(msg, key, obs)
+
+    def answer(self, msg, key, action, phase, **fields):
+        out = Action(actor_id=self.actor_id, episode=msg.episode, step=msg.step,
+                     phase=int(phase), policy_version=self.version, **fields)
+        out.stamp = self.get_clock().now().to_msg()
+        out.action = to_f32(action)
+        self.last_key, self.last_action = key, out
+        return out
+
+    def on_weights(self, msg):
+        if msg.run_id == self.run_id and msg.version <= self.version:
+            return self.reject('weights', f'version {msg.version} is not newer than '
+                               f'{self.version}')
+        try:
+            packet = from_manifest(msg.version, msg.names, msg.ranks, msg.dims,
+                                   np.frombuffer(msg.data, np.float32), msg.checksum)
+            unpack_into(packet, self.actors)
+        except WeightsError as e:
+            return self.reject('weights', str(e))
+        if msg.run_id != self.run_id and self.run_id:
+            self.get_logger().warning(f'learner run changed ({self.run_id} -> {msg.run_id})')
+        self.version, self.run_id = int(msg.version), msg.run_id
+        self.weights_loaded(msg)
+
+    def act(self, msg, key, obs):
+        raise NotImplementedError
+
+    def weights_loaded(self, msg):
+        pass
+
+    def close(self):
+        pass
+
+
+class PolicyNode(ActorNodeBase):
+    """The TD3 family's actor: ext and int (as the algorithm has them), the warm-up, the
+    collection noise and DEXR's switch."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        defaults = RunConfig()
+        start_steps = int_param(self, 'start_steps', defaults.start_steps, 'uniformly random '
+                                'actions first (this actor)', 0)
+        expl_noise = float_param(self, 'expl_noise', defaults.agent.td3.expl_noise,
+                                 'Gaussian collection noise x max_action (TD3)', 0.0, 10.0,
+                                 read_only=True)
+        d = defaults.truncation
+        trunc = TruncationConfig(
+            float_param(self, 'truncation_p', d.truncation_p, 'DEXR: probability of handing '
+                        'over to int before each step, until truncation_decay_start; setting '
+                        'it resets p to this value from the current step (A.1: 1 - gamma)',
+                        0.0, 1.0),
+            float_param(self, 'truncation_p_final', d.truncation_p_final, 'floor of p, '
+                        'reached at run step truncation_decay_start + truncation_decay_steps '
+                        '(A.1: 1/H)', 0.0, 1.0),
+            int_param(self, 'truncation_decay_start', d.truncation_decay_start, "the run's env "
+                      'step (all actors) from which p falls (default: the end of the random '
+                      'warm-up)', 0, read_only=False),
+            int_param(self, 'truncation_decay_steps', d.truncation_decay_steps, 'p falls '
+                      "geometrically over this many of the run's env steps (all actors) to "
+                      'truncation_p_final; 0: p stays at truncation_p', 0,
+                      read_only=False)).validate()
+        # Where the schedule and the warm-up count are kept across restarts and --resume
+        # (the bringup names a file in the run directory; '' keeps nothing).
+        self.state_file = str_param(self, 'state_file', '', 'JSON file of the schedule and '
+                                    'the actions taken, read at start, written on close')
+        self.resume = bool_param(self, 'resume', False, 'continue the schedule from state_file')
+        self.add_on_set_parameters_callback(self.validate_params)
+        self.add_post_set_parameters_callback(self.apply_params)
+
+        torch.manual_seed(self.seed)
+        self.actors = make_actors(self.algorithm, self.obs_dim, self.act_dim, self.max_action,
+                                  self.hidden)
+        self.policy = ActingPolicy(self.algorithm, self.actors, TruncationSchedule(trunc),
+                                   self.max_action, expl_noise, start_steps,
+                                   seed=self.seed + ACTOR_SEED_STRIDE * self.actor_id)
+        self._load_state()
+        # The current p (decayed since it was last set) is here, not in the parameter.
+        self.start_topics(lambda: {
+            'actor id': self.actor_id, 'weights version': self.version,
+            'actions': self.policy.steps, 'truncation p (current)': self.policy.schedule.p,
+            'truncation p final': self.policy.schedule.p_final,
+            'truncation floor at run step': self.policy.schedule.end,
+            'run env steps': self.policy.schedule.step,
+            'episode': -1 if self.episode is None else self.episode})
+        # The run's step count (all actors) that DEXR's p follows.
+        self.status_mark = None     # (run steps the learner reported, our actions then)
+        self.create_subscription(LearnerStatus, 'learner_status', checked(
+            self.signer, self.reject, 'learner_status', self.on_status), qos.STATUS)
+        self.get_logger().info(f'policy {self.actor_id}: {self.algorithm} on {self.task}, '
+                               f'p={trunc.truncation_p}')
+
+    # --- parameters: validate in on-set, change state in post-set --------------------------
+    def validate_params(self, params):
+        values = {p.name: p.value for p in params if p.name in TRUNCATION_FIELDS}
+        if values:
+            current = self.policy.schedule.cfg
+            try:
+                TruncationConfig(**{f: values.get(f, getattr(current, f))
+                                    for f in TRUNCATION_FIELDS}).validate()
+            except (ValueError, TypeError) as e:
+                return refuse(str(e))
+        return accept()
+
+    def apply_params(self, params):
+        values = {p.name: p.value for p in params if p.name in TRUNCATION_FIELDS}
+        if values:
+            self.policy.schedule.set(**values)
+            s = self.policy.schedule
+            self.get_logger().info(
+                f'truncation schedule now p={s.p:g} at run step {s.step}, floor '
+                f'{s.p_final:g} at run step {s.end}')
+
+    # --- the step protocol -------------------------------------------------------------------
+    def act(self, msg, key, obs):
         if msg.episode != self.episode:
             if self.episode is not None:
                 self.save_state()
@@ -169,28 +201,7 @@ class PolicyNode(Node):
         self.policy.schedule.advance(self.run_steps())
         p = self.policy.schedule.p
         action, phase = self.policy.step(obs)
-        out = Action(actor_id=self.actor_id, episode=msg.episode, step=msg.step,
-                     phase=int(phase), policy_version=self.version, truncation_p=p)
-        out.stamp = self.get_clock().now().to_msg()
-        out.action = to_f32(action)
-        self.last_key, self.last_action = key, out
-        self.action_pub.publish(out)
-
-    def _act_on_policy(self, msg, key, obs):
-        if not self.onpolicy.ready(self.version):
-            self.held = msg     # answered as soon as the next weights version arrives
-            return
-        self.held = None
-        sample = self.onpolicy.step(obs)
-        acting = self.actors['eipo'].acting
-        out = Action(actor_id=self.actor_id, episode=msg.episode, step=msg.step,
-                     phase=Action.PHASE_INT if acting == 'mixed' else Action.PHASE_EXT,
-                     policy_version=self.version)
-        out.stamp = self.get_clock().now().to_msg()
-        out.action = to_f32(to_bounds(sample, self.max_action))
-        out.sample = to_f32(sample)
-        self.last_key, self.last_action = key, out
-        self.action_pub.publish(out)
+        self.action_pub.publish(self.answer(msg, key, action, phase, truncation_p=p))
 
     def run_steps(self):
         """The run's env steps so far, all actors: the learner's last count plus this actor's
@@ -207,31 +218,12 @@ class PolicyNode(Node):
                                f'{self.run_id}')
         self.status_mark = (int(msg.transitions_received), self.policy.steps)
 
-    def on_weights(self, msg):
-        if msg.run_id == self.run_id and msg.version <= self.version:
-            return self.reject('weights', f'version {msg.version} is not newer than '
-                               f'{self.version}')
-        try:
-            packet = from_manifest(msg.version, msg.names, msg.ranks, msg.dims,
-                                   np.frombuffer(msg.data, np.float32), msg.checksum)
-            unpack_into(packet, self.actors)
-        except WeightsError as e:
-            return self.reject('weights', str(e))
-        if msg.run_id != self.run_id and self.run_id:
-            self.get_logger().warning(f'learner run changed ({self.run_id} -> {msg.run_id})')
-        self.version, self.run_id = int(msg.version), msg.run_id
-        if self.onpolicy is not None:
-            self.onpolicy.new_version()
-            if self.held is not None:
-                self.on_observation(self.held)
-            return
+    def weights_loaded(self, msg):
         if msg.learner_updates > 0:
             # Trained weights: a restarted policy must not redo the random warm-up.
             self.policy.steps = max(self.policy.steps, self.policy.start_steps)
 
     def _load_state(self):
-        import json
-        import os
         if not self.resume or not self.state_file or not os.path.isfile(self.state_file):
             return
         try:
@@ -247,9 +239,7 @@ class PolicyNode(Node):
                                f'{s.step}, after {self.policy.steps} actions')
 
     def save_state(self):
-        import json
-        import os
-        if not self.state_file:     # eipo's actor keeps no state ('')
+        if not self.state_file:
             return
         tmp = self.state_file + '.tmp'
         with open(tmp, 'w') as f:

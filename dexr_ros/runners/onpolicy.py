@@ -14,9 +14,9 @@ import time
 import numpy as np
 import torch
 
-from ..core.config import to_dict
-from ..core.eipo import EipoLearner, Rollout, to_bounds
-from ..core.evaluation import evaluate
+from ..core.config import is_maze, to_dict
+from ..core.eipo import EipoLearner, Rollout, seeded_generator, to_bounds
+from ..core.evaluation import eval_seed, evaluate
 from ..core.tasks import make_task, task_info
 from .runio import RunDirectory
 
@@ -49,9 +49,7 @@ class EipoTrainer:
         if not np.allclose(space.low, -self.high):
             raise ValueError('only action spaces symmetric about 0 are supported')
         obs_dim, act_dim = self.envs[0].observation_space.shape[0], space.shape[0]
-        init, acting = np.random.SeedSequence(cfg.seed).spawn(2)
-        torch.manual_seed(int(init.generate_state(1)[0]))
-        gen = torch.Generator().manual_seed(int(acting.generate_state(1)[0]))
+        gen = seeded_generator(cfg.seed)
         self.reset_seeds = [int(s) for s in np.random.SeedSequence(cfg.seed).generate_state(
             e.num_envs)]
         self.learner = EipoLearner(obs_dim, act_dim, cfg.agent, gen, use_intrinsic)
@@ -63,7 +61,7 @@ class EipoTrainer:
     def _evaluate(self, nominal, actual):
         res = evaluate(self.eval_env, EvalAgent(self.learner, self.high),
                        self.cfg.eval_episodes, self.cfg.agent.eipo.gamma,
-                       seed=10_000 + self.cfg.seed)
+                       seed=eval_seed(self.cfg.seed))
         row = {'env_steps': nominal, 'updates': self.learner.updates, **res,
                'actual_env_steps': actual}
         if not self.has_success:
@@ -87,7 +85,7 @@ class EipoTrainer:
             from tqdm import tqdm
             bar = tqdm(total=cfg.steps, unit='step', dynamic_ncols=True, file=sys.stderr)
         start, t, next_eval = time.monotonic(), 0, cfg.eval_every or None
-        maze = str(cfg.task).startswith('PointMaze')
+        maze = is_maze(cfg.task)
         visits = []          # x, y of every collected observation (Figure 4a), mazes only
         while t < cfg.steps:
             steps = min(e.num_steps, -(-(cfg.steps - t) // n))

@@ -23,9 +23,9 @@ from ..core.collection import PopulationActing
 from ..core.config import (ALGORITHMS, EIPO_SWITCH_RULES, IMPLS, INTRINSIC_MODELS, ON_POLICY,
                           PRECISIONS, TRUNCATION_FIELDS, RunConfig, from_dict, replace,
                           to_dict)
-from ..core.evaluation import evaluate_members
+from ..core.evaluation import eval_seed, evaluate_members
 from ..core.population import PopulationLearner, network_bytes_estimate
-from ..core.replay import PHASE_INT, PopulationReplay, buffer_bytes
+from ..core.replay import PHASE_INT, PopulationReplay, buffer_bytes, replay_capacity
 from ..core.tasks import (TASK_IDS, env_state, make_task, paper_start_steps, paper_truncation,
                          set_env_state, task_info)
 from ..core.truncation import TruncationSchedule
@@ -50,11 +50,6 @@ def run_streams(seed, device='cpu'):
 # Members may differ in these (and in agent.beta); everything else is the population's shape.
 MEMBER_FIELDS = ('seed', 'truncation')
 CLOCK_AFTER_UPDATES = 10     # training_steps_per_second leaves out the first updates
-
-
-def replay_capacity(cfg):
-    """Each member's buffer: the whole budget, up to 1M transitions (TD3's own size)."""
-    return max(1, min(cfg.steps, 1_000_000))
 
 
 def check_population(cfgs):
@@ -87,7 +82,7 @@ def _mem_available():
 def population_memory(cfgs, obs_dim, act_dim):
     """(bytes needed, bytes available or None): replay buffers plus networks."""
     cfg, k = cfgs[0], len(cfgs)
-    need = buffer_bytes(k, obs_dim, act_dim, replay_capacity(cfg)) \
+    need = buffer_bytes(k, obs_dim, act_dim, replay_capacity(cfg.steps)) \
         + network_bytes_estimate(obs_dim, act_dim, cfg.agent, k)
     return need, _mem_available()
 
@@ -152,7 +147,7 @@ class PopulationTrainer:
                 noise_generators=[s['noise'] for s in streams], precision=precision,
                 device=device)
         self.buffer = PopulationReplay(self.k, obs_dim, act_dim,
-                                       replay_capacity(self.cfg),
+                                       replay_capacity(self.cfg.steps),
                                        [s['sampler'] for s in streams])
         self.schedules = [TruncationSchedule(c.truncation) for c in cfgs]
         self.acting = PopulationActing(self.learner, self.schedules, high,
@@ -176,7 +171,7 @@ class PopulationTrainer:
             self.eval_envs, lambda obs: lrn.act(obs, [agent] * self.k),
             lambda obs, a: lrn.q_value(obs, a, agent).cpu().numpy(),
             self.cfg.eval_episodes, self.cfg.agent.td3.gamma,
-            [10_000 + c.seed for c in self.cfgs])
+            [eval_seed(c.seed) for c in self.cfgs])
         rows = []
         for run, res in zip(self.runs, results):
             row = {'env_steps': t, 'updates': lrn.updates, **res}
@@ -254,7 +249,7 @@ class PopulationTrainer:
                 t = c['resume']['t']
                 if steps < t:
                     raise ValueError(f'{d} is at step {t}; it cannot continue to {steps}')
-                if t > replay_capacity(from_dict(RunConfig, c['config'])):
+                if t > replay_capacity(from_dict(RunConfig, c['config']).steps):
                     # A larger buffer cannot bring back what a full one overwrote.
                     raise ValueError(f'{d}: its replay buffer dropped transitions, so a '
                                      'longer run would not equal one with the larger budget')
