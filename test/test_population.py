@@ -170,6 +170,17 @@ def test_an_interrupted_and_resumed_run_equals_the_uninterrupted_one(tmp_path, t
     first = PopulationTrainer(cfgs, cut, progress=False, tensorboard=False)
     assert first.train(stop_after=130) is None            # "interrupted" after step 130
     assert load_checkpoint(cut[0] / 'checkpoint.pt')['env_steps'] == 130
+    if algorithm == 'derl':
+        # A checkpoint written before each object saved its own state (one 'rngs' dict, the
+        # warm-up count beside it) resumes the same: as the running grids' do.
+        import torch
+        for d in cut:
+            ckpt = load_checkpoint(d / 'checkpoint.pt')
+            r = ckpt['resume']
+            r['rngs'] = {'sampler': r.pop('sampler'), 'switch': r['selector'].pop('rng'),
+                         'explore': r['explore']['rng']}
+            r['explore_steps'] = r.pop('explore')['steps']
+            torch.save(ckpt, d / 'checkpoint.pt')
     resumed = PopulationTrainer.resume([cut[1]], progress=False, tensorboard=False)
     assert resumed.t == 130 and [str(d) for d in resumed.out_dirs] == [str(d) for d in cut]
     resumed.train()

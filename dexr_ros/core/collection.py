@@ -30,6 +30,13 @@ class _Exploration:
         self.rng = rng
         self.steps = 0            # actions taken so far (the warm-up counts these)
 
+    def state_dict(self):
+        return {'steps': self.steps, 'rng': self.rng.bit_generator.state}
+
+    def load_state_dict(self, state):
+        self.steps = int(state['steps'])
+        self.rng.bit_generator.state = state['rng']
+
     def warming_up(self):
         return self.steps < self.start_steps
 

@@ -92,6 +92,28 @@ class PopulationReplay:
         p = self.phase[k, :self.size]
         return {'ext': int((p == PHASE_EXT).sum()), 'int': int((p == PHASE_INT).sum())}
 
+    def load_member_states(self, states, ptr=None):
+        """Refill every member from its member_state_dict() (a resumed population): the same
+        arrays and, unless `ptr` says otherwise, the same write position."""
+        sizes = {len(s['reward']) for s in states}
+        if len(states) != self.members or len(sizes) != 1:
+            raise ValueError(f'{len(states)} saved members of sizes {sorted(sizes)} do not fill '
+                             f'a population of {self.members} stepping together')
+        n = sizes.pop()
+        if n > self.capacity:
+            raise ValueError(f'{n} saved transitions do not fit a buffer of {self.capacity}')
+        for k, state in enumerate(states):
+            for name in ('obs', 'action', 'reward', 'next_obs', 'not_done', 'phase'):
+                getattr(self, name)[k, :n] = state[name]
+        self.size = n
+        self.ptr = (int(states[0]['ptr']) if ptr is None else int(ptr)) % self.capacity
+
+    def sampler_state(self, k):
+        return self.rngs[k].bit_generator.state
+
+    def load_sampler_state(self, k, state):
+        self.rngs[k].bit_generator.state = state
+
     def member_state_dict(self, k):
         """Member k's stored transitions, as views (no copy: a 1M-transition Humanoid buffer
         is 2.9 GB), for saving at once."""
@@ -141,9 +163,4 @@ class ReplayBuffer:
 
     def load_state_dict(self, state):
         """Refill from state_dict() (a resumed learner): same arrays, same write position."""
-        n = len(state['reward'])
-        if n > self.capacity:
-            raise ValueError(f'{n} saved transitions do not fit a buffer of {self.capacity}')
-        for name in ('obs', 'action', 'reward', 'next_obs', 'not_done', 'phase'):
-            getattr(self, name)[:n] = state[name]
-        self.pop.size, self.pop.ptr = n, int(state['ptr']) % self.capacity
+        self.pop.load_member_states([state])

@@ -105,6 +105,16 @@ class PhaseSelector:
         self.ext_steps = 0
         self.switched = False
 
+    def state_dict(self):
+        """Where the episode in flight stands, and the switch's generator."""
+        return {'phase': int(self.phase), 'ext_steps': self.ext_steps,
+                'switched': self.switched, 'rng': self.rng.bit_generator.state}
+
+    def load_state_dict(self, state):
+        self.phase, self.ext_steps = int(state['phase']), int(state['ext_steps'])
+        self.switched = bool(state['switched'])
+        self.rng.bit_generator.state = state['rng']
+
     def begin_episode(self):
         self.phase = PHASE_INT if self.collects == 'int' else PHASE_EXT
         self.ext_steps = 0

@@ -52,6 +52,16 @@ MEMBER_FIELDS = ('seed', 'truncation')
 CLOCK_AFTER_UPDATES = 10     # training_steps_per_second leaves out the first updates
 
 
+def _current_resume_state(r):
+    """A checkpoint's resume state in today's layout (earlier ones kept the generators in one
+    'rngs' dict and the warm-up count beside them)."""
+    if 'rngs' not in r:
+        return r
+    rngs = r['rngs']
+    return {**r, 'sampler': rngs['sampler'], 'selector': {**r['selector'], 'rng': rngs['switch']},
+            'explore': {'steps': r['explore_steps'], 'rng': rngs['explore']}}
+
+
 def check_population(cfgs):
     """Refuse, with one line, a population whose members are not runs of one shape."""
     if len(cfgs) == 0:
@@ -204,13 +214,11 @@ class PopulationTrainer:
             run.save_checkpoint(state)
 
     def _resume_state(self, k, t, run, env):
-        sel, ex = self.acting.selectors[k], self.acting.explore[k]
-        st = self.streams[k]
         return {'t': t, 'population': [str(d) for d in self.out_dirs],
-                'noise': st['noise'].get_state(),
-                'rngs': {n: st[n].bit_generator.state for n in ('sampler', 'switch', 'explore')},
-                'selector': {'phase': int(sel.phase), 'ext_steps': sel.ext_steps,
-                             'switched': sel.switched}, 'explore_steps': ex.steps,
+                'noise': self.streams[k]['noise'].get_state(),
+                'sampler': self.buffer.sampler_state(k),
+                'selector': self.acting.selectors[k].state_dict(),
+                'explore': self.acting.explore[k].state_dict(),
                 'env': env, 'obs': torch.as_tensor(self.obs[k]),
                 'episode': {'return': float(self.ep_return[k]), 'length': int(self.ep_len[k]),
                             'success': bool(self.ep_success[k])},
@@ -256,28 +264,21 @@ class PopulationTrainer:
         self = cls(cfgs, out_dirs, progress, tensorboard, ckpts[0].get('precision', 'fp32'),
                    say=say, resume=True)
         self.learner.load_member_states([c['learner'] for c in ckpts])
+        replays = [load_arrays(Path(d) / 'replay.npz') for d in out_dirs]
+        # A buffer that filled its capacity exactly wrapped its ptr to 0; a larger one (a
+        # longer budget) goes on writing after what it holds.
+        self.buffer.load_member_states(
+            replays, ptr=None if steps is None else len(replays[0]['reward']))
         for k, (c, run) in enumerate(zip(ckpts, self.runs)):
-            r = c['resume']
+            r = _current_resume_state(c['resume'])
             run.truncate_csvs(r['csv_sizes'])
             self.streams[k]['noise'].set_state(r['noise'])
-            for n, state in r['rngs'].items():
-                self.streams[k][n].bit_generator.state = state
+            self.buffer.load_sampler_state(k, r['sampler'])
             if 'config' in c['schedule']:     # (a checkpoint before p followed the steps:
                 self.schedules[k].load_state_dict(c['schedule'])   # its config's schedule)
-            sel = self.acting.selectors[k]
-            sel.phase, sel.ext_steps, sel.switched = (r['selector']['phase'],
-                                                      r['selector']['ext_steps'],
-                                                      r['selector']['switched'])
-            self.acting.explore[k].steps = r['explore_steps']
+            self.acting.selectors[k].load_state_dict(r['selector'])
+            self.acting.explore[k].load_state_dict(r['explore'])
             self.episodes[k] = c['episodes']
-            replay = load_arrays(Path(out_dirs[k]) / 'replay.npz')
-            for name in ('obs', 'action', 'reward', 'next_obs', 'not_done', 'phase'):
-                getattr(self.buffer, name)[k, :len(replay['reward'])] = replay[name]
-            # A buffer that filled its capacity exactly wrapped its ptr to 0; a larger one
-            # (a longer budget) goes on writing after what it holds.
-            self.buffer.size = len(replay['reward'])
-            self.buffer.ptr = int(replay['ptr']) if steps is None else \
-                self.buffer.size % self.buffer.capacity
             self.envs[k].reset(seed=cfgs[k].seed)
             set_env_state(self.envs[k], r['env'])
         r0 = [c['resume'] for c in ckpts]
