@@ -65,7 +65,7 @@ def test_a_precision_list_trains_fp32_and_bf16_side_by_side(tmp_path, capfd):
                                             'precision': ['bf16']}]})
     path = tmp_path / 'grid.yaml'
     path.write_text(yaml.safe_dump(grid))
-    assert experiments.main(['run', str(path), '--root', str(tmp_path / 'runs'),
+    assert experiments.main(['run', str(path), '--out', str(tmp_path / 'runs'),
                              '--workers', '1', '--no-figures']) == 0
     runs = load_runs(tmp_path / 'runs')
     assert sorted((r.precision, r.label) for r in runs) == [
@@ -174,7 +174,7 @@ def test_ctrl_c_stops_the_grid_keeps_checkpoints_and_the_same_command_resumes(tm
             'cells': [{'tasks': ['Hopper'], 'algorithms': ['td3', 'exp']}]}
     path, root = tmp_path / 'g.yaml', tmp_path / 'grid'
     path.write_text(yaml.safe_dump(grid))
-    cmd = [sys.executable, '-m', 'dexr_ros.experiments', 'run', str(path), '--root', str(root),
+    cmd = [sys.executable, '-m', 'dexr_ros.experiments', 'run', str(path), '--out', str(root),
            '--workers', '1', '--no-figures']
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                             start_new_session=True)
@@ -209,10 +209,10 @@ def test_extend_from_continues_finished_runs_to_a_larger_budget(tmp_path, capfd)
     for name, grid in (('small', small), ('large', large), ('maze', maze_only)):
         paths[name] = tmp_path / f'{name}.yaml'
         paths[name].write_text(yaml.safe_dump(grid))
-    assert experiments.main(['run', str(paths['small']), '--root', str(tmp_path / 'small'),
+    assert experiments.main(['run', str(paths['small']), '--out', str(tmp_path / 'small'),
                              '--workers', '1', '--no-figures']) == 0
     capfd.readouterr()
-    assert experiments.main(['run', str(paths['large']), '--root', str(tmp_path / 'long'),
+    assert experiments.main(['run', str(paths['large']), '--out', str(tmp_path / 'long'),
                              '--workers', '1', '--no-figures',
                              '--extend-from', str(tmp_path / 'none'),
                              '--extend-from', str(tmp_path / 'small')]) == 0
@@ -220,7 +220,7 @@ def test_extend_from_continues_finished_runs_to_a_larger_budget(tmp_path, capfd)
     assert 'continuing 2 run(s) of PointMaze-MediumUMaze td3 from' in out
     assert 'at step 150 to 300' in out
     assert "Hopper td3: not continued from" in out and 'decay is chosen for the budget' in out
-    assert experiments.main(['run', str(paths['maze']), '--root', str(tmp_path / 'fresh'),
+    assert experiments.main(['run', str(paths['maze']), '--out', str(tmp_path / 'fresh'),
                              '--workers', '1', '--no-figures']) == 0
     for seed in (0, 1):
         maze = tmp_path / 'long' / 'PointMaze-MediumUMaze' / 'td3' / f's{seed}'
@@ -262,7 +262,7 @@ def test_status_says_where_each_job_stands_without_touching_the_runs(tmp_path):
     assert lines[2] == ('  Hopper exp (disagreement) x2: step 3000 of 10000 (30%), 2.0 steps/s '
                         'in its last window, ~0h58m left at that rate')
     assert lines[3] == '  Hopper dexr (disagreement) x2: not started'
-    assert experiments.main(['status', str(path), '--root', str(root)]) == 0
+    assert experiments.main(['status', str(path), '--out', str(root)]) == 0
     assert sorted(p.name for p in exp[0].directory(root).iterdir()) == ['train.csv']
     # A job whose log has not grown for three windows (here 1000 steps at 2 steps/s: 25 min)
     # is said to be stopped: status cannot see the grid's process.
@@ -283,7 +283,7 @@ def test_a_missing_or_malformed_grid_is_refused_in_one_line(tmp_path, capsys):
                          ('cells: [', 'is not YAML')):
         bad.write_text(text)
         for cmd in ('status', 'run'):
-            assert experiments.main([cmd, str(bad), '--root', str(tmp_path / 'r')]) == 2
+            assert experiments.main([cmd, str(bad), '--out', str(tmp_path / 'r')]) == 2
             err = capsys.readouterr().err
             assert err.startswith('error: ') and reason in err and 'Traceback' not in err
     assert experiments.main(['status', str(tmp_path / 'none.yaml')]) == 2

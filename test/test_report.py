@@ -43,7 +43,7 @@ def test_report_tables_claim_and_kept_data(tmp_path):
         _fake_run(root, 'td3', s, [100, 1000 + 10 * s])          # ours: ~1020
         _fake_run(root, 'sb3_td3', s, [100, 1000 + 20 * s])      # peer: 1000..1080
     docs = tmp_path / 'docs'
-    assert report.main([str(root), '--docs', str(docs)]) == 0
+    assert report.main([str(root), '--out', str(docs)]) == 0
     page = (docs / 'results' / 'tables.md').read_text()
     assert '| Hopper | td3 | 5 | 1020.0 [' in page and '| Hopper | sb3_td3 | 5 | 1040.0 [' in page
     assert 'our td3 matches stable-baselines3 TD3 on Hopper' in page and '| yes:' in page
@@ -51,7 +51,7 @@ def test_report_tables_claim_and_kept_data(tmp_path):
     assert (kept / 'evaluations.csv').is_file() and not (kept / 'checkpoint.pt').exists()
     assert (docs / 'results' / 'evidence-td3.png').stat().st_size > 1000
     # The whole page: the claims the runs answer, and the ones they do not, said plainly.
-    report.main([str(root), '--docs', str(docs), '--page', str(docs / 'results.md')])
+    report.main([str(root), '--out', str(docs), '--page', str(docs / 'results.md')])
     text = (docs / 'results.md').read_text()
     assert '| our td3 matches stable-baselines3 TD3 on Hopper' in text
     assert 'DEXR keeps its return as beta grows' in text and 'inconclusive: no runs' in text
@@ -63,7 +63,7 @@ def test_the_claim_fails_when_our_mean_is_outside_the_peers_interval(tmp_path):
     for s in range(5):
         _fake_run(root, 'td3', s, [100, 400 + s])
         _fake_run(root, 'sb3_td3', s, [100, 1000 + 20 * s])
-    report.main([str(root), '--docs', str(tmp_path / 'docs')])
+    report.main([str(root), '--out', str(tmp_path / 'docs')])
     assert '| no:' in (tmp_path / 'docs' / 'results' / 'tables.md').read_text()
 
 
@@ -273,12 +273,12 @@ def test_the_page_redraws_from_its_kept_data_into_the_same_docs(tmp_path):
         _fake_run(root, 'sb3_td3', s, [100, 1000 + 20 * s])
     (root / 'grid.yaml').write_text('seeds: [0, 1, 2, 3, 4]\n')
     docs = tmp_path / 'docs'
-    assert report.main([str(root), '--docs', str(docs), '--page', str(docs / 'results.md')]) == 0
+    assert report.main([str(root), '--out', str(docs), '--page', str(docs / 'results.md')]) == 0
     tables = (docs / 'results' / 'tables.md').read_text()
     page = (docs / 'results.md').read_text()
     # Without the run directories: the kept CSVs are the roots, and the docs are where they live.
     kept = docs / 'results' / 'data' / 'evidence-td3'
-    assert report.main([str(kept), '--docs', str(docs), '--page', str(docs / 'results.md')]) == 0
+    assert report.main([str(kept), '--out', str(docs), '--page', str(docs / 'results.md')]) == 0
     assert (docs / 'results' / 'tables.md').read_text() == tables
     assert (docs / 'results.md').read_text() == page
     assert (kept / 'grid.yaml').read_text() == 'seeds: [0, 1, 2, 3, 4]\n'
@@ -312,7 +312,7 @@ def test_every_dexr_cell_shows_the_share_of_learning_steps_int_acted(tmp_path):
             w.writerow([100, 100, 100])          # the warm-up: not counted
             w.writerow([150, 50, 10])            # int acted 40 of 50
             w.writerow([200, 50, 50 - 10 * s])   # s0: 0 of 50, s1: 10 of 50
-    report.main([str(root), '--docs', str(tmp_path / 'docs')])
+    report.main([str(root), '--out', str(tmp_path / 'docs')])
     page = (tmp_path / 'docs' / 'results' / 'tables.md').read_text()
     row = next(line for line in page.splitlines() if line.startswith('| Hopper | dexr'))
     assert '| 45% |' in row          # s0 40%, s1 50%
@@ -324,7 +324,7 @@ def test_the_page_says_which_cpu_each_grid_ran_on(tmp_path):
         _fake_run(root, 'td3', s, [100, 200])
     meta = root / 'Hopper' / 'td3' / 's0' / 'summary.json'
     meta.write_text(json.dumps({**json.loads(meta.read_text()), 'cpu': 'Xeon, 2 cores, AMX bf16'}))
-    report.main([str(root), '--docs', str(tmp_path / 'docs')])
+    report.main([str(root), '--out', str(tmp_path / 'docs')])
     page = (tmp_path / 'docs' / 'results' / 'tables.md').read_text()
     assert 'Ran on: Xeon, 2 cores, AMX bf16 (1 runs); not recorded (2 runs).' in page
 

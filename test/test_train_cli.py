@@ -166,3 +166,47 @@ def test_a_grid_jobs_progress_line_says_how_long_is_left():
     job._progress_mark = (time.monotonic() - 10.0, 5_000)
     line = PopulationTrainer._progress_line(job, 10_000)
     assert '(500.0 steps/s, random start steps, no estimate yet)' in line and 'left' not in line
+
+
+def test_a_run_trains_again_from_its_own_record(tmp_path, capsys):
+    """`train --config <run>/config.yaml` reads what the run wrote about itself (precision,
+    device, population beside the RunConfig fields) and gives the same run."""
+    from dexr_ros.train import main
+    first, again = tmp_path / 'first', tmp_path / 'again'
+    assert main(['--task', 'Hopper', '--algorithm', 'dexr', '--steps', '160', '--start-steps',
+                 '40', '--eval-every', '80', '--eval-episodes', '1', '--hidden', '8', '8',
+                 '--intrinsic-hidden', '8', '8', '--threads', '1', '--no-progress', '--out',
+                 str(first)]) == 0
+    assert main(['--config', str(first / 'config.yaml'), '--no-progress',
+                 '--out', str(again)]) == 0
+    assert (first / 'evaluations.csv').read_text() == (again / 'evaluations.csv').read_text()
+    assert (first / 'episodes.csv').read_text() == (again / 'episodes.csv').read_text()
+
+
+def test_a_kept_cell_of_the_results_page_reads_as_the_config_it_ran():
+    """The page's kept data (docs/results/data) names runs anyone can train again, those
+    recorded before p followed the step count too."""
+    from pathlib import Path
+    from dexr_ros.core.config import to_dict
+    from dexr_ros.runners.train import build_parser, config_from_args
+    kept = Path(__file__).resolve().parents[1] / 'docs' / 'results' / 'data'
+    for cell in ('evidence-beta/Hopper/td3/s0', 'evidence-beta/Hopper/dexr-disagreement-b1/s0'):
+        path = kept / cell / 'config.yaml'
+        args = build_parser().parse_args(['--config', str(path)])
+        cfg = config_from_args(args)
+        recorded = yaml.safe_load(path.read_text())
+        assert args.precision == recorded['precision'] == 'fp32'
+        plain = to_dict(cfg)
+
+        def same(ours, theirs, where):   # every recorded value (newer fields have defaults)
+            for key, value in theirs.items():
+                if isinstance(value, dict):
+                    same(ours[key], value, f'{where}.{key}')
+                else:
+                    assert ours[key] == value, f'{where}.{key}'
+        same(plain, {k: recorded[k] for k in ('task', 'steps', 'seed', 'start_steps',
+                                              'agent')}, cell)
+        t = plain['truncation']
+        assert t['truncation_p'] == recorded['truncation']['truncation_p']
+        if recorded['agent']['algorithm'] == 'dexr':     # the per-episode decay's intent
+            assert (t['truncation_decay_start'], t['truncation_decay_steps']) == (1000, 29000)

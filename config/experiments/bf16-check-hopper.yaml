@@ -2,7 +2,7 @@
 # run's env steps (it decayed per episode before and sat at its floor for most of the run).
 # Same seeds, budget and (256, 256) networks; the PointMaze cell has a constant p: untouched.
 #   python -m dexr_ros.experiments run config/experiments/bf16-check-hopper.yaml \
-#     --root runs/rerun/bf16-check
+#     --out runs/rerun/bf16-check
 seeds: [0, 1, 2]
 budget: {locomotion: 50000}
 eval_every: 5000

@@ -3,7 +3,7 @@
 # from ~9% of the budget on and int acted in ~6% of the steps). Same networks, budget, seeds and
 # betas as the cells they replace; exp, derl, td3 and SparseHopper (constant p) are untouched (they have no schedule).
 #   python -m dexr_ros.experiments run config/experiments/evidence-beta-100k-dexr.yaml \
-#     --root runs/rerun/evidence-beta-100k
+#     --out runs/rerun/evidence-beta-100k
 # The report then keeps these runs in evidence-beta-100k's data folder, replacing the old cells.
 seeds: [0, 1, 2, 3, 4]
 budget: {locomotion: 100000}

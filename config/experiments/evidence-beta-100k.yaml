@@ -8,7 +8,7 @@
 # every evaluation and an interrupted grid resumes where it stopped. td3 (5 seeds, ~17 min of a
 # core per task) says what plain TD3 reaches with the same networks and budget:
 #   python -m dexr_ros.experiments run config/experiments/evidence-beta-100k.yaml \
-#     --workers 2 --root runs/evidence-beta-100k
+#     --workers 2 --out runs/evidence-beta-100k
 seeds: [0, 1, 2, 3, 4]
 budget: {locomotion: 100000}
 eval_every: 5000

@@ -4,7 +4,7 @@
 # the 10k random warm-up; now it starts at the warm-up's end. Same networks, budget, seeds and
 # betas as the cells they replace; exp, derl and td3 are untouched (they have no schedule).
 #   python -m dexr_ros.experiments run config/experiments/evidence-beta-cheetah-dexr.yaml \
-#     --root runs/rerun/evidence-beta-cheetah
+#     --out runs/rerun/evidence-beta-cheetah
 # The report then keeps these runs in evidence-beta-cheetah's data folder, replacing the old cells.
 seeds: [0, 1, 2, 3, 4]
 budget: {locomotion: 30000}

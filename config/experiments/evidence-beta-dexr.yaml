@@ -3,7 +3,7 @@
 # from ~9% of the budget on and int acted in ~6% of the steps). Same networks, budget, seeds and
 # betas as the cells they replace; exp, derl and td3 are untouched (they have no schedule).
 #   python -m dexr_ros.experiments run config/experiments/evidence-beta-dexr.yaml \
-#     --root runs/rerun/evidence-beta
+#     --out runs/rerun/evidence-beta
 # The report then keeps these runs in evidence-beta's data folder, replacing the old cells.
 seeds: [0, 1, 2, 3, 4]
 budget: {locomotion: 30000}

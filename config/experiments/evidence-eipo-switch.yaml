@@ -5,7 +5,7 @@
 # PointMaze-MediumUMaze at 150k, Disagreement at beta 1, 5 seeds, (64, 64) intrinsic model.
 # ~1.5 min of one core a run.
 #   python -m dexr_ros.experiments run config/experiments/evidence-eipo-switch.yaml \
-#     --root runs/evidence-eipo-switch
+#     --out runs/evidence-eipo-switch
 seeds: [0, 1, 2, 3, 4]
 budget: {locomotion: 100000, PointMaze: 150000}
 eval_every: 5000

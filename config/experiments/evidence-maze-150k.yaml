@@ -3,7 +3,7 @@
 # (64, 64) networks as in evidence-maze.yaml. The maze's truncation p is constant (A.5), so
 # nothing depends on the budget and these runs continue the 50k ones exactly:
 #   python -m dexr_ros.experiments run config/experiments/evidence-maze-150k.yaml \
-#     --root runs/evidence-maze-150k --extend-from runs/evidence-maze \
+#     --out runs/evidence-maze-150k --extend-from runs/evidence-maze \
 #     --extend-from runs/evidence-maze-td3
 # (without --extend-from they train from step 0 and give the same runs).
 seeds: [0, 1, 2, 3, 4]

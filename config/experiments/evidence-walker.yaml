@@ -3,7 +3,7 @@
 # 5 seeds each; (64, 64) networks as evidence-beta-100k.yaml, TD3's 1k random start steps,
 # A.5's p (0.01 -> 0.001) over the run's env steps. One 10-member population job per algorithm.
 #   python -m dexr_ros.experiments run config/experiments/evidence-walker.yaml \
-#     --root runs/evidence-walker
+#     --out runs/evidence-walker
 seeds: [0, 1, 2, 3, 4]
 budget: {locomotion: 100000}
 eval_every: 5000

@@ -492,7 +492,8 @@ def main(argv=None):
     sub = ap.add_subparsers(dest='cmd', required=True)
     r = sub.add_parser('run', help='run (or resume) a grid, then draw its figures')
     r.add_argument('grid', help='grid YAML, e.g. config/experiments/small.yaml')
-    r.add_argument('--root', help='where the run directories go (default runs/grid-<name>)')
+    r.add_argument('--out', '--root', dest='root',
+                   help='the grid root, where the run directories go (default runs/grid-<name>)')
     r.add_argument('--workers', type=int, help='parallel runs (default: number of cores)')
     r.add_argument('--no-figures', action='store_true')
     r.add_argument('--extend-from', metavar='ROOT', action='append',
@@ -502,7 +503,7 @@ def main(argv=None):
     st = sub.add_parser('status', help="where each job of a grid stands (finished, at which "
                         'step, how long is left); safe while the grid runs')
     st.add_argument('grid')
-    st.add_argument('--root', help='the grid root (default as for run)')
+    st.add_argument('--out', '--root', dest='root', help='the grid root (default as for run)')
     f = sub.add_parser('figures', help='aggregate run directories and draw the figures')
     f.add_argument('root')
     f.add_argument('--out', help='figure directory (default <root>/figures)')

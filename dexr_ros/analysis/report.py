@@ -1,6 +1,6 @@
 """The evidence page: docs/results.md's tables, figures and kept CSVs, rebuilt from grid roots.
 
-    python -m dexr_ros.report runs/evidence-td3 [more roots] [--docs docs]
+    python -m dexr_ros.report runs/evidence-td3 [more roots] [--out docs]
 
 For every finished run it reads evaluations.csv and computes the final score (the last
 evaluation) and the mean over evaluations (after the first); per cell (task, algorithm,
@@ -173,7 +173,8 @@ def main(argv=None):
     ap = argparse.ArgumentParser(prog='python -m dexr_ros.report',
                                  description=__doc__.split('\n')[0])
     ap.add_argument('roots', nargs='+', help='grid roots (runs/<grid>) to report on')
-    ap.add_argument('--docs', default='docs', help='where results/ goes (default docs)')
+    ap.add_argument('--out', '--docs', dest='docs', default='docs',
+                    help='the docs folder: results/ goes in it (default docs)')
     ap.add_argument('--page', help='also write the whole results page here '
                     '(e.g. docs/results.md)')
     ap.add_argument('--note', help='a Markdown file whose text goes under the page title '

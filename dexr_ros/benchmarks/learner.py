@@ -65,7 +65,8 @@ def collection_steps_per_second(env, seconds, seed=0):
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    p = argparse.ArgumentParser(prog='python -m dexr_ros.benchmarks.learner',
+                                description=__doc__.split('\n')[0])
     p.add_argument('--task', default='Hopper')
     p.add_argument('--seconds', type=float, default=10.0, help='per measurement')
     p.add_argument('--threads', type=int, default=2)

@@ -77,12 +77,13 @@ def bmm_limit(k, dtype, seconds=1.0):
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    p = argparse.ArgumentParser(prog='python -m dexr_ros.benchmarks.population',
+                                description=__doc__.split('\n')[0])
     p.add_argument('--task', default='Hopper')
     p.add_argument('--algorithm', default='dexr')
     p.add_argument('--intrinsic', default='disagreement')
     p.add_argument('--members', type=int, nargs='+', default=[1, 4, 8, 16])
-    p.add_argument('--precisions', nargs='+', default=['fp32', 'bf16'])
+    p.add_argument('--precision', '--precisions', dest='precisions', nargs='+', default=['fp32', 'bf16'])
     p.add_argument('--steps', type=int, default=200, help='timed training steps per member')
     p.add_argument('--hidden', type=int, nargs='+', default=[256, 256])
     p.add_argument('--intrinsic-hidden', type=int, nargs='+', default=[256, 256])

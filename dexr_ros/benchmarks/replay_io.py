@@ -19,10 +19,12 @@ from ..runners.runio import RunDirectory, load_arrays
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    p = argparse.ArgumentParser(prog='python -m dexr_ros.benchmarks.replay_io',
+                                description=__doc__.split('\n')[0])
     p.add_argument('--task', default='Humanoid')
     p.add_argument('--transitions', type=int, default=1_000_000)
-    p.add_argument('--dir', help='where to write (default: a temporary folder)')
+    p.add_argument('--out', '--dir', dest='dir', help='where to write (default: a temporary '
+                   'folder)')
     args = p.parse_args(argv)
     print(f'host: {cpu_description()}', flush=True)   # numbers compare within one host
     obs_dim, act_dim, _ = task_spaces(args.task)

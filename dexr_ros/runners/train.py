@@ -50,6 +50,9 @@ def run_streams(seed, device='cpu'):
 # Members may differ in these (and in agent.beta); everything else is the population's shape.
 MEMBER_FIELDS = ('seed', 'truncation')
 CLOCK_AFTER_UPDATES = 10     # training_steps_per_second leaves out the first updates
+# What a run directory's config.yaml records beside the RunConfig fields (config_from_args
+# reads them back, so `train --config <run>/config.yaml` trains that run again).
+RUN_RECORD_KEYS = ('precision', 'device', 'population')
 
 
 def _current_resume_state(r):
@@ -164,7 +167,7 @@ class PopulationTrainer:
                                        self.cfg.agent.td3.expl_noise, self.cfg.start_steps,
                                        [s['switch'] for s in streams],
                                        [s['explore'] for s in streams])
-        extra = {'precision': precision, 'device': device, 'population': self.k}
+        extra = dict(zip(RUN_RECORD_KEYS, (precision, device, self.k)))
         self.runs = [RunDirectory(out, {**to_dict(c), **extra}, tensorboard=tensorboard,
                                   resume=resume)
                      for c, out in zip(cfgs, out_dirs)]
@@ -529,9 +532,10 @@ def build_parser():
     p.add_argument('--eipo-switch', choices=EIPO_SWITCH_RULES,
                    help="eipo's stage switch: compare the raw objective means (default) or, "
                    'as the official code, the means after normalising them')
-    p.add_argument('--precision', choices=PRECISIONS, default='fp32',
-                   help='matmul precision: bf16 keeps fp32 masters, Adam state and losses')
-    p.add_argument('--device', default='cpu', help='cpu (default) or cuda')
+    p.add_argument('--precision', choices=PRECISIONS,
+                   help='matmul precision (default fp32): bf16 keeps fp32 masters, Adam state '
+                   'and losses')
+    p.add_argument('--device', help='cpu (default) or cuda')
     p.add_argument('--threads', type=int, help='torch threads (0: torch default)')
     p.add_argument('--out', help='run directory (default runs/<task>-<algorithm>-s<seed>); '
                    'for a population, the folder of its members (default runs/)')
@@ -551,6 +555,17 @@ def config_from_args(args):
     if args.config:
         with open(args.config) as f:
             given = yaml.safe_load(f) or {}
+        if not isinstance(given, dict):
+            raise ValueError(f'{args.config} does not hold a mapping of RunConfig fields')
+        # A run directory's config.yaml: what the run was trained with, beyond RunConfig.
+        record = {k: given.pop(k) for k in RUN_RECORD_KEYS if k in given}
+        for k in ('precision', 'device'):
+            if getattr(args, k) is None and k in record:
+                setattr(args, k, str(record[k]))
+        if int(record.get('population', 1)) > 1:
+            print(f'note: {args.config} trained as one of {record["population"]} members of '
+                  'a population; this single run matches it to float rounding, not bit for '
+                  'bit', file=sys.stderr)
         cfg = from_dict(RunConfig, given)
     names = ('task', 'steps', 'seed', 'start_steps', 'eval_every', 'eval_episodes', 'threads')
     top = {k: getattr(args, k) for k in names if getattr(args, k) is not None}
@@ -632,6 +647,7 @@ def main(argv=None):
         return resume_main(args)
     try:
         cfg = config_from_args(args)
+        args.precision, args.device = args.precision or 'fp32', args.device or 'cpu'
         cfgs, outs = population_from_args(args, cfg)
         if cfg.agent.algorithm in ON_POLICY:
             trainer = eipo_trainer(args, cfgs, outs)

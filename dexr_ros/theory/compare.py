@@ -39,10 +39,14 @@ def first_below(curve, eps):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    ap = argparse.ArgumentParser(prog='python -m dexr_ros.lsvi_compare',
+                                 description=__doc__.split('\n')[0])
     ap.add_argument('--episodes', type=int, default=1500)
-    ap.add_argument('--seeds', type=int, default=5)
-    ap.add_argument('--p', type=float, nargs='+', default=[1.0, 0.5, 0.2])
+    ap.add_argument('--seeds', type=int, nargs='+', default=list(range(5)),
+                    help='one run per seed (default 0 1 2 3 4)')
+    ap.add_argument('--truncation-p', '--p', dest='p', type=float, nargs='+',
+                    default=[1.0, 0.5, 0.2],
+                    help='truncation probabilities to compare (p = 1 is LSVI-UCB)')
     ap.add_argument('--beta', type=float, help='bonus scale (default: the horizon H)')
     ap.add_argument('--update', choices=['L0', 'every'], default='L0',
                     help="improve after L = 0 episodes (Algorithm 2) or after every episode")
@@ -58,7 +62,7 @@ def main(argv=None):
     out.mkdir(parents=True, exist_ok=True)
     results = {}
     for p in args.p:
-        runs = [run(mdp, p, beta, args.episodes, seed, args.update) for seed in range(args.seeds)]
+        runs = [run(mdp, p, beta, args.episodes, seed, args.update) for seed in args.seeds]
         results[p] = (np.array([r[0] for r in runs]), np.array([r[1] for r in runs]))
         print(f'p={p:g}: final suboptimality {results[p][0][:, -1].mean():.3f}, '
               f'regret {results[p][1][:, -1].mean():.1f}', flush=True)
@@ -83,7 +87,7 @@ def main(argv=None):
         ax.grid(alpha=0.3)
         ax.legend()
     fig.suptitle(f'RiverSwim chain: {mdp.n_states} states, H = {mdp.H}, V*(s1) = '
-                 f'{V[0, 0]:.2f}; beta = {beta:g}, lambda = 1, {args.seeds} seeds '
+                 f'{V[0, 0]:.2f}; beta = {beta:g}, lambda = 1, {len(args.seeds)} seeds '
                  f'(mean +- sd), improvement: {args.update}')
     fig.tight_layout()
     fig.savefig(out / 'lsvi_chain.png', dpi=120)
