@@ -23,7 +23,10 @@ from .plotting import COLORS, pyplot, save_figure
 from .runs import coverage_of, load_runs
 from .stats import bootstrap_ci, fmt_ci
 
-KEPT = ('evaluations.csv', 'episodes.csv', 'train.csv', 'config.yaml', 'summary.json')
+# A run's record beside the page: what the page reads as it is, the long logs gzipped (the
+# page reads episodes.csv for DEXR's int share; train.csv is kept for whoever looks further).
+KEPT = ('evaluations.csv', 'config.yaml', 'summary.json')
+KEPT_GZIPPED = ('episodes.csv', 'train.csv')
 
 
 def cell_of(run):
@@ -40,8 +43,10 @@ def cells(runs):
 
 
 def keep_data(root, runs, data_dir):
-    """Copy each run's small CSVs next to the page (no checkpoints, no TensorBoard); a maze
-    run's coverage numbers go in coverage.json (its visits.npz stays behind)."""
+    """Copy each run's small CSVs next to the page (no checkpoints, no TensorBoard), its
+    long logs gzipped; a maze run's coverage numbers go in coverage.json (its visits.npz stays
+    behind)."""
+    import gzip
     import json
     root = Path(root)
     for r in runs:
@@ -50,6 +55,14 @@ def keep_data(root, runs, data_dir):
         for name in KEPT:
             if (r.path / name).is_file():
                 shutil.copy2(r.path / name, dest / name)
+        for name in KEPT_GZIPPED:
+            if (r.path / f'{name}.gz').is_file():          # kept data, redrawn elsewhere
+                shutil.copy2(r.path / f'{name}.gz', dest / f'{name}.gz')
+            elif (r.path / name).is_file():
+                # mtime 0: the same log gives the same bytes (a redraw changes nothing in git)
+                with open(r.path / name, 'rb') as f, open(dest / f'{name}.gz', 'wb') as out, \
+                        gzip.GzipFile(fileobj=out, mode='wb', mtime=0, filename='') as z:
+                    shutil.copyfileobj(f, z)
         cov = coverage_of(r) if r.is_maze else None
         if cov is not None:
             (dest / 'coverage.json').write_text(json.dumps(

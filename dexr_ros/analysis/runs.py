@@ -1,6 +1,7 @@
 """A run's record as the analysis reads it: its config, evaluations, training log and
 episodes, from a run directory or from the kept data of the results page."""
 import csv
+import gzip
 import json
 from collections import defaultdict
 from dataclasses import dataclass, field
@@ -75,9 +76,16 @@ class Run:
 
 
 def read_csv(path):
-    if not path.is_file():
+    """A CSV as {column: float array} (NaN where not a number); `path` or, as the page keeps
+    long logs, `path`.gz. {} if neither is there."""
+    path = Path(path)
+    if path.is_file():
+        opened = open(path, newline='')
+    elif path.with_name(path.name + '.gz').is_file():
+        opened = gzip.open(path.with_name(path.name + '.gz'), 'rt', newline='')
+    else:
         return {}
-    with open(path) as f:
+    with opened as f:
         rows = list(csv.DictReader(f))
     out = defaultdict(list)
     for row in rows:
