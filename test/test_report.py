@@ -316,6 +316,12 @@ def test_every_dexr_cell_shows_the_share_of_learning_steps_int_acted(tmp_path):
     page = (tmp_path / 'docs' / 'results' / 'tables.md').read_text()
     row = next(line for line in page.splitlines() if line.startswith('| Hopper | dexr'))
     assert '| 45% |' in row          # s0 40%, s1 50%
+    # The page keeps the long logs gzipped, and reads them back the same.
+    kept = tmp_path / 'docs' / 'results' / 'data' / 'evidence-beta'
+    assert (kept / 'Hopper' / 'dexr' / 's0' / 'episodes.csv.gz').is_file()
+    assert not (kept / 'Hopper' / 'dexr' / 's0' / 'episodes.csv').exists()
+    report.main([str(kept), '--out', str(tmp_path / 'again')])
+    assert (tmp_path / 'again' / 'results' / 'tables.md').read_text() == page
 
 
 def test_the_page_says_which_cpu_each_grid_ran_on(tmp_path):
