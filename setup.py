@@ -15,6 +15,9 @@ ENTRY_POINTS = {
     'train': 'dexr_ros.train:main',
     'experiments': 'dexr_ros.experiments:main',
     'ctl': 'dexr_ros.ctl:main',
+    'export': 'dexr_ros.export:main',
+    'deploy': 'dexr_ros.deploy:main',
+    'robot': 'dexr_ros.nodes.robot:main',
 }
 # colcon (setup.py build / install / develop) installs the scripts into lib/dexr_ros, where
 # `ros2 run dexr_ros <name>` finds them by their plain names. pip (a wheel, editable or not)

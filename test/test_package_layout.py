@@ -8,10 +8,12 @@ import dexr_ros
 
 ROOT = Path(dexr_ros.__file__).parent
 # Lower imports higher never: core is the algorithms, theory the linear-MDP track, runners
-# train in-process, nodes are the ROS graph, benchmarks measure, analysis reads runs, and the
-# top level holds only the commands (python -m dexr_ros.<command>).
-LAYERS = {'core': 0, 'theory': 1, 'runners': 1, 'nodes': 2, 'benchmarks': 3, 'analysis': 4}
-TOP = 5
+# train in-process, deployment exports a trained policy, nodes are the ROS graph, benchmarks
+# measure, analysis reads runs, and the top level holds only the commands
+# (python -m dexr_ros.<command>).
+LAYERS = {'core': 0, 'theory': 1, 'runners': 1, 'deployment': 2, 'nodes': 3, 'benchmarks': 4,
+          'analysis': 5}
+TOP = 6
 
 
 def module_name(path):
@@ -55,8 +57,9 @@ GRAPH = {m: imports_of(m) for m in MODULES}
 
 def test_the_package_has_the_layout_the_docs_draw():
     top = sorted(m for m in MODULES if m.count('.') == 1 and m.split('.')[1] not in LAYERS)
-    assert top == ['dexr_ros.bringup', 'dexr_ros.ctl', 'dexr_ros.experiments',
-                   'dexr_ros.lsvi_compare', 'dexr_ros.report', 'dexr_ros.train']
+    assert top == ['dexr_ros.bringup', 'dexr_ros.ctl', 'dexr_ros.deploy', 'dexr_ros.experiments',
+                   'dexr_ros.export', 'dexr_ros.lsvi_compare', 'dexr_ros.report',
+                   'dexr_ros.train']
     assert {m.split('.')[1] for m in MODULES if m.count('.') >= 1} >= set(LAYERS)
 
 
