@@ -342,3 +342,10 @@ def test_cpu_description_names_the_model_and_its_matrix_units(tmp_path):
                     'avx512_bf16\n\nprocessor\t: 1\nmodel name\t: AMD EPYC 9B14\n')
     assert cpu_description(info).startswith('AMD EPYC 9B14, ')
     assert cpu_description(info).endswith(', AVX-512 BF16')
+
+
+def test_a_maze_grid_of_eipo_alone_draws_its_figures(tmp_path):
+    """evidence-eipo-switch crashed drawing the maze rollouts of no TD3-family actor."""
+    from dexr_ros.analysis import figures
+    eipo = [_run('PointMaze-MediumUMaze', 'eipo', 1.0, s, [0, 1.0]) for s in range(2)]
+    assert figures.exploitation_rollouts(eipo, tmp_path) == []

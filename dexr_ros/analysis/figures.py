@@ -162,6 +162,8 @@ def exploitation_rollouts(runs, out):
         betas = sorted({r.beta for r in runs if r.task == task and r.algorithm != 'td3'}) or [0]
         algs = [a for a in ('dexr', 'derl', 'exp', 'td3')
                 if any(r.task == task and r.algorithm == a for r in runs)]
+        if not algs:            # e.g. a grid of EIPO alone: no TD3-family actor to roll out
+            continue
         fig, axes = plt.subplots(len(betas), len(algs), figsize=(3.2 * len(algs),
                                                                  3.3 * len(betas)),
                                  squeeze=False)
