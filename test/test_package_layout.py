@@ -58,8 +58,8 @@ GRAPH = {m: imports_of(m) for m in MODULES}
 def test_the_package_has_the_layout_the_docs_draw():
     top = sorted(m for m in MODULES if m.count('.') == 1 and m.split('.')[1] not in LAYERS)
     assert top == ['dexr_ros.bringup', 'dexr_ros.ctl', 'dexr_ros.deploy', 'dexr_ros.experiments',
-                   'dexr_ros.export', 'dexr_ros.lsvi_compare', 'dexr_ros.report',
-                   'dexr_ros.train']
+                   'dexr_ros.export', 'dexr_ros.lsvi_compare', 'dexr_ros.render',
+                   'dexr_ros.report', 'dexr_ros.train']
     assert {m.split('.')[1] for m in MODULES if m.count('.') >= 1} >= set(LAYERS)
 
 

@@ -243,14 +243,20 @@ def _mujoco_warnings_through_python():
     mujoco.set_mju_user_warning(warn)
 
 
-def make_task(task_id, horizon=None):
+def make_task(task_id, horizon=None, render_size=None):
     """A fresh gymnasium env for a task id (seed it with reset(seed=...)).
 
     `horizon` is the task's own (the paper's 1000 for ours, the env's time limit for gym:
     and factory tasks) unless a test or a smoke run asks for shorter episodes. External envs
     with asymmetric action bounds are rescaled to [-1, 1] (the agents act symmetrically).
+    `render_size` (width, height): env.render() returns RGB frames of that size (MuJoCo's
+    renderer; headless with MUJOCO_GL=egl or osmesa).
     """
     info = _parse(task_id)
+    render = {} if render_size is None else {
+        'render_mode': 'rgb_array', 'width': int(render_size[0]), 'height': int(render_size[1])}
+    if render and info.family == 'external':
+        raise ValueError(f'{task_id}: rendering is for the registered MuJoCo tasks')
     _mujoco_warnings_through_python()
     if info.family == 'external':
         env = _external_env(task_id)
@@ -267,12 +273,12 @@ def make_task(task_id, horizon=None):
         gym.register_envs(_gymnasium_robotics())
         env = gym.make('PointMaze_UMaze-v3', maze_map=MAZES[task_id[len('PointMaze-'):]],
                        reward_type='sparse', continuing_task=False, reset_target=False,
-                       max_episode_steps=horizon)
+                       max_episode_steps=horizon, **render)
         return HiddenGoalPointMaze(env)
     if info.sparse:
-        env = gym.make(f'{info.family}-v5', max_episode_steps=horizon)
+        env = gym.make(f'{info.family}-v5', max_episode_steps=horizon, **render)
         return Float32Observation(SparseForwardReward(env, SPARSE_THRESHOLDS[info.family]))
-    return Float32Observation(gym.make(f'{info.family}-v5', max_episode_steps=horizon))
+    return Float32Observation(gym.make(f'{info.family}-v5', max_episode_steps=horizon, **render))
 
 
 def task_spaces(task_id):
