@@ -76,8 +76,29 @@ def build_parser():
     p.add_argument('--respawn', type=int, default=3,
                    help='restarts of each dead node before the run is stopped (default 3; a '
                    'learner restarts from its last checkpoint)')
+    p.add_argument('--record', nargs='?', const='', metavar='DIR',
+                   help="record the run's topics as a rosbag2 bag (MCAP) in DIR (default "
+                   '<run dir>/bag): observations, actions, transitions, episodes, evaluations, '
+                   'learner status, diagnostics')
+    p.add_argument('--record-weights', action='store_true',
+                   help='with --record, the policy weights too (large)')
     p.add_argument('--no-progress', action='store_true', help='plain log lines, no bar')
     return p
+
+
+def recorded_topics(actors, role='all', first_actor=0, weights=False):
+    """'name=pkg/msg/Type' of the topics --record writes (actors' own topics by namespace)."""
+    named = actors > 1 or role == 'actors'
+    spaces = [f'/actor_{i}' if named else '' for i in range(first_actor, first_actor + actors)]
+    out = [f'{ns}/{t}=dexr_msgs/msg/{m}' for ns in spaces
+           for t, m in (('observation', 'Observation'), ('action', 'Action'))]
+    out += [f'/{t}=dexr_msgs/msg/{m}' for t, m in (
+        ('transition', 'Transition'), ('episode', 'EpisodeSummary'),
+        ('evaluation', 'EvaluationResult'), ('learner_status', 'LearnerStatus'))]
+    out.append('/diagnostics=diagnostic_msgs/msg/DiagnosticArray')
+    if weights:
+        out.append('/policy_weights=dexr_msgs/msg/PolicyWeights')
+    return out
 
 
 def resolve_params(args):
@@ -236,11 +257,26 @@ def write_params_file(path, params):
         yaml.safe_dump({'/**': {'ros__parameters': params}}, f, sort_keys=False)
 
 
-def start_children(params, out, actors, role='all', first_actor=0):
+def start_children(params, out, actors, role='all', first_actor=0, record=None):
+    """record: (bag directory, topics) to start a recorder first, or None."""
     (out / 'params').mkdir(parents=True, exist_ok=True)
     (out / 'logs').mkdir(parents=True, exist_ok=True)
     env = dict(os.environ, PYTHONUNBUFFERED='1')
     children = []
+    if record is not None:
+        bag, topics = record
+        pfile = out / 'params' / 'recorder.yaml'
+        write_params_file(pfile, {'bag_dir': str(bag), 'topics': topics})
+        children.append(Child('recorder', [sys.executable, '-m', 'dexr_ros.nodes.recorder',
+                                           '--ros-args', '--params-file', str(pfile)],
+                              out / 'logs' / 'recorder.log', env))
+        # Subscribed before anyone publishes, so the bag's counts are the learner's.
+        deadline = time.monotonic() + 60
+        while not (Path(bag) / 'metadata.yaml').is_file() and time.monotonic() < deadline:
+            if not children[0].alive():
+                raise SystemExit(f'error: the recorder exited; see {out / "logs"}/recorder.log')
+            time.sleep(0.1)
+        time.sleep(1.0)       # DDS discovery of its subscriptions
 
     def launch(kind, label, node_params, namespace):
         pfile = out / 'params' / f'{label}.yaml'
@@ -465,7 +501,14 @@ def main(argv=None):
     children = []
     try:
         monitor = Monitor(signer)
-        children = start_children(params, out, args.actors, args.role, args.first_actor)
+        record = None
+        if args.record is not None:
+            bag = Path(args.record) if args.record else out / 'bag'
+            record = (bag, recorded_topics(args.actors, args.role, args.first_actor,
+                                           args.record_weights))
+            params['sim']['subscribers'] = 2      # the learner (the policy) and the recorder
+        children = start_children(params, out, args.actors, args.role, args.first_actor,
+                                  record)
         try:
             reason, dead = supervise(children, monitor, learner['steps'],
                                      not args.no_progress, stop, args.respawn)

@@ -33,6 +33,9 @@ class SimNode(Node):
         self.max_lag = int_param(self, 'max_lag', 4, 'lockstep: env steps the actor may run '
                                  'ahead of what the learner has processed', 0)
         self.lockstep = bool_param(self, 'lockstep', True, 'wait for the learner (max_lag)')
+        self.subscribers = int_param(self, 'subscribers', 1, 'start once this many subscribe '
+                                     'to the transitions and observations (2 with a recorder: '
+                                     'the bag misses no step)', 1, 64)
         self.resend_period = float_param(self, 'resend_period', 1.0, 'seconds before a '
                                          'message that got no answer is sent again', 0.05, 60.0,
                                          read_only=True)
@@ -52,6 +55,8 @@ class SimNode(Node):
             self.create_publisher(Transition, 'transition', qos.TRANSITION), self.signer)
         self.episode_pub = SignedPublisher(
             self.create_publisher(EpisodeSummary, 'episode', qos.EVENTS), self.signer)
+        # This sim and, when the run is recorded, the recorder listen to the actions.
+        self.action_topic = self.resolve_topic_name('action')
         self.create_subscription(Action, 'action', checked(
             self.signer, self.reject, 'action', self.on_action), qos.STEP)
         self.create_subscription(LearnerStatus, 'learner_status', checked(
@@ -81,7 +86,9 @@ class SimNode(Node):
         self.start_when_heard()
 
     def start_when_heard(self):
-        if self.started or self.transition_pub.get_subscription_count() == 0:
+        if self.started or self.transition_pub.get_subscription_count() < self.subscribers \
+                or self.obs_pub.get_subscription_count() < self.subscribers \
+                or self.count_subscribers(self.action_topic) < self.subscribers:
             return
         if self.acknowledged is None and time.monotonic() - self.created < 2 * self.resend_period:
             return          # a learner that already has this actor's steps says so at once

@@ -122,7 +122,10 @@ class PopulationTrainer:
     """
 
     def __init__(self, cfgs, out_dirs, progress=True, tensorboard=True, precision='fp32',
-                 device='cpu', say=None, resume=False):
+                 device='cpu', say=None, resume=False, replay_from=None, replayed=0):
+        """replay_from: a rosbag2 bag whose transitions fill every member's buffer before
+        training (offline data as a warm start; checked like any transition). replayed: how
+        many a resumed run holds (its buffer keeps room for them)."""
         cfgs = list(cfgs)
         check_population(cfgs)
         if len(out_dirs) != len(cfgs):
@@ -159,9 +162,19 @@ class PopulationTrainer:
                 generators=[s['init'] for s in streams],
                 noise_generators=[s['noise'] for s in streams], precision=precision,
                 device=device)
+        rows = []
+        if replay_from is not None:
+            from .bags import transitions
+            rows, refused = transitions(replay_from, obs_dim, act_dim)
+            (say or print)(f'{replay_from}: {len(rows)} transitions into the replay buffer'
+                           + (f'; refused {refused}' if refused else ''))
+        self.replayed = len(rows) or int(replayed)
         self.buffer = PopulationReplay(self.k, obs_dim, act_dim,
-                                       replay_capacity(self.cfg.steps),
+                                       replay_capacity(self.cfg.steps + self.replayed),
                                        [s['sampler'] for s in streams])
+        for obs, act, reward, nxt, term, phase in rows:     # the same data for every member
+            self.buffer.add(*(np.broadcast_to(x, (self.k, *np.shape(x))) for x in
+                              (obs, act, reward, nxt, term, phase)))
         self.schedules = [TruncationSchedule(c.truncation) for c in cfgs]
         self.acting = PopulationActing(self.learner, self.schedules, high,
                                        self.cfg.agent.td3.expl_noise, self.cfg.start_steps,
@@ -218,6 +231,7 @@ class PopulationTrainer:
 
     def _resume_state(self, k, t, run, env):
         return {'t': t, 'population': [str(d) for d in self.out_dirs],
+                'replayed': self.replayed,
                 'noise': self.streams[k]['noise'].get_state(),
                 'sampler': self.buffer.sampler_state(k),
                 'selector': self.acting.selectors[k].state_dict(),
@@ -265,7 +279,7 @@ class PopulationTrainer:
                     raise ValueError(f'{d}: its replay buffer dropped transitions, so a '
                                      'longer run would not equal one with the larger budget')
         self = cls(cfgs, out_dirs, progress, tensorboard, ckpts[0].get('precision', 'fp32'),
-                   say=say, resume=True)
+                   say=say, resume=True, replayed=ckpts[0]['resume'].get('replayed', 0))
         self.learner.load_member_states([c['learner'] for c in ckpts])
         replays = [load_arrays(Path(d) / 'replay.npz') for d in out_dirs]
         # A buffer that filled its capacity exactly wrapped its ptr to 0; a larger one (a
@@ -543,6 +557,9 @@ def build_parser():
                    help='continue an interrupted run (any member of a population resumes all '
                    'of it) from its last checkpoint; with --steps, a finished run goes on '
                    'to that larger budget; other options are ignored')
+    p.add_argument('--replay-from', metavar='BAG',
+                   help='a rosbag2 bag (bringup --record) whose transitions fill the replay '
+                   'buffer before training: offline data as a warm start, checked row by row')
     p.add_argument('--no-progress', action='store_true')
     return p
 
@@ -622,6 +639,8 @@ def eipo_trainer(args, cfgs, outs):
     if len(cfgs) > 1:
         raise ValueError('eipo trains one run at a time: give one --seeds / --betas value '
                          '(populations stack the TD3 family)')
+    if args.replay_from:
+        raise ValueError('eipo learns on-policy: --replay-from (off-policy data) does not apply')
     if args.precision != 'fp32' or args.device != 'cpu' or args.impl:
         raise ValueError('eipo has no --precision, --device or --impl choice (fp32 on the CPU)')
     ignored = [f'--{n.replace("_", "-")}' for n in ('truncation_p', 'truncation_p_final',
@@ -654,7 +673,8 @@ def main(argv=None):
         else:
             trainer = PopulationTrainer(
                 cfgs, outs, progress=not args.no_progress, precision=args.precision,
-                device=args.device, say=lambda m: print(f'[population] {m}', flush=True))
+                device=args.device, say=lambda m: print(f'[population] {m}', flush=True),
+                replay_from=args.replay_from)
     except (ValueError, TypeError, OSError, MemoryError) as e:
         print(f'error: {e}', file=sys.stderr)
         return 2

@@ -1,0 +1,81 @@
+"""recorder node: the run's topics into a rosbag2 bag (MCAP), as the graph trains.
+
+It subscribes to each topic raw (the serialized cdr bytes, never deserialized here, so
+recording costs a copy per message) and appends them to runners/bags.BagWriter: chunked MCAP
+with each message's ros2msg schema and the topic's offered QoS, and a metadata.yaml that is
+refreshed every couple of seconds, so a bag cut short by a crash is readable up to its last
+complete chunk. `topics` lists 'name=pkg/msg/Type' (the bringup fills it for the run).
+"""
+import importlib
+import time
+from pathlib import Path
+
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+
+from ..runners.bags import BagWriter, qos_profile
+from . import qos
+from .params import str_param
+from .spin import run_node
+
+# The graph's topics and how they are offered (nodes/qos.py), as rosbag2 records them.
+QOS = {'observation': qos.STEP, 'action': qos.STEP, 'transition': qos.TRANSITION,
+       'episode': qos.EVENTS, 'evaluation': qos.EVENTS, 'learner_status': qos.STATUS,
+       'policy_weights': qos.WEIGHTS, 'diagnostics': qos.EVENTS}
+
+
+RECORD_DEPTH = 10_000
+
+
+def _message_class(type_name):
+    pkg, sub, name = type_name.split('/')
+    return getattr(importlib.import_module(f'{pkg}.{sub}'), name)
+
+
+class RecorderNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__('recorder', **kwargs)
+        from rcl_interfaces.msg import ParameterDescriptor, ParameterType
+        self.bag_dir = str_param(self, 'bag_dir', '', 'where the bag goes (a new directory)')
+        specs = self.declare_parameter('topics', [''], ParameterDescriptor(
+            type=ParameterType.PARAMETER_STRING_ARRAY, read_only=True,
+            description="'name=pkg/msg/Type' of each topic to record")).value
+        topics = {}
+        for spec in specs:
+            name, _, type_name = spec.partition('=')
+            if not name or type_name.count('/') != 2:
+                raise ValueError(f"topics entry {spec!r} is not 'name=pkg/msg/Type'")
+            profile = QOS.get(name.rsplit('/', 1)[-1], qos.EVENTS)
+            topics[name] = (type_name, profile)
+        if not self.bag_dir or not topics:
+            raise ValueError('the recorder needs bag_dir and at least one topic')
+        base, n = self.bag_dir, 0
+        while (Path(self.bag_dir) / 'metadata.yaml').exists():
+            n += 1              # a restarted recorder: the next bag beside the first
+            self.bag_dir = f'{base}.{n}'
+        self.writer = BagWriter(self.bag_dir, {
+            n: (t, qos_profile(reliable=True, transient_local=p.durability == 2,
+                               depth=p.depth)) for n, (t, p) in topics.items()})
+        for name, (type_name, profile) in topics.items():
+            # A deep queue of our own: a busy recorder must not lose what it was offered.
+            deep = QoSProfile(depth=RECORD_DEPTH, reliability=profile.reliability,
+                              durability=profile.durability, history=profile.history)
+            self.create_subscription(_message_class(type_name), name,
+                                     lambda data, n=name: self.on_message(n, data), deep,
+                                     raw=True)
+        self.create_timer(1.0, self.writer.write_metadata)
+        self.get_logger().info(f'recording {len(topics)} topics into {self.bag_dir}')
+
+    def on_message(self, name, data):
+        self.writer.write(name, data, time.time_ns())
+
+    def close(self):
+        self.writer.close()
+
+
+def main(args=None):
+    return run_node(RecorderNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

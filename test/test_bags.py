@@ -1,0 +1,116 @@
+"""A run recorded the ROS way (a rosbag2 bag, MCAP), read back by a second library, refused
+row by row where it is bad, readable when cut short, and replayed into a replay buffer."""
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import yaml
+
+from dexr_ros.runners.bags import BagWriter, qos_profile, read_messages, transitions
+from dexr_ros.runners.runio import load_arrays, load_checkpoint
+
+OBS, ACT = 4, 2
+
+
+def transition_bytes(obs, action, reward=0.5, phase=0, n=0):
+    from rclpy.serialization import serialize_message
+    from dexr_msgs.msg import Transition
+    from dexr_ros.nodes.messages import to_f32
+    msg = Transition(actor_id=0, episode=0, step=n, actor_steps=n + 1, reward=float(reward),
+                     phase=phase)
+    msg.observation, msg.next_observation = to_f32(obs), to_f32(np.asarray(obs) + 1)
+    msg.action = to_f32(action)
+    return serialize_message(msg)
+
+
+def write_bag(path, rows, chunk_size=1 << 20):
+    writer = BagWriter(path, {'/transition': ('dexr_msgs/msg/Transition', qos_profile())},
+                       chunk_size=chunk_size)
+    for i, data in enumerate(rows):
+        writer.write('/transition', data, 1_000_000_000 + i)
+    writer.close()
+    return path
+
+
+def test_bad_rows_are_refused_one_by_one_with_their_reasons(tmp_path):
+    good = [transition_bytes(np.full(OBS, i, np.float32), np.zeros(ACT), n=i) for i in range(5)]
+    bad = [transition_bytes(np.full(OBS, np.nan), np.zeros(ACT), n=10),      # NaN
+           transition_bytes(np.zeros(OBS + 1), np.zeros(ACT), n=11),         # wrong size
+           transition_bytes(np.zeros(OBS), np.zeros(ACT), phase=7, n=12),    # unknown phase
+           good[1]]                                                          # re-sent
+    bag = write_bag(tmp_path / 'bag', good[:2] + bad + good[2:])
+    rows, refused = transitions(bag, OBS, ACT)
+    assert len(rows) == 5 and [r[0][0] for r in rows] == [0, 1, 2, 3, 4]
+    assert refused == {'NaN or inf': 1, 'wrong size': 1, 'unknown phase': 1, 'duplicate': 1}
+    meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert meta['storage_identifier'] == 'mcap' and meta['message_count'] == 9
+    qos = meta['topics_with_message_count'][0]['topic_metadata']['offered_qos_profiles']
+    assert qos[0]['reliability'] == 'reliable'
+
+
+def test_a_bag_cut_short_reads_up_to_its_last_whole_chunk(tmp_path):
+    rows = [transition_bytes(np.full(OBS, i, np.float32), np.zeros(ACT), n=i)
+            for i in range(400)]
+    bag = write_bag(tmp_path / 'bag', rows, chunk_size=4096)     # many small chunks
+    cut = tmp_path / 'cut'
+    shutil.copytree(bag, cut)
+    mcap = next(cut.glob('*.mcap'))
+    data = mcap.read_bytes()
+    mcap.write_bytes(data[:len(data) // 2])           # the recorder died mid-run
+    got = [m for _, _, m, _ in read_messages(cut)]
+    assert 0 < len(got) < 400
+    assert [int(m.observation[0]) for m in got] == list(range(len(got)))   # in order, whole
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_a_recorded_run_reads_back_as_the_learner_counted_and_replays(tmp_path, ros_domain_id):
+    import mcap.reader
+    config, out = tmp_path / 'config.yaml', tmp_path / 'run'
+    config.write_text(yaml.safe_dump({
+        'learner': {'ros__parameters': {'task': 'PointMaze-MediumUMaze', 'hidden': [8, 8],
+                                        'batch_size': 16, 'steps': 300, 'start_steps': 50,
+                                        'eval_every': 150, 'eval_episodes': 1,
+                                        'log_every': 50, 'threads': 1}},
+        'sim': {'ros__parameters': {'horizon': 60}}}))
+    proc = subprocess.run([sys.executable, '-m', 'dexr_ros.bringup', '--config', str(config),
+                           '--out', str(out), '--no-progress', '--record'],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    counters = load_checkpoint(out / 'checkpoint.pt')['counters']
+    bag = out / 'bag'
+    # Read by the mcap library (the writer's) and by rosbags, decoded from the embedded
+    # schemas alone.
+    with open(next(bag.glob('*.mcap')), 'rb') as f:
+        counts = {}
+        for _, channel, _ in mcap.reader.make_reader(f).iter_messages():
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+    # The learner's counters: every transition of the budget once, re-sent ones beside them,
+    # and the few its sims sent past the budget's end (lockstep lets them run max_lag ahead).
+    rows, refused = transitions(bag, 4, 2)
+    assert counters['received'] == 300 and 300 <= len(rows) <= 300 + 2 * 4
+    assert counts['/transition'] == len(rows) + refused.get('duplicate', 0)
+    assert set(refused) <= {'duplicate'}
+    assert counts['/episode'] == counters['episodes'] == 5
+    assert counts['/evaluation'] == 2 and counts['/observation'] >= 300
+    assert counts['/action'] >= 300 and counts['/learner_status'] > 0
+    replay = load_arrays(out / 'replay.npz')
+    np.testing.assert_array_equal(np.stack([r[0] for r in rows[:300]]), replay['obs'])
+    np.testing.assert_array_equal(np.stack([r[1] for r in rows[:300]]), replay['action'])
+    np.testing.assert_array_equal(np.array([r[5] for r in rows[:300]]), replay['phase'])
+    # ... and fills a new run's buffer with exactly those transitions before it trains.
+    from dexr_ros.core.config import AgentConfig, RunConfig, TD3Config
+    from dexr_ros.runners.train import PopulationTrainer
+    cfg = RunConfig(task='PointMaze-MediumUMaze', steps=100, start_steps=50, eval_every=0,
+                    eval_episodes=0, threads=1,
+                    agent=AgentConfig(algorithm='td3', td3=TD3Config(hidden=(8, 8))))
+    trainer = PopulationTrainer([cfg], [tmp_path / 'warm'], progress=False, tensorboard=False,
+                                replay_from=bag)
+    n = len(rows)
+    assert len(trainer.buffer) == n and trainer.buffer.capacity == n + 100
+    np.testing.assert_array_equal(trainer.buffer.obs[0, :300], replay['obs'])
+    np.testing.assert_array_equal(trainer.buffer.reward[0, :300], replay['reward'])
+    trainer.train()
+    assert len(trainer.buffer) == n + 100
