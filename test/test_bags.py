@@ -114,3 +114,22 @@ def test_a_recorded_run_reads_back_as_the_learner_counted_and_replays(tmp_path, 
     np.testing.assert_array_equal(trainer.buffer.reward[0, :300], replay['reward'])
     trainer.train()
     assert len(trainer.buffer) == n + 100
+
+
+@pytest.mark.ros
+def test_the_learner_node_warm_starts_from_a_bag(tmp_path, ros_context):
+    from dexr_ros.nodes.learner import LearnerNode
+    from graph_helpers import overrides
+    good = [transition_bytes(np.full(OBS, i, np.float32), np.zeros(ACT), n=i) for i in range(6)]
+    bad = [transition_bytes(np.full(OBS, np.inf), np.zeros(ACT), n=9)]
+    bag = write_bag(tmp_path / 'bag', good + bad)
+    learner = LearnerNode(context=ros_context, parameter_overrides=overrides({
+        'task': 'PointMaze-MediumUMaze', 'hidden': [8, 8], 'steps': 100, 'eval_every': 0,
+        'run_dir': str(tmp_path / 'run'), 'replay_from': str(bag)}))
+    try:
+        assert len(learner.buffer) == 6 and learner.buffer.capacity == 106
+        assert learner.received == 0        # offline data is not the run's env steps
+        np.testing.assert_array_equal(learner.buffer.obs[:6, 0], np.arange(6))
+    finally:
+        learner.close()
+        learner.destroy_node()

@@ -25,6 +25,7 @@ from ..core.evaluation import eval_seed, evaluate
 from ..core.replay import ReplayBuffer, replay_capacity
 from ..core.serialization import pack
 from ..core.tasks import make_task, task_info
+from ..runners.bags import transitions
 from ..runners.runio import RunDirectory, load_arrays, load_checkpoint
 from . import qos
 from .auth import SignedPublisher, checked, node_signer
@@ -164,9 +165,19 @@ class LearnerNode(Node):
         self.learner = make_learner(self.obs_dim, self.act_dim,
                                     self.eval_env.action_space.high.astype(np.float32),
                                     self.cfg.agent, precision)
-        capacity = replay_capacity(self.cfg.steps)
+        replay_from = str_param(self, 'replay_from', '', 'a rosbag2 bag (bringup --record) '
+                                'whose transitions fill the replay buffer first (offline data '
+                                'as a warm start, checked row by row)')
+        rows = []
+        if replay_from:
+            rows, refused = transitions(replay_from, self.obs_dim, self.act_dim)
+            self.get_logger().info(f'{replay_from}: {len(rows)} transitions into the replay '
+                                   'buffer' + (f'; refused {refused}' if refused else ''))
+        capacity = replay_capacity(self.cfg.steps + len(rows) if self.cfg.steps else 0)
         self.buffer = ReplayBuffer(self.obs_dim, self.act_dim, capacity=max(1, capacity),
                                    seed=self.cfg.seed)
+        for obs, act, reward, nxt, term, phase in rows:
+            self.buffer.add(obs, act, reward, nxt, term, phase)
 
     def diagnostic_values(self):
         return {'run id': self.run_id, 'received': self.received, 'lost': self.lost,
