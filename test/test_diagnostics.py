@@ -32,7 +32,7 @@ def test_state_refusals_per_reason_and_the_current_p(ros_context, executor, spin
 
         def values(name):
             return {kv.key: kv.value for kv in latest[name].values}
-        spin_until(lambda: any('actor id 7' in k for k in values('/learner')), 20.0,
+        spin_until(lambda: any('actor id 7' in v for v in values('/learner').values()), 20.0,
                    'the refusal in the learner diagnostics')
         lv = values('/learner')
         assert int(lv['received']) > 0 and int(lv['refused']) >= 1 and 'lost' in lv

@@ -128,5 +128,5 @@ def test_a_learner_restarted_without_a_checkpoint_takes_actors_that_ran_on(
     pub.publish(_transition(355 + 1000, 1, rng))
     spin_until(lambda: learner.reject.total == 1, 10.0, 'the jump refused')
     assert learner.processed[0] == 355
-    assert 'jumped from step 355' in ' '.join(learner.reject.counts)
+    assert 'jumped from step 355' in ' '.join(learner.reject.last.values())
     close_nodes((learner, feeder))

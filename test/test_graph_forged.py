@@ -34,7 +34,7 @@ def test_bad_actions_are_refused_and_stepping_goes_on(graph, spin_until):
         msg.action = to_f32(bad)
         pub.publish(msg)
     spin_until(lambda: sim.reject.total >= 4, 20.0, 'the sim to refuse 4 forged actions')
-    reasons = ' '.join(sim.reject.counts)
+    reasons = ' '.join(sim.reject.last.values())
     assert 'expected 2' in reasons and 'NaN or inf' in reasons and 'bounds' in reasons
     keeps_running(actions, spin_until)
     assert sim.actor_steps > steps_before
@@ -65,7 +65,7 @@ def test_forged_weights_are_refused_and_the_old_ones_kept(graph, spin_until):
     send(dataclasses.replace(old, checksum=compute_checksum(
         old.version, old.names, old.shapes, old.data)))                  # not newer
     spin_until(lambda: policy.reject.total >= 3, 20.0, 'three refusals')
-    reasons = ' '.join(policy.reject.counts)
+    reasons = ' '.join(policy.reject.last.values())
     assert 'checksum' in reasons and 'shape' in reasons and 'not newer' in reasons
     after = policy.actors['ext'].state_dict()
     assert all(np.array_equal(before[k], after[k]) for k in before)
@@ -115,7 +115,7 @@ def test_a_far_future_step_and_an_unknown_actor_are_refused_and_training_goes_on
     # 5: a well-formed transition from an actor id this run never started.
     pub.publish(_transition(5, 1))
     spin_until(lambda: learner.reject.total >= 2, 20.0, 'both refused')
-    reasons = ' '.join(learner.reject.counts)
+    reasons = ' '.join(learner.reject.last.values())
     assert 'jumped from step' in reasons and 'actor id 5 is not one of' in reasons
     assert 5 not in learner.processed and learner.lost <= 3
     updates = learner.learner.updates

@@ -45,3 +45,24 @@ def test_every_message_type_round_trips_between_processes(ros_context, executor,
     finally:
         child.terminate()
         child.wait(timeout=10)
+
+
+def test_refusals_are_counted_by_kind_in_flat_memory_under_a_flood():
+    """A forged weights stream once made one counter per version (623 keys, a 158 MB status):
+    kinds leave the numbers out and are capped, each keeping its count and latest example."""
+    import logging
+    from dexr_ros.nodes.messages import RejectCounter
+    reject = RejectCounter(logging.getLogger('flood'))
+    for v in range(10_000):
+        reject('weights', f'version {v} is not newer than {10 ** 18}')
+        reject('transition', f'actor id {v} is not one of this run\'s actors (0-0)')
+    assert reject.total == 20_000
+    assert reject.counts == {'weights: version N is not newer than N': 10_000,
+                             "transition: actor id N is not one of this run's actors (N-N)": 10_000}
+    assert reject.last['weights: version N is not newer than N'].endswith('version 9999 is not '
+                                                                          f'newer than {10 ** 18}')
+    for i in range(100):            # many kinds of nonsense: capped, the rest as 'other'
+        reject('observation', ' '.join(['word'] * (i % 50)) + chr(65 + i % 26) * (i // 26 + 1))
+    # (plus one "other" per kind of message: what the node subscribes to, a fixed set)
+    assert len(reject.counts) <= RejectCounter.MAX_KINDS + 1 and reject.total == 20_100
+    assert reject.counts['observation: other'] > 0

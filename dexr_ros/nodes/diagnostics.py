@@ -1,7 +1,8 @@
 """Node state on /diagnostics as diagnostic_msgs/DiagnosticArray (the ROS convention that
 rqt_robot_monitor and the diagnostic aggregator read), once a second.
 
-Each node gives a dict of values; refusals appear per reason ("refused <what>: <reason>"), and
+Each node gives a dict of values; refusals appear per kind ("refused <what>: <reason without
+its numbers>", a bounded set) with their count and latest example, and
 the level is WARN for a period in which a new refusal arrived, OK otherwise.
 """
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -20,8 +21,9 @@ class Diagnostics:
     def status(self):
         values = dict(self.values())
         values['refused'] = self.reject.total
-        for reason, count in sorted(self.reject.counts.items()):
-            values[f'refused {reason}'] = count
+        for kind, count in sorted(self.reject.counts.items()):
+            values[f'refused {kind}'] = count
+            values[f'refused {kind} (latest)'] = self.reject.last.get(kind, '')
         fresh = self.reject.total > self.seen_refusals
         self.seen_refusals = self.reject.total
         return DiagnosticStatus(

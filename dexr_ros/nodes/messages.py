@@ -4,6 +4,7 @@ Float arrays cross without per-element Python copies: array('f').frombytes on se
 np.frombuffer on receipt (DESIGN.md: ~1 ms and ~15 us for 1M floats, against 75 ms for a list).
 Every check raises Rejected with a reason the node logs (throttled) and counts.
 """
+import re
 from array import array
 
 import numpy as np
@@ -78,23 +79,41 @@ def weights_fields(packet, msg):
 
 
 class RejectCounter:
-    """Counts refusals by reason and logs each reason at most every few seconds (per reason,
-    so a second kind of refusal in the same window is not hidden behind the first)."""
+    """Counts refusals by kind and logs each kind at most every few seconds (per kind, so a
+    second kind of refusal in the same window is not hidden behind the first).
+
+    A kind is what was refused and the reason with its numbers taken out ("weights: version
+    N is not newer than N"), at most MAX_KINDS of them (then "<what>: other", one per kind of
+    message), each with its
+    count and its latest example: memory stays flat under a flood of bad messages whatever
+    values they carry.
+    """
+    MAX_KINDS = 32
+    _NUMBER = re.compile(r'(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?')
 
     def __init__(self, logger, period=5.0):
         self.logger = logger
         self.period = period
         self.counts = {}
+        self.last = {}          # kind -> the latest full reason
         self.logged = {}
+
+    def kind_of(self, what, reason):
+        kind = f'{what}: {self._NUMBER.sub("N", str(reason))[:80]}'
+        if kind not in self.counts and len(self.counts) >= self.MAX_KINDS:
+            kind = f'{what}: other'
+        return kind
 
     def __call__(self, what, reason):
         import time
-        key = f'{what}: {reason}'
-        self.counts[key] = self.counts.get(key, 0) + 1
+        kind = self.kind_of(what, reason)
+        self.counts[kind] = self.counts.get(kind, 0) + 1
+        self.last[kind] = f'{what}: {str(reason)[:200]}'
         now = time.monotonic()
-        if now - self.logged.get(key, -1e9) >= self.period:
-            self.logged[key] = now
-            self.logger.warning(f'refused {key} (x{self.counts[key]})')
+        if now - self.logged.get(kind, -1e9) >= self.period:
+            self.logged[kind] = now
+            self.logger.warning(f'refused {self.last[kind]} (x{self.counts[kind]} of this '
+                                'kind)')
 
     @property
     def total(self):
