@@ -122,3 +122,33 @@ def test_a_far_future_step_and_an_unknown_actor_are_refused_and_training_goes_on
     keeps_running(actions, spin_until)
     spin_until(lambda: learner.learner.updates > updates + 20, 30.0, 'training to go on')
     assert learner.processed[0] < 100_000
+
+
+def test_weights_far_ahead_are_refused_and_a_frozen_policy_recovers(ros_context, executor,
+                                                                    spin_until, tmp_path):
+    """A version 2^62 froze a policy for good (it refused every real update as not newer).
+    Now: far ahead of the learner's status it is refused; and a policy holding a version the
+    learner never made takes the learner's back after RESYNC_AFTER refused updates."""
+    from dexr_ros.nodes.policy import RESYNC_AFTER
+    for nodes, forger, actions in graph_with_forger(ros_context, executor, tmp_path / 'run',
+                                                    learner_extra={'weights_every': 2}):
+        learner, policy, sim = nodes
+        spin_until(lambda: policy.status_version is not None and policy.version >= 2, 60.0,
+                   'training, weights and a learner status')
+        pub = forger.create_publisher(PolicyWeights, 'policy_weights', qos.WEIGHTS)
+        spin_until(lambda: pub.get_subscription_count() > 0, 20.0, 'the forger matched')
+        n = policy.reject.total
+        pub.publish(weights_fields(pack(learner.learner.actors(), version=2 ** 62),
+                                   PolicyWeights(run_id=learner.run_id)))
+        spin_until(lambda: policy.reject.total > n, 20.0, 'the forgery judged')
+        assert policy.version < 2 ** 62
+        assert any('runs ahead' in k for k in policy.reject.counts)
+        # As if a forgery had been taken before any status arrived:
+        policy.version, policy.status_version = 2 ** 62, None
+        spin_until(lambda: policy.resyncs == 1, 60.0, 'the policy to take the learner back')
+        assert policy.version < 2 ** 62 and policy.version <= learner.version
+        assert policy.stale_in_a_row == 0
+        refused = sum(c for k, c in policy.reject.counts.items() if 'not newer' in k)
+        assert refused >= RESYNC_AFTER - 1
+        version = policy.version
+        spin_until(lambda: policy.version > version, 30.0, 'updates to flow again')

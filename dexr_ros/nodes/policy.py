@@ -31,6 +31,13 @@ from .params import (accept, bool_param, coerce_yaml_numbers, float_param, int_l
 from .spin import run_node
 
 ACTOR_SEED_STRIDE = 7919     # actor i's streams: seed + 7919 i (a prime: no two actors share)
+# A weights version more than this ahead of the learner's last status is not the learner's
+# (it publishes a few versions per status at most).
+VERSION_SLACK = 1000
+# This many well-formed updates of the run in a row refused as "not newer": the version we hold
+# was not the learner's (a forgery, or a learner restored from an older checkpoint). Take the
+# learner's again rather than stay frozen.
+RESYNC_AFTER = 20
 
 
 class ActorNodeBase(Node):
@@ -55,6 +62,8 @@ class ActorNodeBase(Node):
         self.last_key, self.last_action = None, None
         self.reject = RejectCounter(self.get_logger())
         self.signer = node_signer(self)
+        self.status_version = None    # the weights version the learner's last status named
+        self.stale_in_a_row, self.resyncs = 0, 0
 
     def start_topics(self, diagnostics):
         self.action_pub = SignedPublisher(
@@ -88,15 +97,29 @@ class ActorNodeBase(Node):
         return out
 
     def on_weights(self, msg):
-        if msg.run_id == self.run_id and msg.version <= self.version:
-            return self.reject('weights', f'version {msg.version} is not newer than '
-                               f'{self.version}')
+        if self.status_version is not None and msg.version > self.status_version + VERSION_SLACK:
+            return self.reject('weights', f'version {msg.version} runs ahead of the learner\'s '
+                               f'status (version {self.status_version})')
         try:
             packet = from_manifest(msg.version, msg.names, msg.ranks, msg.dims,
                                    np.frombuffer(msg.data, np.float32), msg.checksum)
+        except WeightsError as e:
+            return self.reject('weights', str(e))
+        if msg.run_id == self.run_id and msg.version <= self.version:
+            self.stale_in_a_row += 1
+            if self.stale_in_a_row < RESYNC_AFTER:
+                return self.reject('weights', f'version {msg.version} is not newer than '
+                                   f'{self.version}')
+            self.resyncs += 1
+            self.get_logger().warning(
+                f'{self.stale_in_a_row} updates of run {msg.run_id} in a row were older than '
+                f'version {self.version}: that was not the learner\'s; back to its version '
+                f'{msg.version}')
+        try:
             unpack_into(packet, self.actors)
         except WeightsError as e:
             return self.reject('weights', str(e))
+        self.stale_in_a_row = 0
         if msg.run_id != self.run_id and self.run_id:
             self.get_logger().warning(f'learner run changed ({self.run_id} -> {msg.run_id})')
         self.version, self.run_id = int(msg.version), msg.run_id
@@ -162,6 +185,7 @@ class PolicyNode(ActorNodeBase):
             'truncation p final': self.policy.schedule.p_final,
             'truncation floor at run step': self.policy.schedule.end,
             'run env steps': self.policy.schedule.step,
+            'weights re-synced': self.resyncs,
             'episode': -1 if self.episode is None else self.episode})
         # The run's step count (all actors) that DEXR's p follows.
         self.status_mark = None     # (run steps the learner reported, our actions then)
@@ -217,6 +241,7 @@ class PolicyNode(ActorNodeBase):
             return self.reject('learner_status', f'of run {msg.run_id}, acting for '
                                f'{self.run_id}')
         self.status_mark = (int(msg.transitions_received), self.policy.steps)
+        self.status_version = int(msg.weights_version)
 
     def weights_loaded(self, msg):
         if msg.learner_updates > 0:
