@@ -103,7 +103,9 @@ def render(run_dir, out=None, episodes=1, size=(320, 240), max_steps=1000, strip
     cfg, ckpt, actors = load_actors(run_dir)
     env = make_task(cfg.task, render_size=size)
     out = Path(out or Path(run_dir) / 'policy.mp4')
-    fps = max(1, round(1.0 / float(env.unwrapped.dt)))
+    u = env.unwrapped
+    dt = getattr(u, 'dt', None) or getattr(getattr(u, 'point_env', None), 'dt', 0.02)
+    fps = max(1, round(1.0 / float(dt)))         # the task's control period, in real time
     writer = imageio.get_writer(str(out), fps=fps, codec='libx264', quality=7,
                                 macro_block_size=1, ffmpeg_log_level='error')
     bar = None
