@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# Issue 25's re-runs (resumable: run it again to continue where they stopped). Two lanes, one
+# per core, from a separate worktree of main so that moving files in the checkout cannot break
+# them:   git worktree add ../runs-tree main && ../runs-tree/tools/rerun-grids.sh
+# Where they stand:  .venv/bin/python -m dexr_ros.experiments status <grid> --out <root>
+set -u
+cd "$(dirname "$0")/.."
+PY=${PY:-.venv/bin/python}
+lane() {
+  for spec in "$@"; do
+    grid=${spec%%:*}; root=${spec##*:}
+    echo "=== $(date -u +%FT%TZ) $grid -> $root"
+    "$PY" -m dexr_ros.experiments run "config/experiments/$grid.yaml" --workers 1 --out "$root"
+  done
+}
+mkdir -p logs
+lane evidence-beta-dexr:runs/rerun/evidence-beta \
+     evidence-beta-cheetah-dexr:runs/rerun/evidence-beta-cheetah \
+     evidence-walker:runs/evidence-walker > logs/rerun-laneA.log 2>&1 &
+lane evidence-beta-100k-dexr:runs/rerun/evidence-beta-100k \
+     bf16-check-hopper:runs/rerun/bf16-check > logs/rerun-laneB.log 2>&1 &
+wait
