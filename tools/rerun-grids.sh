@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Issue 25's re-runs (resumable: run it again to continue where they stopped). Two lanes, one
 # per core, from a separate worktree of main so that moving files in the checkout cannot break
-# them:   git worktree add ../runs-tree main && ../runs-tree/tools/rerun-grids.sh
+# them, with the checkout's venv (the worktree has none; python -m imports the worktree's code):
+#   git worktree add ../runs-tree main && PY=../main/.venv/bin/python ../runs-tree/tools/rerun-grids.sh
 # Where they stand:  .venv/bin/python -m dexr_ros.experiments status <grid> --out <root>
 set -u
 cd "$(dirname "$0")/.."
