@@ -74,7 +74,9 @@ def test_a_recorded_run_reads_back_as_the_learner_counted_and_replays(tmp_path, 
                                         'batch_size': 16, 'steps': 300, 'start_steps': 50,
                                         'eval_every': 150, 'eval_episodes': 1,
                                         'log_every': 50, 'threads': 1}},
-        'sim': {'ros__parameters': {'horizon': 60}}}))
+        # 70-step episodes: the last one ends at 280, not at the budget's end, where its summary
+        # could race the learner's final checkpoint.
+        'sim': {'ros__parameters': {'horizon': 70}}}))
     proc = subprocess.run([sys.executable, '-m', 'dexr_ros.bringup', '--config', str(config),
                            '--out', str(out), '--no-progress', '--record'],
                           capture_output=True, text=True, timeout=300)
@@ -93,7 +95,7 @@ def test_a_recorded_run_reads_back_as_the_learner_counted_and_replays(tmp_path, 
     assert counters['received'] == 300 and 300 <= len(rows) <= 300 + 2 * 4
     assert counts['/transition'] == len(rows) + refused.get('duplicate', 0)
     assert set(refused) <= {'duplicate'}
-    assert counts['/episode'] == counters['episodes'] == 5
+    assert counts['/episode'] == counters['episodes'] == 4
     assert counts['/evaluation'] == 2 and counts['/observation'] >= 300
     assert counts['/action'] >= 300 and counts['/learner_status'] > 0
     replay = load_arrays(out / 'replay.npz')
