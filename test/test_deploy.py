@@ -159,3 +159,50 @@ def test_a_missing_joint_refuses_activation_and_stale_states_get_the_safe_comman
     finally:
         for node in (deploy, probe):
             node.destroy_node()
+
+
+@pytest.mark.ros
+def test_ctrl_c_sends_the_safe_command_before_the_node_goes(tmp_path, ros_context, executor,
+                                                            spin_until):
+    """A controller keeps applying the last effort: stopping must leave zeros behind."""
+    import os
+    import signal
+    run = trained(tmp_path, 'td3', 200)
+    export(run)
+    probe = rclpy.create_node('probe', context=ros_context)
+    executor.add_node(probe)
+    states = probe.create_publisher(JointState, 'joint_states', 10)
+    commands = []
+    probe.create_subscription(Float64MultiArray, 'commands', lambda m: commands.append(
+        list(m.data)), 50)
+    env = dict(os.environ, PYTHONUNBUFFERED='1')
+    proc = subprocess.Popen([sys.executable, '-m', 'dexr_ros.deploy', str(run / 'policy'),
+                             '--ros-args', '-p', 'watchdog_ms:=5000.0'], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        from lifecycle_msgs.msg import Transition
+        from lifecycle_msgs.srv import ChangeState
+        client = probe.create_client(ChangeState, '/deploy/change_state')
+        spin_until(client.service_is_ready, 60.0, 'the deploy node')
+        spin_until(lambda: states.get_subscription_count() > 0, 20.0, 'its subscription')
+        for transition in (Transition.TRANSITION_CONFIGURE, Transition.TRANSITION_ACTIVATE):
+            states.publish(JointState(name=HOPPER_JOINTS, position=[0.1] * 6,
+                                      velocity=[0.0] * 6))
+            time.sleep(0.2)
+            future = client.call_async(ChangeState.Request(
+                transition=Transition(id=transition)))
+            spin_until(future.done, 20.0, 'the transition')
+            assert future.result().success
+        for _ in range(20):
+            states.publish(JointState(name=HOPPER_JOINTS, position=[0.1] * 6,
+                                      velocity=[0.0] * 6))
+            executor.spin_once(timeout_sec=0.05)
+        spin_until(lambda: commands and any(v != 0.0 for v in commands[-1]), 20.0, 'commands')
+        proc.send_signal(signal.SIGINT)
+        spin_until(lambda: proc.poll() is not None and commands[-1] == [0.0] * 3, 20.0,
+                   'the node to stop with the safe command')
+        assert proc.returncode == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        probe.destroy_node()

@@ -92,6 +92,8 @@ def test_setting_p_restarts_the_decay_from_there_to_the_same_floor_step():
     assert schedule.p == 0.05
     schedule.set(truncation_p=0.0)
     assert schedule.p == 0.0                # never raised to the floor
+    schedule.set(truncation_p_final=0.0001)   # after the end: p is at the new floor
+    assert schedule.p == 0.0001
 
 
 def test_changing_the_floor_or_the_window_keeps_p_continuous():

@@ -57,7 +57,8 @@ class TruncationSchedule:
             truncation_decay_steps=None):
         """Change the schedule mid-run (the ROS parameters call this). It applies from the
         current step: p falls from its current value (or the one set: setting p resets it)
-        to the floor at the (new) end step. Invalid values raise and change nothing."""
+        to the floor at the (new) end step; past that end a new floor is the new p. Invalid
+        values raise and change nothing."""
         c = self.cfg
         new = TruncationConfig(
             c.truncation_p if truncation_p is None else float(truncation_p),
@@ -67,6 +68,9 @@ class TruncationSchedule:
             c.truncation_decay_steps if truncation_decay_steps is None
             else _whole(truncation_decay_steps, 'truncation_decay_steps')).validate()
         p_now = new.truncation_p if truncation_p is not None else self.p
+        if truncation_p is None and self.step >= new.truncation_decay_start + \
+                new.truncation_decay_steps and new.truncation_decay_steps > 0:
+            p_now = new.truncation_p_final      # past the decay's end p is at the (new) floor
         self.cfg = new
         self._anchor = (max(self.step, new.truncation_decay_start), p_now)
 

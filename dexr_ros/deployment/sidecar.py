@@ -61,8 +61,11 @@ def load_sidecar(policy_dir):
             raise SidecarError(f'{path}: observation entry {entry} names no joint position or '
                                'velocity')
     for entry in side['action']:
-        if not entry.get('joint') or not entry.get('low', 0) <= entry.get('high', -1):
-            raise SidecarError(f'{path}: action entry {entry} needs a joint and low <= high')
+        numbers = [entry.get(k) for k in ('low', 'high', 'gear')]
+        if not entry.get('joint') or not all(isinstance(x, (int, float)) and math.isfinite(x)
+                                             for x in numbers) or numbers[0] > numbers[1]:
+            raise SidecarError(f'{path}: action entry {entry} needs a joint, finite low <= '
+                               'high and a gear')
     model = policy_dir / side['onnx']['file']
     if not model.is_file():
         raise SidecarError(f'{model} is missing')
@@ -110,9 +113,8 @@ def command_of(sidecar, action, units):
     return a
 
 
-def action_of_command(sidecar, command, units):
-    """The inverse (the stand-in robot turns a command back into MuJoCo's ctrl)."""
+def action_of_command(gear, command, units):
+    """The inverse of command_of (the stand-in robot turns a command back into MuJoCo's
+    ctrl), with `gear` per actuated joint."""
     c = np.asarray(command, np.float64)
-    if units == 'effort':
-        c = c / np.array([e['gear'] for e in sidecar['action']], np.float64)
-    return c
+    return c / np.asarray(gear, np.float64) if units == 'effort' else c

@@ -162,8 +162,11 @@ class DeployNode(LifecycleNode):
             obs = self.reader.read(msg.name, msg.position, msg.velocity)
         except (KeyError, ValueError) as e:
             return self.reject('joint_states', str(e))
-        stamp = (msg.header.stamp.sec, msg.header.stamp.nanosec)
-        if self.lockstep and self.active and stamp == self.last_stamp:
+        # A re-sent state: the same stamp and the same values (a robot that stamps every state
+        # alike is not taken for one that re-sends).
+        stamp = (msg.header.stamp.sec, msg.header.stamp.nanosec, obs.tobytes())
+        if self.lockstep and self.active and stamp == self.last_stamp \
+                and self.last_command is not None:
             # The robot re-sent the state it waits on: our command was lost; send it again.
             return self.pub.publish(Float64MultiArray(data=[float(v)
                                                             for v in self.last_command]))
@@ -218,21 +221,27 @@ class DeployNode(LifecycleNode):
             values['latency ms (p99)'] = float(np.percentile(ms, 99))
         return values
 
-    def close(self):
-        pass
+def _stop(*_):
+    raise KeyboardInterrupt
 
 
 def main(argv=None):
     """`python -m dexr_ros.deploy POLICY_DIR [--ros-args ...]`."""
+    import signal
+
     import rclpy
     from rclpy.executors import ExternalShutdownException
+    from rclpy.signals import SignalHandlerOptions
     argv = sys.argv[1:] if argv is None else list(argv)
     ros = argv.index('--ros-args') if '--ros-args' in argv else len(argv)
     ours, ros_args = argv[:ros], argv[ros:]
     if len(ours) != 1 or ours[0].startswith('-'):
         print('usage: python -m dexr_ros.deploy POLICY_DIR [--ros-args ...]', file=sys.stderr)
         return 2
-    rclpy.init(args=['deploy', *ros_args])
+    # Our own stop handling: rclpy's would shut the context down before the safe command
+    # could go out. Ctrl-C (and SIGTERM) end the spin; the finally still publishes.
+    rclpy.init(args=['deploy', *ros_args], signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGTERM, _stop)
     node = DeployNode(policy_dir=ours[0])
     try:
         rclpy.spin(node)

@@ -36,6 +36,9 @@ from .params import (accept, bool_param, coerce_yaml_numbers, float_param, int_l
 from .spin import run_node
 
 
+RESTART_VERSION_GAP = 2 ** 20
+
+
 class LearnerNode(Node):
     """The TD3 family's learner; nodes/onpolicy_learner.py overrides the hooks for EIPO."""
     ALGORITHMS = OFF_POLICY
@@ -344,7 +347,9 @@ class LearnerNode(Node):
         c = ckpt['counters']
         self.received, self.lost, self.duplicates = c['received'], c['lost'], c['duplicates']
         self.episodes = c.get('episodes', 0)
-        self.version, self.run_id = c['version'], ckpt['run_id']   # versions keep rising
+        # Versions keep rising, past every one published after this checkpoint (far fewer
+        # than the gap): the actors take the restarted learner's weights as newer at once.
+        self.version, self.run_id = c['version'] + RESTART_VERSION_GAP, ckpt['run_id']
         self.processed = dict(zip(c['actor_ids'], c['actor_steps']))
         if self.buffer is not None and (run_dir / 'replay.npz').is_file():
             self.buffer.load_state_dict(load_arrays(run_dir / 'replay.npz'))

@@ -245,8 +245,12 @@ class PolicyNode(ActorNodeBase):
 
     def weights_loaded(self, msg):
         if msg.learner_updates > 0:
-            # Trained weights: a restarted policy must not redo the random warm-up.
-            self.policy.steps = max(self.policy.steps, self.policy.start_steps)
+            # Trained weights: a restarted policy must not redo the random warm-up. (Actions
+            # skipped so are not env steps: the run's count from the status stays as it was.)
+            jump = max(0, self.policy.start_steps - self.policy.steps)
+            self.policy.steps += jump
+            if self.status_mark is not None:
+                self.status_mark = (self.status_mark[0], self.status_mark[1] + jump)
 
     def _load_state(self):
         if not self.resume or not self.state_file or not os.path.isfile(self.state_file):

@@ -11,7 +11,7 @@ import time
 from pathlib import Path
 
 from rclpy.node import Node
-from rclpy.qos import QoSProfile
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from ..runners.bags import BagWriter, qos_profile
 from . import qos
@@ -54,7 +54,8 @@ class RecorderNode(Node):
             n += 1              # a restarted recorder: the next bag beside the first
             self.bag_dir = f'{base}.{n}'
         self.writer = BagWriter(self.bag_dir, {
-            n: (t, qos_profile(reliable=True, transient_local=p.durability == 2,
+            n: (t, qos_profile(reliable=p.reliability == ReliabilityPolicy.RELIABLE,
+                               transient_local=p.durability == DurabilityPolicy.TRANSIENT_LOCAL,
                                depth=p.depth)) for n, (t, p) in topics.items()})
         for name, (type_name, profile) in topics.items():
             # A deep queue of our own: a busy recorder must not lose what it was offered.

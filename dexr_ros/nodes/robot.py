@@ -18,7 +18,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 
 from ..core.tasks import make_task
-from ..deployment.sidecar import COMMAND_UNITS
+from ..deployment.sidecar import COMMAND_UNITS, action_of_command
 from .params import bool_param, coerce_yaml_numbers, float_param, int_param, str_param, \
     task_param
 from .spin import run_node
@@ -72,7 +72,7 @@ class RobotNode(Node):
             self.get_logger().warning(f'refused a command of {values.shape[0]} values (expected '
                                       f'{self.model.nu}, finite)', throttle_duration_sec=1.0)
             return
-        self.command = values / self.gear if self.units == 'effort' else values
+        self.command = action_of_command(self.gear, values, self.units)
         if self.lockstep:
             self.step()
 
