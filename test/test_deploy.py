@@ -93,8 +93,10 @@ def test_a_deployed_policy_returns_what_the_checkpoint_returned_in_process(
     run = trained(tmp_path, 'dexr', 300, seed=3)
     export(run)
     evaluated = float(list(csv.DictReader(open(run / 'evaluations.csv')))[-1]['mean_return'])
+    # A watchdog's safe command would step the lockstep robot too: on a loaded machine a state
+    # can take longer than the default 100 ms, so the watchdog waits longer here.
     robot, deploy, probe = _nodes(ros_context, executor, run / 'policy', eval_seed(3),
-                                  lockstep=True)
+                                  lockstep=True, watchdog_ms=20_000.0)
     returns = []
     probe.create_subscription(Float64, 'episode_return', lambda m: returns.append(m.data), 10)
     try:
