@@ -118,3 +118,11 @@ def test_the_checker_sees_a_cycle_and_a_wrong_arrow(monkeypatch):
         test_no_import_cycles()
     with pytest.raises(AssertionError, match='dexr_ros.core.c -> dexr_ros.analysis.report'):
         test_no_import_goes_against_the_arrows()
+
+
+def test_the_bringup_finds_its_default_config_from_where_it_now_lives():
+    """The move to nodes/ once left `python -m dexr_ros.bringup` (the README's main command)
+    looking for dexr_ros/config/default.yaml."""
+    from dexr_ros.nodes.bringup import default_config_path
+    path = default_config_path()
+    assert path.is_file() and path == ROOT.parent / 'config' / 'default.yaml'

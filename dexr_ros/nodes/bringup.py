@@ -33,7 +33,8 @@ GLOBAL_TOPICS = {'sim': ('transition', 'episode', 'learner_status'),
 
 
 def default_config_path():
-    here = Path(__file__).resolve().parents[1] / 'config' / 'default.yaml'
+    # A checkout (or an editable install): <repo>/config, two folders above nodes/.
+    here = Path(__file__).resolve().parents[2] / 'config' / 'default.yaml'
     if here.is_file():
         return here
     try:
