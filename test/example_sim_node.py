@@ -11,7 +11,7 @@ from dexr_msgs.msg import Action, EpisodeSummary, LearnerStatus, Observation, Tr
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from dexr_ros.nodes.auth import AuthError, Signer, load_key   # the page's reference signer
+from dexr_ros.nodes.auth import AuthError, Keyring   # the page's reference signer
 
 STEP = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 TRANSITIONS = QoSProfile(depth=256, reliability=ReliabilityPolicy.RELIABLE)
@@ -21,12 +21,13 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
 
 
 class ExampleSim(Node):
-    def __init__(self, env_id='Pendulum-v1', key_file=None, max_lag=4, resend_period=1.0,
+    def __init__(self, env_id='Pendulum-v1', key_dir=None, max_lag=4, resend_period=1.0,
                  **kwargs):
         super().__init__('sim', **kwargs)
         self.env = gym.make(env_id)
         self.high = self.env.action_space.high.astype(np.float32)
-        self.signer = Signer(load_key(key_file) if key_file else None)
+        # Actor 0's HMAC key signs what it sends; the learner's public key checks its status.
+        self.signer = Keyring.from_dir(key_dir, 'actor', [0]) if key_dir else Keyring()
         self.max_lag, self.resend_period = max_lag, resend_period
         self.obs_pub = self.create_publisher(Observation, 'observation', STEP)
         self.transition_pub = self.create_publisher(Transition, '/transition', TRANSITIONS)

@@ -10,14 +10,14 @@ def overrides(values):
 
 
 def make_graph(context, executor, run_dir, horizon=40, learner_extra=None, policy_extra=None,
-               key_file=None):
+               key_dir=None):
     """learner + sim + policy with tiny nets and short episodes, all on `executor`."""
     from dexr_ros.nodes.learner import LearnerNode
     from dexr_ros.nodes.policy import PolicyNode
     from dexr_ros.nodes.sim import SimNode
     common = {'task': TASK, 'seed': 0}
-    if key_file is not None:                  # the run's HMAC key: every message signed
-        common['key_file'] = str(key_file)
+    if key_dir is not None:                   # the run's keys: every message signed
+        common['key_dir'] = str(key_dir)
     learner = LearnerNode(context=context, parameter_overrides=overrides({
         **common, 'algorithm': 'dexr', 'hidden': [16, 16], 'batch_size': 16, 'steps': 0,
         'start_steps': 20, 'eval_every': 0, 'weights_every': 5, 'log_every': 20,

@@ -77,12 +77,17 @@ def test_actors_on_another_host_feed_the_learner_over_the_veth(two_hosts, tmp_pa
     out_a, out_b = tmp_path / 'learner_host', tmp_path / 'actor_host'
     learner = _bringup(ns_a, config, out_a, '--role', 'learner', '--actors', '2')
     deadline = time.monotonic() + 60
-    while not (out_a / 'auth.key').is_file():
+    while not (out_a / 'keys' / 'actor-1.key').is_file():
         assert learner.poll() is None and time.monotonic() < deadline, learner.stdout.read()
         time.sleep(0.2)
-    # "Copy" the key to the other host: here the same file system, mode 0600 kept.
+    # "Copy" to the other host what it needs, and only that: the learner's public key and its
+    # actors' keys (here the same file system, the keys' mode 0600 kept).
+    keys_b = tmp_path / 'actor_host_keys'
+    keys_b.mkdir(mode=0o700)
+    for name in ('learner.pub', 'actor-0.key', 'actor-1.key'):
+        shutil.copy2(out_a / 'keys' / name, keys_b / name)
     actors = _bringup(ns_b, config, out_b, '--role', 'actors', '--actors', '2',
-                      '--key-file', str(out_a / 'auth.key'))
+                      '--key-dir', str(keys_b))
     try:
         learner.wait(timeout=240)
         actors.wait(timeout=60)

@@ -4,7 +4,7 @@ from pathlib import Path
 
 import pytest
 
-from dexr_ros.nodes.auth import create_key_file
+from dexr_ros.nodes.auth import create_run_keys, write_actor_keys
 from example_sim_node import ExampleSim
 from graph_helpers import close_nodes, overrides
 
@@ -22,14 +22,14 @@ def test_learner_and_policy_train_through_the_example_sim(ros_context, executor,
                                                           tmp_path):
     from dexr_ros.nodes.learner import LearnerNode
     from dexr_ros.nodes.policy import PolicyNode
-    key = str(create_key_file(tmp_path / 'auth.key'))
-    common = {'task': 'gym:Pendulum-v1', 'seed': 0, 'key_file': key}
+    keys = str(write_actor_keys(create_run_keys(tmp_path / 'keys'), [0]))
+    common = {'task': 'gym:Pendulum-v1', 'seed': 0, 'key_dir': keys}
     learner = LearnerNode(context=ros_context, parameter_overrides=overrides({
         **common, 'hidden': [16, 16], 'batch_size': 16, 'steps': 500, 'start_steps': 100,
         'eval_every': 0, 'weights_every': 10, 'log_every': 50, 'run_dir': str(tmp_path / 'r')}))
     policy = PolicyNode(context=ros_context, parameter_overrides=overrides({
         **common, 'hidden': [16, 16], 'start_steps': 50, 'truncation_p': 0.05}))
-    sim = ExampleSim(key_file=key, context=ros_context)
+    sim = ExampleSim(key_dir=keys, context=ros_context)
     nodes = (learner, policy, sim)
     for n in nodes:
         executor.add_node(n)

@@ -239,38 +239,54 @@ def weights_latency(task, hidden, repeats=20):
 
 
 def message_costs(hidden, repeats=2000):
-    """Mean microseconds of what the learner does per transition besides its
-    update: deserialise, check the HMAC, check the fields, build + sign + serialise the ack."""
-    from dexr_msgs.msg import LearnerStatus, Transition
+    """Mean microseconds of what the learner does per transition besides its update
+    (deserialise, check the actor's HMAC tag, check the fields, build + sign + serialise the
+    ack), and what signing costs per message kind: an actor's HMAC tag, the learner's Ed25519
+    signature of a status and of a weights message of `hidden` (both ends)."""
+    from dexr_msgs.msg import LearnerStatus, PolicyWeights, Transition
     from rclpy.serialization import deserialize_message, serialize_message
 
-    from ..nodes.auth import Signer
-    from ..nodes.messages import check_transition, to_f32
-    signer = Signer(os.urandom(32))
+    from ..nodes.auth import Keyring, create_run_keys, write_actor_keys
+    from ..nodes.messages import check_transition, to_f32, weights_fields
+    with tempfile.TemporaryDirectory() as tmp:
+        keys = create_run_keys(Path(tmp) / 'keys')
+        write_actor_keys(keys, [0])
+        learner = Keyring.from_dir(keys, 'learner')
+        actor = Keyring.from_dir(keys, 'actor', [0])
 
-    def timed(fn):
+    def timed(fn, n=repeats):
         fn()
         t0 = time.perf_counter()
-        for _ in range(repeats):
+        for _ in range(n):
             fn()
-        return 1e6 * (time.perf_counter() - t0) / repeats
+        return 1e6 * (time.perf_counter() - t0) / n
 
     def status():
         m = LearnerStatus(run_id='bench', transitions_received=1, updates=1, beta=1.0)
         m.actor_ids, m.actor_processed_steps = [0], [5]
-        signer.sign(m)
+        learner.sign(m)
         return m
     t = Transition(actor_id=0, actor_steps=3, reward=1.0)
     t.observation, t.next_observation = to_f32(np.zeros(11)), to_f32(np.zeros(11))
     t.action = to_f32(np.zeros(3))
-    signer.sign(t)
+    actor.sign(t)
     wire, ack = serialize_message(t), status()
-    return {'deserialise a Hopper Transition': timed(lambda: deserialize_message(wire,
-                                                                                 Transition)),
-            'HMAC check': timed(lambda: signer.check(t)),
-            'field checks': timed(lambda: check_transition(t, 11, 3)),
-            'build and sign the LearnerStatus ack': timed(status),
-            'serialise the ack': timed(lambda: serialize_message(ack))}
+    per_transition = {
+        'deserialise a Hopper Transition': timed(lambda: deserialize_message(wire, Transition)),
+        "check the actor's HMAC tag": timed(lambda: learner.verify(t)),
+        'field checks': timed(lambda: check_transition(t, 11, 3)),
+        'build and Ed25519-sign the LearnerStatus ack': timed(status),
+        'serialise the ack': timed(lambda: serialize_message(ack))}
+    weights = weights_fields(pack(make_actors('dexr', 11, 3, np.ones(3, np.float32),
+                                              tuple(hidden)), 1), PolicyWeights(run_id='b'))
+    learner.sign(weights)
+    per_kind = {
+        'actor: HMAC-tag a Transition': timed(lambda: actor.sign(t)),
+        'learner: verify a LearnerStatus (Ed25519)': timed(lambda: actor.verify(ack)),
+        f'learner: sign PolicyWeights ({len(weights.data)} floats)':
+            timed(lambda: learner.sign(weights), 50),
+        'policy: verify those PolicyWeights': timed(lambda: actor.verify(weights), 50)}
+    return per_transition, per_kind
 
 
 _STATUS_PUBLISHER = """
@@ -297,15 +313,15 @@ def monitor_cpu(seconds=8.0, rate=100.0):
     statuses seen)}."""
     import resource
 
+    from ..nodes.auth import Keyring
     from ..nodes.bringup import POLL_SECONDS, Monitor
-    from ..nodes.auth import Signer
 
     def cpu():
         r = resource.getrusage(resource.RUSAGE_SELF)
         return r.ru_utime + r.ru_stime
 
     proc = subprocess.Popen([sys.executable, '-c', _STATUS_PUBLISHER, str(rate)])
-    monitor = Monitor(Signer(None))
+    monitor = Monitor(Keyring())
     out = {}
     try:
         deadline = time.monotonic() + 60
@@ -364,10 +380,12 @@ def main(argv=None):
     os.environ.setdefault('ROS_DOMAIN_ID', str(private_domain('benchmarks')))
     hidden = [256, 256]
     if args.messages:
-        costs = message_costs(hidden)
+        costs, per_kind = message_costs(hidden)
         for what, us in costs.items():
-            print(f'{what:40s} {us:7.1f} us')
-        print(f'{"total per transition":40s} {sum(costs.values()):7.1f} us')
+            print(f'{what:46s} {us:8.1f} us')
+        print(f'{"total per transition":46s} {sum(costs.values()):8.1f} us')
+        for what, us in per_kind.items():
+            print(f'{what:46s} {us:8.1f} us')
         times = pack_times(hidden)
         print(f"weights pack, 2 torch threads: torch.cat {times['torch.cat']:.2f} ms, numpy "
               f"{times['numpy']:.2f} ms ({times['torch.cat'] / times['numpy']:.1f}x)")

@@ -1,64 +1,123 @@
-"""Per-run message authentication: HMAC-SHA256 over every message on the run's topics.
+"""Who may say what on a run's topics: signatures an actor host cannot forge, and replays dropped.
 
 The PyPI build of Fast DDS carries no DDS-Security plugins (no SROS2), so the graph signs its
-own traffic. The bringup makes a random 32-byte key per run and writes it to <run dir>/auth.key
-with mode 0600 (only the user can read it; never on a topic, never in a params file); each
-node reads it from its `key_file` parameter. The tag is the HMAC of a canonical encoding of
-every field but auth_tag (declared order, each value at its declared width, stamp included):
-not of the CDR bytes, whose alignment padding rclpy's serializer leaves uninitialised, so two
-serialisations of one message can differ. A message without a valid tag is refused and
-counted by the receiver. A node started without a key file neither signs nor checks (and
-says so once, at start).
+own traffic (docs/protocol.md, "Keys", says who holds which file and what each receiver checks):
+- The learner alone says PolicyWeights, LearnerStatus and EvaluationResult: it signs them with
+  an Ed25519 key only the learner host holds (keys/learner.key); every other node has only the
+  public half (keys/learner.pub), so no actor host can forge them. What is signed is the
+  SHA-256 of the canonical bytes: one pass over a weights message, where Ed25519 over the
+  bytes themselves makes two (SHA-512 for the nonce and for the challenge).
+- Actor i's sim and policy sign its Observation, Action, Transition and EpisodeSummary with
+  HMAC-SHA256 under actor i's own key (keys/actor-<i>.key), derived from the run's actor secret
+  (keys/actors.key, learner host only) as HMAC(secret, 'dexr_ros actor <i>'). The learner
+  derives any actor's key; an actor host holds only its own actors' keys, so it cannot speak
+  for another actor. HMAC, not Ed25519, for these: they are the per-step messages, and a tag
+  costs microseconds where a signature costs tens of them.
+- A signed message whose stamp is not newer than the last one accepted from its sender (per
+  message type and actor, or the learner) is a replay: dropped and counted.
+Secret files are created 0600 and refused if others can read them; learner.pub is refused if
+others can write it. The signed bytes are a canonical encoding of every field but auth_tag
+(declared order, each value at its declared width, stamp included): not the CDR bytes, whose
+alignment padding rclpy's serializer leaves uninitialised. A node started without a key
+directory neither signs nor checks (and says so once, at start).
 """
 import hashlib
 import hmac
 import os
 import secrets
 import stat
-from array import array
-from pathlib import Path
-
 import struct
 import sys
+from array import array
+from collections import OrderedDict
+from pathlib import Path
+
+from cryptography.exceptions import InvalidSignature
+from cryptography.hazmat.primitives.asymmetric.ed25519 import Ed25519PrivateKey, Ed25519PublicKey
 
 KEY_BYTES = 32
+LEARNER_TYPES = frozenset({'PolicyWeights', 'LearnerStatus', 'EvaluationResult'})
+ACTOR_TYPES = frozenset({'Observation', 'Action', 'Transition', 'EpisodeSummary'})
+LEARNER_KEY, LEARNER_PUB, ACTORS_KEY = 'learner.key', 'learner.pub', 'actors.key'
 
 
 class AuthError(Exception):
     pass
 
 
-def create_key_file(path):
-    """A fresh random key at `path`, readable by the owner only (created 0600, never wider)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+def actor_key_name(actor_id):
+    return f'actor-{int(actor_id)}.key'
+
+
+def _write_hex(path, data, mode):
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, mode)
     try:
-        os.fchmod(fd, 0o600)
-        os.write(fd, secrets.token_bytes(KEY_BYTES).hex().encode())
+        os.fchmod(fd, mode)
+        os.write(fd, data.hex().encode())
     finally:
         os.close(fd)
-    return path
+    return Path(path)
 
 
-def load_key(path):
-    """The key in `path`; refused if others can read or write the file."""
+def create_key_file(path):
+    """A fresh random secret at `path`, readable by the owner only (created 0600, never wider)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return _write_hex(path, secrets.token_bytes(KEY_BYTES), 0o600)
+
+
+def load_key(path, public=False):
+    """The bytes in a key file. A secret is refused if others can read or write the file; a
+    public key if others can write it (whoever could would choose whom the node believes)."""
     path = Path(path)
     try:
         mode = path.stat().st_mode
         text = path.read_text().strip()
     except OSError as e:
         raise AuthError(f'cannot read key file {path}: {e}') from None
-    if mode & (stat.S_IRWXG | stat.S_IRWXO):
+    if public and mode & (stat.S_IWGRP | stat.S_IWOTH):
+        raise AuthError(f'public key file {path} is writable by others (mode '
+                        f'{oct(mode & 0o777)}); chmod 644 it')
+    if not public and mode & (stat.S_IRWXG | stat.S_IRWXO):
         raise AuthError(f'key file {path} is readable by others (mode {oct(mode & 0o777)}); '
                         'chmod 600 it')
     try:
         key = bytes.fromhex(text)
     except ValueError:
         raise AuthError(f'key file {path} does not hold a hex key') from None
-    if len(key) < 16:
-        raise AuthError(f'key file {path}: the key is too short ({len(key)} bytes)')
+    if len(key) != KEY_BYTES:
+        raise AuthError(f'key file {path}: expected a {KEY_BYTES}-byte key, found {len(key)}')
     return key
+
+
+def derive_actor_key(actors_secret, actor_id):
+    return hmac.new(actors_secret, f'dexr_ros actor {int(actor_id)}'.encode(),
+                    hashlib.sha256).digest()
+
+
+def create_run_keys(key_dir):
+    """The run's learner key pair and actor secret in `key_dir` (kept if they exist: a resumed
+    run keeps the keys its actor hosts were given)."""
+    key_dir = Path(key_dir)
+    key_dir.mkdir(parents=True, exist_ok=True)
+    os.chmod(key_dir, 0o700)
+    if not (key_dir / LEARNER_KEY).is_file():
+        private = Ed25519PrivateKey.generate()
+        _write_hex(key_dir / LEARNER_KEY, private.private_bytes_raw(), 0o600)
+        _write_hex(key_dir / LEARNER_PUB, private.public_key().public_bytes_raw(), 0o644)
+    if not (key_dir / ACTORS_KEY).is_file():
+        create_key_file(key_dir / ACTORS_KEY)
+    return key_dir
+
+
+def write_actor_keys(key_dir, actor_ids):
+    """actor-<i>.key for each id, derived from the run's actor secret: the files an actor host
+    gets (with learner.pub) for the actors it runs."""
+    key_dir = Path(key_dir)
+    secret = load_key(key_dir / ACTORS_KEY)
+    for i in actor_ids:
+        _write_hex(key_dir / actor_key_name(i), derive_actor_key(secret, i), 0o600)
+    return key_dir
 
 
 _SCALARS = {'float': '<f', 'double': '<d', 'boolean': '<?', 'octet': '<B', 'char': '<B',
@@ -106,46 +165,137 @@ def canonical_bytes(msg):
     return b''.join(out)
 
 
-class Signer:
-    """sign(msg) before publishing; check(msg) on receipt (raises AuthError). No key: both
-    pass messages through unchanged."""
+def _stamp_ns(msg):
+    return msg.stamp.sec * 1_000_000_000 + msg.stamp.nanosec
 
-    def __init__(self, key=None):
-        self.key = key
 
-    @property
-    def enabled(self):
-        return self.key is not None
+def _sender(msg):
+    kind = type(msg).__name__
+    return (kind, None) if kind in LEARNER_TYPES else (kind, int(msg.actor_id))
 
-    def _tag(self, msg):
-        return hmac.new(self.key, canonical_bytes(msg), hashlib.sha256).digest()
 
-    def sign(self, msg):
-        if self.key is not None:
-            msg.auth_tag = array('B', self._tag(msg))
-        return msg
+def _who(sender):
+    return 'the learner' if sender[1] is None else f'actor {sender[1]}'
+
+
+class ReplayGuard:
+    """Drops a message whose stamp is not newer than the last one accepted from its sender.
+    Senders stamp from their clock at every publish (a re-send included), so a genuine stream
+    only moves forward; what is kept is one stamp per (type, actor), at most MAX_SENDERS."""
+    MAX_SENDERS = 1024
+
+    def __init__(self):
+        self.last = OrderedDict()
 
     def check(self, msg):
-        if self.key is None:
+        sender, t = _sender(msg), _stamp_ns(msg)
+        last = self.last.get(sender)
+        if last is not None and t <= last:
+            raise AuthError(f'replayed: its stamp is not newer than the last one accepted from '
+                            f'{_who(sender)} ({t} <= {last} ns)')
+        self.last[sender] = t
+        self.last.move_to_end(sender)
+        if len(self.last) > self.MAX_SENDERS:
+            self.last.popitem(last=False)
+
+
+class Keyring:
+    """What one node may sign and can check. sign(msg) before publishing; check(msg) on receipt
+    (raises AuthError: a missing or wrong tag, a message type this node has no key for, a
+    replay). Without any key both pass messages through unchanged."""
+
+    def __init__(self, learner_private=None, learner_public=None, actors_secret=None,
+                 actor_keys=None):
+        self.private = (Ed25519PrivateKey.from_private_bytes(learner_private)
+                        if learner_private is not None else None)
+        if self.private is not None and learner_public is None:
+            learner_public = self.private.public_key().public_bytes_raw()
+        self.public = (Ed25519PublicKey.from_public_bytes(learner_public)
+                       if learner_public is not None else None)
+        if self.private is not None and \
+                self.private.public_key().public_bytes_raw() != learner_public:
+            raise AuthError('learner.key and learner.pub are not one key pair')
+        self.actors_secret = actors_secret
+        self.actor_keys = dict(actor_keys or {})
+        self.enabled = self.public is not None or actors_secret is not None or bool(actor_keys)
+        self.guard = ReplayGuard()
+
+    @classmethod
+    def from_dir(cls, key_dir, role, actor_ids=()):
+        """role 'learner': learner.key and actors.key; 'actor': learner.pub and the actors'
+        actor-<i>.key; 'monitor' (the bringup): learner.pub, and actors.key where the host has
+        it, else its actors' keys."""
+        key_dir = Path(key_dir)
+        if role == 'learner':
+            private = load_key(key_dir / LEARNER_KEY)
+            public = load_key(key_dir / LEARNER_PUB, public=True) \
+                if (key_dir / LEARNER_PUB).is_file() else None
+            return cls(private, public, actors_secret=load_key(key_dir / ACTORS_KEY))
+        public = load_key(key_dir / LEARNER_PUB, public=True)
+        if role == 'monitor' and (key_dir / ACTORS_KEY).is_file():
+            return cls(learner_public=public, actors_secret=load_key(key_dir / ACTORS_KEY))
+        return cls(learner_public=public, actor_keys={
+            int(i): load_key(key_dir / actor_key_name(i)) for i in actor_ids})
+
+    def _actor_key(self, actor_id):
+        if self.actors_secret is not None:
+            return derive_actor_key(self.actors_secret, actor_id)
+        try:
+            return self.actor_keys[int(actor_id)]
+        except KeyError:
+            raise AuthError(f'no key for actor {actor_id} here') from None
+
+    def sign(self, msg):
+        if not self.enabled:
+            return msg
+        data = canonical_bytes(msg)
+        if type(msg).__name__ in LEARNER_TYPES:
+            if self.private is None:
+                raise AuthError(f'only the learner signs {type(msg).__name__}')
+            tag = self.private.sign(hashlib.sha256(data).digest())
+        else:
+            tag = hmac.new(self._actor_key(msg.actor_id), data, hashlib.sha256).digest()
+        msg.auth_tag = array('B', tag)
+        return msg
+
+    def verify(self, msg):
+        """The tag only (a bag's rows, where stamps need not be fresh)."""
+        if not self.enabled:
             return
         tag = bytes(msg.auth_tag)
         if not tag:
             raise AuthError('no authentication tag')
-        if not hmac.compare_digest(tag, self._tag(msg)):
-            raise AuthError('authentication tag does not match (forged, or another run\'s key)')
+        data = canonical_bytes(msg)
+        if type(msg).__name__ in LEARNER_TYPES:
+            if self.public is None:
+                raise AuthError('no learner public key here')
+            try:
+                self.public.verify(tag, hashlib.sha256(data).digest())
+            except InvalidSignature:
+                raise AuthError("signature does not match the learner's key (forged, or "
+                                "another run's)") from None
+        elif not hmac.compare_digest(tag, hmac.new(self._actor_key(msg.actor_id), data,
+                                                   hashlib.sha256).digest()):
+            raise AuthError(f"authentication tag does not match actor {msg.actor_id}'s key "
+                            "(forged, another actor's key, or another run's)")
+
+    def check(self, msg):
+        if self.enabled:
+            self.verify(msg)
+            self.guard.check(msg)
 
 
-def node_signer(node):
-    """The Signer of a node from its `key_file` parameter ('' = unauthenticated)."""
+def node_signer(node, role, actor_ids=()):
+    """A node's Keyring from its `key_dir` parameter ('' = unauthenticated)."""
     from .params import str_param
-    path = str_param(node, 'key_file', '', "this run's HMAC key file (mode 0600); empty: no "
-                     'authentication')
+    path = str_param(node, 'key_dir', '', "this run's key directory (<run dir>/keys: see "
+                     'docs/protocol.md); empty: no authentication')
     if not path:
-        node.get_logger().warning('no key_file: messages are neither signed nor checked, so '
+        node.get_logger().warning('no key_dir: messages are neither signed nor checked, so '
                                   'anyone on this ROS domain can inject them')
-        return Signer(None)
+        return Keyring()
     try:
-        return Signer(load_key(path))
+        return Keyring.from_dir(path, role, actor_ids)
     except AuthError as e:
         raise ValueError(str(e)) from None
 
@@ -164,7 +314,8 @@ class SignedPublisher:
 
 
 def checked(signer, reject, what, callback):
-    """A subscription callback that refuses (and counts) messages without a valid tag."""
+    """A subscription callback that refuses (and counts) messages without a valid tag, and
+    replays."""
     def on_message(msg):
         try:
             signer.check(msg)

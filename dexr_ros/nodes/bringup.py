@@ -65,8 +65,9 @@ def build_parser():
                    'actors: only sim+policy pairs, for a learner on another host')
     p.add_argument('--first-actor', type=int, default=0,
                    help='--role actors: id of this host\'s first actor (ids first..first+N-1)')
-    p.add_argument('--key-file', help="the run's HMAC key (--role actors: the learner host's "
-                   '<run dir>/auth.key, copied with mode 0600); default: a new one')
+    p.add_argument('--key-dir', help="--role actors: a directory with the learner host's "
+                   "<run dir>/keys/learner.pub and this host's actors' actor-<i>.key (mode "
+                   "0600); other roles make the run's keys in <run dir>/keys")
     p.add_argument('--discovery', choices=['localhost', 'subnet'], default='localhost',
                    help='DDS discovery: this machine only (default) or the local subnet; '
                    'ROS_STATIC_PEERS in the environment adds peers beyond it')
@@ -111,8 +112,8 @@ def resolve_params(args):
         args.out = str(run)
         if not args.config and (run / 'params' / 'resolved.yaml').is_file():
             args.config = str(run / 'params' / 'resolved.yaml')
-        if not args.key_file and (run / 'auth.key').is_file():
-            args.key_file = str(run / 'auth.key')
+        if not args.key_dir and (run / 'keys').is_dir():
+            args.key_dir = str(run / 'keys')
     path = Path(args.config) if args.config else default_config_path()
     try:
         raw = yaml.safe_load(path.read_text()) or {}
@@ -475,9 +476,10 @@ def main(argv=None):
         yaml.safe_dump({k: {'ros__parameters': v} for k, v in copy.deepcopy(params).items()},
                        f, sort_keys=False)
     learner = params['learner']
-    if args.role == 'actors' and not args.key_file and not args.resume:
-        raise SystemExit("error: --role actors needs the learner's key: --key-file <the learner "
-                         "host's run dir>/auth.key (copied with mode 0600)")
+    if args.role == 'actors' and not args.key_dir:
+        raise SystemExit("error: --role actors needs the run's keys: --key-dir <a directory with "
+                         "the learner host's <run dir>/keys/learner.pub and actor-<i>.key for "
+                         "this host's actors (mode 0600)>")
     if args.first_actor < 0 or (args.role != 'actors' and args.first_actor):
         raise SystemExit('error: --first-actor is for --role actors, and must be >= 0')
     discovery_env(args.discovery)
@@ -486,19 +488,26 @@ def main(argv=None):
           f"{' + ROS_STATIC_PEERS' if os.environ.get('ROS_STATIC_PEERS') else ''}; "
           f'run directory {out}', flush=True)
     stop = catch_stop_signals()   # before any child exists: no signal can orphan one
-    # The run's secret: a 0600 file in the run directory, named in each node's parameters
-    # (the key itself never goes into a params file or onto a topic).
-    from .auth import AuthError, Signer, create_key_file, load_key
-    key_file = Path(args.key_file) if args.key_file else create_key_file(out / 'auth.key')
+    # The run's keys: files in a 0700 directory, named in each node's parameters (no key ever
+    # goes into a params file or onto a topic; docs/protocol.md says who holds which).
+    from .auth import AuthError, Keyring, create_run_keys, write_actor_keys
+    ids = range(args.first_actor, args.first_actor + args.actors)
     try:
-        signer = Signer(load_key(key_file))
+        if args.role == 'actors':
+            key_dir = Path(args.key_dir)
+        else:
+            key_dir = create_run_keys(Path(args.key_dir) if args.key_dir else out / 'keys')
+            write_actor_keys(key_dir, ids)
+        signer = Keyring.from_dir(key_dir, 'monitor', ids)
     except AuthError as e:
         raise SystemExit(f'error: {e}')
     if args.role == 'learner':
-        print(f'[bringup] actor hosts need this run\'s key: copy {key_file} to them (mode 0600)'
-              ' and start them with --role actors --key-file <it>', flush=True)
+        print(f'[bringup] each actor host needs {key_dir / "learner.pub"} and the actor-<i>.key '
+              f'files of its actors from {key_dir}/, copied into one directory (the keys mode '
+              '0600): start it with --role actors --first-actor <i> --key-dir <that directory>',
+              flush=True)
     for name in params:
-        params[name]['key_file'] = str(key_file.resolve())
+        params[name]['key_dir'] = str(key_dir.resolve())
     children = []
     try:
         monitor = Monitor(signer)

@@ -118,7 +118,7 @@ class LearnerNode(Node):
                                 resume=resume)
         self.run_id = uuid.uuid4().hex[:12]
         self.reject = RejectCounter(self.get_logger())
-        self.signer = node_signer(self)
+        self.signer = node_signer(self, 'learner')
 
         self.processed = {}           # actor_id -> last actor_steps processed
         self.received = 0             # accepted transitions, all actors

@@ -61,7 +61,7 @@ class ActorNodeBase(Node):
         self.episode = None           # episode currently being acted in
         self.last_key, self.last_action = None, None
         self.reject = RejectCounter(self.get_logger())
-        self.signer = node_signer(self)
+        self.signer = node_signer(self, 'actor', [self.actor_id])
         self.status_version = None    # the weights version the learner's last status named
         self.stale_in_a_row, self.resyncs = 0, 0
 
@@ -80,7 +80,9 @@ class ActorNodeBase(Node):
                                f'{self.actor_id}')
         key = (msg.episode, msg.step)
         if key == self.last_key:
-            # The sim re-sent it (our action may have been lost): answer the same again.
+            # The sim re-sent it (our action may have been lost): answer the same again, stamped
+            # anew (receivers drop a repeated stamp as a replay).
+            self.last_action.stamp = self.get_clock().now().to_msg()
             return self.action_pub.publish(self.last_action)
         try:
             obs = check_observation(msg, self.obs_dim)

@@ -46,7 +46,7 @@ class SimNode(Node):
         self.act_dim = self.env.action_space.shape[0]
         self.max_action = self.env.action_space.high.astype(np.float32)
         self.reject = RejectCounter(self.get_logger())
-        self.signer = node_signer(self)
+        self.signer = node_signer(self, 'actor', [self.actor_id])
         self.repeats = 0
 
         self.obs_pub = SignedPublisher(
@@ -187,7 +187,9 @@ class SimNode(Node):
             self.last_sent = now
         if self.blocked_since is not None and self.last_transition is not None \
                 and now - self.blocked_since > self.resend_period:
-            self.transition_pub.publish(self.last_transition)  # the learner may have restarted
+            # The learner may have restarted. Stamped anew: receivers drop a repeated stamp
+            # as a replay.
+            self.transition_pub.publish(self._stamp(self.last_transition))
             self.blocked_since = now
 
     def close(self):
