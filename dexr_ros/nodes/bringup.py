@@ -26,7 +26,7 @@ from ..core.config import (ALGORITHMS, ON_POLICY, TRUNCATION_FIELDS, EipoConfig,
                           paper_start_steps, paper_truncation)
 
 NODE_MODULES = {'learner': 'dexr_ros.nodes.learner', 'sim': 'dexr_ros.nodes.sim',
-                'policy': 'dexr_ros.nodes.policy'}
+                'policy': 'dexr_ros.nodes.policy', 'robot': 'dexr_ros.nodes.robot'}
 # Remaps that join every actor pair to the one learner, whatever the namespace.
 GLOBAL_TOPICS = {'sim': ('transition', 'episode', 'learner_status'),
                  'policy': ('policy_weights',)}
@@ -84,6 +84,11 @@ def build_parser():
                    'learner status, diagnostics')
     p.add_argument('--record-weights', action='store_true',
                    help='with --record, the policy weights too (large)')
+    p.add_argument('--world', choices=['sim', 'robot'], default='sim',
+                   help="sim (default): each actor's sim node steps the task's env; robot: "
+                   'each actor trains through standard topics instead, a MuJoCo stand-in robot '
+                   '(joint_states, commands, reset) and the robot adapter in the sim\'s place '
+                   '(Hopper, Walker2d, HalfCheetah; docs/deploy.md)')
     p.add_argument('--no-progress', action='store_true', help='plain log lines, no bar')
     return p
 
@@ -259,8 +264,9 @@ def write_params_file(path, params):
         yaml.safe_dump({'/**': {'ros__parameters': params}}, f, sort_keys=False)
 
 
-def start_children(params, out, actors, role='all', first_actor=0, record=None):
-    """record: (bag directory, topics) to start a recorder first, or None."""
+def start_children(params, out, actors, role='all', first_actor=0, record=None, world='sim'):
+    """record: (bag directory, topics) to start a recorder first, or None. world 'robot': a
+    stand-in robot and the robot adapter per actor, in the sim's place."""
     (out / 'params').mkdir(parents=True, exist_ok=True)
     (out / 'logs').mkdir(parents=True, exist_ok=True)
     env = dict(os.environ, PYTHONUNBUFFERED='1')
@@ -286,6 +292,8 @@ def start_children(params, out, actors, role='all', first_actor=0, record=None):
         module = NODE_MODULES[kind]
         if kind in ('learner', 'policy') and node_params.get('algorithm') in ON_POLICY:
             module = f'dexr_ros.nodes.onpolicy_{kind}'
+        if kind == 'sim' and world == 'robot':
+            module = 'dexr_ros.nodes.robot_adapter'
         cmd = [sys.executable, '-m', module, '--ros-args', '--params-file',
                str(pfile)]
         if namespace:
@@ -303,6 +311,11 @@ def start_children(params, out, actors, role='all', first_actor=0, record=None):
     for i in range(first_actor, first_actor + actors):
         ns = f'/actor_{i}' if named else None
         suffix = f'_{i}' if named else ''
+        if world == 'robot':      # resets only when the adapter asks: episodes are its own
+            launch('robot', 'robot' + suffix, {
+                **params['robot'], 'task': params['sim']['task'],
+                'seed': params['sim']['seed'] + 1000 * i, 'lockstep': True,
+                'episodes': 'external'}, ns)
         for kind in ('sim', 'policy'):
             node_params = dict(params[kind], actor_id=i)
             if kind == 'policy':   # its schedule's decay survives restarts and --resume
@@ -518,7 +531,7 @@ def main(argv=None):
                                            args.record_weights))
             params['sim']['subscribers'] = 2      # the learner (the policy) and the recorder
         children = start_children(params, out, args.actors, args.role, args.first_actor,
-                                  record)
+                                  record, args.world)
         try:
             reason, dead = supervise(children, monitor, learner['steps'],
                                      not args.no_progress, stop, args.respawn)

@@ -8,14 +8,17 @@ order) to the actuators: `command_units` effort (N m, divided by the actuator's 
 a policy sees every step (a test's exact replay, or training); otherwise it steps in real time
 at the task's control period with the newest command. Reward and termination come from the core
 task (the same env the runner trains on): each episode's return goes out on `episode_return`
-(std_msgs/Float64), and the env resets with seed `seed`, `seed` + 1, ...
+(std_msgs/Float64), and the env resets with seed `seed`, `seed` + 1, ... With `episodes:
+external` (training through these topics: nodes/robot_adapter.py) it never resets on its own:
+it publishes the episode's last state and resets when told on `reset` (std_msgs/UInt64, the
+episode's number: seed `seed` + it), as a harness or an operator resets a real robot.
 """
 import time
 
 import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64, Float64MultiArray
+from std_msgs.msg import Float64, Float64MultiArray, UInt64
 
 from ..core.tasks import make_task
 from ..deployment.sidecar import COMMAND_UNITS, action_of_command
@@ -35,6 +38,9 @@ class RobotNode(Node):
                                    'time at the control period)')
         self.units = str_param(self, 'command_units', 'effort', 'what a command value is',
                                COMMAND_UNITS)
+        self.episodes_mode = str_param(self, 'episodes', 'auto', 'auto: reset when the task '
+                                       'ends an episode; external: only when told on reset',
+                                       ('auto', 'external'))
         self.resend = float_param(self, 'resend_period', 0.5, 'lockstep: republish the state '
                                   'after this many seconds without a command', 0.01, 60.0,
                                   read_only=True)
@@ -49,6 +55,8 @@ class RobotNode(Node):
         self.state_pub = self.create_publisher(JointState, 'joint_states', 10)
         self.return_pub = self.create_publisher(Float64, 'episode_return', 10)
         self.create_subscription(Float64MultiArray, 'commands', self.on_command, 10)
+        self.create_subscription(UInt64, 'reset', self.on_reset, 10)
+        self.reset_to = None       # external episodes: the episode number last reset to
         self.episodes, self.steps = 0, 0
         self._reset()
         self.command = np.zeros(m.nu)
@@ -56,7 +64,8 @@ class RobotNode(Node):
         self.refused = 0
         period = self.resend / 2 if self.lockstep else self.dt
         self.create_timer(period, self.on_timer)
-        self.publish_state()
+        if self.episodes_mode == 'auto':
+            self.publish_state()   # external: the first state answers the first reset
         self.get_logger().info(f'robot: {self.task}, {len(self.names)} joints, '
                                f'{m.nu} actuators, {"lockstep" if self.lockstep else "real time"}'
                                f', dt {self.dt * 1000:g} ms')
@@ -78,8 +87,10 @@ class RobotNode(Node):
 
     def on_timer(self):
         if not self.lockstep:
-            self.step()
-        elif time.monotonic() - self.last_publish > self.resend:
+            if self.episodes_mode == 'auto' or self.reset_to is not None:
+                self.step()
+        elif time.monotonic() - self.last_publish > self.resend and not (
+                self.episodes_mode == 'external' and self.reset_to is None):
             self.publish_state()      # the deploy node may have missed it
 
     def step(self):
@@ -90,8 +101,16 @@ class RobotNode(Node):
         if term or trunc:
             self.return_pub.publish(Float64(data=self.ep_return))
             self.episodes += 1
-            self._reset()
+            if self.episodes_mode == 'auto':
+                self._reset()
         self.publish_state()
+
+    def on_reset(self, msg):
+        if self.episodes_mode == 'external' and msg.data != self.reset_to:
+            self.reset_to = int(msg.data)
+            self.env.reset(seed=self.seed + self.reset_to)
+            self.ep_return = 0.0
+        self.publish_state()      # a repeated request (ours was lost) gets the state again
 
     def publish_state(self):
         msg = JointState(name=self.names)

@@ -41,7 +41,7 @@ class SimNode(Node):
                                          read_only=True)
         horizon = int_param(self, 'horizon', 0, 'episode length limit (0: the task\'s own, '
                             'the paper\'s 1000 for its tasks)', 0)
-        self.env = make_task(self.task, horizon or None)
+        self.make_world(horizon or None)
         self.has_success = task_info(self.task).has_success
         self.act_dim = self.env.action_space.shape[0]
         self.max_action = self.env.action_space.high.astype(np.float32)
@@ -69,7 +69,7 @@ class SimNode(Node):
             'blocked by lockstep': self.blocked_since is not None,
             'stale actions (answers to re-sent observations)': self.repeats}, self.reject)
 
-        self.obs, _ = self.env.reset(seed=seed + 1000 * self.actor_id)
+        self.obs = self.first_observation(seed + 1000 * self.actor_id)
         self.episode, self.step, self.actor_steps = 0, 0, 0
         self.processed = 0              # this actor's transitions the learner has processed
         self.awaiting_action = False
@@ -113,7 +113,10 @@ class SimNode(Node):
         return self._stamp(msg)
 
     def offer_observation(self):
-        """Publish the pending observation, unless lockstep says the learner is too far behind."""
+        """Publish the pending observation, unless lockstep says the learner is too far behind
+        (or the world has not reported it yet)."""
+        if self.obs is None:
+            return
         if self.lockstep and self.actor_steps - self.processed > self.max_lag:
             if self.blocked_since is None:
                 self.blocked_since = time.monotonic()
@@ -134,7 +137,27 @@ class SimNode(Node):
             self.repeats += 1  # an answer to a re-sent observation already acted on
             return
         self.awaiting_action = False
-        next_obs, reward, terminated, truncated, info = self.env.step(action)
+        self.apply(msg, action)
+
+    # --- the world: this env (the robot adapter overrides these) ------------------------------
+    def make_world(self, horizon):
+        self.env = make_task(self.task, horizon)
+
+    def first_observation(self, seed):
+        return self.env.reset(seed=seed)[0]
+
+    def apply(self, msg, action):
+        """Step the world with the action of `msg`, then complete() the step (here at once)."""
+        self.complete(msg, action, *self.env.step(action))
+
+    def next_episode(self):
+        """Reset the world, set self.obs and offer it (here at once)."""
+        self.obs, _ = self.env.reset()
+        self.offer_observation()
+
+    def complete(self, msg, action, next_obs, reward, terminated, truncated, info):
+        """The step is done in the world: publish its transition (and the episode's summary),
+        then offer the next observation."""
         self.actor_steps += 1
         t = Transition(actor_id=self.actor_id, episode=self.episode, step=self.step,
                        actor_steps=self.actor_steps, reward=float(reward),
@@ -159,13 +182,13 @@ class SimNode(Node):
                 episode_return=self.ep_return, length=self.ep_len,
                 success=self.ep_success and self.has_success, ext_steps=self.ext_steps,
                 switched=self.int_acted, truncation_p=msg.truncation_p)))
-            self.obs, _ = self.env.reset()
             self.episode += 1
             self.step = 0
             self._reset_episode_stats()
-        else:
-            self.obs = next_obs
-            self.step += 1
+            self.obs = None
+            return self.next_episode()
+        self.obs = next_obs
+        self.step += 1
         self.offer_observation()
 
     def on_status(self, msg):

@@ -1,0 +1,55 @@
+"""Training through standard topics: the learner and policy drive the MuJoCo stand-in robot
+(joint_states / commands / reset) through the robot adapter, and the rewards they learn from
+are the robot's own env's, episode for episode."""
+import pytest
+from std_msgs.msg import Float64
+
+from dexr_msgs.msg import EpisodeSummary
+from dexr_ros.nodes import qos
+from dexr_ros.nodes.auth import create_run_keys, write_actor_keys
+from graph_helpers import close_nodes, overrides
+
+pytestmark = pytest.mark.ros
+
+
+def test_the_learner_trains_through_joint_states_and_commands(ros_context, executor, spin_until,
+                                                              tmp_path):
+    import rclpy
+    from dexr_ros.nodes.learner import LearnerNode
+    from dexr_ros.nodes.policy import PolicyNode
+    from dexr_ros.nodes.robot import RobotNode
+    from dexr_ros.nodes.robot_adapter import RobotAdapterNode
+    keys = str(write_actor_keys(create_run_keys(tmp_path / 'keys'), [0]))
+    common = {'task': 'Hopper', 'seed': 0, 'key_dir': keys}
+    learner = LearnerNode(context=ros_context, parameter_overrides=overrides({
+        **common, 'hidden': [16, 16], 'batch_size': 16, 'steps': 300, 'start_steps': 100,
+        'eval_every': 0, 'weights_every': 10, 'log_every': 50, 'run_dir': str(tmp_path / 'r')}))
+    policy = PolicyNode(context=ros_context, parameter_overrides=overrides({
+        **common, 'hidden': [16, 16], 'start_steps': 100, 'truncation_p': 0.05}))
+    adapter = RobotAdapterNode(context=ros_context, parameter_overrides=overrides({
+        **common, 'resend_period': 0.5}))
+    robot = RobotNode(context=ros_context, parameter_overrides=overrides({
+        'task': 'Hopper', 'seed': 0, 'episodes': 'external', 'lockstep': True}))
+    watcher = rclpy.create_node('watcher', context=ros_context)
+    robot_returns, summaries = [], []
+    watcher.create_subscription(Float64, 'episode_return', lambda m: robot_returns.append(m.data),
+                                10)
+    watcher.create_subscription(EpisodeSummary, 'episode', summaries.append, qos.EVENTS)
+    nodes = (learner, policy, adapter, robot, watcher)
+    for n in nodes:
+        executor.add_node(n)
+    try:
+        spin_until(lambda: learner.done, 240.0, 'the 300-step budget')
+        assert learner.learner.updates == 200 and learner.lost == 0
+        assert learner.reject.total == 0 and adapter.reject.total == 0
+        assert policy.version >= 10                          # weights flowed back
+        spin_until(lambda: len(robot_returns) >= len(summaries) >= 3, 20.0,
+                   'three episodes on both sides')
+        # Hopper falls within 1000 steps: every episode ended by termination on both sides,
+        # the adapter's reward (the task's code on the reported state) the robot env's.
+        for summary, robot_return in zip(summaries, robot_returns):
+            assert summary.length < 1000
+            assert summary.episode_return == pytest.approx(robot_return, abs=1e-9)
+        assert robot.steps == adapter.actor_steps            # one robot step per env step
+    finally:
+        close_nodes(nodes)
