@@ -435,40 +435,65 @@ def _stalled(run_dir, rate):
     return f'; nothing logged for {age // 3600:.0f}h{age % 3600 // 60:02.0f}m: not running?'
 
 
-def run_grid(grid_path, root=None, workers=None, extend_from=None):
+def run_grid(grid_path, root=None, workers=None, extend_from=None, ray_address=None):
+    """Run (or resume) a grid: on a local process pool of `workers`, or with `ray_address` on
+    a Ray cluster (analysis/ray_grid.py). Returns (root, failures)."""
     grid, root, specs = _load_grid(grid_path, root)
     todo = [s for s in specs if not is_finished(s, root)]
     # Largest jobs first, so that a population does not start last and run alone.
     jobs = sorted(pack_jobs(todo, int(grid.get('population', 1))), key=len, reverse=True)
     workers = workers or max(1, min(len(jobs), os.cpu_count() or 1))
+    where = f'Ray cluster {ray_address}' if ray_address else f'{workers} worker(s)'
     print(f'[experiments] {len(specs)} runs in {root}: {len(specs) - len(todo)} finished, '
-          f'{len(todo)} to run as {len(jobs)} job(s) on {workers} worker(s)', flush=True)
+          f'{len(todo)} to run as {len(jobs)} job(s) on {where}', flush=True)
     root.mkdir(parents=True, exist_ok=True)
     (root / STOP_MARK).unlink(missing_ok=True)
     (root / 'grid.yaml').write_text(yaml.safe_dump(grid, sort_keys=False))
     start = time.monotonic()
     failures = []
+    done = 0
+
+    def report(job, results, error):
+        nonlocal done
+        if error is not None:
+            failures.extend((spec, error) for spec in job)
+            for spec in job:
+                print(f'[experiments] FAILED {spec.task} {spec.variant} s{spec.seed}: {error}',
+                      file=sys.stderr, flush=True)
+            return
+        for spec, res in zip(job, results):
+            done += 1
+            final = res.get('final_eval', {})
+            print(f'[experiments] {done}/{len(todo)} {spec.task} {spec.variant} '
+                  f"s{spec.seed}: return {final.get('mean_return', float('nan')):.3f}, "
+                  f"success {final.get('success_rate', float('nan')):.2f} "
+                  f'({time.monotonic() - start:.0f} s elapsed)', flush=True)
+
+    def interrupted():
+        print(f'[experiments] interrupted after {time.monotonic() - start:.0f} s: running jobs '
+              'kept their checkpoints; the same command resumes the grid', file=sys.stderr,
+              flush=True)
+        return SystemExit(130)
+
+    if ray_address:
+        from .ray_grid import run_jobs
+        try:
+            run_jobs(jobs, root, extend_from, ray_address, report)
+        except KeyboardInterrupt:
+            (root / STOP_MARK).touch()
+            raise interrupted() from None
+        (root / STOP_MARK).unlink(missing_ok=True)
+        return root, failures
     pool = ProcessPoolExecutor(max_workers=workers)
     try:
         futures = {pool.submit(run_job, job, root, extend_from): job for job in jobs}
-        done = 0
         for fut in as_completed(futures):
-            job = futures[fut]
             try:
                 results = fut.result()
             except Exception as e:  # noqa: BLE001 - report every failed job, keep the rest
-                failures.extend((spec, e) for spec in job)
-                for spec in job:
-                    print(f'[experiments] FAILED {spec.task} {spec.variant} s{spec.seed}: {e}',
-                          file=sys.stderr, flush=True)
-                continue
-            for spec, res in zip(job, results):
-                done += 1
-                final = res.get('final_eval', {})
-                print(f'[experiments] {done}/{len(todo)} {spec.task} {spec.variant} '
-                      f"s{spec.seed}: return {final.get('mean_return', float('nan')):.3f}, "
-                      f"success {final.get('success_rate', float('nan')):.2f} "
-                      f'({time.monotonic() - start:.0f} s elapsed)', flush=True)
+                report(futures[fut], None, e)
+            else:
+                report(futures[fut], results, None)
     except KeyboardInterrupt:
         # Ctrl-C: the running jobs checkpoint at their next step (the signal reaches them too,
         # or is passed on here); the queued ones are dropped, not started.
@@ -477,10 +502,7 @@ def run_grid(grid_path, root=None, workers=None, extend_from=None):
             if proc.is_alive():
                 os.kill(proc.pid, signal.SIGINT)
         pool.shutdown(wait=True, cancel_futures=True)
-        print(f'[experiments] interrupted after {time.monotonic() - start:.0f} s: running jobs '
-              'kept their checkpoints; the same command resumes the grid', file=sys.stderr,
-              flush=True)
-        raise SystemExit(130)
+        raise interrupted() from None
     pool.shutdown(wait=True)
     (root / STOP_MARK).unlink(missing_ok=True)
     return root, failures
@@ -495,6 +517,10 @@ def main(argv=None):
     r.add_argument('--out', '--root', dest='root',
                    help='the grid root, where the run directories go (default runs/grid-<name>)')
     r.add_argument('--workers', type=int, help='parallel runs (default: number of cores)')
+    r.add_argument('--ray', metavar='ADDRESS', nargs='?', const='auto',
+                   help="run the jobs as tasks on a Ray cluster started with Ray's own tools: "
+                   "'auto' (the default with --ray), 'ray://head:10001' or a head 'host:port'; "
+                   'the grid root must be on a filesystem every node mounts (docs/ray.md)')
     r.add_argument('--no-figures', action='store_true')
     r.add_argument('--extend-from', metavar='ROOT', action='append',
                    help="a grid root whose finished runs of the same cells, at a smaller "
@@ -514,7 +540,8 @@ def main(argv=None):
             print('\n'.join(grid_status(args.grid, args.root)))
             return 0
         if args.cmd == 'run':
-            root, failures = run_grid(args.grid, args.root, args.workers, args.extend_from)
+            root, failures = run_grid(args.grid, args.root, args.workers, args.extend_from,
+                                      args.ray)
     except ValueError as e:
         print(f'error: {e}', file=sys.stderr)
         return 2
