@@ -57,10 +57,12 @@ def test_a_grid_on_ray_gives_the_local_grids_csvs(cluster, tmp_path, capfd):
         experiments.run_job(job, local)          # what a local pool worker runs, here
     t1 = time.monotonic()
     _, failures = experiments.run_grid(path, ray_root, ray_address=c.address)
-    print(f'\nthe 4-job grid: {t1 - t0:.1f} s in this process, {time.monotonic() - t1:.1f} s on '
-          'the Ray cluster (2 nodes of 1 CPU; its start-up not included)')
+    t2 = time.monotonic()
     assert not failures
     out = capfd.readouterr().out
+    with capfd.disabled():
+        print(f'\nthe 4-job grid: {t1 - t0:.1f} s in this process, {t2 - t1:.1f} s on the Ray '
+              'cluster (2 nodes of 1 CPU; its start-up not included)')
     assert '4 to run as 4 job(s) on Ray cluster' in out
     assert 'Hopper td3 s0: return' in out and '4/4' in out
     specs = experiments.expand_grid(GRID)
