@@ -25,24 +25,14 @@ def load_actors(run_dir):
     """(cfg, checkpoint, {'evaluated': act(obs), 'ext': ..., 'int': ...}) of a run."""
     import torch
 
-    from ..core.algorithms import make_learner
-    from ..core.config import ON_POLICY, RunConfig, from_dict, replace
+    from ..core.config import ON_POLICY
     from ..core.tasks import task_spaces
-    from ..runners.runio import load_checkpoint
-    path = Path(run_dir) / 'checkpoint.pt'
-    if not path.is_file():
-        raise ValueError(f'{run_dir} has no checkpoint.pt to render')
-    ckpt = load_checkpoint(path)
-    cfg = from_dict(RunConfig, ckpt['config'])
-    obs_dim, act_dim, high = task_spaces(cfg.task)
+    from ..runners.runio import load_trained
+    cfg, ckpt, lrn = load_trained(run_dir, 'render')
     if cfg.agent.algorithm in ON_POLICY:
-        from ..core.eipo import EipoLearner, to_bounds
-        lrn = EipoLearner(obs_dim, act_dim, cfg.agent, torch.Generator())
-        lrn.load_state_dict(ckpt['learner'])
+        from ..core.eipo import to_bounds
+        high = task_spaces(cfg.task)[2]
         return cfg, ckpt, {'evaluated': lambda o: to_bounds(lrn.mean_action(o[None])[0], high)}
-    agent = replace(cfg.agent, impl='fast' if cfg.agent.impl == 'compiled' else cfg.agent.impl)
-    lrn = make_learner(obs_dim, act_dim, high, agent)
-    lrn.load_state_dict(ckpt['learner'])
 
     def acting(actor):
         def act(obs):

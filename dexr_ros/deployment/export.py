@@ -9,16 +9,14 @@ model run by onnxruntime must equal the torch actor to 1e-5 on 1,000 observation
 import argparse
 import sys
 import warnings
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import torch
 from torch import nn
 
-from ..core.algorithms import make_learner
-from ..core.config import ON_POLICY, RunConfig, from_dict
-from ..runners.runio import load_checkpoint
+from ..core.config import ON_POLICY
+from ..runners.runio import load_trained
 from .layout import LayoutError, joint_layout
 from .sidecar import MODEL, sha256_of, write_sidecar
 
@@ -49,13 +47,8 @@ class PolicyGraph(nn.Module):
 
 def policy_graph(run_dir):
     """(PolicyGraph, layout, checkpoint, config) of a run directory's checkpoint."""
-    run_dir = Path(run_dir)
-    if not (run_dir / 'checkpoint.pt').is_file():
-        raise ValueError(f'{run_dir} has no checkpoint.pt to export')
-    ckpt = load_checkpoint(run_dir / 'checkpoint.pt')
-    cfg = from_dict(RunConfig, ckpt['config'])
+    cfg, ckpt, learner = load_trained(run_dir, 'export')
     layout = joint_layout(cfg.task)
-    obs_dim, act_dim = len(layout['observation']), len(layout['action'])
     act_low = np.array([a['low'] for a in layout['action']], np.float32)
     act_high = np.array([a['high'] for a in layout['action']], np.float32)
     big = np.float32(3e38)
@@ -63,17 +56,10 @@ def policy_graph(run_dir):
     obs_high = np.array([e.get('clip', [-big, big])[1] for e in layout['observation']],
                         np.float32)
     if cfg.agent.algorithm in ON_POLICY:
-        from ..core.eipo import EipoLearner
-        learner = EipoLearner(obs_dim, act_dim, cfg.agent, torch.Generator())
-        learner.load_state_dict(ckpt['learner'])
         rms = learner.obs_rms
         graph = PolicyGraph(learner.policies['ext'].mean, obs_low, obs_high, act_low, act_high,
                             mean=rms.mean, std=np.sqrt(rms.var + 1e-8))
     else:
-        agent = replace(cfg.agent, impl='fast' if cfg.agent.impl == 'compiled' else
-                        cfg.agent.impl)
-        learner = make_learner(obs_dim, act_dim, act_high, agent)
-        learner.load_state_dict(ckpt['learner'])
         graph = PolicyGraph(learner.actors()[learner.spec.evaluated], obs_low, obs_high,
                             act_low, act_high)
     return graph.eval(), layout, ckpt, cfg

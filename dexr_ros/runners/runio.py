@@ -120,6 +120,30 @@ def load_checkpoint(path):
     return torch.load(path, map_location='cpu', weights_only=True)
 
 
+def load_trained(run_dir, purpose='load'):
+    """(config, checkpoint, learner) of a run directory's checkpoint: the TD3 family's learner
+    (a compiled run's as the fast one) or EIPO's, with the checkpoint's weights. `purpose`
+    names the caller in the error for a run without a checkpoint."""
+    from ..core.algorithms import make_learner
+    from ..core.config import ON_POLICY, RunConfig, from_dict, replace
+    from ..core.tasks import task_spaces
+    path = Path(run_dir) / 'checkpoint.pt'
+    if not path.is_file():
+        raise ValueError(f'{run_dir} has no checkpoint.pt to {purpose}')
+    ckpt = load_checkpoint(path)
+    cfg = from_dict(RunConfig, ckpt['config'])
+    obs_dim, act_dim, high = task_spaces(cfg.task)
+    if cfg.agent.algorithm in ON_POLICY:
+        from ..core.eipo import EipoLearner
+        learner = EipoLearner(obs_dim, act_dim, cfg.agent, torch.Generator())
+    else:
+        agent = replace(cfg.agent, impl='fast' if cfg.agent.impl == 'compiled' else
+                        cfg.agent.impl)
+        learner = make_learner(obs_dim, act_dim, high, agent)
+    learner.load_state_dict(ckpt['learner'])
+    return cfg, ckpt, learner
+
+
 def progress_of(run_dir):
     """(env steps logged, steps/s of the last log window) from a run's train.csv; (0, None)
     before its first log row."""
