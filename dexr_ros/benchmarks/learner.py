@@ -2,6 +2,7 @@
 
     python -m dexr_ros.benchmarks.learner [--task Hopper] [--seconds 10] [--threads 2]
         [--impl fast] [--one-output sum baddbmm] [--rounds 3]
+    python -m dexr_ros.benchmarks.learner --profile [--precisions fp32 bf16]
 
 One update = what the learner does per env step: td3 one TD3 update; dexr two TD3 updates, the
 intrinsic reward of the batch and one intrinsic-model update. Numbers, not asserts.
@@ -64,6 +65,43 @@ def collection_steps_per_second(env, seconds, seed=0):
     return n / (time.perf_counter() - start)
 
 
+MATMULS = ('aten::bmm', 'aten::baddbmm', 'aten::mm', 'aten::addmm')
+
+
+def profile_update(learner, buf, updates=60, batch_size=256, top=10):
+    """Where one update's time goes (torch.profiler, CPU): wall ms per update, the matmuls'
+    own time, everything else, and the ops that take the most of it."""
+    from torch.profiler import ProfilerActivity, profile
+    for _ in range(10):
+        learner.update(buf.sample(batch_size))
+    batches = [buf.sample(batch_size) for _ in range(updates)]
+    with profile(activities=[ProfilerActivity.CPU]) as prof:
+        start = time.perf_counter()
+        for b in batches:
+            learner.update(b)
+        wall = (time.perf_counter() - start) * 1000 / updates
+    events = prof.key_averages()
+    own = {e.key: e.self_cpu_time_total / 1000 / updates for e in events}   # ms per update
+    matmul = sum(own.get(k, 0.0) for k in MATMULS)
+    rest = sorted(((v, k) for k, v in own.items() if k not in MATMULS), reverse=True)[:top]
+    return {'wall': wall, 'matmul': matmul, 'other': wall - matmul, 'top': rest}
+
+
+def print_profiles(learners, buf):
+    print(f'{"learner":<34}{"ms/update":>10}{"matmul":>9}{"other":>9}  (torch.profiler, '
+          'self CPU time; the profiler adds its own overhead to "other")')
+    tops = {}
+    for name, learner in learners.items():
+        r = profile_update(learner, buf)
+        tops[name] = r['top']
+        print(f'{name:<34}{r["wall"]:>10.2f}{r["matmul"]:>9.2f}{r["other"]:>9.2f}'
+              f'  ({100 * r["matmul"] / r["wall"]:.0f}% matmul)')
+    for name, top in tops.items():
+        print(f'{name}: the most time outside matmuls, ms per update')
+        for ms, op in top:
+            print(f'    {ms:7.3f}  {op}')
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(prog='python -m dexr_ros.benchmarks.learner',
                                 description=__doc__.split('\n')[0])
@@ -78,6 +116,11 @@ def main(argv=None):
     p.add_argument('--rounds', type=int, default=1,
                    help='measure every learner this many times, interleaved (every other round in '
                         'reverse order), and report the median')
+    p.add_argument('--profile', action='store_true',
+                   help='where the time of one fast td3 and dexr+disagreement update goes: '
+                        'matmuls against everything else (torch.profiler), per precision')
+    p.add_argument('--precisions', nargs='+', default=['fp32', 'bf16'],
+                   choices=['fp32', 'bf16'], help='--profile: the precisions to profile')
     args = p.parse_args(argv)
     print(f'host: {cpu_description()}', flush=True)   # numbers compare within one host
     torch.set_num_threads(args.threads)
@@ -86,6 +129,13 @@ def main(argv=None):
     obs_dim, act_dim = env.observation_space.shape[0], env.action_space.shape[0]
     high = env.action_space.high.astype(np.float32)
     buf = filled_buffer(env, 20_000)
+    if args.profile:
+        print(f'task {args.task}, nets (256, 256), batch 256, torch {torch.__version__}, '
+              f'{args.threads} threads')
+        print_profiles({f'fast {alg} {prec}': make_learner(
+            obs_dim, act_dim, high, AgentConfig(algorithm=alg, impl='fast'), precision=prec)
+            for prec in args.precisions for alg in ('td3', 'dexr')}, buf)
+        return
     print(f'task {args.task} (obs {obs_dim}, act {act_dim}), nets (256, 256), batch 256, '
           f'torch {torch.__version__}, {args.threads} threads, {args.seconds:.0f} s each')
     rows = [('td3', None)] + [('dexr', m) for m in ('disagreement', 'icm', 'dynamics')]
