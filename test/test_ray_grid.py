@@ -119,3 +119,16 @@ def test_a_job_whose_node_dies_is_retried_and_continues_from_its_checkpoint(clus
         episodes = [int(r['episode']) for r in rows(out / 'episodes.csv')]
         assert episodes == list(range(1, len(episodes) + 1)) and len(episodes) > 5   # none twice
         assert json.loads((out / 'summary.json').read_text())['env_steps'] == 600
+
+
+def test_without_ray_the_grid_never_imports_it(tmp_path):
+    import subprocess
+    import sys
+    code = ('import sys; from dexr_ros.analysis import grid; '
+            "grid.main(['status', sys.argv[1], '--out', sys.argv[2]]); "
+            "print('ray' in sys.modules)")
+    path = tmp_path / 'g.yaml'
+    path.write_text(yaml.safe_dump(GRID))
+    out = subprocess.run([sys.executable, '-c', code, str(path), str(tmp_path / 'r')],
+                         capture_output=True, text=True, timeout=120)
+    assert out.stdout.strip().splitlines()[-1] == 'False', out.stdout + out.stderr
