@@ -53,7 +53,8 @@ agent:
 truncation:
   truncation_p: 0.01
   truncation_p_final: 0.001
-  truncation_decay: 0.977237
+  truncation_decay_start: 1000
+  truncation_decay_steps: 99000
 precision: fp32
 device: cpu
 population: 20
