@@ -478,7 +478,7 @@ def run_grid(grid_path, root=None, workers=None, extend_from=None, ray_address=N
     if ray_address:
         from .ray_grid import run_jobs
         try:
-            run_jobs(jobs, root, extend_from, ray_address, report)
+            run_jobs(run_job, jobs, root, extend_from, ray_address, report)
         except KeyboardInterrupt:
             (root / STOP_MARK).touch()
             raise interrupted() from None

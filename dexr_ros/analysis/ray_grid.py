@@ -61,9 +61,9 @@ def check_root_writable(ray, root):
                            ' put it on a filesystem that every node mounts at the same path')
 
 
-def run_jobs(jobs, root, extend_from, address, report):
-    """Run every job on the cluster at `address`; report(job, results, error) as each ends."""
-    from .grid import run_job
+def run_jobs(run_job, jobs, root, extend_from, address, report):
+    """run_job(job, root, extend_from) of every job as a task on the cluster at `address`;
+    report(job, results, error) as each ends."""
     ray = connect(address)
     try:
         root = Path(os.path.abspath(root))
