@@ -26,6 +26,7 @@ from ..core.replay import ReplayBuffer, replay_capacity
 from ..core.serialization import pack
 from ..core.tasks import make_task, task_info
 from ..runners.bags import transitions
+from ..runners.host import auto_precision, cpu_description
 from ..runners.runio import RunDirectory, load_arrays, load_checkpoint
 from . import qos
 from .auth import SignedPublisher, checked, node_signer
@@ -71,8 +72,12 @@ class LearnerNode(Node):
         log_every = int_param(self, 'log_every', d.log_every, 'updates per train.csv row', 1)
         threads = int_param(self, 'threads', d.threads, 'torch threads (0: default)', 0)
         precision = str_param(self, 'precision', 'fp32', 'matmul precision (bf16: bf16 copies '
-                              'of fp32 masters; not yet compared for learning, see '
-                              'docs/performance.md)', PRECISIONS)
+                              'of fp32 masters; auto: bf16 where the host has AMX or the '
+                              'device is a GPU; not yet compared for learning, see '
+                              'docs/performance.md)', (*PRECISIONS, 'auto'))
+        if precision == 'auto':          # the learner node trains on the CPU; eipo in fp32
+            precision = auto_precision('cpu') if self.ALGORITHMS == OFF_POLICY else 'fp32'
+            self.get_logger().info(f'precision auto: {precision} ({cpu_description()})')
         impl = str_param(self, 'impl', d.agent.impl, 'learner implementation (compiled: the '
                          'update through torch.compile, fp32, about a minute to compile at '
                          'the first update; reference: the plain one)', IMPLS)

@@ -7,9 +7,8 @@ import os
 import platform
 
 
-def cpu_description(cpuinfo='/proc/cpuinfo'):
-    """'<model name>, <n> cores, <matrix/bf16 units>' from /proc/cpuinfo (Linux), else what
-    the platform module says."""
+def _cpuinfo(cpuinfo):
+    """(model name, flags) of the first processor in /proc/cpuinfo; ('', set()) elsewhere."""
     model, flags = '', set()
     try:
         with open(cpuinfo) as f:
@@ -22,6 +21,26 @@ def cpu_description(cpuinfo='/proc/cpuinfo'):
                     flags = set(value.split())
     except OSError:
         pass
+    return model, flags
+
+
+def auto_precision(device='cpu', cpuinfo='/proc/cpuinfo'):
+    """What --precision auto means here: bf16 on a GPU or where the CPU has AMX (bf16 matmuls
+    5-6x fp32's rate, docs/performance.md), fp32 elsewhere (AVX-512 BF16 gains ~2x on the
+    matmuls only, less than the casts cost)."""
+    if str(device).startswith('cuda'):
+        return 'bf16'
+    return 'bf16' if 'amx_bf16' in _cpuinfo(cpuinfo)[1] else 'fp32'
+
+
+def resolve_precision(precision, device='cpu'):
+    return auto_precision(device) if precision == 'auto' else precision
+
+
+def cpu_description(cpuinfo='/proc/cpuinfo'):
+    """'<model name>, <n> cores, <matrix/bf16 units>' from /proc/cpuinfo (Linux), else what
+    the platform module says."""
+    model, flags = _cpuinfo(cpuinfo)
     model = model or platform.processor() or platform.machine() or 'unknown CPU'
     units = ('AMX bf16' if 'amx_bf16' in flags else
              'AVX-512 BF16' if 'avx512_bf16' in flags else

@@ -29,6 +29,7 @@ from ..core.replay import PHASE_INT, PopulationReplay, buffer_bytes, replay_capa
 from ..core.tasks import (TASK_IDS, env_state, make_task, paper_start_steps, paper_truncation,
                          set_env_state, task_info)
 from ..core.truncation import TruncationSchedule
+from .host import auto_precision, cpu_description
 from .runio import RunDirectory, load_arrays, load_checkpoint, time_left
 
 
@@ -546,9 +547,10 @@ def build_parser():
     p.add_argument('--eipo-switch', choices=EIPO_SWITCH_RULES,
                    help="eipo's stage switch: compare the raw objective means (default) or, "
                    'as the official code, the means after normalising them')
-    p.add_argument('--precision', choices=PRECISIONS,
+    p.add_argument('--precision', choices=(*PRECISIONS, 'auto'),
                    help='matmul precision (default fp32): bf16 keeps fp32 masters, Adam state '
-                   'and losses')
+                   'and losses; auto: bf16 where the host has AMX or the device is a GPU, '
+                   'fp32 elsewhere (not the default until bf16 is shown to learn as fp32)')
     p.add_argument('--device', help='cpu (default) or cuda')
     p.add_argument('--threads', type=int, help='torch threads (0: torch default)')
     p.add_argument('--out', help='run directory (default runs/<task>-<algorithm>-s<seed>); '
@@ -666,7 +668,13 @@ def main(argv=None):
         return resume_main(args)
     try:
         cfg = config_from_args(args)
-        args.precision, args.device = args.precision or 'fp32', args.device or 'cpu'
+        args.device = args.device or 'cpu'
+        if args.precision == 'auto':    # eipo trains in fp32 only
+            args.precision = ('fp32' if cfg.agent.algorithm in ON_POLICY
+                              else auto_precision(args.device))
+            print(f'precision auto: {args.precision} ({cpu_description()}, device '
+                  f'{args.device})', flush=True)
+        args.precision = args.precision or 'fp32'
         cfgs, outs = population_from_args(args, cfg)
         if cfg.agent.algorithm in ON_POLICY:
             trainer = eipo_trainer(args, cfgs, outs)
