@@ -11,4 +11,4 @@ uint8 phase
 uint64 policy_version   # version of the PolicyWeights the acting actor was loaded from (0: initial)
 float32 truncation_p    # DEXR's truncation probability in force for this step (the run's schedule)
 float32[] sample        # on-policy (eipo): the Gaussian sample before truncation to the bounds; empty otherwise
-uint8[] auth_tag        # HMAC-SHA256 under the run key of all other fields (docs/protocol.md)
+uint8[] auth_tag        # HMAC-SHA256 under this actor's key of all other fields (docs/protocol.md, Keys)

@@ -9,4 +9,4 @@ bool success
 uint32 ext_steps        # steps the ext policy acted before the switch (DEXR's prefix length)
 bool switched           # whether control passed to int during the episode
 float32 truncation_p    # DEXR's truncation probability at the episode's last step
-uint8[] auth_tag        # HMAC-SHA256 under the run key of all other fields (docs/protocol.md)
+uint8[] auth_tag        # HMAC-SHA256 under this actor's key of all other fields (docs/protocol.md, Keys)

@@ -7,4 +7,4 @@ float64 mean_return
 float64 std_return
 float64 success_rate
 float64 mean_length
-uint8[] auth_tag        # HMAC-SHA256 under the run key of all other fields (docs/protocol.md)
+uint8[] auth_tag        # the learner's Ed25519 signature of SHA-256(all other fields) (docs/protocol.md, Keys)

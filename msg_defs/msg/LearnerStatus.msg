@@ -16,4 +16,4 @@ float32 updates_per_second
 uint32[] actor_ids            # lockstep: per actor, the last actor_steps the learner processed
 uint64[] actor_processed_steps
 uint64 transitions_lost       # gaps in an actor's actor_steps sequence
-uint8[] auth_tag        # HMAC-SHA256 under the run key of all other fields (docs/protocol.md)
+uint8[] auth_tag        # the learner's Ed25519 signature of SHA-256(all other fields) (docs/protocol.md, Keys)

@@ -5,4 +5,4 @@ uint32 actor_id
 uint64 episode          # episode counter of this actor, from 0
 uint32 step             # step within the episode, from 0
 float32[] observation
-uint8[] auth_tag        # HMAC-SHA256 under the run key of all other fields (docs/protocol.md)
+uint8[] auth_tag        # HMAC-SHA256 under this actor's key of all other fields (docs/protocol.md, Keys)

@@ -9,4 +9,4 @@ uint32[] ranks          # number of dimensions of each tensor
 uint32[] dims           # all tensors' shapes, concatenated
 float32[] data          # all tensors, flattened in C order and concatenated
 string checksum         # sha256 hex digest of the manifest and data (dexr_ros.core.serialization)
-uint8[] auth_tag        # HMAC-SHA256 under the run key of all other fields (docs/protocol.md)
+uint8[] auth_tag        # the learner's Ed25519 signature of SHA-256(all other fields) (docs/protocol.md, Keys)

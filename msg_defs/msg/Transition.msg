@@ -17,4 +17,4 @@ bool truncated
 uint8 phase
 uint64 policy_version
 float32[] sample        # on-policy (eipo): the action's Gaussian sample before truncation; empty otherwise
-uint8[] auth_tag        # HMAC-SHA256 under the run key of all other fields (docs/protocol.md)
+uint8[] auth_tag        # HMAC-SHA256 under this actor's key of all other fields (docs/protocol.md, Keys)
