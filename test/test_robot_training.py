@@ -53,3 +53,38 @@ def test_the_learner_trains_through_joint_states_and_commands(ros_context, execu
         assert robot.steps == adapter.actor_steps            # one robot step per env step
     finally:
         close_nodes(nodes)
+
+
+def test_a_step_the_robot_never_answers_is_abandoned_and_the_robot_reset(ros_context, executor,
+                                                                         spin_until):
+    """A robot that restarts mid-episode (here: one that ignores commands until reset, as a
+    restarted stand-in does) leaves the adapter's step unanswered: the adapter drops it with
+    its episode, resets the robot and goes on."""
+    import rclpy
+    from dexr_ros.nodes.policy import PolicyNode
+    from dexr_ros.nodes.robot import RobotNode
+    from dexr_ros.nodes.robot_adapter import ABANDON_AFTER, RobotAdapterNode
+    common = {'task': 'Hopper', 'seed': 0}
+    policy = PolicyNode(context=ros_context, parameter_overrides=overrides({
+        **common, 'hidden': [16, 16], 'start_steps': 1000}))
+    adapter = RobotAdapterNode(context=ros_context, parameter_overrides=overrides({
+        **common, 'resend_period': 0.2, 'lockstep': False}))
+    robot = RobotNode(context=ros_context, parameter_overrides=overrides({
+        **common, 'episodes': 'external', 'lockstep': True}))
+    learner_stub = rclpy.create_node('learner_stub', context=ros_context)
+    learner_stub.create_subscription(EpisodeSummary, 'episode', lambda m: None, qos.EVENTS)
+    from dexr_msgs.msg import Transition
+    learner_stub.create_subscription(Transition, 'transition', lambda m: None, qos.TRANSITION)
+    nodes = (policy, adapter, robot, learner_stub)
+    for n in nodes:
+        executor.add_node(n)
+    try:
+        spin_until(lambda: adapter.actor_steps >= 5, 60.0, 'the adapter stepping the robot')
+        robot.reset_to = None           # "restarted": it takes no command until a reset
+        steps = adapter.actor_steps
+        spin_until(lambda: adapter.abandoned == 1, 10.0 + ABANDON_AFTER * 0.2,
+                   'the unanswered step abandoned')
+        assert adapter.episode >= 1
+        spin_until(lambda: adapter.actor_steps >= steps + 5, 60.0, 'stepping again after it')
+    finally:
+        close_nodes(nodes)

@@ -442,6 +442,9 @@ def run_grid(grid_path, root=None, workers=None, extend_from=None, ray_address=N
     todo = [s for s in specs if not is_finished(s, root)]
     # Largest jobs first, so that a population does not start last and run alone.
     jobs = sorted(pack_jobs(todo, int(grid.get('population', 1))), key=len, reverse=True)
+    if ray_address and workers:
+        print('[experiments] note: --workers is for the local pool; on Ray every job asks '
+              'the cluster for its CPUs', file=sys.stderr)
     workers = workers or max(1, min(len(jobs), os.cpu_count() or 1))
     where = f'Ray cluster {ray_address}' if ray_address else f'{workers} worker(s)'
     print(f'[experiments] {len(specs)} runs in {root}: {len(specs) - len(todo)} finished, '
@@ -478,9 +481,8 @@ def run_grid(grid_path, root=None, workers=None, extend_from=None, ray_address=N
     if ray_address:
         from .ray_grid import run_jobs
         try:
-            run_jobs(run_job, jobs, root, extend_from, ray_address, report)
+            run_jobs(run_job, jobs, root, extend_from, ray_address, report, root / STOP_MARK)
         except KeyboardInterrupt:
-            (root / STOP_MARK).touch()
             raise interrupted() from None
         (root / STOP_MARK).unlink(missing_ok=True)
         return root, failures

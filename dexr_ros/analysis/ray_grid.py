@@ -14,6 +14,7 @@ import uuid
 from pathlib import Path
 
 RETRIES = 3
+CANCEL_WAIT_S = 120
 
 
 class RayGridError(ValueError):
@@ -57,16 +58,20 @@ def check_root_writable(ray, root):
         n['NodeID'], soft=False)).remote(str(root)) for n in nodes])
     failed = [a for a in answers if a]
     if failed:
-        raise RayGridError(f'grid root {root} is not writable on every Ray node ({"; ".join(failed)}):'
-                           ' put it on a filesystem that every node mounts at the same path')
+        raise RayGridError(f'grid root {root} is not writable on every Ray node '
+                           f'({"; ".join(failed)}): put it on a filesystem that every node '
+                           'mounts at the same path')
 
 
-def run_jobs(run_job, jobs, root, extend_from, address, report):
+def run_jobs(run_job, jobs, root, extend_from, address, report, stop_mark):
     """run_job(job, root, extend_from) of every job as a task on the cluster at `address`;
-    report(job, results, error) as each ends."""
+    report(job, results, error) as each ends. On Ctrl-C: `stop_mark` is written (queued jobs
+    refuse to start), the running tasks are cancelled and given time to checkpoint."""
     ray = connect(address)
     try:
+        # The nodes' working directories are not the driver's: every path absolute.
         root = Path(os.path.abspath(root))
+        extend_from = [os.path.abspath(r) for r in extend_from] if extend_from else extend_from
         check_root_writable(ray, root)
         remote = ray.remote(max_retries=RETRIES, retry_exceptions=False)(run_job)
         refs = {remote.options(**job_resources(job)).remote(job, str(root), extend_from): job
@@ -84,9 +89,12 @@ def run_jobs(run_job, jobs, root, extend_from, address, report):
                         report(job, results, None)
         except KeyboardInterrupt:
             # A KeyboardInterrupt in each running task: its trainer checkpoints, as a local
-            # worker does on Ctrl-C; queued tasks are dropped.
+            # worker does on Ctrl-C; queued tasks are dropped. Waited for, so that shutting
+            # the driver down does not kill a task before its checkpoint is written.
+            Path(stop_mark).touch()
             for ref in refs:
                 ray.cancel(ref, force=False)
+            ray.wait(list(refs), num_returns=len(refs), timeout=CANCEL_WAIT_S)
             raise
     finally:
         ray.shutdown()

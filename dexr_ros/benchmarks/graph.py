@@ -282,7 +282,7 @@ def message_costs(hidden, repeats=2000):
     learner.sign(weights)
     per_kind = {
         'actor: HMAC-tag a Transition': timed(lambda: actor.sign(t)),
-        'learner: verify a LearnerStatus (Ed25519)': timed(lambda: actor.verify(ack)),
+        "sim or policy: verify a LearnerStatus (Ed25519)": timed(lambda: actor.verify(ack)),
         f'learner: sign PolicyWeights ({len(weights.data)} floats)':
             timed(lambda: learner.sign(weights), 50),
         'policy: verify those PolicyWeights': timed(lambda: actor.verify(weights), 50)}

@@ -36,6 +36,7 @@ from cryptography.exceptions import InvalidSignature
 from cryptography.hazmat.primitives.asymmetric.ed25519 import Ed25519PrivateKey, Ed25519PublicKey
 
 KEY_BYTES = 32
+TAG_BYTES, SIGNATURE_BYTES = 32, 64      # HMAC-SHA256, Ed25519
 LEARNER_TYPES = frozenset({'PolicyWeights', 'LearnerStatus', 'EvaluationResult'})
 ACTOR_TYPES = frozenset({'Observation', 'Action', 'Transition', 'EpisodeSummary'})
 LEARNER_KEY, LEARNER_PUB, ACTORS_KEY = 'learner.key', 'learner.pub', 'actors.key'
@@ -265,8 +266,14 @@ class Keyring:
         tag = bytes(msg.auth_tag)
         if not tag:
             raise AuthError('no authentication tag')
+        learner = type(msg).__name__ in LEARNER_TYPES
+        if len(tag) != (SIGNATURE_BYTES if learner else TAG_BYTES):
+            # Refused before the canonical bytes are built: a flood's cheapest refusal.
+            raise AuthError(f'a {len(tag)}-byte tag where ' + (
+                f"the learner's key signs {SIGNATURE_BYTES} bytes" if learner
+                else f"an actor's key tags {TAG_BYTES} bytes"))
         data = canonical_bytes(msg)
-        if type(msg).__name__ in LEARNER_TYPES:
+        if learner:
             if self.public is None:
                 raise AuthError('no learner public key here')
             try:

@@ -26,7 +26,7 @@ from ..core.replay import ReplayBuffer, replay_capacity
 from ..core.serialization import pack
 from ..core.tasks import make_task, task_info
 from ..runners.bags import transitions
-from ..runners.host import auto_precision, cpu_description
+from ..runners.host import cpu_description, resolve_precision
 from ..runners.runio import RunDirectory, load_arrays, load_checkpoint
 from . import qos
 from .auth import SignedPublisher, checked, node_signer
@@ -75,12 +75,12 @@ class LearnerNode(Node):
                               'of fp32 masters; auto: bf16 where the host has AMX or the '
                               'device is a GPU; not yet compared for learning, see '
                               'docs/performance.md)', (*PRECISIONS, 'auto'))
-        if precision == 'auto':          # the learner node trains on the CPU; eipo in fp32
-            precision = auto_precision('cpu') if self.ALGORITHMS == OFF_POLICY else 'fp32'
-            self.get_logger().info(f'precision auto: {precision} ({cpu_description()})')
         impl = str_param(self, 'impl', d.agent.impl, 'learner implementation (compiled: the '
                          'update through torch.compile, fp32, about a minute to compile at '
                          'the first update; reference: the plain one)', IMPLS)
+        if precision == 'auto':          # the learner node trains on the CPU
+            precision = resolve_precision('auto', 'cpu', self.ALGORITHMS != OFF_POLICY, impl)
+            self.get_logger().info(f'precision auto: {precision} ({cpu_description()})')
         self.weights_every = int_param(self, 'weights_every', 10, 'publish actor weights every '
                                        'N updates', 1)
         run_dir = str_param(self, 'run_dir', 'runs/ros', 'run directory')

@@ -10,8 +10,9 @@ at the task's control period with the newest command. Reward and termination com
 task (the same env the runner trains on): each episode's return goes out on `episode_return`
 (std_msgs/Float64), and the env resets with seed `seed`, `seed` + 1, ... With `episodes:
 external` (training through these topics: nodes/robot_adapter.py) it never resets on its own:
-it publishes the episode's last state and resets when told on `reset` (std_msgs/UInt64, the
-episode's number: seed `seed` + it), as a harness or an operator resets a real robot.
+it publishes the episode's last state and resets when told on `reset` (std_msgs/UInt64: the
+episode's number in the low 32 bits, reset seed `seed` + it; the asker's session above), as a
+harness or an operator resets a real robot, and takes no command before its first reset.
 """
 import time
 
@@ -81,6 +82,8 @@ class RobotNode(Node):
             self.get_logger().warning(f'refused a command of {values.shape[0]} values (expected '
                                       f'{self.model.nu}, finite)', throttle_duration_sec=1.0)
             return
+        if self.episodes_mode == 'external' and self.reset_to is None:
+            return      # a restarted robot steps nobody's episode before it is reset
         self.command = action_of_command(self.gear, values, self.units)
         if self.lockstep:
             self.step()
@@ -106,9 +109,11 @@ class RobotNode(Node):
         self.publish_state()
 
     def on_reset(self, msg):
+        # The request's low 32 bits are the episode number (reset seed `seed` + it); the high
+        # ones the asking adapter's session, so a restarted adapter's episode 0 is a new reset.
         if self.episodes_mode == 'external' and msg.data != self.reset_to:
             self.reset_to = int(msg.data)
-            self.env.reset(seed=self.seed + self.reset_to)
+            self.env.reset(seed=self.seed + (self.reset_to & 0xFFFFFFFF))
             self.ep_return = 0.0
         self.publish_state()      # a repeated request (ours was lost) gets the state again
 

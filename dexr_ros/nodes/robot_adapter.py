@@ -1,8 +1,9 @@
 """robot adapter: actor i's sim in the step protocol, over a robot's standard topics.
 
 A second way to train (docs/deploy.md, "Training through standard topics"): where the sim node
-steps an env itself, this node drives a robot driven by ros2_control, or the MuJoCo stand-in
-(nodes/robot.py), through `joint_states` (sensor_msgs/JointState) and `commands`
+steps an env itself, this node drives a robot that answers each command with one joint state
+(lockstep: the MuJoCo stand-in, nodes/robot.py, or a driver doing the same; a robot streaming
+states at its own rate would need a timed step, not built) through `joint_states` (sensor_msgs/JointState) and `commands`
 (std_msgs/Float64MultiArray, one value per actuated joint: the deploy node's units), and resets
 it on `reset` (std_msgs/UInt64, the episode's number). The learner and policy see an ordinary
 sim: Observation -> Action -> Transition, lockstep, re-sends, signatures.
@@ -11,8 +12,12 @@ One step: the policy's action goes out as a command; the next joint state that d
 the last one used (a re-published state is a repeat) ends the step; its observation, reward and
 termination come from the task's own env code in that state (core.measured_step), and the
 episode is truncated at the task's horizon as the sim's env is. After an episode this node asks
-for a reset and takes the first new state as the next episode's first observation.
+for a reset and takes the first new state as the next episode's first observation. Commands
+are not re-sent (a lockstep robot would step twice): a step the robot has not answered within
+ABANDON_AFTER re-send periods (it restarted, or the command was lost) is dropped with its
+episode, counted, and the robot is reset.
 """
+import secrets
 import time
 
 import numpy as np
@@ -24,6 +29,8 @@ from ..deployment.sidecar import COMMAND_UNITS
 from .params import str_param
 from .sim import SimNode
 from .spin import run_node
+
+ABANDON_AFTER = 4
 
 
 class RobotAdapterNode(SimNode):
@@ -40,6 +47,8 @@ class RobotAdapterNode(SimNode):
         self.pending = None           # (msg, action, x before) of a step awaiting its state
         self.resetting = None         # the episode number of a reset asked for, until its state
         self.reset_sent = 0.0
+        self.session = secrets.randbits(31) << 32    # this process's resets are new ones
+        self.abandoned = 0
         self.create_timer(0.25, self.on_robot_timer)
 
     def first_observation(self, seed):
@@ -48,7 +57,7 @@ class RobotAdapterNode(SimNode):
 
     def request_reset(self, episode):
         self.resetting = episode
-        self.reset_pub.publish(UInt64(data=int(episode)))
+        self.reset_pub.publish(UInt64(data=self.session | (int(episode) & 0xFFFFFFFF)))
         self.reset_sent = time.monotonic()
 
     def next_episode(self):
@@ -56,6 +65,7 @@ class RobotAdapterNode(SimNode):
 
     def apply(self, msg, action):
         self.pending = (msg, action, float(self.last_state[1][0]))
+        self.command_sent = time.monotonic()
         self.send_command(action)
 
     def send_command(self, action):
@@ -91,8 +101,22 @@ class RobotAdapterNode(SimNode):
     def on_robot_timer(self):
         # A reset is asked again (the robot may have missed it; it answers a repeat with its
         # state). A command is not: a lockstep robot would step twice.
-        if self.resetting is not None and time.monotonic() - self.reset_sent > self.resend_period:
+        now = time.monotonic()
+        if self.resetting is not None and now - self.reset_sent > self.resend_period:
             self.request_reset(self.resetting)
+        elif self.pending is not None and \
+                now - self.command_sent > ABANDON_AFTER * self.resend_period:
+            self.pending = None
+            self.abandoned += 1
+            self.get_logger().warning(f'the robot did not answer a command in '
+                                      f'{ABANDON_AFTER * self.resend_period:g} s: episode '
+                                      f'{self.episode} abandoned (no transition for that '
+                                      'step), the robot reset')
+            self.episode += 1
+            self.step = 0
+            self._reset_episode_stats()
+            self.obs = None
+            self.next_episode()
 
     def close(self):
         self.measured.close()

@@ -33,8 +33,12 @@ def auto_precision(device='cpu', cpuinfo='/proc/cpuinfo'):
     return 'bf16' if 'amx_bf16' in _cpuinfo(cpuinfo)[1] else 'fp32'
 
 
-def resolve_precision(precision, device='cpu'):
-    return auto_precision(device) if precision == 'auto' else precision
+def resolve_precision(precision, device='cpu', on_policy=False, impl='fast'):
+    """A run's precision with 'auto' decided: auto_precision where bf16 exists (the TD3
+    family's fast learner), fp32 for eipo and the compiled and reference learners."""
+    if precision != 'auto':
+        return precision
+    return auto_precision(device) if not on_policy and impl == 'fast' else 'fp32'
 
 
 def cpu_description(cpuinfo='/proc/cpuinfo'):

@@ -29,7 +29,7 @@ from ..core.replay import PHASE_INT, PopulationReplay, buffer_bytes, replay_capa
 from ..core.tasks import (TASK_IDS, env_state, make_task, paper_start_steps, paper_truncation,
                          set_env_state, task_info)
 from ..core.truncation import TruncationSchedule
-from .host import auto_precision, cpu_description
+from .host import cpu_description, resolve_precision
 from .runio import RunDirectory, load_arrays, load_checkpoint, time_left
 
 
@@ -669,9 +669,9 @@ def main(argv=None):
     try:
         cfg = config_from_args(args)
         args.device = args.device or 'cpu'
-        if args.precision == 'auto':    # eipo trains in fp32 only
-            args.precision = ('fp32' if cfg.agent.algorithm in ON_POLICY
-                              else auto_precision(args.device))
+        if args.precision == 'auto':
+            args.precision = resolve_precision('auto', args.device,
+                                               cfg.agent.algorithm in ON_POLICY, cfg.agent.impl)
             print(f'precision auto: {args.precision} ({cpu_description()}, device '
                   f'{args.device})', flush=True)
         args.precision = args.precision or 'fp32'
