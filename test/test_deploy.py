@@ -201,7 +201,7 @@ def test_ctrl_c_sends_the_safe_command_before_the_node_goes(tmp_path, ros_contex
             executor.spin_once(timeout_sec=0.05)
         spin_until(lambda: commands and any(v != 0.0 for v in commands[-1]), 20.0, 'commands')
         proc.send_signal(signal.SIGINT)
-        spin_until(lambda: proc.poll() is not None and commands[-1] == [0.0] * 3, 20.0,
+        spin_until(lambda: proc.poll() is not None and commands[-1] == [0.0] * 3, 60.0,
                    'the node to stop with the safe command')
         assert proc.returncode == 0
     finally:

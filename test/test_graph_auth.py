@@ -2,6 +2,7 @@
 that holds an actor's key, and replays of genuine messages are all refused and counted, while
 training goes on and the policy keeps the learner's real weights."""
 import os
+import time
 
 import numpy as np
 import pytest
@@ -168,13 +169,21 @@ def test_forgeries_and_replays_are_refused_and_training_goes_on(graph, keys, spi
     spin_until(lambda: refused(policy, 'policy_weights', "learner's key")
                and refused(learner, 'transition', "actor N's key"), 30.0,
                'forgeries with an actor key refused')
-    # 3. Genuine messages of every type, captured and published again.
-    for topic, msg in captured.items():
-        pubs[topic].publish(msg)
+    # 3. Genuine messages of every type, captured and published again (again every half
+    # second until refused: on the depth-1 topics a genuine newer message can take the
+    # replay's place in the receiver's queue before it is read).
     receivers = {'observation': policy, 'action': sim, 'transition': learner,
                  'episode': learner, 'learner_status': sim, 'policy_weights': policy}
-    spin_until(lambda: all(refused(receivers[t], t, 'replayed') for t in captured), 30.0,
-               'every replay refused')
+    last_sent = [0.0]
+
+    def replays_refused():
+        pending = [t for t in captured if not refused(receivers[t], t, 'replayed')]
+        if pending and time.monotonic() - last_sent[0] > 0.5:
+            for topic in pending:
+                pubs[topic].publish(captured[topic])
+            last_sent[0] = time.monotonic()
+        return not pending
+    spin_until(replays_refused, 60.0, 'every replay refused')
     assert policy.version < 2 ** 62 and learner.processed[0] < 100_000
     assert 1 not in learner.processed and not learner.done
     updates, version = learner.learner.updates, policy.version
