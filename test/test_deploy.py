@@ -178,9 +178,12 @@ def test_ctrl_c_sends_the_safe_command_before_the_node_goes(tmp_path, ros_contex
     probe.create_subscription(Float64MultiArray, 'commands', lambda m: commands.append(
         list(m.data)), 50)
     env = dict(os.environ, PYTHONUNBUFFERED='1')
+    # Its output to a file, not a pipe nobody reads: a node that logs more than a pipe holds
+    # (a loaded machine's warnings) would block on the write and never stop.
+    log = open(tmp_path / 'deploy.log', 'w')
     proc = subprocess.Popen([sys.executable, '-m', 'dexr_ros.deploy', str(run / 'policy'),
                              '--ros-args', '-p', 'watchdog_ms:=5000.0'], env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+                            stdout=log, stderr=subprocess.STDOUT, text=True)
     try:
         from lifecycle_msgs.msg import Transition
         from lifecycle_msgs.srv import ChangeState
@@ -203,8 +206,9 @@ def test_ctrl_c_sends_the_safe_command_before_the_node_goes(tmp_path, ros_contex
         proc.send_signal(signal.SIGINT)
         spin_until(lambda: proc.poll() is not None and commands[-1] == [0.0] * 3, 60.0,
                    'the node to stop with the safe command')
-        assert proc.returncode == 0
+        assert proc.returncode == 0, (tmp_path / 'deploy.log').read_text()[-2000:]
     finally:
         if proc.poll() is None:
             proc.kill()
+        log.close()
         probe.destroy_node()
