@@ -112,11 +112,7 @@ class RobotAdapterNode(SimNode):
                                       f'{ABANDON_AFTER * self.resend_period:g} s: episode '
                                       f'{self.episode} abandoned (no transition for that '
                                       'step), the robot reset')
-            self.episode += 1
-            self.step = 0
-            self._reset_episode_stats()
-            self.obs = None
-            self.next_episode()
+            self.start_next_episode()
 
     def close(self):
         self.measured.close()

@@ -99,6 +99,14 @@ class SimNode(Node):
         self.started = True
         self.offer_observation()
 
+    def start_next_episode(self):
+        """Count the episode as ended and ask the world for the next one."""
+        self.episode += 1
+        self.step = 0
+        self._reset_episode_stats()
+        self.obs = None
+        self.next_episode()
+
     def _reset_episode_stats(self):
         self.ep_return, self.ep_len, self.ep_success = 0.0, 0, False
         self.ext_steps, self.int_acted = 0, False
@@ -182,11 +190,7 @@ class SimNode(Node):
                 episode_return=self.ep_return, length=self.ep_len,
                 success=self.ep_success and self.has_success, ext_steps=self.ext_steps,
                 switched=self.int_acted, truncation_p=msg.truncation_p)))
-            self.episode += 1
-            self.step = 0
-            self._reset_episode_stats()
-            self.obs = None
-            return self.next_episode()
+            return self.start_next_episode()
         self.obs = next_obs
         self.step += 1
         self.offer_observation()
