@@ -97,7 +97,7 @@ def test_a_recorded_run_reads_back_as_the_learner_counted_and_replays(tmp_path, 
     assert set(refused) <= {'duplicate'}
     assert counts['/episode'] == counters['episodes'] == 4
     assert counts['/evaluation'] == 2 and counts['/observation'] >= 300
-    assert counts['/action'] >= 300 and counts['/learner_status'] > 0
+    assert counts['/action'] >= 300 and counts['/learner_status'] > 0, counts
     replay = load_arrays(out / 'replay.npz')
     np.testing.assert_array_equal(np.stack([r[0] for r in rows[:300]]), replay['obs'])
     np.testing.assert_array_equal(np.stack([r[1] for r in rows[:300]]), replay['action'])

@@ -530,6 +530,7 @@ def main(argv=None):
             record = (bag, recorded_topics(args.actors, args.role, args.first_actor,
                                            args.record_weights))
             params['sim']['subscribers'] = 2      # the learner (the policy) and the recorder
+            params['policy']['subscribers'] = 2   # the sim and the recorder
         children = start_children(params, out, args.actors, args.role, args.first_actor,
                                   record, args.world)
         try:

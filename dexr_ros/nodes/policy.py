@@ -64,6 +64,10 @@ class ActorNodeBase(Node):
         self.signer = node_signer(self, 'actor', [self.actor_id])
         self.status_version = None    # the weights version the learner's last status named
         self.stale_in_a_row, self.resyncs = 0, 0
+        self.subscribers = int_param(self, 'subscribers', 1, 'answer the first observation '
+                                     'once this many subscribe to the actions (2 with a '
+                                     'recorder: the bag misses no action)', 1, 64)
+        self.heard = False
 
     def start_topics(self, diagnostics):
         self.action_pub = SignedPublisher(
@@ -78,6 +82,13 @@ class ActorNodeBase(Node):
         if msg.actor_id != self.actor_id:
             return self.reject('observation', f'for actor {msg.actor_id}, this is '
                                f'{self.actor_id}')
+        if not self.heard:
+            # The sim sees the recorder's subscription in its own graph, which says nothing of
+            # whether this node's publisher has matched it yet (DDS discovery is per pair of
+            # processes). Unanswered, the sim sends the observation again in resend_period.
+            if self.action_pub.get_subscription_count() < self.subscribers:
+                return
+            self.heard = True
         key = (msg.episode, msg.step)
         if key == self.last_key:
             # The sim re-sent it (our action may have been lost): answer the same again, stamped
