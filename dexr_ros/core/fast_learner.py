@@ -18,7 +18,10 @@ class AgentView:
 
     def __init__(self, learner, index):
         self.learner, self.index = learner, index
-        self.actor = learner.actor_modules[learner.names[index]]
+
+    @property
+    def actor(self):
+        return self.learner.actors()[self.learner.names[self.index]]
 
     @torch.no_grad()
     def act(self, obs):
@@ -37,8 +40,9 @@ class FastLearner(PopulationLearner):
         super().__init__(obs_dim, act_dim, max_action, [cfg],
                          None if generator is None else [generator],
                          None if noise_generator is None else [noise_generator], precision)
-        # Reference-format actors for acting and the weights topic, refreshed after each
-        # actor step (135k floats per dexr refresh: tens of microseconds).
+        # Reference-format actors for acting and the weights topic, refreshed when read after
+        # an actor step: a refresh per actor step (12 transposed copies, 135k floats for dexr)
+        # cost ~7% of a td3 update, and the learner node reads them every weights_every.
         self.actor_modules = {name: Actor(obs_dim, act_dim, self.cfg.td3.hidden, max_action)
                               for name in self.names}
         self._sync_actor_modules()
@@ -49,13 +53,17 @@ class FastLearner(PopulationLearner):
         return self.beta_values[0]
 
     def actors(self):
+        if self._actors_stale:
+            self._sync_actor_modules()
         return self.actor_modules
 
     def _sync_actor_modules(self):
         for i, name in enumerate(self.names):
             self.actor.export_member(i, self.actor_modules[name].net)
+        self._actors_stale = False
 
-    _after_actor_step = _sync_actor_modules
+    def _after_actor_step(self):
+        self._actors_stale = True
 
     def update(self, batch):
         """One step on a [B, ...] batch; scalar metrics."""

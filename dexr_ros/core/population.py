@@ -231,13 +231,14 @@ class PopulationLearner:
             # Delayed policy updates: each actor ascends its own agent's Q1.
             a = self._policy('actor', batch.obs)
             xq = torch.cat([self._per_agent(batch.obs), a], dim=-1)
-            q1 = self.net('critic')(xq, members=slice(0, 2 * k * n, 2))   # a view of weights
+            # Q1's weights detached (a view of them): the gradient reaches the actions only,
+            # without the weight gradients TD3 computes for the critic here and throws away.
+            q1 = self.net('critic')(xq, members=slice(0, 2 * k * n, 2), detach=True)
             actor_losses = -q1.view(k, n, b).mean(dim=2)
             self.actor_opt.zero_grad(set_to_none=True)
             actor_losses.sum().backward()
             if self.low is not None:
                 self.low['actor'].push_grads()
-                self.low['critic'].zero_grad()    # the actor's pass left grads on Q1
             self.actor_opt.step()
             with torch.no_grad():
                 torch._foreach_lerp_(list(self.critic_target.parameters()),

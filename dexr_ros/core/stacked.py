@@ -70,12 +70,17 @@ class StackedMLP(nn.Module):
         self.layers = nn.ModuleList(StackedLinear(k, a, b) for a, b in zip(dims[:-1], dims[1:]))
         self.k = k
 
-    def forward(self, x, members=None, weights=None):
+    def forward(self, x, members=None, weights=None, detach=False):
         """x [K, N, in] -> [K, N, out]; `weights` replaces the parameters (a low-precision
-        copy: pairs of (weight, bias) per layer)."""
+        copy: pairs of (weight, bias) per layer). detach: gradients reach x only, not the
+        weights (the actor's pass through the critic: TD3 throws those away)."""
+        if weights is None:
+            weights = [(layer.weight, layer.bias) for layer in self.layers]
+        if detach:
+            weights = [(w.detach(), b.detach()) for w, b in weights]
         last = len(self.layers) - 1
         for i, layer in enumerate(self.layers):
-            x = layer(x, members, None if weights is None else weights[i])
+            x = layer(x, members, weights[i])
             if i < last:
                 x = torch.relu(x)
         return x
@@ -110,6 +115,8 @@ class LowPrecisionCopy:
     Forward passes run on the copies (bf16 matmuls, fp32 results); backward leaves bf16
     gradients on the copies, which push_grads() hands to the fp32 masters for the optimizer.
     refresh() after every change of the masters (optimizer step, polyak) keeps them in step.
+    Every layer runs in bf16: keeping the narrow ones (14 inputs, 1 output) in fp32 was measured
+    slower (docs/performance.md, issue 31).
     """
 
     def __init__(self, stack, dtype=torch.bfloat16):
@@ -119,8 +126,8 @@ class LowPrecisionCopy:
                        for p in self.masters]
         self.pairs = list(zip(self.copies[0::2], self.copies[1::2]))
 
-    def __call__(self, x, members=None):
-        return self.stack(x.to(self.dtype), members, weights=self.pairs).float()
+    def __call__(self, x, members=None, detach=False):
+        return self.stack(x.to(self.dtype), members, weights=self.pairs, detach=detach).float()
 
     @torch.no_grad()
     def refresh(self):
