@@ -15,9 +15,8 @@ lane() {
   done
 }
 mkdir -p logs
-lane evidence-beta-dexr:runs/rerun/evidence-beta \
-     evidence-beta-cheetah-dexr:runs/rerun/evidence-beta-cheetah \
-     evidence-walker:runs/evidence-walker > logs/rerun-laneA.log 2>&1 &
-lane evidence-beta-100k-dexr:runs/rerun/evidence-beta-100k \
-     bf16-check-hopper:runs/rerun/bf16-check > logs/rerun-laneB.log 2>&1 &
+# The DEXR cells of evidence-beta, -beta-cheetah and -beta-100k are re-run and in
+# docs/results/data (2026-12-17); what is left is Walker2d at 100k and the bf16 check on Hopper.
+lane evidence-walker:runs/evidence-walker > logs/rerun-laneA.log 2>&1 &
+lane bf16-check-hopper:runs/rerun/bf16-check > logs/rerun-laneB.log 2>&1 &
 wait
