@@ -163,13 +163,23 @@ def resolve_params(args):
     return params, out
 
 
+def _user_task_horizon(task):
+    """A user's task (gym:, module:): its own time limit, which A.1's floor 1/H needs (the
+    paper's tasks have A.5's schedule and need none)."""
+    if ':' not in task:
+        return None
+    from ..core.tasks import task_info    # builds the env once: only for a user's task
+    return task_info(task).horizon
+
+
 def _off_policy_params(args, params):
     """The TD3 family: the defaults the paper fixes per task, TD3's warm-up (A.1) and A.5's
     truncation schedule decaying over the budget (core/config.py says how)."""
     learner, policy = params['learner'], params['policy']
     learner.setdefault('start_steps', paper_start_steps(learner['task']))
     try:
-        trunc = paper_truncation(learner['task'], learner['steps'], learner['start_steps'])
+        trunc = paper_truncation(learner['task'], learner['steps'], learner['start_steps'],
+                                 _user_task_horizon(learner['task']))
     except ValueError:
         trunc = None     # an unknown task: the learner node names it and refuses
     if trunc is not None:
