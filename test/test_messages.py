@@ -57,8 +57,9 @@ def test_refusals_are_counted_by_kind_in_flat_memory_under_a_flood():
         reject('weights', f'version {v} is not newer than {10 ** 18}')
         reject('transition', f'actor id {v} is not one of this run\'s actors (0-0)')
     assert reject.total == 20_000
-    assert reject.counts == {'weights: version N is not newer than N': 10_000,
-                             "transition: actor id N is not one of this run's actors (N-N)": 10_000}
+    assert reject.counts == {
+        'weights: version N is not newer than N': 10_000,
+        "transition: actor id N is not one of this run's actors (N-N)": 10_000}
     assert reject.last['weights: version N is not newer than N'].endswith('version 9999 is not '
                                                                           f'newer than {10 ** 18}')
     for i in range(100):            # many kinds of nonsense: capped, the rest as 'other'

@@ -27,7 +27,8 @@ def tiny_grid(steps):
 
 def main(argv=None):
     p = argparse.ArgumentParser(prog='python -m dexr_ros.analysis.ray_timing',
-                                description='What a grid pays for Ray on one machine (prints numbers).')
+                                description='What a grid pays for Ray on one machine '
+                                            '(prints numbers).')
     p.add_argument('--nodes', type=int, default=2, help='1-CPU worker nodes (and pool workers)')
     p.add_argument('--steps', type=int, default=200, help='budget of each of the 4 runs')
     args = p.parse_args(argv)

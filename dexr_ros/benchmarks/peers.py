@@ -109,7 +109,8 @@ def main(argv=None):
     p.add_argument('--steps', type=int, default=2000, help='timed training steps per contender')
     p.add_argument('--threads', type=int, default=2)
     p.add_argument('--skip-reference', action='store_true')
-    p.add_argument('--precision', '--precisions', dest='precisions', nargs='+', default=['fp32'], choices=PRECISIONS,
+    p.add_argument('--precision', '--precisions', dest='precisions', nargs='+', default=['fp32'],
+                   choices=PRECISIONS,
                    help='the fast learner once per matmul precision (bf16: bf16 copies of '
                         'fp32 masters, docs/performance.md)')
     p.add_argument('--compiled', action='store_true',

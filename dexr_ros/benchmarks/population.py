@@ -83,7 +83,8 @@ def main(argv=None):
     p.add_argument('--algorithm', default='dexr')
     p.add_argument('--intrinsic', default='disagreement')
     p.add_argument('--members', type=int, nargs='+', default=[1, 4, 8, 16])
-    p.add_argument('--precision', '--precisions', dest='precisions', nargs='+', default=['fp32', 'bf16'])
+    p.add_argument('--precision', '--precisions', dest='precisions', nargs='+',
+                   default=['fp32', 'bf16'])
     p.add_argument('--steps', type=int, default=200, help='timed training steps per member')
     p.add_argument('--hidden', type=int, nargs='+', default=[256, 256])
     p.add_argument('--intrinsic-hidden', type=int, nargs='+', default=[256, 256])
