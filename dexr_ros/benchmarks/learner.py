@@ -1,7 +1,8 @@
 """Learner updates per second (td3 vs dexr with each intrinsic model) and raw collection speed.
 
     python -m dexr_ros.benchmarks.learner [--task Hopper] [--seconds 10] [--threads 2]
-        [--impl fast] [--one-output sum baddbmm] [--rounds 3]
+        [--impl fast] [--one-output sum baddbmm] [--rounds 3] [--precisions fp32 bf16]
+        [--cpu-time --threads 1]
     python -m dexr_ros.benchmarks.learner --profile [--precisions fp32 bf16]
 
 One update = what the learner does per env step: td3 one TD3 update; dexr two TD3 updates, the
@@ -31,15 +32,18 @@ def filled_buffer(env, n, seed=0):
     return buf
 
 
-def updates_per_second(learner, buf, seconds, batch_size):
+def updates_per_second(learner, buf, seconds, batch_size, clock=time.perf_counter):
+    """clock: wall time (perf_counter), or this process's CPU time (process_time): at one
+    thread the latter holds within ~5% from round to round on a shared VM whose wall-clock
+    rate of the same learner moved 30-60% (issue 31)."""
     for _ in range(10):  # warm-up: allocator, first-touch, Adam state
         learner.update(buf.sample(batch_size))
-    n, start = 0, time.perf_counter()
-    while time.perf_counter() - start < seconds:
+    n, start = 0, clock()
+    while clock() - start < seconds:
         for _ in range(10):
             learner.update(buf.sample(batch_size))
         n += 10
-    return n / (time.perf_counter() - start)
+    return n / (clock() - start)
 
 
 def interleaved(measure, names, rounds):
@@ -119,9 +123,15 @@ def main(argv=None):
     p.add_argument('--profile', action='store_true',
                    help='where the time of one fast td3 and dexr+disagreement update goes: '
                         'matmuls against everything else (torch.profiler), per precision')
-    p.add_argument('--precisions', nargs='+', default=['fp32', 'bf16'],
-                   choices=['fp32', 'bf16'], help='--profile: the precisions to profile')
+    p.add_argument('--precisions', nargs='+', default=None, choices=['fp32', 'bf16'],
+                   help='the precisions to measure (default: fp32; with --profile both); bf16 '
+                        'runs on the fast learner only')
+    p.add_argument('--cpu-time', action='store_true',
+                   help="rate per second of this process's CPU time, not of wall time: with "
+                        '--threads 1, a before/after that holds on a loaded or noisy host')
     args = p.parse_args(argv)
+    if args.precisions is None:
+        args.precisions = ['fp32', 'bf16'] if args.profile else ['fp32']
     print(f'host: {cpu_description()}', flush=True)   # numbers compare within one host
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
@@ -136,33 +146,37 @@ def main(argv=None):
             obs_dim, act_dim, high, AgentConfig(algorithm=alg, impl='fast'), precision=prec)
             for prec in args.precisions for alg in ('td3', 'dexr')}, buf)
         return
+    clock = time.process_time if args.cpu_time else time.perf_counter
     print(f'task {args.task} (obs {obs_dim}, act {act_dim}), nets (256, 256), batch 256, '
-          f'torch {torch.__version__}, {args.threads} threads, {args.seconds:.0f} s each')
+          f'torch {torch.__version__}, {args.threads} threads, {args.seconds:.0f} s of '
+          f'{"CPU" if args.cpu_time else "wall"} time each')
     rows = [('td3', None)] + [('dexr', m) for m in ('disagreement', 'icm', 'dynamics')]
     learners = {}
-    for impl in args.impl:
-        for mode in args.one_output if impl != 'reference' else ['sum']:
-            for algorithm, model in rows:
-                cfg = AgentConfig(algorithm=algorithm, impl=impl,
-                                  intrinsic=IntrinsicConfig(model=model or 'disagreement'))
-                learners[(impl, mode, algorithm, model)] = make_learner(obs_dim, act_dim, high,
-                                                                        cfg)
+    for prec in args.precisions:
+        for impl in args.impl if prec == 'fp32' else [i for i in args.impl if i == 'fast']:
+            for mode in args.one_output if impl != 'reference' else ['sum']:
+                for algorithm, model in rows:
+                    cfg = AgentConfig(algorithm=algorithm, impl=impl,
+                                      intrinsic=IntrinsicConfig(model=model or 'disagreement'))
+                    learners[(impl, prec, mode, algorithm, model)] = make_learner(
+                        obs_dim, act_dim, high, cfg, precision=prec)
 
     def measure(key):
-        with one_output(key[1]):
-            return updates_per_second(learners[key], buf, args.seconds, 256)
+        with one_output(key[2]):
+            return updates_per_second(learners[key], buf, args.seconds, 256, clock)
 
     rounds = interleaved(measure, learners, args.rounds)
     results = {key: float(np.median(v)) for key, v in rounds.items()}
     label = 'updates/s' if args.rounds == 1 else f'median of {args.rounds}'
     print(f'{"learner":<40}{label:>14}{"ms/update":>12}{"vs td3":>10}'
           + ('  rounds' if args.rounds > 1 else ''))
-    for (impl, mode, algorithm, model), ups in results.items():
-        base = results[(impl, mode, 'td3', None)]
-        name = (f'{impl}' + (' (1-out baddbmm)' if mode == 'baddbmm' else '')
+    for key, ups in results.items():
+        impl, prec, mode, algorithm, model = key
+        base = results[(impl, prec, mode, 'td3', None)]
+        name = (f'{impl}' + (f' {prec}' if prec != 'fp32' else '')
+                + (' (1-out baddbmm)' if mode == 'baddbmm' else '')
                 + f' {algorithm}' + (f'+{model}' if model else ''))
-        each = ('  ' + ' '.join(f'{x:.1f}' for x in rounds[(impl, mode, algorithm, model)])
-                if args.rounds > 1 else '')
+        each = ('  ' + ' '.join(f'{x:.1f}' for x in rounds[key]) if args.rounds > 1 else '')
         print(f'{name:<40}{ups:>14.1f}{1000 / ups:>12.2f}{ups / base:>9.2f}x{each}')
     cps = collection_steps_per_second(env, args.seconds)
     print(f'collection, no learning (random actions): {cps:.0f} env steps/s')
