@@ -198,11 +198,15 @@ def test_ctrl_c_sends_the_safe_command_before_the_node_goes(tmp_path, ros_contex
                 transition=Transition(id=transition)))
             spin_until(future.done, 20.0, 'the transition')
             assert future.result().success
-        for _ in range(20):
+
+        def commanding():
+            # A state every spin until the node commands: a fixed burst of them could all be
+            # taken before the probe matched the commands (loaded CI: the watchdog then
+            # tripped and every command it saw was the safe one).
             states.publish(JointState(name=HOPPER_JOINTS, position=[0.1] * 6,
                                       velocity=[0.0] * 6))
-            executor.spin_once(timeout_sec=0.05)
-        spin_until(lambda: commands and any(v != 0.0 for v in commands[-1]), 20.0, 'commands')
+            return bool(commands) and any(v != 0.0 for v in commands[-1])
+        spin_until(commanding, 30.0, 'commands')
         proc.send_signal(signal.SIGINT)
         spin_until(lambda: proc.poll() is not None and commands[-1] == [0.0] * 3, 60.0,
                    'the node to stop with the safe command')

@@ -230,6 +230,7 @@ def main(argv=None):
     import signal
 
     import rclpy
+    from rclpy.duration import Duration
     from rclpy.executors import ExternalShutdownException
     from rclpy.signals import SignalHandlerOptions
     argv = sys.argv[1:] if argv is None else list(argv)
@@ -250,6 +251,10 @@ def main(argv=None):
     finally:
         if node.active:
             node.send_safe('stopped')
+            # Delivered before the writer goes: destroyed at once, a reliable publisher can
+            # drop what its reader has not acknowledged yet (the controller would keep the
+            # last non-zero effort).
+            node.pub.wait_for_all_acked(Duration(seconds=2.0))
         node.destroy_node()
         rclpy.try_shutdown()
     return 0
