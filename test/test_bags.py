@@ -14,7 +14,7 @@ from dexr_ros.runners.runio import load_arrays, load_checkpoint
 OBS, ACT = 4, 2
 
 
-def transition_bytes(obs, action, reward=0.5, phase=0, n=0):
+def transition_bytes(obs, action, reward=0.5, phase=0, n=0, signer=None):
     from rclpy.serialization import serialize_message
     from dexr_msgs.msg import Transition
     from dexr_ros.nodes.messages import to_f32
@@ -22,7 +22,7 @@ def transition_bytes(obs, action, reward=0.5, phase=0, n=0):
                      phase=phase)
     msg.observation, msg.next_observation = to_f32(obs), to_f32(np.asarray(obs) + 1)
     msg.action = to_f32(action)
-    return serialize_message(msg)
+    return serialize_message(signer.sign(msg) if signer is not None else msg)
 
 
 def write_bag(path, rows, chunk_size=1 << 20):
@@ -135,3 +135,45 @@ def test_the_learner_node_warm_starts_from_a_bag(tmp_path, ros_context):
     finally:
         learner.close()
         learner.destroy_node()
+
+
+@pytest.mark.ros
+def test_a_keyed_learner_takes_only_the_rows_its_runs_actors_tagged(tmp_path, ros_context):
+    from dexr_ros.nodes.auth import Keyring, create_run_keys, write_actor_keys
+    from dexr_ros.nodes.learner import LearnerNode
+    from graph_helpers import overrides
+    ours = write_actor_keys(create_run_keys(tmp_path / 'keys'), [0])
+    other = write_actor_keys(create_run_keys(tmp_path / 'other'), [0])
+    actor, forger = Keyring.from_dir(ours, 'actor', [0]), Keyring.from_dir(other, 'actor', [0])
+    rows = [transition_bytes(np.full(OBS, i, np.float32), np.zeros(ACT), n=i, signer=actor)
+            for i in range(4)]
+    rows.insert(2, transition_bytes(np.full(OBS, 50.0), np.zeros(ACT), n=50, signer=forger))
+    rows.insert(3, transition_bytes(np.full(OBS, 60.0), np.zeros(ACT), n=60))    # untagged
+    bag = write_bag(tmp_path / 'bag', rows)
+    common = {'task': 'PointMaze-MediumUMaze', 'hidden': [8, 8], 'steps': 100, 'eval_every': 0,
+              'replay_from': str(bag)}
+    for name, extra in (('own', {'key_dir': str(ours)}),              # this run's keys
+                        ('given', {'replay_key_dir': str(ours)})):    # the recording run's
+        learner = LearnerNode(context=ros_context, parameter_overrides=overrides(
+            {**common, **extra, 'run_dir': str(tmp_path / name)}))
+        try:
+            assert len(learner.buffer) == 4, name
+            np.testing.assert_array_equal(learner.buffer.obs[:4, 0], np.arange(4))
+        finally:
+            learner.close()
+            learner.destroy_node()
+    # The same check in the bag reader's terms: the two bad rows, each with its reason.
+    from dexr_ros.nodes.auth import AuthError
+    learner_keys = Keyring.from_dir(ours, 'learner')
+
+    def check(cdr):
+        from rclpy.serialization import deserialize_message
+        from dexr_msgs.msg import Transition
+        try:
+            learner_keys.verify(deserialize_message(cdr, Transition))
+        except AuthError as e:
+            raise ValueError(str(e)) from None
+    got, refused = transitions(bag, OBS, ACT, check)
+    assert len(got) == 4 and sum(refused.values()) == 2
+    assert any('does not match' in r for r in refused) and any('no authentication tag' in r
+                                                                 for r in refused)

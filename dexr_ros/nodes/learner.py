@@ -29,7 +29,7 @@ from ..runners.bags import transitions
 from ..runners.host import cpu_description, resolve_precision
 from ..runners.runio import RunDirectory, load_arrays, load_checkpoint
 from . import qos
-from .auth import SignedPublisher, checked, node_signer
+from .auth import ACTORS_KEY, AuthError, Keyring, SignedPublisher, checked, load_key, node_signer
 from .diagnostics import Diagnostics
 from .messages import Rejected, RejectCounter, check_transition, weights_fields
 from .params import (accept, bool_param, coerce_yaml_numbers, float_param, int_list_param,
@@ -116,14 +116,14 @@ class LearnerNode(Node):
         obs_dim = self.eval_env.observation_space.shape[0]
         act_dim = self.eval_env.action_space.shape[0]
         self.obs_dim, self.act_dim = obs_dim, act_dim
+        self.reject = RejectCounter(self.get_logger())
+        self.signer = node_signer(self, 'learner')      # before build_core: a bag's tags
         self.build_core(precision)
         self.run = RunDirectory(Path(run_dir), {**to_dict(self.cfg),
                                                 'weights_every': self.weights_every,
                                                 'precision': precision},
                                 resume=resume)
         self.run_id = uuid.uuid4().hex[:12]
-        self.reject = RejectCounter(self.get_logger())
-        self.signer = node_signer(self, 'learner')
 
         self.processed = {}           # actor_id -> last actor_steps processed
         self.received = 0             # accepted transitions, all actors
@@ -176,9 +176,13 @@ class LearnerNode(Node):
         replay_from = str_param(self, 'replay_from', '', 'a rosbag2 bag (bringup --record) '
                                 'whose transitions fill the replay buffer first (offline data '
                                 'as a warm start, checked row by row)')
+        replay_keys = str_param(self, 'replay_key_dir', '', 'the key directory of the run '
+                                'that recorded replay_from: rows its actors did not tag are '
+                                "refused; empty: this run's key_dir")
         rows = []
         if replay_from:
-            rows, refused = transitions(replay_from, self.obs_dim, self.act_dim)
+            rows, refused = transitions(replay_from, self.obs_dim, self.act_dim,
+                                        self.bag_tag_check(replay_from, replay_keys))
             self.get_logger().info(f'{replay_from}: {len(rows)} transitions into the replay '
                                    'buffer' + (f'; refused {refused}' if refused else ''))
         capacity = replay_capacity(self.cfg.steps + len(rows) if self.cfg.steps else 0)
@@ -186,6 +190,34 @@ class LearnerNode(Node):
                                    seed=self.cfg.seed)
         for obs, act, reward, nxt, term, phase in rows:
             self.buffer.add(obs, act, reward, nxt, term, phase)
+
+    def bag_tag_check(self, bag, key_dir):
+        """A bag's rows checked as the topic's are: each Transition's tag against its actor's
+        key, derived from the recording run's actors.key (replay_key_dir's, else this run's).
+        A run without keys checks them for form only, and says so."""
+        if key_dir:
+            try:
+                signer = Keyring(actors_secret=load_key(Path(key_dir) / ACTORS_KEY))
+            except AuthError as e:
+                raise ValueError(f'replay_key_dir: {e}') from None
+        elif self.signer.enabled:
+            signer = self.signer
+        else:
+            self.get_logger().warning(f'{bag}: its rows are checked for form only, not for '
+                                      'their actors\' tags (no key_dir, no replay_key_dir)')
+            return None
+        from rclpy.serialization import deserialize_message
+
+        def check(cdr):
+            try:
+                msg = deserialize_message(cdr, Transition)
+            except Exception as e:       # rclpy's own error types for malformed CDR
+                raise ValueError(f'undecodable ({type(e).__name__})') from None
+            try:
+                signer.verify(msg)
+            except AuthError as e:
+                raise ValueError(str(e)) from None
+        return check
 
     def diagnostic_values(self):
         return {'run id': self.run_id, 'received': self.received, 'lost': self.lost,

@@ -145,10 +145,11 @@ class BagWriter:
         self.write_metadata()
 
 
-def read_messages(bag_dir, topics=None):
+def read_messages(bag_dir, topics=None, cdr=False):
     """(topic, type name, message, log time ns) of a bag, decoded from its embedded schemas by
-    rosbags (no rclpy, nothing unpickled). A bag cut short (no summary, the last chunk
-    unfinished) is read record by record up to its last complete chunk."""
+    rosbags (no rclpy, nothing unpickled); cdr: each with its serialized bytes last (what a
+    tag check needs). A bag cut short (no summary, the last chunk unfinished) is read record
+    by record up to its last complete chunk."""
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import Stores, get_typestore
     bag_dir = Path(bag_dir)
@@ -162,17 +163,18 @@ def read_messages(bag_dir, topics=None):
         if not files or 'end magic' not in str(e):
             raise BagError(f'{bag_dir}: {type(e).__name__}: {e}') from None
         for path in files:
-            yield from _salvage(path, topics)
+            yield from _salvage(path, topics, cdr)
         return
     try:
         conns = [c for c in reader.connections if topics is None or c.topic in topics]
         for conn, t, raw in reader.messages(connections=conns):
-            yield conn.topic, conn.msgtype, reader.deserialize(raw, conn.msgtype), t
+            yield (conn.topic, conn.msgtype, reader.deserialize(raw, conn.msgtype), t) \
+                + ((raw,) if cdr else ())
     finally:
         reader.close()
 
 
-def _salvage(path, topics):
+def _salvage(path, topics, cdr):
     import struct
 
     from mcap.exceptions import EndOfFile, McapError
@@ -192,22 +194,31 @@ def _salvage(path, topics):
                 elif isinstance(rec, Message) and rec.channel_id in channels:
                     topic, name = channels[rec.channel_id]
                     if topics is None or topic in topics:
-                        yield topic, name, store.deserialize_cdr(rec.data, name), rec.log_time
+                        yield (topic, name, store.deserialize_cdr(rec.data, name),
+                               rec.log_time) + ((rec.data,) if cdr else ())
         except (struct.error, McapError, EndOfFile, EOFError):
             return          # the unfinished end: everything before it was whole
 
 
-def transitions(bag_dir, obs_dim, act_dim):
+def transitions(bag_dir, obs_dim, act_dim, check_tag=None):
     """The bag's dexr_msgs/Transition messages as checked rows (obs, action, reward,
     next_obs, terminated, phase), and {reason: count} of the rows refused: a bag is untrusted
-    input (wrong sizes, NaN or inf, unknown phase; a transition its sim re-sent, once)."""
+    input (wrong sizes, NaN or inf, unknown phase; a transition its sim re-sent, once).
+    check_tag(cdr bytes): raises ValueError (the reason) where a row's authentication tag is
+    not its actor's under the recording run's keys (the learner node's check)."""
     rows, refused, seen = [], {}, set()
 
     def refuse(reason):
         refused[reason] = refused.get(reason, 0) + 1
-    for _, msgtype, msg, _ in read_messages(bag_dir):
+    for _, msgtype, msg, _, cdr in read_messages(bag_dir, cdr=True):
         if msgtype != 'dexr_msgs/msg/Transition':
             continue
+        if check_tag is not None:
+            try:
+                check_tag(cdr)
+            except ValueError as e:
+                refuse(f'tag: {e}')
+                continue
         obs = np.asarray(msg.observation, np.float32)
         nxt = np.asarray(msg.next_observation, np.float32)
         act = np.asarray(msg.action, np.float32)
