@@ -13,7 +13,8 @@ import pytest
 import yaml
 
 from dexr_ros.analysis import grid as experiments
-from dexr_ros.analysis.ray_grid import RayGridError, check_root_writable, connect
+from dexr_ros.analysis.ray_grid import (RayGridError, check_root_writable, connect,
+                                         local_ray_tmpdir)
 
 pytestmark = pytest.mark.slow
 
@@ -29,17 +30,19 @@ def cluster():
     from ray.cluster_utils import Cluster
     # A short temp path: Ray's sockets live under it (Unix socket paths are limited to 107).
     tmp = tempfile.mkdtemp(prefix='ray', dir='/tmp')
-    c = Cluster(initialize_head=True, head_node_args={
-        'num_cpus': 0, 'include_dashboard': False, 'object_store_memory': 80 * MB,
-        '_system_config': {'health_check_period_ms': 1000, 'health_check_failure_threshold': 3},
-        'temp_dir': tmp})
-    workers = [c.add_node(num_cpus=1, object_store_memory=80 * MB) for _ in range(2)]
-    c.wait_for_nodes()
-    try:
-        yield c, workers
-    finally:
-        c.shutdown()
-        shutil.rmtree(tmp, ignore_errors=True)
+    with local_ray_tmpdir(tmp):
+        c = Cluster(initialize_head=True, head_node_args={
+            'num_cpus': 0, 'include_dashboard': False, 'object_store_memory': 80 * MB,
+            '_system_config': {'health_check_period_ms': 1000,
+                               'health_check_failure_threshold': 3},
+            'temp_dir': tmp})
+        workers = [c.add_node(num_cpus=1, object_store_memory=80 * MB) for _ in range(2)]
+        c.wait_for_nodes()
+        try:
+            yield c, workers
+        finally:
+            c.shutdown()
+            shutil.rmtree(tmp, ignore_errors=True)
 
 
 def rows(path, drop=()):

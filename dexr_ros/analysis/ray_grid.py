@@ -10,6 +10,7 @@ checkpoint. Run directories go under the grid root, which every node must see at
 before any job starts. Jobs' progress lines reach the driver's log through Ray's log forwarding.
 python -m dexr_ros.analysis.ray_timing times what that costs on one machine.
 """
+import contextlib
 import os
 import uuid
 from pathlib import Path
@@ -20,6 +21,24 @@ CANCEL_WAIT_S = 120
 
 class RayGridError(ValueError):
     pass
+
+
+@contextlib.contextmanager
+def local_ray_tmpdir(tmp):
+    """Around a cluster started in this process (ray.cluster_utils.Cluster: the tests, the
+    timing): Ray writes the cluster's address to $RAY_TMPDIR/ray/ray_current_cluster whatever
+    temp_dir says, and never makes that folder (`ray start` does), so on a fresh machine
+    without /tmp/ray the cluster failed to start. Points RAY_TMPDIR into `tmp` meanwhile."""
+    old = os.environ.get('RAY_TMPDIR')
+    os.environ['RAY_TMPDIR'] = str(tmp)
+    os.makedirs(os.path.join(tmp, 'ray'), exist_ok=True)
+    try:
+        yield
+    finally:
+        if old is None:
+            os.environ.pop('RAY_TMPDIR', None)
+        else:
+            os.environ['RAY_TMPDIR'] = old
 
 
 def job_resources(job):

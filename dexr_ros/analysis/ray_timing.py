@@ -15,6 +15,7 @@ import yaml
 
 from ..runners.host import cpu_description
 from . import grid as experiments
+from .ray_grid import local_ray_tmpdir
 
 MB = 1024 * 1024
 
@@ -41,22 +42,23 @@ def main(argv=None):
         t0 = time.monotonic()
         experiments.run_grid(path, tmp / 'local', workers=args.nodes)
         local = time.monotonic() - t0
-        t0 = time.monotonic()
-        cluster = Cluster(initialize_head=True, head_node_args={
-            'num_cpus': 0, 'include_dashboard': False, 'object_store_memory': 80 * MB,
-            'temp_dir': str(tmp / 'ray')})
-        for _ in range(args.nodes):
-            cluster.add_node(num_cpus=1, object_store_memory=80 * MB)
-        cluster.wait_for_nodes()
-        start = time.monotonic() - t0
-        try:
+        with local_ray_tmpdir(tmp):
             t0 = time.monotonic()
-            experiments.run_grid(path, tmp / 'ray-grid', ray_address=cluster.address)
-            on_ray = time.monotonic() - t0
-        finally:
-            t0 = time.monotonic()
-            cluster.shutdown()
-            stop = time.monotonic() - t0
+            cluster = Cluster(initialize_head=True, head_node_args={
+                'num_cpus': 0, 'include_dashboard': False, 'object_store_memory': 80 * MB,
+                'temp_dir': str(tmp / 'ray')})
+            for _ in range(args.nodes):
+                cluster.add_node(num_cpus=1, object_store_memory=80 * MB)
+            cluster.wait_for_nodes()
+            start = time.monotonic() - t0
+            try:
+                t0 = time.monotonic()
+                experiments.run_grid(path, tmp / 'ray-grid', ray_address=cluster.address)
+                on_ray = time.monotonic() - t0
+            finally:
+                t0 = time.monotonic()
+                cluster.shutdown()
+                stop = time.monotonic() - t0
         print(f'4 runs of {args.steps} steps (Hopper td3/exp, (8, 8)): local pool of '
               f'{args.nodes} workers {local:.1f} s; Ray cluster of {args.nodes} 1-CPU nodes: '
               f'start-up {start:.1f} s, the grid {on_ray:.1f} s, shutdown {stop:.1f} s '
