@@ -157,3 +157,13 @@ def test_a_user_task_decays_p_toward_one_over_its_own_time_limit():
     assert policy_params('Hopper')['truncation_p_final'] == pytest.approx(0.001)
     # an unknown task sets no schedule here: the learner node names it and refuses
     assert 'truncation_p_final' not in policy_params('gym:NoSuchEnv-v0')
+
+
+def test_the_progress_rate_follows_the_last_seconds_of_updates():
+    from dexr_ros.nodes.bringup import WindowRate
+    rate = WindowRate(window=10.0)
+    assert rate.add(0.0, 0) == 0.0
+    assert rate.add(5.0, 20) == pytest.approx(4.0)      # before the learner's first log window
+    for t in range(6, 31):
+        got = rate.add(float(t), 20 + 4 * (t - 5) if t <= 20 else 80 + 40 * (t - 20))
+    assert got == pytest.approx(40.0, rel=0.15)           # the last 10 s, not the whole run

@@ -11,6 +11,7 @@ rest and exits 1. It imports neither the core's models nor the nodes' internals:
 the message types (to watch progress) and the core's plain config tables (per-task defaults).
 """
 import argparse
+import collections
 import copy
 import math
 import os
@@ -423,6 +424,22 @@ def catch_stop_signals():
 POLL_SECONDS = 0.25
 
 
+class WindowRate:
+    """A count's rate over the last `window` seconds of polls. The learner's own
+    updates_per_second changes only every log_every updates: the progress line read 0 for the
+    first minutes of a loaded run."""
+
+    def __init__(self, window=10.0):
+        self.window, self.marks = window, collections.deque()
+
+    def add(self, t, count):
+        self.marks.append((t, count))
+        while len(self.marks) > 2 and t - self.marks[1][0] >= self.window:
+            self.marks.popleft()
+        t0, c0 = self.marks[0]
+        return (count - c0) / (t - t0) if t > t0 else 0.0
+
+
 def supervise(children, monitor, steps, progress, stop, respawn=0):
     """Run until done, a stop signal, or a child's death past `respawn` restarts of it.
     A dead sim or policy is started again; a dead learner is started again from its last
@@ -431,7 +448,7 @@ def supervise(children, monitor, steps, progress, stop, respawn=0):
     if progress:
         from tqdm import tqdm
         bar = tqdm(total=steps or None, unit='step', dynamic_ncols=True, file=sys.stderr)
-    last_print = 0.0
+    last_print, rate = 0.0, WindowRate()
     try:
         while True:
             time.sleep(POLL_SECONDS)
@@ -456,7 +473,7 @@ def supervise(children, monitor, steps, progress, stop, respawn=0):
             if s is None:
                 continue
             post = {'episodes': monitor.episodes, 'updates': s.updates,
-                    'upd/s': f'{s.updates_per_second:.0f}'}
+                    'upd/s': f'{rate.add(time.monotonic(), s.updates):.1f}'}
             if monitor.last_eval is not None:
                 post['eval_return'] = f'{monitor.last_eval.mean_return:.2f}'
                 if not math.isnan(monitor.last_eval.success_rate):
