@@ -200,9 +200,8 @@ def test_ctrl_c_sends_the_safe_command_before_the_node_goes(tmp_path, ros_contex
             assert future.result().success
 
         def commanding():
-            # A state every spin until the node commands: a fixed burst of them could all be
-            # taken before the probe matched the commands (loaded CI: the watchdog then
-            # tripped and every command it saw was the safe one).
+            # A state every spin until the node commands (not a fixed burst that a slow
+            # match of the commands topic could outlast).
             states.publish(JointState(name=HOPPER_JOINTS, position=[0.1] * 6,
                                       velocity=[0.0] * 6))
             return bool(commands) and any(v != 0.0 for v in commands[-1])

@@ -242,7 +242,11 @@ def main(argv=None):
     # Our own stop handling: rclpy's would shut the context down before the safe command
     # could go out. Ctrl-C (and SIGTERM) end the spin; the finally still publishes.
     rclpy.init(args=['deploy', *ros_args], signal_handler_options=SignalHandlerOptions.NO)
+    # Both installed, SIGINT too: a process started in the background by a script inherits
+    # SIGINT ignored, and Python then installs no KeyboardInterrupt for it (Ctrl-C or a
+    # supervisor's SIGINT left the node commanding: found in a fresh-clone CI run).
     signal.signal(signal.SIGTERM, _stop)
+    signal.signal(signal.SIGINT, _stop)
     node = DeployNode(policy_dir=ours[0])
     try:
         rclpy.spin(node)
