@@ -263,3 +263,19 @@ def test_a_run_resumed_mid_window_logs_the_rate_of_the_steps_it_took(tmp_path, m
     assert [int(r['env_steps']) for r in rows] == [65, 130, 195, 260]
     logged = [float(r['steps_per_second']) for r in rows]    # of the fake clock, not timing
     assert all(90 < rate < 110 for rate in logged), logged
+
+
+def test_resume_keeps_the_device_the_run_trained_on(tmp_path):
+    import torch
+    if torch.cuda.is_available():
+        pytest.skip('needs a host without a GPU')
+    cfg = replace(members('td3', 'disagreement')[0], steps=200, eval_every=100, log_every=50)
+    out = tmp_path / 'run'
+    assert PopulationTrainer([cfg], [out], progress=False, tensorboard=False).train(
+        stop_after=100) is None
+    ckpt = load_checkpoint(out / 'checkpoint.pt')
+    assert ckpt['device'] == 'cpu'
+    ckpt['device'] = 'cuda'                   # as a GPU host would have written it
+    torch.save(ckpt, out / 'checkpoint.pt')
+    with pytest.raises(ValueError, match="device 'cuda' asked for, but torch sees no GPU"):
+        PopulationTrainer.resume([out], progress=False, tensorboard=False)

@@ -223,7 +223,7 @@ class PopulationTrainer:
             state = {'env_steps': t, 'episodes': self.episodes[k],
                      'learner': self.learner.member_state_dict(k),
                      'schedule': self.schedules[k].state_dict(), 'config': to_dict(cfg),
-                     'precision': self.precision}
+                     'precision': self.precision, 'device': self.device}
             if resumable:
                 run.flush()
                 state['resume'] = self._resume_state(k, t, run, envs[k])
@@ -279,8 +279,11 @@ class PopulationTrainer:
                     # A larger buffer cannot bring back what a full one overwrote.
                     raise ValueError(f'{d}: its replay buffer dropped transitions, so a '
                                      'longer run would not equal one with the larger budget')
+        # The device it trained on (a checkpoint before it was recorded: the CPU); a GPU run
+        # resumed on a host without one is refused, not moved to the CPU unasked.
         self = cls(cfgs, out_dirs, progress, tensorboard, ckpts[0].get('precision', 'fp32'),
-                   say=say, resume=True, replayed=ckpts[0]['resume'].get('replayed', 0))
+                   ckpts[0].get('device', 'cpu'), say=say, resume=True,
+                   replayed=ckpts[0]['resume'].get('replayed', 0))
         self.learner.load_member_states([c['learner'] for c in ckpts])
         replays = [load_arrays(Path(d) / 'replay.npz') for d in out_dirs]
         # A buffer that filled its capacity exactly wrapped its ptr to 0; a larger one (a
