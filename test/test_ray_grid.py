@@ -92,6 +92,9 @@ def test_a_root_a_node_cannot_write_is_refused_in_one_line(cluster, tmp_path):
         ray.shutdown()
 
 
+# Its own bounds (240 s to the checkpoints, 480 s to the end) over the suite's 300 s: with one
+# node left the retried job waits for the other, and a loaded 2-core host took over 300 s.
+@pytest.mark.timeout(780)
 def test_a_job_whose_node_dies_is_retried_and_continues_from_its_checkpoint(cluster, tmp_path):
     c, workers = cluster
     grid = dict(GRID, budget={'locomotion': 600}, eval_every=150,
