@@ -50,10 +50,12 @@ agent:
     alpha: 0.5
     alpha_lr: 0.005
     alpha_grad_clip: 0.05
+    switch_rule: raw
 truncation:
   truncation_p: 0.01
   truncation_p_final: 0.001
-  truncation_decay: 0.954993
+  truncation_decay_start: 1000
+  truncation_decay_steps: 49000
 precision: bf16
 device: cpu
 population: 3
