@@ -159,21 +159,14 @@ def test_a_keyed_learner_takes_only_the_rows_its_runs_actors_tagged(tmp_path, ro
         try:
             assert len(learner.buffer) == 4, name
             np.testing.assert_array_equal(learner.buffer.obs[:4, 0], np.arange(4))
+            # The node's check in the bag reader's terms: the two bad rows, by reason.
+            got, refused = transitions(bag, OBS, ACT, learner.bag_tag_check(
+                str(bag), extra.get('replay_key_dir', '')))
+            assert len(got) == 4 and sum(refused.values()) == 2, refused
+            assert any('does not match' in r for r in refused) and any(
+                'no authentication tag' in r for r in refused)
+            with pytest.raises(ValueError, match='replay_key_dir'):
+                learner.bag_tag_check(str(bag), str(tmp_path / 'no-such-keys'))
         finally:
             learner.close()
             learner.destroy_node()
-    # The same check in the bag reader's terms: the two bad rows, each with its reason.
-    from dexr_ros.nodes.auth import AuthError
-    learner_keys = Keyring.from_dir(ours, 'learner')
-
-    def check(cdr):
-        from rclpy.serialization import deserialize_message
-        from dexr_msgs.msg import Transition
-        try:
-            learner_keys.verify(deserialize_message(cdr, Transition))
-        except AuthError as e:
-            raise ValueError(str(e)) from None
-    got, refused = transitions(bag, OBS, ACT, check)
-    assert len(got) == 4 and sum(refused.values()) == 2
-    assert any('does not match' in r for r in refused) and any('no authentication tag' in r
-                                                                 for r in refused)

@@ -167,3 +167,12 @@ def test_the_progress_rate_follows_the_last_seconds_of_updates():
     for t in range(6, 31):
         got = rate.add(float(t), 20 + 4 * (t - 5) if t <= 20 else 80 + 40 * (t - 20))
     assert got == pytest.approx(40.0, rel=0.15)           # the last 10 s, not the whole run
+
+
+def test_the_progress_rate_starts_over_when_a_restarted_learner_counts_from_its_checkpoint():
+    from dexr_ros.nodes.bringup import WindowRate
+    rate = WindowRate(window=10.0)
+    rate.add(0.0, 0)
+    rate.add(5.0, 500)
+    assert rate.add(6.0, 300) == 0.0                      # restarted: no negative rate
+    assert rate.add(8.0, 320) == pytest.approx(10.0)

@@ -5,6 +5,7 @@ import csv
 import numpy as np
 import pytest
 import torch
+import yaml
 
 from dexr_ros.core.config import (AgentConfig, IntrinsicConfig, RunConfig, TD3Config,
                                   TruncationConfig, replace)
@@ -278,4 +279,11 @@ def test_resume_keeps_the_device_the_run_trained_on(tmp_path):
     ckpt['device'] = 'cuda'                   # as a GPU host would have written it
     torch.save(ckpt, out / 'checkpoint.pt')
     with pytest.raises(ValueError, match="device 'cuda' asked for, but torch sees no GPU"):
+        PopulationTrainer.resume([out], progress=False, tensorboard=False)
+    # A checkpoint from before the device was in it: the run's config.yaml says.
+    del ckpt['device']
+    torch.save(ckpt, out / 'checkpoint.pt')
+    record = yaml.safe_load((out / 'config.yaml').read_text())
+    (out / 'config.yaml').write_text(yaml.safe_dump({**record, 'device': 'cuda'}))
+    with pytest.raises(ValueError, match="device 'cuda' asked for"):
         PopulationTrainer.resume([out], progress=False, tensorboard=False)

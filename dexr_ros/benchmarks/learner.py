@@ -130,6 +130,9 @@ def main(argv=None):
                    help="rate per second of this process's CPU time, not of wall time: with "
                         '--threads 1, a before/after that holds on a loaded or noisy host')
     args = p.parse_args(argv)
+    if args.cpu_time and args.threads != 1:
+        p.error('--cpu-time needs --threads 1 (CPU time adds up every thread, idle spinning '
+                'ones too)')
     if args.precisions is None:
         args.precisions = ['fp32', 'bf16'] if args.profile else ['fp32']
     print(f'host: {cpu_description()}', flush=True)   # numbers compare within one host
@@ -154,12 +157,17 @@ def main(argv=None):
     learners = {}
     for prec in args.precisions:
         for impl in args.impl if prec == 'fp32' else [i for i in args.impl if i == 'fast']:
-            for mode in args.one_output if impl != 'reference' else ['sum']:
+            # The one-output modes are fp32 layers': bf16 runs once.
+            for mode in args.one_output if impl != 'reference' and prec == 'fp32' \
+                    else args.one_output[:1]:
                 for algorithm, model in rows:
                     cfg = AgentConfig(algorithm=algorithm, impl=impl,
                                       intrinsic=IntrinsicConfig(model=model or 'disagreement'))
                     learners[(impl, prec, mode, algorithm, model)] = make_learner(
                         obs_dim, act_dim, high, cfg, precision=prec)
+
+    if not learners:
+        p.error('nothing to measure: bf16 runs on --impl fast only')
 
     def measure(key):
         with one_output(key[2]):

@@ -166,7 +166,8 @@ def resolve_params(args):
 
 def _user_task_horizon(task):
     """A user's task (gym:, module:): its own time limit, which A.1's floor 1/H needs (the
-    paper's tasks have A.5's schedule and need none)."""
+    paper's tasks have A.5's schedule and need none). The one place the bringup builds an env
+    (and, for module:, runs the user's code), as train does for the same reason."""
     if ':' not in task:
         return None
     from ..core.tasks import task_info    # builds the env once: only for a user's task
@@ -433,6 +434,8 @@ class WindowRate:
         self.window, self.marks = window, collections.deque()
 
     def add(self, t, count):
+        if self.marks and count < self.marks[-1][1]:
+            self.marks.clear()        # a learner restarted from its checkpoint counts from it
         self.marks.append((t, count))
         while len(self.marks) > 2 and t - self.marks[1][0] >= self.window:
             self.marks.popleft()

@@ -253,12 +253,16 @@ def main(argv=None):
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        # A second Ctrl-C must not cut the safe command short.
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
         if node.active:
             node.send_safe('stopped')
             # Delivered before the writer goes: destroyed at once, a reliable publisher can
             # drop what its reader has not acknowledged yet (the controller would keep the
             # last non-zero effort).
-            node.pub.wait_for_all_acked(Duration(seconds=2.0))
+            if not node.pub.wait_for_all_acked(Duration(seconds=2.0)):
+                node.get_logger().warning('the safe command was not acknowledged in 2 s')
         node.destroy_node()
         rclpy.try_shutdown()
     return 0

@@ -209,14 +209,16 @@ class LearnerNode(Node):
         from rclpy.serialization import deserialize_message
 
         def check(cdr):
+            # Reasons without their numbers, at most the counter's few kinds: a crafted bag
+            # cannot grow the refusal counts (nor the log line) without bound.
             try:
                 msg = deserialize_message(cdr, Transition)
             except Exception as e:       # rclpy's own error types for malformed CDR
-                raise ValueError(f'undecodable ({type(e).__name__})') from None
+                raise ValueError(self.reject.kind_of('tag', f'undecodable ({type(e).__name__})'))
             try:
                 signer.verify(msg)
             except AuthError as e:
-                raise ValueError(str(e)) from None
+                raise ValueError(self.reject.kind_of('tag', e)) from None
         return check
 
     def diagnostic_values(self):

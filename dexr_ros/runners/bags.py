@@ -204,8 +204,9 @@ def transitions(bag_dir, obs_dim, act_dim, check_tag=None):
     """The bag's dexr_msgs/Transition messages as checked rows (obs, action, reward,
     next_obs, terminated, phase), and {reason: count} of the rows refused: a bag is untrusted
     input (wrong sizes, NaN or inf, unknown phase; a transition its sim re-sent, once).
-    check_tag(cdr bytes): raises ValueError (the reason) where a row's authentication tag is
-    not its actor's under the recording run's keys (the learner node's check)."""
+    check_tag(cdr bytes): raises ValueError (the reason, counted as given: the caller keeps its
+    kinds few) where a row's authentication tag is not its actor's under the recording run's
+    keys (the learner node's check)."""
     rows, refused, seen = [], {}, set()
 
     def refuse(reason):
@@ -217,7 +218,7 @@ def transitions(bag_dir, obs_dim, act_dim, check_tag=None):
             try:
                 check_tag(cdr)
             except ValueError as e:
-                refuse(f'tag: {e}')
+                refuse(str(e))
                 continue
         obs = np.asarray(msg.observation, np.float32)
         nxt = np.asarray(msg.next_observation, np.float32)

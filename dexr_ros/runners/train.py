@@ -33,6 +33,16 @@ from .host import cpu_description, resolve_precision
 from .runio import RunDirectory, load_arrays, load_checkpoint, time_left
 
 
+def _trained_device(ckpt, out_dir):
+    if 'device' in ckpt:
+        return str(ckpt['device'])
+    try:
+        record = yaml.safe_load((Path(out_dir) / 'config.yaml').read_text()) or {}
+    except OSError:
+        record = {}
+    return str(record.get('device', 'cpu'))
+
+
 def run_streams(seed, device='cpu'):
     """A run's independent random streams, spawned from SeedSequence(seed): network init,
     target-smoothing noise, replay sampling, DEXR's switch, exploration noise. No stream is
@@ -279,10 +289,10 @@ class PopulationTrainer:
                     # A larger buffer cannot bring back what a full one overwrote.
                     raise ValueError(f'{d}: its replay buffer dropped transitions, so a '
                                      'longer run would not equal one with the larger budget')
-        # The device it trained on (a checkpoint before it was recorded: the CPU); a GPU run
+        # The device it trained on (an older checkpoint: its run's config.yaml says); a GPU run
         # resumed on a host without one is refused, not moved to the CPU unasked.
         self = cls(cfgs, out_dirs, progress, tensorboard, ckpts[0].get('precision', 'fp32'),
-                   ckpts[0].get('device', 'cpu'), say=say, resume=True,
+                   _trained_device(ckpts[0], out_dirs[0]), say=say, resume=True,
                    replayed=ckpts[0]['resume'].get('replayed', 0))
         self.learner.load_member_states([c['learner'] for c in ckpts])
         replays = [load_arrays(Path(d) / 'replay.npz') for d in out_dirs]
