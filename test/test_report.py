@@ -215,6 +215,12 @@ def test_bf16_beside_fp32_claim_and_bf16_runs_stay_out_of_the_other_claims():
     # Without an fp32 twin (other seeds) there is nothing to compare.
     assert rc.precision_comparison([_run('Hopper', 'dexr', 1.0, 7, [1, 2], precision='bf16')]
                                    + fp32) == ('', [])
+    # fp32 runs of the same task, seeds and budget at other widths (another grid) are no twin.
+    from dataclasses import replace
+    narrow = [replace(r, hidden=(64, 64), evals={**r.evals, 'mean_return': r.evals[
+        'mean_return'] * 0 + 1.0}) for r in fp32]
+    _, [(_, row)] = rc.precision_comparison(fp32 + narrow + same)
+    assert '(n=3, 3)' in row and 'fp32 310.0 [' in row
     # bf16 runs that collapse with beta do not leak into the beta claims of the fp32 grid.
     grid = _beta_grid({'dexr': 0, 'exp': 80, 'derl': 40})
     lossy = [_run(r.task, r.algorithm, r.beta, r.seed, [100, -500 * r.beta], precision='bf16')

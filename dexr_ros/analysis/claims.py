@@ -317,8 +317,11 @@ def ros_twin(runs):
     graph = [r for r in runs if r.via_ros and r.precision == 'fp32']
     for (task, alg, beta), rs in sorted(_by(graph, 'task', 'algorithm', 'beta').items()):
         seeds = {r.seed for r in rs}
+        # The same networks too: another grid's cell of the task at other widths is no twin
+        # (the bf16 check's (256, 256) maze runs beside evidence-ros' (64, 64) ones).
         twin = [r for r in runs if _plain(r) and (r.task, r.algorithm, r.beta) ==
-                (rs[0].task, alg, beta) and r.seed in seeds and budget(r) == budget(rs[0])]
+                (rs[0].task, alg, beta) and r.seed in seeds and budget(r) == budget(rs[0])
+                and r.hidden == rs[0].hidden]
         if not twin:
             continue
         g, i = (bootstrap_ci([r.final_score() for r in x]) for x in (rs, twin))
@@ -356,7 +359,7 @@ def precision_comparison(runs):
         seeds = {r.seed for r in rs}
         twin = [r for r in runs if _plain(r) and (r.task, r.algorithm, r.intrinsic, r.beta)
                 == (rs[0].task, alg, model, beta) and r.seed in seeds
-                and budget(r) == budget(rs[0])]
+                and budget(r) == budget(rs[0]) and r.hidden == rs[0].hidden]
         if not twin:
             continue
         digits = 2 if rs[0].is_maze else 1
