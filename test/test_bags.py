@@ -170,3 +170,34 @@ def test_a_keyed_learner_takes_only_the_rows_its_runs_actors_tagged(tmp_path, ro
         finally:
             learner.close()
             learner.destroy_node()
+
+
+@pytest.mark.ros
+def test_the_recorder_takes_in_what_is_sent_just_after_its_stop_signal(tmp_path, ros_context,
+                                                                        spin_until):
+    # The learner's last evaluation goes out just before the status that ends a run; a
+    # recorder that closed on its stop signal at once lost it (fresh-clone CI).
+    import signal
+    import time
+
+    from rclpy.node import Node
+    from dexr_msgs.msg import EvaluationResult
+    from dexr_ros.nodes import qos
+    bag = tmp_path / 'bag'
+    rec = subprocess.Popen([sys.executable, '-m', 'dexr_ros.nodes.recorder', '--ros-args',
+                            '-p', f'bag_dir:={bag}',
+                            '-p', 'topics:=[/evaluation=dexr_msgs/msg/EvaluationResult]'])
+    node = Node('sender', context=ros_context)
+    pub = node.create_publisher(EvaluationResult, '/evaluation', qos.EVENTS)
+    spin_until(lambda: pub.get_subscription_count() == 1, 60, 'the recorder')
+    try:
+        rec.send_signal(signal.SIGINT)
+        time.sleep(0.1)
+        pub.publish(EvaluationResult(env_steps=300, mean_return=1.5))
+        assert rec.wait(timeout=30) == 0
+    finally:
+        if rec.poll() is None:
+            rec.kill()
+        node.destroy_node()
+    got = [m.env_steps for _, _, m, _ in read_messages(bag)]
+    assert got == [300]

@@ -502,9 +502,12 @@ def discovery_env(mode):
 
 
 def stop_children(children):
-    actors = [c for c in children if c.name != 'learner']
+    """The actors, then the learner (its checkpoint), then the recorder, which takes in what
+    they sent last before it closes the bag."""
+    actors = [c for c in children if c.name not in ('learner', 'recorder')]
     learner = [c for c in children if c.name == 'learner']
-    for group, timeout in ((actors, 15), (learner, 60)):
+    recorder = [c for c in children if c.name == 'recorder']
+    for group, timeout in ((actors, 15), (learner, 60), (recorder, 15)):
         for c in group:
             c.interrupt()
         for c in group:

@@ -7,6 +7,8 @@ refreshed every couple of seconds, so a bag cut short by a crash is readable up 
 complete chunk. `topics` lists 'name=pkg/msg/Type' (the bringup fills it for the run).
 """
 import importlib
+import signal
+import sys
 import time
 from pathlib import Path
 
@@ -16,7 +18,6 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from ..runners.bags import BagWriter, qos_profile
 from . import qos
 from .params import str_param
-from .spin import run_node
 
 # The graph's topics and how they are offered (nodes/qos.py), as rosbag2 records them.
 QOS = {'observation': qos.STEP, 'action': qos.STEP, 'transition': qos.TRANSITION,
@@ -25,6 +26,11 @@ QOS = {'observation': qos.STEP, 'action': qos.STEP, 'transition': qos.TRANSITION
 
 
 RECORD_DEPTH = 10_000
+# After a stop signal the recorder goes on taking what is already on its way (the learner's
+# final evaluation, published just before the status that ends the run, was lost in a loaded
+# CI run when the recorder closed at once): until the topics are quiet this long, or at most
+# DRAIN_MAX seconds.
+DRAIN_QUIET, DRAIN_MAX = 0.5, 5.0
 
 
 def _message_class(type_name):
@@ -64,18 +70,58 @@ class RecorderNode(Node):
             self.create_subscription(_message_class(type_name), name,
                                      lambda data, n=name: self.on_message(n, data), deep,
                                      raw=True)
+        self.last_message = time.monotonic()
         self.create_timer(1.0, self.writer.write_metadata)
         self.get_logger().info(f'recording {len(topics)} topics into {self.bag_dir}')
 
     def on_message(self, name, data):
+        self.last_message = time.monotonic()
         self.writer.write(name, data, time.time_ns())
 
     def close(self):
         self.writer.close()
 
 
+def spin_until_drained(node, stop):
+    """Spin until a stop signal, then until the topics are quiet (DRAIN_QUIET, DRAIN_MAX)."""
+    import rclpy
+    while rclpy.ok():
+        rclpy.spin_once(node, timeout_sec=0.1)
+        if stop:
+            now = time.monotonic()
+            if now - max(node.last_message, stop[0]) > DRAIN_QUIET or now - stop[0] > DRAIN_MAX:
+                return
+
+
 def main(args=None):
-    return run_node(RecorderNode, args)
+    import rclpy
+    from rclpy.exceptions import ParameterException
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.signals import SignalHandlerOptions
+    # Our own stop handling (rclpy's would shut the context down at once, dropping what is on
+    # its way), SIGINT installed too: a node started in the background by a script inherits
+    # SIGINT ignored.
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = []
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop or stop.append(time.monotonic()))
+    node, code = None, 0
+    try:
+        node = RecorderNode()
+        spin_until_drained(node, stop)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ValueError, ParameterException) as e:
+        print(f'error: {type(e).__name__}: {e}', file=sys.stderr, flush=True)
+        code = 2
+    finally:
+        if node is not None:
+            try:
+                node.close()
+            finally:
+                node.destroy_node()
+        rclpy.try_shutdown()
+    return code
 
 
 if __name__ == '__main__':
