@@ -172,6 +172,37 @@ def test_a_keyed_learner_takes_only_the_rows_its_runs_actors_tagged(tmp_path, ro
             learner.destroy_node()
 
 
+def test_train_replay_from_with_the_recording_runs_keys_takes_only_its_actors_rows(tmp_path,
+                                                                                    capsys):
+    from dexr_ros.nodes.auth import Keyring, create_run_keys, write_actor_keys
+    from dexr_ros.runners.train import main as train_main
+    ours = write_actor_keys(create_run_keys(tmp_path / 'keys'), [0])
+    other = write_actor_keys(create_run_keys(tmp_path / 'other'), [0])
+    actor, forger = Keyring.from_dir(ours, 'actor', [0]), Keyring.from_dir(other, 'actor', [0])
+    rows = [transition_bytes(np.full(OBS, i, np.float32), np.zeros(ACT), n=i, signer=actor)
+            for i in range(5)]
+    rows += [transition_bytes(np.full(OBS, 50.0), np.zeros(ACT), n=50, signer=forger),
+             transition_bytes(np.full(OBS, 60.0), np.zeros(ACT), n=60)]          # untagged
+    bag = str(write_bag(tmp_path / 'bag', rows))
+    common = ['--task', 'PointMaze-MediumUMaze', '--algorithm', 'td3', '--hidden', '8', '8',
+              '--steps', '60', '--start-steps', '50', '--eval-every', '0',
+              '--eval-episodes', '0', '--no-progress', '--replay-from', bag]
+    assert train_main(common + ['--out', str(tmp_path / 'form')]) == 0
+    out = capsys.readouterr().out
+    assert '7 transitions into the replay buffer' in out and 'form only' in out
+    assert train_main(common + ['--out', str(tmp_path / 'keyed'),
+                                '--replay-key-dir', str(ours)]) == 0
+    out = capsys.readouterr().out
+    assert '5 transitions into the replay buffer' in out and 'does not match' in out \
+        and 'no authentication tag' in out and 'form only' not in out
+    # Keys that are not there, and keys without a bag: one line each, no traceback.
+    assert train_main(common + ['--out', str(tmp_path / 'x'),
+                                '--replay-key-dir', str(tmp_path / 'none')]) != 0
+    assert 'none' in capsys.readouterr().err
+    assert train_main(common[:-2] + ['--replay-key-dir', str(ours)]) != 0
+    assert 'give the bag too' in capsys.readouterr().err
+
+
 @pytest.mark.ros
 def test_the_recorder_takes_in_what_is_sent_just_after_its_stop_signal(tmp_path, ros_context,
                                                                         spin_until):

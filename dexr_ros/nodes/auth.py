@@ -330,3 +330,28 @@ def checked(signer, reject, what, callback):
             return reject(what, str(e))
         return callback(msg)
     return on_message
+
+
+def bag_tag_check(key_dir, kind_of, signer=None):
+    """check(cdr bytes) for runners/bags.transitions: a recorded Transition's tag against its
+    actor's key, derived from the recording run's actors.key in key_dir (or `signer`'s, a
+    learner's own keyring). Raises ValueError with kind_of('tag', reason): the caller keeps
+    the reasons few, so a crafted bag cannot grow its refusal counts without bound."""
+    from dexr_msgs.msg import Transition
+    from rclpy.serialization import deserialize_message
+    if signer is None:
+        try:
+            signer = Keyring(actors_secret=load_key(Path(key_dir) / ACTORS_KEY))
+        except AuthError as e:
+            raise ValueError(f'{key_dir}: {e}') from None
+
+    def check(cdr):
+        try:
+            msg = deserialize_message(cdr, Transition)
+        except Exception as e:       # rclpy's own error types for malformed CDR
+            raise ValueError(kind_of('tag', f'undecodable ({type(e).__name__})')) from None
+        try:
+            signer.verify(msg)
+        except AuthError as e:
+            raise ValueError(kind_of('tag', e)) from None
+    return check

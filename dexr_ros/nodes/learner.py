@@ -29,7 +29,7 @@ from ..runners.bags import transitions
 from ..runners.host import cpu_description, resolve_precision
 from ..runners.runio import RunDirectory, load_arrays, load_checkpoint
 from . import qos
-from .auth import ACTORS_KEY, AuthError, Keyring, SignedPublisher, checked, load_key, node_signer
+from .auth import SignedPublisher, bag_tag_check, checked, node_signer
 from .diagnostics import Diagnostics
 from .messages import Rejected, RejectCounter, check_transition, weights_fields
 from .params import (accept, bool_param, coerce_yaml_numbers, float_param, int_list_param,
@@ -195,31 +195,15 @@ class LearnerNode(Node):
         """A bag's rows checked as the topic's are: each Transition's tag against its actor's
         key, derived from the recording run's actors.key (replay_key_dir's, else this run's).
         A run without keys checks them for form only, and says so."""
-        if key_dir:
-            try:
-                signer = Keyring(actors_secret=load_key(Path(key_dir) / ACTORS_KEY))
-            except AuthError as e:
-                raise ValueError(f'replay_key_dir: {e}') from None
-        elif self.signer.enabled:
-            signer = self.signer
-        else:
+        if not key_dir and not self.signer.enabled:
             self.get_logger().warning(f'{bag}: its rows are checked for form only, not for '
                                       'their actors\' tags (no key_dir, no replay_key_dir)')
             return None
-        from rclpy.serialization import deserialize_message
-
-        def check(cdr):
-            # Reasons without their numbers, at most the counter's few kinds: a crafted bag
-            # cannot grow the refusal counts (nor the log line) without bound.
-            try:
-                msg = deserialize_message(cdr, Transition)
-            except Exception as e:       # rclpy's own error types for malformed CDR
-                raise ValueError(self.reject.kind_of('tag', f'undecodable ({type(e).__name__})'))
-            try:
-                signer.verify(msg)
-            except AuthError as e:
-                raise ValueError(self.reject.kind_of('tag', e)) from None
-        return check
+        try:
+            return bag_tag_check(key_dir, self.reject.kind_of,
+                                 None if key_dir else self.signer)
+        except ValueError as e:
+            raise ValueError(f'replay_key_dir: {e}') from None
 
     def diagnostic_values(self):
         return {'run id': self.run_id, 'received': self.received, 'lost': self.lost,

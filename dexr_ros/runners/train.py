@@ -133,10 +133,13 @@ class PopulationTrainer:
     """
 
     def __init__(self, cfgs, out_dirs, progress=True, tensorboard=True, precision='fp32',
-                 device='cpu', say=None, resume=False, replay_from=None, replayed=0):
+                 device='cpu', say=None, resume=False, replay_from=None, replayed=0,
+                 replay_key_dir=None):
         """replay_from: a rosbag2 bag whose transitions fill every member's buffer before
-        training (offline data as a warm start; checked like any transition). replayed: how
-        many a resumed run holds (its buffer keeps room for them)."""
+        training (offline data as a warm start; checked like any transition). replay_key_dir:
+        the recording run's key directory: rows its actors did not tag are refused (the
+        learner node's check); None: checked for form only. replayed: how many a resumed run
+        holds (its buffer keeps room for them)."""
         cfgs = list(cfgs)
         check_population(cfgs)
         if len(out_dirs) != len(cfgs):
@@ -176,9 +179,16 @@ class PopulationTrainer:
         rows = []
         if replay_from is not None:
             from .bags import transitions
-            rows, refused = transitions(replay_from, obs_dim, act_dim)
+            check = None
+            if replay_key_dir is not None:
+                from ..nodes.auth import bag_tag_check
+                from ..nodes.messages import RejectCounter
+                check = bag_tag_check(replay_key_dir, RejectCounter(None).kind_of)
+            rows, refused = transitions(replay_from, obs_dim, act_dim, check)
             (say or print)(f'{replay_from}: {len(rows)} transitions into the replay buffer'
-                           + (f'; refused {refused}' if refused else ''))
+                           + (f'; refused {refused}' if refused else '')
+                           + ('' if check else " (checked for form only, not for their "
+                              "actors' tags: --replay-key-dir)"))
         self.replayed = len(rows) or int(replayed)
         self.buffer = PopulationReplay(self.k, obs_dim, act_dim,
                                        replay_capacity(self.cfg.steps + self.replayed),
@@ -575,6 +585,9 @@ def build_parser():
     p.add_argument('--replay-from', metavar='BAG',
                    help='a rosbag2 bag (bringup --record) whose transitions fill the replay '
                    'buffer before training: offline data as a warm start, checked row by row')
+    p.add_argument('--replay-key-dir', metavar='DIR',
+                   help="with --replay-from, the recording run's key directory (<run "
+                   "dir>/keys): rows its actors did not tag are refused")
     p.add_argument('--no-progress', action='store_true')
     return p
 
@@ -680,6 +693,9 @@ def main(argv=None):
     if args.resume:
         return resume_main(args)
     try:
+        if args.replay_key_dir and not args.replay_from:
+            raise ValueError('--replay-key-dir names the keys of a --replay-from bag; give '
+                             'the bag too')
         cfg = config_from_args(args)
         args.device = args.device or 'cpu'
         if args.precision == 'auto':
@@ -695,7 +711,7 @@ def main(argv=None):
             trainer = PopulationTrainer(
                 cfgs, outs, progress=not args.no_progress, precision=args.precision,
                 device=args.device, say=lambda m: print(f'[population] {m}', flush=True),
-                replay_from=args.replay_from)
+                replay_from=args.replay_from, replay_key_dir=args.replay_key_dir)
     except (ValueError, TypeError, OSError, MemoryError) as e:
         print(f'error: {e}', file=sys.stderr)
         return 2
