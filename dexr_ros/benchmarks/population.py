@@ -18,7 +18,7 @@ import torch
 
 from ..core.config import AgentConfig, IntrinsicConfig, RunConfig, TD3Config
 from ..core.stacked import ONE_OUTPUT_MODES, one_output
-from ..runners.train import PopulationTrainer
+from ..runners.train import CLOCK_AFTER_UPDATES, PopulationTrainer
 from ..runners.host import cpu_description
 
 WARMUP = 500   # random-action steps before learning, per member
@@ -58,7 +58,7 @@ def measure(task, k, precision, steps, algorithm, model, hidden, device,
         pieces = {
             'update': _rate(lambda: lrn.update(buf.sample(b, device)), 1.5),
             'sample': _rate(lambda: buf.sample(b, device), 0.5),
-            'act': _rate(lambda: trainer.acting.step(obs), 0.5),
+            'act': _rate(lambda: trainer.acting.step(obs, steps), 0.5),   # the run's last step
         }
 
         def env_steps():
@@ -94,6 +94,9 @@ def main(argv=None):
                    help="fp32 one-output layers (the critics' last) as a multiply and sum "
                         '(now) or a baddbmm (before), in this order')
     args = p.parse_args(argv)
+    if args.steps <= CLOCK_AFTER_UPDATES:
+        p.error(f'--steps must be above {CLOCK_AFTER_UPDATES}: the trainer times training '
+                'from its first updates on')
     print(f'host: {cpu_description()}', flush=True)   # numbers compare within one host
     torch.set_num_threads(args.threads)
     hidden = tuple(args.hidden)

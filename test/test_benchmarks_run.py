@@ -1,0 +1,28 @@
+"""The benchmarks run and print their numbers (tiny settings: no timing is asserted). The
+population benchmark had stopped running when acting took the run's step count, unnoticed."""
+import pytest
+
+from dexr_ros.benchmarks import learner, population
+
+
+def test_the_population_benchmark_prints_a_row_per_population_and_precision(capsys):
+    population.main(['--members', '1', '2', '--precisions', 'fp32', 'bf16', '--steps', '12',
+                     '--hidden', '8', '8', '--intrinsic-hidden', '8', '8', '--threads', '1'])
+    out = capsys.readouterr().out
+    assert 'host: ' in out
+    rows = [line.split() for line in out.splitlines() if line.split()[:1] in (['1'], ['2'])]
+    assert [(r[0], r[1]) for r in rows] == [('1', 'fp32'), ('2', 'fp32'), ('1', 'bf16'),
+                                            ('2', 'bf16')]
+    assert all(float(r[2]) > 0 for r in rows)
+
+
+def test_the_population_benchmark_refuses_too_few_steps_to_time():
+    with pytest.raises(SystemExit):
+        population.main(['--members', '1', '--steps', '5'])
+
+
+def test_the_learner_benchmark_prints_a_rate_per_learner(capsys):
+    learner.main(['--seconds', '0.05', '--threads', '1', '--impl', 'fast',
+                  '--precisions', 'fp32', 'bf16'])
+    out = capsys.readouterr().out
+    assert 'fast bf16 dexr+disagreement' in out and 'collection, no learning' in out
