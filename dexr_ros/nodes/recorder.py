@@ -7,8 +7,6 @@ refreshed every couple of seconds, so a bag cut short by a crash is readable up 
 complete chunk. `topics` lists 'name=pkg/msg/Type' (the bringup fills it for the run).
 """
 import importlib
-import signal
-import sys
 import time
 from pathlib import Path
 
@@ -18,6 +16,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from ..runners.bags import BagWriter, qos_profile
 from . import qos
 from .params import str_param
+from .spin import run_node
 
 # The graph's topics and how they are offered (nodes/qos.py), as rosbag2 records them.
 QOS = {'observation': qos.STEP, 'action': qos.STEP, 'transition': qos.TRANSITION,
@@ -83,7 +82,8 @@ class RecorderNode(Node):
 
 
 def spin_until_drained(node, stop):
-    """Spin until a stop signal, then until the topics are quiet (DRAIN_QUIET, DRAIN_MAX)."""
+    """Spin until a stop signal (its time in `stop`), then until the topics are quiet
+    (DRAIN_QUIET, DRAIN_MAX)."""
     import rclpy
     while rclpy.ok():
         rclpy.spin_once(node, timeout_sec=0.1)
@@ -94,34 +94,7 @@ def spin_until_drained(node, stop):
 
 
 def main(args=None):
-    import rclpy
-    from rclpy.exceptions import ParameterException
-    from rclpy.executors import ExternalShutdownException
-    from rclpy.signals import SignalHandlerOptions
-    # Our own stop handling (rclpy's would shut the context down at once, dropping what is on
-    # its way), SIGINT installed too: a node started in the background by a script inherits
-    # SIGINT ignored.
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop = []
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop or stop.append(time.monotonic()))
-    node, code = None, 0
-    try:
-        node = RecorderNode()
-        spin_until_drained(node, stop)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (ValueError, ParameterException) as e:
-        print(f'error: {type(e).__name__}: {e}', file=sys.stderr, flush=True)
-        code = 2
-    finally:
-        if node is not None:
-            try:
-                node.close()
-            finally:
-                node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    return run_node(RecorderNode, args, spin=spin_until_drained)
 
 
 if __name__ == '__main__':
