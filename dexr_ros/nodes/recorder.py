@@ -4,7 +4,9 @@ It subscribes to each topic raw (the serialized cdr bytes, never deserialized he
 recording costs a copy per message) and appends them to runners/bags.BagWriter: chunked MCAP
 with each message's ros2msg schema and the topic's offered QoS, and a metadata.yaml that is
 refreshed every couple of seconds, so a bag cut short by a crash is readable up to its last
-complete chunk. `topics` lists 'name=pkg/msg/Type' (the bringup fills it for the run).
+complete chunk. `topics` lists 'name=pkg/msg/Type' (the bringup fills it for the run). On a
+stop signal it takes in what is still on its way before it closes the bag; the bringup stops
+it after every other node.
 """
 import importlib
 import time
