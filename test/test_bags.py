@@ -198,7 +198,7 @@ def test_train_replay_from_with_the_recording_runs_keys_takes_only_its_actors_ro
     # Keys that are not there, and keys without a bag: one line each, no traceback.
     assert train_main(common + ['--out', str(tmp_path / 'x'),
                                 '--replay-key-dir', str(tmp_path / 'none')]) != 0
-    assert 'none' in capsys.readouterr().err
+    assert 'actors.key' in capsys.readouterr().err
     assert train_main(common[:-2] + ['--replay-key-dir', str(ours)]) != 0
     assert 'give the bag too' in capsys.readouterr().err
 
@@ -216,14 +216,14 @@ def test_the_recorder_takes_in_what_is_sent_just_after_its_stop_signal(tmp_path,
     from dexr_ros.nodes import qos
     bag = tmp_path / 'bag'
     rec = subprocess.Popen([sys.executable, '-m', 'dexr_ros.nodes.recorder', '--ros-args',
-                            '-p', f'bag_dir:={bag}',
+                            '-p', f'bag_dir:={bag}', '-p', 'drain_quiet:=3.0',
                             '-p', 'topics:=[/evaluation=dexr_msgs/msg/EvaluationResult]'])
     node = Node('sender', context=ros_context)
     pub = node.create_publisher(EvaluationResult, '/evaluation', qos.EVENTS)
     spin_until(lambda: pub.get_subscription_count() == 1, 60, 'the recorder')
     try:
         rec.send_signal(signal.SIGINT)
-        time.sleep(0.1)
+        time.sleep(0.5)       # the signal taken before the message comes (3 s of quiet asked)
         pub.publish(EvaluationResult(env_steps=300, mean_return=1.5))
         assert rec.wait(timeout=30) == 0
     finally:

@@ -17,8 +17,9 @@ def test_the_population_benchmark_prints_a_row_per_population_and_precision(caps
 
 
 def test_the_population_benchmark_refuses_too_few_steps_to_time():
-    with pytest.raises(SystemExit):
+    with pytest.raises(SystemExit) as stop:
         population.main(['--members', '1', '--steps', '5'])
+    assert stop.value.code == 2
 
 
 def test_the_learner_benchmark_prints_a_rate_per_learner(capsys):

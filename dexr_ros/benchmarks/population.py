@@ -58,7 +58,8 @@ def measure(task, k, precision, steps, algorithm, model, hidden, device,
         pieces = {
             'update': _rate(lambda: lrn.update(buf.sample(b, device)), 1.5),
             'sample': _rate(lambda: buf.sample(b, device), 0.5),
-            'act': _rate(lambda: trainer.acting.step(obs, steps), 0.5),   # the run's last step
+            # Acting at the run's last step (the schedule's end).
+            'act': _rate(lambda: trainer.acting.step(obs, WARMUP + steps - 1), 0.5),
         }
 
         def env_steps():

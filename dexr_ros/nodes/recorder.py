@@ -17,7 +17,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from ..runners.bags import BagWriter, qos_profile
 from . import qos
-from .params import str_param
+from .params import float_param, str_param
 from .spin import run_node
 
 # The graph's topics and how they are offered (nodes/qos.py), as rosbag2 records them.
@@ -29,9 +29,9 @@ QOS = {'observation': qos.STEP, 'action': qos.STEP, 'transition': qos.TRANSITION
 RECORD_DEPTH = 10_000
 # After a stop signal the recorder goes on taking what is already on its way (the learner's
 # final evaluation, published just before the status that ends the run, was lost in a loaded
-# CI run when the recorder closed at once): until the topics are quiet this long, or at most
-# DRAIN_MAX seconds.
-DRAIN_QUIET, DRAIN_MAX = 0.5, 5.0
+# CI run when the recorder closed at once): until the topics are quiet `drain_quiet` seconds
+# (a parameter, default 0.5), or at most DRAIN_MAX seconds.
+DRAIN_MAX = 5.0
 
 
 def _message_class(type_name):
@@ -44,6 +44,10 @@ class RecorderNode(Node):
         super().__init__('recorder', **kwargs)
         from rcl_interfaces.msg import ParameterDescriptor, ParameterType
         self.bag_dir = str_param(self, 'bag_dir', '', 'where the bag goes (a new directory)')
+        self.drain_quiet = float_param(self, 'drain_quiet', 0.5, 'after a stop signal, how '
+                                       'long the topics must be quiet before the bag closes '
+                                       f'(s; at most {DRAIN_MAX:g} s in all)', low=0.0,
+                                       high=DRAIN_MAX, read_only=True)
         specs = self.declare_parameter('topics', [''], ParameterDescriptor(
             type=ParameterType.PARAMETER_STRING_ARRAY, read_only=True,
             description="'name=pkg/msg/Type' of each topic to record")).value
@@ -85,13 +89,14 @@ class RecorderNode(Node):
 
 def spin_until_drained(node, stop):
     """Spin until a stop signal (its time in `stop`), then until the topics are quiet
-    (DRAIN_QUIET, DRAIN_MAX)."""
+    (drain_quiet, DRAIN_MAX)."""
     import rclpy
     while rclpy.ok():
         rclpy.spin_once(node, timeout_sec=0.1)
         if stop:
             now = time.monotonic()
-            if now - max(node.last_message, stop[0]) > DRAIN_QUIET or now - stop[0] > DRAIN_MAX:
+            quiet = now - max(node.last_message, stop[0])
+            if quiet > node.drain_quiet or now - stop[0] > DRAIN_MAX:
                 return
 
 

@@ -180,7 +180,7 @@ class PopulationTrainer:
         if replay_from is not None:
             from .bags import transitions
             check = None
-            if replay_key_dir is not None:
+            if replay_key_dir:
                 from ..nodes.auth import bag_tag_check
                 from ..nodes.messages import RejectCounter
                 check = bag_tag_check(replay_key_dir, RejectCounter(None).kind_of)
