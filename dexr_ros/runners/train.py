@@ -134,12 +134,12 @@ class PopulationTrainer:
 
     def __init__(self, cfgs, out_dirs, progress=True, tensorboard=True, precision='fp32',
                  device='cpu', say=None, resume=False, replay_from=None, replayed=0,
-                 replay_key_dir=None):
+                 replay_check=None):
         """replay_from: a rosbag2 bag whose transitions fill every member's buffer before
-        training (offline data as a warm start; checked like any transition). replay_key_dir:
-        the recording run's key directory: rows its actors did not tag are refused (the
-        learner node's check); None: checked for form only. replayed: how many a resumed run
-        holds (its buffer keeps room for them)."""
+        training (offline data as a warm start; checked like any transition). replay_check:
+        check_tag(cdr) of bags.transitions, the rows' tags against the recording run's keys
+        (the train command builds it from --replay-key-dir); None: checked for form only.
+        replayed: how many a resumed run holds (its buffer keeps room for them)."""
         cfgs = list(cfgs)
         check_population(cfgs)
         if len(out_dirs) != len(cfgs):
@@ -179,16 +179,11 @@ class PopulationTrainer:
         rows = []
         if replay_from is not None:
             from .bags import transitions
-            check = None
-            if replay_key_dir:
-                from ..nodes.auth import bag_tag_check
-                from ..nodes.messages import RejectCounter
-                check = bag_tag_check(replay_key_dir, RejectCounter(None).kind_of)
-            rows, refused = transitions(replay_from, obs_dim, act_dim, check)
+            rows, refused = transitions(replay_from, obs_dim, act_dim, replay_check)
             (say or print)(f'{replay_from}: {len(rows)} transitions into the replay buffer'
                            + (f'; refused {refused}' if refused else '')
-                           + ('' if check else " (checked for form only, not for their "
-                              "actors' tags: --replay-key-dir)"))
+                           + ('' if replay_check else " (checked for form only, not for "
+                              "their actors' tags: --replay-key-dir)"))
         self.replayed = len(rows) or int(replayed)
         self.buffer = PopulationReplay(self.k, obs_dim, act_dim,
                                        replay_capacity(self.cfg.steps + self.replayed),
@@ -688,14 +683,22 @@ def _train(trainer):
     return trainer.train()
 
 
-def main(argv=None):
+def main(argv=None, tag_check=None):
+    """tag_check(key_dir): a bag's check_tag under that run's keys (the graph's keys live
+    in nodes/, a layer above this one: the train command passes it in)."""
     args = build_parser().parse_args(argv)
     if args.resume:
         return resume_main(args)
     try:
-        if args.replay_key_dir and not args.replay_from:
-            raise ValueError('--replay-key-dir names the keys of a --replay-from bag; give '
-                             'the bag too')
+        replay_check = None
+        if args.replay_key_dir:
+            if not args.replay_from:
+                raise ValueError('--replay-key-dir names the keys of a --replay-from bag; '
+                                 'give the bag too')
+            if tag_check is None:
+                raise ValueError('--replay-key-dir: tags are checked by the train command, '
+                                 'python -m dexr_ros.train')
+            replay_check = tag_check(args.replay_key_dir)
         cfg = config_from_args(args)
         args.device = args.device or 'cpu'
         if args.precision == 'auto':
@@ -711,7 +714,7 @@ def main(argv=None):
             trainer = PopulationTrainer(
                 cfgs, outs, progress=not args.no_progress, precision=args.precision,
                 device=args.device, say=lambda m: print(f'[population] {m}', flush=True),
-                replay_from=args.replay_from, replay_key_dir=args.replay_key_dir)
+                replay_from=args.replay_from, replay_check=replay_check)
     except (ValueError, TypeError, OSError, MemoryError) as e:
         print(f'error: {e}', file=sys.stderr)
         return 2
