@@ -15,10 +15,9 @@ lane() {
   done
 }
 mkdir -p logs
-# The DEXR cells of evidence-beta, -beta-cheetah and -beta-100k are re-run and in
-# docs/results/data (2026-12-17); what is left is Walker2d at 100k and the bf16 check (issue
-# 31's learning comparison: its Hopper cell re-run, then the maze half, which never ran; the
-# full grid skips the Hopper runs once they are finished).
+# Every re-run of issue 25 is in docs/results/data (2026-12-17): the DEXR cells of
+# evidence-beta, -beta-cheetah and -beta-100k, and the two lanes below (run again to repeat
+# them): Walker2d at 100k and the bf16 check (issue 31's learning comparison, both tasks).
 lane evidence-walker:runs/evidence-walker > logs/rerun-laneA.log 2>&1 &
 lane bf16-check:runs/rerun/bf16-check > logs/rerun-laneB.log 2>&1 &
 wait
