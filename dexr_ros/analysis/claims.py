@@ -309,6 +309,16 @@ def q_overestimation(runs):
     return '\n'.join(lines), claims
 
 
+def _twins(runs, cell, keys):
+    """The plain in-process fp32 runs of `cell`'s setting (`keys`), seeds, budget and networks:
+    another grid's cell of the task at other widths is no twin (the bf16 check's (256, 256)
+    maze runs beside evidence-ros' (64, 64) ones)."""
+    first, seeds = cell[0], {r.seed for r in cell}
+    return [r for r in runs if _plain(r) and r.seed in seeds and budget(r) == budget(first)
+            and r.hidden == first.hidden
+            and all(getattr(r, k) == getattr(first, k) for k in keys)]
+
+
 # --- step 5: the ROS graph beside its in-process twin ----------------------------------------
 def ros_twin(runs):
     """(markdown, claim rows): each cell trained through the graph beside the same cell
@@ -316,12 +326,7 @@ def ros_twin(runs):
     lines, claims = [], []
     graph = [r for r in runs if r.via_ros and r.precision == 'fp32']
     for (task, alg, beta), rs in sorted(_by(graph, 'task', 'algorithm', 'beta').items()):
-        seeds = {r.seed for r in rs}
-        # The same networks too: another grid's cell of the task at other widths is no twin
-        # (the bf16 check's (256, 256) maze runs beside evidence-ros' (64, 64) ones).
-        twin = [r for r in runs if _plain(r) and (r.task, r.algorithm, r.beta) ==
-                (rs[0].task, alg, beta) and r.seed in seeds and budget(r) == budget(rs[0])
-                and r.hidden == rs[0].hidden]
+        twin = _twins(runs, rs, ('task', 'algorithm', 'beta'))
         if not twin:
             continue
         g, i = (bootstrap_ci([r.final_score() for r in x]) for x in (rs, twin))
@@ -356,10 +361,7 @@ def precision_comparison(runs):
     low = [r for r in runs if not r.via_ros and r.precision != 'fp32']
     for (task, alg, model, beta, prec), rs in sorted(
             _by(low, 'task', 'algorithm', 'intrinsic', 'beta', 'precision').items()):
-        seeds = {r.seed for r in rs}
-        twin = [r for r in runs if _plain(r) and (r.task, r.algorithm, r.intrinsic, r.beta)
-                == (rs[0].task, alg, model, beta) and r.seed in seeds
-                and budget(r) == budget(rs[0]) and r.hidden == rs[0].hidden]
+        twin = _twins(runs, rs, ('task', 'algorithm', 'intrinsic', 'beta'))
         if not twin:
             continue
         digits = 2 if rs[0].is_maze else 1
