@@ -31,6 +31,7 @@ from ..deployment.sidecar import (COMMAND_UNITS, JointStateReader, SidecarError,
 from .diagnostics import Diagnostics
 from .messages import RejectCounter
 from .params import bool_param, coerce_yaml_numbers, float_param, int_param, str_param
+from .spin import run_node
 
 SAFE_COMMANDS = ('zeros', 'hold')
 
@@ -221,52 +222,19 @@ class DeployNode(LifecycleNode):
             values['latency ms (p99)'] = float(np.percentile(ms, 99))
         return values
 
-def _stop(*_):
-    raise KeyboardInterrupt
+    def close(self):
+        """A stop signal: the safe command (run_node waits until the controller has it: a
+        controller keeps applying the last effort it got)."""
+        if self.active:
+            self.send_safe('stopped')
 
 
 def main(argv=None):
     """`python -m dexr_ros.deploy POLICY_DIR [--ros-args ...]`."""
-    import signal
-
-    import rclpy
-    from rclpy.duration import Duration
-    from rclpy.executors import ExternalShutdownException
-    from rclpy.signals import SignalHandlerOptions
     argv = sys.argv[1:] if argv is None else list(argv)
     ros = argv.index('--ros-args') if '--ros-args' in argv else len(argv)
     ours, ros_args = argv[:ros], argv[ros:]
     if len(ours) != 1 or ours[0].startswith('-'):
         print('usage: python -m dexr_ros.deploy POLICY_DIR [--ros-args ...]', file=sys.stderr)
         return 2
-    # Our own stop handling: rclpy's would shut the context down before the safe command
-    # could go out. Ctrl-C (and SIGTERM) end the spin; the finally still publishes.
-    rclpy.init(args=['deploy', *ros_args], signal_handler_options=SignalHandlerOptions.NO)
-    # Both installed, SIGINT too: a process started in the background by a script inherits
-    # SIGINT ignored, and Python then installs no KeyboardInterrupt for it (Ctrl-C or a
-    # supervisor's SIGINT left the node commanding: found in a fresh-clone CI run).
-    signal.signal(signal.SIGTERM, _stop)
-    signal.signal(signal.SIGINT, _stop)
-    node = DeployNode(policy_dir=ours[0])
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        # A second Ctrl-C must not cut the safe command short.
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-        signal.signal(signal.SIGTERM, signal.SIG_IGN)
-        if node.active:
-            node.send_safe('stopped')
-            # Delivered before the writer goes: destroyed at once, a reliable publisher can
-            # drop what its reader has not acknowledged yet (the controller would keep the
-            # last non-zero effort).
-            if not node.pub.wait_for_all_acked(Duration(seconds=2.0)):
-                node.get_logger().warning('the safe command was not acknowledged in 2 s')
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
-
-
-if __name__ == '__main__':
-    sys.exit(main())
+    return run_node(lambda: DeployNode(policy_dir=ours[0]), ['deploy', *ros_args])

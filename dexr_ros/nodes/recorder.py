@@ -18,7 +18,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from ..runners.bags import BagWriter, qos_profile
 from . import qos
 from .params import float_param, str_param
-from .spin import run_node
+from .spin import run_node, spin_while
 
 # The graph's topics and how they are offered (nodes/qos.py), as rosbag2 records them.
 QOS = {'observation': qos.STEP, 'action': qos.STEP, 'transition': qos.TRANSITION,
@@ -90,14 +90,13 @@ class RecorderNode(Node):
 def spin_until_drained(node, stop):
     """Spin until a stop signal (its time in `stop`), then until the topics are quiet
     (drain_quiet, DRAIN_MAX)."""
-    import rclpy
-    while rclpy.ok():
-        rclpy.spin_once(node, timeout_sec=0.1)
-        if stop:
-            now = time.monotonic()
-            quiet = now - max(node.last_message, stop[0])
-            if quiet > node.drain_quiet or now - stop[0] > DRAIN_MAX:
-                return
+    def going():
+        if not stop:
+            return True
+        now = time.monotonic()
+        quiet = now - max(node.last_message, stop[0])
+        return quiet <= node.drain_quiet and now - stop[0] <= DRAIN_MAX
+    spin_while(node, going)
 
 
 def main(args=None):

@@ -1,33 +1,62 @@
-"""The Jazzy main() of every node: init, build, spin, and always close and shut down."""
+"""The Jazzy main() of every node: init, build, spin, and always close, flush and shut down."""
 import signal
 import sys
 import time
 
 import rclpy
+from rclpy.duration import Duration
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
+# How long a stopping node waits for its subscribers to acknowledge what it sent last. Fast DDS
+# re-sends a sample its reader missed (a full shared-memory queue on a loaded host) on the
+# writer's next heartbeat, every 3 s by default: a node gone before then loses it (the learner's
+# final evaluation missed a bag so, in a CI run).
+FLUSH_S = 5.0
 
-def run_node(factory, args=None, spin=None):
-    """spin(node, stop): how the node runs, default rclpy.spin. A spin of its own handles the
-    stop signals itself: rclpy's handlers, which shut the context down at once, are not
-    installed; SIGINT and SIGTERM append their time to `stop` (from before the node exists,
-    and SIGINT too: a node started in the background by a script inherits it ignored)."""
+
+def spin_while(node, going, poll_s=0.1):
+    """Spin until going() is false (checked at least every poll_s) or the context ends."""
+    executor = SingleThreadedExecutor(context=node.context)
+    executor.add_node(node)
+    try:
+        while node.context.ok() and going():
+            executor.spin_once(timeout_sec=poll_s)
+    finally:
+        executor.remove_node(node)
+
+
+def spin_until_stopped(node, stop):
+    spin_while(node, lambda: not stop)
+
+
+def flush(node, timeout_s=FLUSH_S):
+    """Wait (one deadline for all) until every subscriber acknowledged each publisher's data."""
+    deadline = time.monotonic() + timeout_s
+    for pub in list(node.publishers):
+        left = deadline - time.monotonic()
+        if left <= 0 or not pub.wait_for_all_acked(Duration(seconds=left)):
+            node.get_logger().warning(f'{pub.topic_name}: what was sent last is not '
+                                      f'acknowledged by every subscriber after {timeout_s:g} s')
+
+
+def run_node(factory, args=None, spin=spin_until_stopped):
+    """spin(node, stop): how the node runs until a stop signal appends its time to `stop`.
+    rclpy's signal handlers are not installed: they shut the context down at once, and a node
+    could then neither finish what it sends last (the deploy node's safe command, the learner's
+    final evaluation) nor be stopped cleanly (a KeyboardInterrupt raised inside rclpy's C++
+    calls came out as a RuntimeError). Ours are installed before the node exists, SIGINT too:
+    a node started in the background by a script inherits it ignored."""
     stop = []
-    if spin is not None:
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(sig, lambda *_: stop or stop.append(time.monotonic()))
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO if spin else
-               SignalHandlerOptions.ALL)
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop or stop.append(time.monotonic()))
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     code = 0
     try:
         node = factory()
-        if spin is None:
-            rclpy.spin(node)
-        else:
-            spin(node, stop)
+        spin(node, stop)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, ParameterException) as e:
@@ -38,6 +67,8 @@ def run_node(factory, args=None, spin=None):
         if node is not None:
             try:
                 node.close()
+                if rclpy.ok(context=node.context):
+                    flush(node)
             finally:
                 node.destroy_node()
         rclpy.try_shutdown()
