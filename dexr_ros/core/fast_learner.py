@@ -81,6 +81,9 @@ class FastLearner(PopulationLearner):
         if self.intrinsic is not None:
             self.intrinsic.load_state_dict(state['intrinsic'])
             self.intrinsic.optimizer.load_state_dict(state['intrinsic_opt'])
+            if self.intrinsic.low is not None:     # its bf16 copies: a resumed bf16 run
+                for copy in self.intrinsic.low.values():
+                    copy.refresh()
         self.set_beta(state['beta'])
         self.updates = int(state['updates'])
         if self.low is not None:
