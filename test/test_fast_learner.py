@@ -222,8 +222,61 @@ def test_one_output_layers_as_a_sum_compute_what_baddbmm_does():
 
 def test_impl_compiled_is_refused_where_it_cannot_run(monkeypatch):
     cfg = AgentConfig(algorithm='td3', impl='compiled', td3=TD3Config(hidden=(8, 8)))
-    with pytest.raises(ValueError, match="'compiled' trains in fp32 only"):
-        FastLearner(OBS, ACT, np.ones(ACT, np.float32), cfg, precision='bf16')
     monkeypatch.setattr('shutil.which', lambda name: None)
     with pytest.raises(ValueError, match='needs a C.. compiler .* none is installed'):
         FastLearner(OBS, ACT, np.ones(ACT, np.float32), cfg)
+
+
+@pytest.mark.slow
+def test_the_compiled_update_in_bf16_computes_what_the_fast_one_does():
+    """The masters cast inside the compiled graphs against impl fast's refreshed bf16 copies,
+    both against fp32 from the same weights: the same bf16 values go into every matmul, but
+    inductor keeps some intermediates (a fused sum, a one-column product) in fp32 where eager
+    rounds them to bf16, so the two bf16 gradients differ by more than a last bit. What must
+    hold: compiled's error against fp32 is about fast's (within a quarter). (Parameters after many
+    updates are not compared: Adam's step is ~lr whatever the gradient's size, so a near-zero
+    gradient whose sign rounding flips moves a parameter by 2 lr; bf16 against fp32 too.)"""
+    if not has_cxx_compiler():
+        pytest.skip("impl 'compiled' needs a C++ compiler")
+    torch.manual_seed(0)
+    cfg = AgentConfig(algorithm='dexr', beta=3.0, intrinsic=IntrinsicConfig(hidden=(32, 32)),
+                      td3=TD3Config(hidden=(32, 32), batch_size=B, policy_delay=1))
+    learners = {}
+    for impl, precision in (('fast', 'fp32'), ('fast', 'bf16'), ('compiled', 'bf16')):
+        learners[impl, precision] = FastLearner(OBS, ACT, np.array([1.0, 0.5], np.float32),
+                                                AgentConfig(**{**vars(cfg), 'impl': impl}),
+                                                precision=precision)
+        learners[impl, precision].load_state_dict(learners['fast', 'fp32'].state_dict())
+    comp = learners['compiled', 'bf16']
+    assert comp.low is None and learners['fast', 'bf16'].low is not None
+    data = batches(1)
+    metrics = {key: run(lrn, data) for key, lrn in learners.items()}   # critic and actor steps
+    for name in ('critic', 'actor'):
+        exact, fast, comp = (list(getattr(learners[key], name).named_parameters())
+                             for key in learners)
+        for (key, e), (_, f), (_, c) in zip(exact, fast, comp):
+            scale = e.grad.abs().max().item()
+            assert scale > 0, f'{name}.{key}: no gradient'
+            err_fast = (f.grad - e.grad).abs().max().item() / scale
+            err_comp = (c.grad - e.grad).abs().max().item() / scale
+            print(name, key, err_fast, err_comp)
+            assert err_comp <= 1.25 * max(err_fast, 2 ** -8), f'{name}.{key}'
+    for key, value in metrics['fast', 'bf16'].items():
+        assert metrics['compiled', 'bf16'][key].item() == pytest.approx(value.item(), rel=1e-2,
+                                                                         abs=1e-4), key
+
+
+def test_a_bf16_learner_loaded_from_a_checkpoint_uses_the_loaded_intrinsic_model():
+    """Its intrinsic model's bf16 copies are refreshed on load (they kept the new learner's
+    own initial weights until the first intrinsic update: a resumed bf16 run's first bonus)."""
+    torch.manual_seed(0)
+    cfg = AgentConfig(algorithm='dexr', td3=TD3Config(hidden=(16, 16), batch_size=B),
+                      intrinsic=IntrinsicConfig(hidden=(16, 16)))
+    saved, resumed = (FastLearner(OBS, ACT, np.ones(ACT, np.float32), cfg, precision='bf16')
+                      for _ in range(2))
+    batch = batches(1)[0]
+    args = [x.unsqueeze(0) for x in (batch.obs, batch.action, batch.next_obs)]
+    assert not torch.equal(resumed.intrinsic.reward(*args), saved.intrinsic.reward(*args))
+    resumed.load_state_dict(saved.state_dict())
+    torch.testing.assert_close(resumed.intrinsic.reward(*args), saved.intrinsic.reward(*args),
+                               rtol=0, atol=0)

@@ -125,7 +125,7 @@ def main(argv=None):
                         'matmuls against everything else (torch.profiler), per precision')
     p.add_argument('--precisions', nargs='+', default=None, choices=['fp32', 'bf16'],
                    help='the precisions to measure (default: fp32; with --profile both); bf16 '
-                        'runs on the fast learner only')
+                        'runs on impl fast and compiled')
     p.add_argument('--cpu-time', action='store_true',
                    help="rate per second of this process's CPU time, not of wall time: with "
                         '--threads 1, a before/after that holds on a loaded or noisy host')
@@ -156,7 +156,8 @@ def main(argv=None):
     rows = [('td3', None)] + [('dexr', m) for m in ('disagreement', 'icm', 'dynamics')]
     learners = {}
     for prec in args.precisions:
-        for impl in args.impl if prec == 'fp32' else [i for i in args.impl if i == 'fast']:
+        for impl in args.impl if prec == 'fp32' else [i for i in args.impl
+                                                        if i != 'reference']:
             # The one-output modes are fp32 layers': bf16 runs once.
             for mode in args.one_output if impl != 'reference' and prec == 'fp32' \
                     else args.one_output[:1]:
@@ -167,7 +168,7 @@ def main(argv=None):
                         obs_dim, act_dim, high, cfg, precision=prec)
 
     if not learners:
-        p.error('nothing to measure: bf16 runs on --impl fast only')
+        p.error('nothing to measure: bf16 runs on --impl fast and compiled only')
 
     def measure(key):
         with one_output(key[2]):

@@ -114,8 +114,8 @@ def main(argv=None):
                    help='the fast learner once per matmul precision (bf16: bf16 copies of '
                         'fp32 masters, docs/performance.md)')
     p.add_argument('--compiled', action='store_true',
-                   help="also impl compiled (the fast learner's update through torch.compile; "
-                   'its compilation is left out of the timing)')
+                   help='also impl compiled, in each precision (the gradients compiled with '
+                        'their backward passes; its compilation is left out of the timing)')
     p.add_argument('--one-output-baddbmm', action='store_true',
                    help="also the fast fp32 learner with its one-output layers (the critics' "
                         'last) as a baddbmm, as before they became a multiply and sum')
@@ -133,7 +133,7 @@ def main(argv=None):
     # The reference learner is fp32 only.
     variants = [(impl, 'fp32', 'sum') for impl in impls] + \
         [('fast', prec, 'sum') for prec in args.precisions if prec != 'fp32'] + \
-        ([('compiled', 'fp32', 'sum')] if args.compiled else []) + \
+        ([('compiled', prec, 'sum') for prec in args.precisions] if args.compiled else []) + \
         ([('fast', 'fp32', 'baddbmm')] if args.one_output_baddbmm else [])
     for impl, prec, one_output in variants:
         label = impl if prec == 'fp32' else f'{impl} {prec}'

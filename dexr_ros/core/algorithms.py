@@ -76,8 +76,8 @@ class Learner:
 
 def make_learner(obs_dim, act_dim, max_action, cfg, precision='fp32'):
     """The learner cfg.impl names: 'fast' (stacked, the default), 'compiled' (fast, its
-    update compiled) or 'reference' (plain); precision 'bf16' (fast only) runs the matmuls
-    on bf16 copies of fp32 masters."""
+    gradients compiled) or 'reference' (plain); precision 'bf16' (fast and compiled) runs the
+    matmuls in bf16 on fp32 masters."""
     if cfg.impl == 'reference':
         if precision != 'fp32':
             raise ValueError('the reference learner is fp32 only; use impl fast for bf16')

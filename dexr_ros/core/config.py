@@ -6,10 +6,11 @@ ALGORITHMS = ('dexr', 'td3', 'exp', 'derl', 'eipo')
 ON_POLICY = ('eipo',)                      # PPO-based: core/eipo.py, not the TD3 family
 OFF_POLICY = ('dexr', 'td3', 'exp', 'derl')  # the TD3 family (the ROS graph trains these)
 INTRINSIC_MODELS = ('disagreement', 'icm', 'dynamics')
-# Matmul precisions of the TD3 family's fast learner (bf16: bf16 copies of fp32 masters).
+# Matmul precisions of the TD3 family's fast and compiled learners (bf16 matmuls, fp32 masters).
 PRECISIONS = ('fp32', 'bf16')
 # Learners of the TD3 family: stacked networks, the same with its update compiled by
-# torch.compile (fp32; needs a C++ compiler), or the plain reference they are checked against.
+# torch.compile with its backward passes (needs a C++ compiler), or the plain reference they
+# are checked against.
 IMPLS = ('fast', 'compiled', 'reference')
 EIPO_SWITCH_RULES = ('raw', 'normalised')   # EipoConfig.switch_rule
 

@@ -68,24 +68,21 @@ def has_cxx_compiler():
     return any(shutil.which(c) for c in (os.environ.get('CXX', 'g++'), 'g++', 'clang++'))
 
 
-def compiled(update, precision):
-    """torch.compile of the whole update (impl 'compiled'): inductor fuses the elementwise
-    work between the matmuls into C++ kernels; the backward passes and fused Adam steps stay
-    torch's own (graph breaks). It compiles at the first call (about a minute)."""
-    if precision != 'fp32':
-        raise ValueError("impl 'compiled' trains in fp32 only; use impl fast for bf16")
+def compiled(learner, precision):
+    """impl 'compiled' (compiled_update.py): the critics' and actors' gradients as compiled
+    functions, backward passes inside (inductor fuses their elementwise work with the
+    forward's); Adam, polyak and the intrinsic model as impl fast. It compiles at the first
+    call (tens of seconds)."""
     if not has_cxx_compiler():
         raise ValueError("impl 'compiled' needs a C++ compiler (g++ or clang++) for "
                          "torch.compile's CPU backend, and none is installed; use impl fast")
-    # Random draws (the target-smoothing noise) from torch's own stream, as impl fast's.
     import torch._dynamo.config
-    import torch._inductor.config
-    torch._inductor.config.fallback_random = True
-    # Each learner compiles its own code (it guards on this learner's modules), two entries
-    # with and without the actor step: torch's default limit of 8 lets one process (a grid
-    # worker, a benchmark) compile 4 learners and run its later ones uncompiled.
+    # Each learner compiles its own code (it guards on this learner's modules), two pieces
+    # and their variants: torch's default limit of 8 lets one process (a grid worker, a
+    # benchmark) compile a few learners and run its later ones uncompiled.
     torch._dynamo.config.recompile_limit = max(torch._dynamo.config.recompile_limit, 128)
-    return torch.compile(update)
+    from .compiled_update import CompiledUpdate
+    return CompiledUpdate(learner, precision)
 
 
 class PopulationLearner:
@@ -138,13 +135,14 @@ class PopulationLearner:
             self.intrinsic._finish(None, precision)   # optimizer over the moved parameters
         self.noise_generators = noise_generators
         self.low = None
-        if precision == 'bf16':
+        # impl compiled casts the masters inside its graphs: no bf16 copies to keep.
+        if precision == 'bf16' and self.cfg.impl != 'compiled':
             self.low = {name: LowPrecisionCopy(getattr(self, name))
                         for name in ('actor', 'critic', 'actor_target', 'critic_target')}
         self.updates = 0
         self._update = self._eager_update
         if self.cfg.impl == 'compiled':
-            self._update = compiled(self._eager_update, precision)
+            self._update = compiled(self, precision)
 
     def _modules(self):
         return (self.actor, self.critic, self.actor_target, self.critic_target)
@@ -188,15 +186,7 @@ class PopulationLearner:
         td3, n, k = self.cfg.td3, self.n, self.members
         b, act_dim = batch.action.shape[1], batch.action.shape[2]
         metrics = {}
-        if self.intrinsic is not None:
-            bonus = self.intrinsic.reward(batch.obs, batch.action, batch.next_obs)   # [K, B]
-            metrics['intrinsic_reward'] = bonus.mean(dim=1)
-            # Eq. 6 for ext (r), Eq. 7 for int (r + beta * b): one row per agent.
-            int_reward = batch.reward + self.betas[:, None] * bonus
-            rewards = torch.stack([batch.reward if name == 'ext' else int_reward
-                                   for name in self.names], dim=1)                  # [K, n, B]
-        else:
-            rewards = batch.reward.unsqueeze(1)
+        rewards = self._rewards(batch, metrics)
 
         with torch.no_grad():
             noise = self._smoothing_noise((k, n, b, act_dim)).view(k * n, b, act_dim)
@@ -252,12 +242,26 @@ class PopulationLearner:
             for i, name in enumerate(self.names):
                 metrics[f'{name}/actor_loss'] = actor_losses[:, i].detach()
 
+        self._train_intrinsic(batch, metrics)
+        return metrics
+
+    def _rewards(self, batch, metrics):
+        """[K, n, B] each agent's reward (the intrinsic reward's mean into metrics)."""
+        if self.intrinsic is None:
+            return batch.reward.unsqueeze(1)
+        bonus = self.intrinsic.reward(batch.obs, batch.action, batch.next_obs)      # [K, B]
+        metrics['intrinsic_reward'] = bonus.mean(dim=1)
+        # Eq. 6 for ext (r), Eq. 7 for int (r + beta * b): one row per agent.
+        int_reward = batch.reward + self.betas[:, None] * bonus
+        return torch.stack([batch.reward if name == 'ext' else int_reward
+                            for name in self.names], dim=1)
+
+    def _train_intrinsic(self, batch, metrics):
         if self.intrinsic is not None:
-            m = max(1, int(round(self.cfg.intrinsic.batch_fraction * b)))
+            m = max(1, int(round(self.cfg.intrinsic.batch_fraction * batch.obs.shape[1])))
             # A.1: the model trains every env step on 25% of the batch.
             metrics.update(self.intrinsic.update(batch.obs[:, :m], batch.action[:, :m],
                                                  batch.next_obs[:, :m]))
-        return metrics
 
     def _after_actor_step(self):
         pass

@@ -76,8 +76,9 @@ class LearnerNode(Node):
                               'device is a GPU; not yet compared for learning, see '
                               'docs/performance.md)', (*PRECISIONS, 'auto'))
         impl = str_param(self, 'impl', d.agent.impl, 'learner implementation (compiled: the '
-                         'update through torch.compile, fp32, about a minute to compile at '
-                         'the first update; reference: the plain one)', IMPLS)
+                         'gradients through torch.compile, backward passes included, tens of '
+                         'seconds to compile at the first update; reference: the plain one)',
+                         IMPLS)
         if precision == 'auto':          # the learner node trains on the CPU
             precision = resolve_precision('auto', 'cpu', self.ALGORITHMS != OFF_POLICY, impl)
             self.get_logger().info(f'precision auto: {precision} ({cpu_description()})')

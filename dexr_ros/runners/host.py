@@ -35,10 +35,10 @@ def auto_precision(device='cpu', cpuinfo='/proc/cpuinfo'):
 
 def resolve_precision(precision, device='cpu', on_policy=False, impl='fast'):
     """A run's precision with 'auto' decided: auto_precision where bf16 exists (the TD3
-    family's fast learner), fp32 for eipo and the compiled and reference learners."""
+    family's fast and compiled learners), fp32 for eipo and the reference learner."""
     if precision != 'auto':
         return precision
-    return auto_precision(device) if not on_policy and impl == 'fast' else 'fp32'
+    return auto_precision(device) if not on_policy and impl != 'reference' else 'fp32'
 
 
 def cpu_description(cpuinfo='/proc/cpuinfo'):

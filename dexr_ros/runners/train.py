@@ -554,9 +554,9 @@ def build_parser():
     p.add_argument('--intrinsic-hidden', type=int, nargs='+',
                    help="intrinsic model's widths (default the paper's 256 256)")
     p.add_argument('--impl', choices=IMPLS,
-                   help='learner implementation (default fast; compiled: fast with its update '
-                   'compiled by torch.compile, fp32, about a minute to compile; reference: '
-                   'the plain one)')
+                   help='learner implementation (default fast; compiled: fast with its '
+                   'gradients compiled by torch.compile, backward passes included, fp32 or '
+                   'bf16, tens of seconds to compile; reference: the plain one)')
     p.add_argument('--seed', type=int)
     p.add_argument('--seeds', type=int, nargs='+',
                    help='train one member per seed (x --betas) as one population')

@@ -1,0 +1,117 @@
+"""impl 'compiled': the TD3 steps as pure functions of the weights, compiled with their backward.
+
+torch.func.grad puts a loss's backward pass inside the traced function, so inductor fuses the
+elementwise work of the forward and backward passes alike (a `.backward()` call is a graph
+break: compiling the eager update left every backward pass eager, and it did not pay; see
+docs/performance.md, issue 31). Between the two compiled pieces (the critics' gradients, the
+actors') the fused Adam steps and the polyak averaging run eager, as in impl fast, and the
+intrinsic model trains as in impl fast.
+
+bf16: the fp32 masters are cast where they are used, inside the graph, so there are no bf16
+copies to refresh after each optimizer step; the cast's backward gives fp32 gradients of bf16
+precision, as LowPrecisionCopy.push_grads does in impl fast.
+"""
+import torch
+from torch.func import grad
+
+
+def stacked_forward(stack, params, x, members=None, dtype=torch.float32):
+    """stack(x) on `params` (the stack's parameters in order), the matmuls in `dtype`."""
+    if dtype != torch.float32:
+        params, x = [p.to(dtype) for p in params], x.to(dtype)
+    return stack(x, members, weights=list(zip(params[0::2], params[1::2]))).float()
+
+
+def _detached(module):
+    return [p.detach() for p in module.parameters()]
+
+
+class CompiledUpdate:
+    """The update of a PopulationLearner (impl 'compiled'), called as its _eager_update is."""
+
+    def __init__(self, learner, precision):
+        self.learner = learner
+        self.dtype = torch.bfloat16 if precision == 'bf16' else torch.float32
+        self.critic_grads = torch.compile(self._critic_grads)
+        self.actor_grads = torch.compile(self._actor_grads)
+
+    def __call__(self, batch, actor_step):
+        lrn = self.learner
+        td3, n, k = lrn.cfg.td3, lrn.n, lrn.members
+        b, act_dim = batch.action.shape[1], batch.action.shape[2]
+        metrics = {}
+        rewards = lrn._rewards(batch, metrics)                                      # [K, n, B]
+        # Drawn eagerly, from the same streams and in the same order as impl fast's.
+        noise = lrn._smoothing_noise((k, n, b, act_dim)).view(k * n, b, act_dim)
+        grads, critic_losses, q_mean, target_mean = self.critic_grads(
+            _detached(lrn.critic), _detached(lrn.actor_target), _detached(lrn.critic_target),
+            batch.obs, batch.action, batch.next_obs, batch.not_done, rewards, noise)
+        for p, g in zip(lrn.critic.parameters(), grads):
+            p.grad = g
+        lrn.critic_opt.step()
+        for i, name in enumerate(lrn.names):
+            metrics[f'{name}/critic_loss'] = critic_losses[:, i]
+            metrics[f'{name}/q'] = q_mean[:, i]
+            metrics[f'{name}/target'] = target_mean[:, i]
+
+        if actor_step:
+            grads, actor_losses = self.actor_grads(_detached(lrn.actor), _detached(lrn.critic),
+                                                   batch.obs)
+            for p, g in zip(lrn.actor.parameters(), grads):
+                p.grad = g
+            lrn.actor_opt.step()
+            with torch.no_grad():
+                torch._foreach_lerp_(list(lrn.critic_target.parameters()),
+                                     list(lrn.critic.parameters()), td3.tau)
+                torch._foreach_lerp_(list(lrn.actor_target.parameters()),
+                                     list(lrn.actor.parameters()), td3.tau)
+            lrn._after_actor_step()
+            for i, name in enumerate(lrn.names):
+                metrics[f'{name}/actor_loss'] = actor_losses[:, i]
+
+        lrn._train_intrinsic(batch, metrics)
+        return metrics
+
+    def _critic_grads(self, critic, actor_target, critic_target, obs, action, next_obs,
+                      not_done, rewards, noise):
+        lrn, dtype = self.learner, self.dtype
+        td3, n, k = lrn.cfg.td3, lrn.n, lrn.members
+        b = action.shape[1]
+        noise = (noise * td3.policy_noise).clamp(-td3.noise_clip, td3.noise_clip)
+        next_obs_per_agent = lrn._per_agent(next_obs)
+        next_action = (lrn.max_action * torch.tanh(stacked_forward(
+            lrn.actor_target, actor_target, next_obs_per_agent, dtype=dtype))
+            + noise * lrn.max_action).clamp(-lrn.max_action, lrn.max_action)
+        # Clipped double Q: each agent's two target critics see its own next action.
+        x_next = torch.cat([next_obs_per_agent.repeat_interleave(2, dim=0),
+                            next_action.repeat_interleave(2, dim=0)], dim=-1)
+        tq = stacked_forward(lrn.critic_target, critic_target, x_next,
+                             dtype=dtype).view(k, n, 2, b).min(dim=2).values
+        target = rewards + not_done.unsqueeze(1) * td3.gamma * tq                   # [K, n, B]
+        x = lrn._per_agent(torch.cat([obs, action], dim=-1)).repeat_interleave(2, dim=0)
+
+        def loss(params):
+            q = stacked_forward(lrn.critic, params, x, dtype=dtype).view(k, n, 2, b)
+            losses = (q - target.unsqueeze(2)).pow(2).mean(dim=3).sum(dim=2)       # [K, n]
+            return losses.sum(), (losses.detach(), q.detach()[:, :, 0].mean(dim=2))
+
+        grads, (losses, q_mean) = grad(loss, has_aux=True)(critic)
+        return grads, losses, q_mean, target.mean(dim=2)
+
+    def _actor_grads(self, actor, critic, obs):
+        """Each actor ascends its own agent's Q1 (delayed policy updates); the critic's
+        weights are constants here, so no gradient of theirs is computed."""
+        lrn, dtype = self.learner, self.dtype
+        k, n, b = lrn.members, lrn.n, obs.shape[1]
+        obs_per_agent = lrn._per_agent(obs)
+
+        def loss(params):
+            a = lrn.max_action * torch.tanh(stacked_forward(lrn.actor, params, obs_per_agent,
+                                                            dtype=dtype))
+            xq = torch.cat([obs_per_agent, a], dim=-1)
+            q1 = stacked_forward(lrn.critic, critic, xq, members=slice(0, 2 * k * n, 2),
+                                 dtype=dtype)
+            losses = -q1.view(k, n, b).mean(dim=2)
+            return losses.sum(), losses.detach()
+
+        return grad(loss, has_aux=True)(actor)
