@@ -37,7 +37,7 @@ class CompiledUpdate:
 
     def __call__(self, batch, actor_step):
         lrn = self.learner
-        td3, n, k = lrn.cfg.td3, lrn.n, lrn.members
+        n, k = lrn.n, lrn.members
         b, act_dim = batch.action.shape[1], batch.action.shape[2]
         metrics = {}
         rewards = lrn._rewards(batch, metrics)                                      # [K, n, B]
@@ -60,11 +60,7 @@ class CompiledUpdate:
             for p, g in zip(lrn.actor.parameters(), grads):
                 p.grad = g
             lrn.actor_opt.step()
-            with torch.no_grad():
-                torch._foreach_lerp_(list(lrn.critic_target.parameters()),
-                                     list(lrn.critic.parameters()), td3.tau)
-                torch._foreach_lerp_(list(lrn.actor_target.parameters()),
-                                     list(lrn.actor.parameters()), td3.tau)
+            lrn._polyak()
             lrn._after_actor_step()
             for i, name in enumerate(lrn.names):
                 metrics[f'{name}/actor_loss'] = actor_losses[:, i]

@@ -230,11 +230,7 @@ class PopulationLearner:
             if self.low is not None:
                 self.low['actor'].push_grads()
             self.actor_opt.step()
-            with torch.no_grad():
-                torch._foreach_lerp_(list(self.critic_target.parameters()),
-                                     list(self.critic.parameters()), td3.tau)
-                torch._foreach_lerp_(list(self.actor_target.parameters()),
-                                     list(self.actor.parameters()), td3.tau)
+            self._polyak()
             if self.low is not None:
                 for name in ('actor', 'actor_target', 'critic_target'):
                     self.low[name].refresh()
@@ -262,6 +258,15 @@ class PopulationLearner:
             # A.1: the model trains every env step on 25% of the batch.
             metrics.update(self.intrinsic.update(batch.obs[:, :m], batch.action[:, :m],
                                                  batch.next_obs[:, :m]))
+
+    @torch.no_grad()
+    def _polyak(self):
+        """The targets toward the networks by tau (TD3's soft update)."""
+        tau = self.cfg.td3.tau
+        torch._foreach_lerp_(list(self.critic_target.parameters()),
+                             list(self.critic.parameters()), tau)
+        torch._foreach_lerp_(list(self.actor_target.parameters()),
+                             list(self.actor.parameters()), tau)
 
     def _after_actor_step(self):
         pass
