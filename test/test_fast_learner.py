@@ -150,13 +150,14 @@ def test_adam_moments_both_targets_and_the_intrinsic_model_match(model):
 
 
 @pytest.mark.slow
-def test_the_compiled_update_computes_what_the_fast_one_does():
+@pytest.mark.parametrize('model', ['disagreement', 'icm', 'dynamics'])
+def test_the_compiled_update_computes_what_the_fast_one_does(model):
     """impl compiled against fast after 20 updates (actor and critic steps, smoothing noise
     from torch's global stream): every stack, both targets, both Adams, the intrinsic model
     and its Adam, and the reference-format actors the policy side gets."""
     if not has_cxx_compiler():
         pytest.skip("impl 'compiled' needs a C++ compiler")
-    _, fast = pair('dexr')
+    _, fast = pair('dexr', model)
     comp = FastLearner(OBS, ACT, np.array([1.0, 0.5], np.float32),
                        AgentConfig(**{**vars(fast.cfg), 'impl': 'compiled'}))
     comp.load_state_dict(fast.state_dict())
@@ -248,10 +249,11 @@ def test_the_compiled_update_in_bf16_computes_what_the_fast_one_does():
                                                 precision=precision)
         learners[impl, precision].load_state_dict(learners['fast', 'fp32'].state_dict())
     comp = learners['compiled', 'bf16']
-    assert comp.low is None and learners['fast', 'bf16'].low is not None
+    assert comp.low is None and comp.intrinsic.low is None and comp.intrinsic.cast is not None
+    assert learners['fast', 'bf16'].low is not None
     data = batches(1)
     metrics = {key: run(lrn, data) for key, lrn in learners.items()}   # critic and actor steps
-    for name in ('critic', 'actor'):
+    for name in ('critic', 'actor', 'intrinsic'):
         exact, fast, comp = (list(getattr(learners[key], name).named_parameters())
                              for key in learners)
         for (key, e), (_, f), (_, c) in zip(exact, fast, comp):

@@ -1,25 +1,21 @@
-"""impl 'compiled': the TD3 steps as pure functions of the weights, compiled with their backward.
+"""impl 'compiled': the update's gradients as pure functions of the weights, compiled with
+their backward passes.
 
 torch.func.grad puts a loss's backward pass inside the traced function, so inductor fuses the
 elementwise work of the forward and backward passes alike (a `.backward()` call is a graph
 break: compiling the eager update left every backward pass eager, and it did not pay; see
-docs/performance.md, issue 31). Between the two compiled pieces (the critics' gradients, the
-actors') the fused Adam steps and the polyak averaging run eager, as in impl fast, and the
-intrinsic model trains as in impl fast.
+docs/performance.md, issue 31). Three compiled pieces: the critics' gradients (with the
+Bellman targets), the actors' and the intrinsic model's; the fused Adam steps and the polyak
+averaging run eager between them, as in impl fast. The intrinsic reward is computed eagerly.
 
 bf16: the fp32 masters are cast where they are used, inside the graph, so there are no bf16
 copies to refresh after each optimizer step; the cast's backward gives fp32 gradients of bf16
 precision, as LowPrecisionCopy.push_grads does in impl fast.
 """
 import torch
-from torch.func import grad
+from torch.func import functional_call, grad
 
-
-def stacked_forward(stack, params, x, members=None, dtype=torch.float32):
-    """stack(x) on `params` (the stack's parameters in order), the matmuls in `dtype`."""
-    if dtype != torch.float32:
-        params, x = [p.to(dtype) for p in params], x.to(dtype)
-    return stack(x, members, weights=list(zip(params[0::2], params[1::2]))).float()
+from .stacked import stacked_forward
 
 
 def _detached(module):
@@ -34,6 +30,9 @@ class CompiledUpdate:
         self.dtype = torch.bfloat16 if precision == 'bf16' else torch.float32
         self.critic_grads = torch.compile(self._critic_grads)
         self.actor_grads = torch.compile(self._actor_grads)
+        self.intrinsic_grads = torch.compile(self._intrinsic_grads)
+        if learner.intrinsic is not None and precision == 'bf16':
+            learner.intrinsic.cast_inside(self.dtype)
 
     def __call__(self, batch, actor_step):
         lrn = self.learner
@@ -65,7 +64,18 @@ class CompiledUpdate:
             for i, name in enumerate(lrn.names):
                 metrics[f'{name}/actor_loss'] = actor_losses[:, i]
 
-        lrn._train_intrinsic(batch, metrics)
+        model = lrn.intrinsic
+        if model is not None:
+            m = max(1, int(round(lrn.cfg.intrinsic.batch_fraction * b)))
+            # A.1: the model trains every env step on 25% of the batch.
+            params = dict(model.named_parameters())
+            grads, losses = self.intrinsic_grads({k: p.detach() for k, p in params.items()},
+                                                 batch.obs[:, :m], batch.action[:, :m],
+                                                 batch.next_obs[:, :m])
+            for key, p in params.items():
+                p.grad = grads[key]
+            model.optimizer.step()
+            metrics['intrinsic_loss'] = losses
         return metrics
 
     def _critic_grads(self, critic, actor_target, critic_target, obs, action, next_obs,
@@ -111,3 +121,12 @@ class CompiledUpdate:
             return losses.sum(), losses.detach()
 
         return grad(loss, has_aux=True)(actor)
+
+    def _intrinsic_grads(self, params, obs, action, next_obs):
+        model = self.learner.intrinsic
+
+        def loss(ps):
+            losses = functional_call(model, ps, (obs, action, next_obs))          # [K]
+            return losses.sum(), losses.detach()
+
+        return grad(loss, has_aux=True)(params)

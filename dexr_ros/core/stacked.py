@@ -109,6 +109,14 @@ class StackedMLP(nn.Module):
             lin.bias.copy_(layer.bias[m, 0])
 
 
+def stacked_forward(stack, params, x, members=None, dtype=torch.float32):
+    """stack(x) on `params` (the stack's parameters in order, e.g. under torch.func), its
+    matmuls in `dtype` (the fp32 values cast where they are used; fp32 results)."""
+    if dtype != torch.float32:
+        params, x = [p.to(dtype) for p in params], x.to(dtype)
+    return stack(x, members, weights=list(zip(params[0::2], params[1::2]))).float()
+
+
 class LowPrecisionCopy:
     """bf16 copies of a stack's weights, kept in step with the fp32 masters (--precision bf16).
 

@@ -8,7 +8,7 @@ summed, so each member's gradients (and Adam steps) are exactly those of a run o
 import torch
 
 from ..optim import adam
-from ..stacked import LowPrecisionCopy
+from ..stacked import LowPrecisionCopy, stacked_forward
 
 
 class IntrinsicModel(torch.nn.Module):
@@ -23,6 +23,7 @@ class IntrinsicModel(torch.nn.Module):
         self.members = int(members)
         self.optimizer = None  # built by subclasses once their parameters exist
         self.low = None        # name -> LowPrecisionCopy, with precision bf16
+        self.cast = None       # or a dtype the weights are cast to where used (impl compiled)
 
     def stacks(self):
         """name -> StackedMLP, in the order their members are initialised."""
@@ -40,8 +41,27 @@ class IntrinsicModel(torch.nn.Module):
             self.low = {name: LowPrecisionCopy(st) for name, st in self.stacks().items()}
 
     def net(self, name):
-        """The stack to run: its bf16 copy under --precision bf16, else the stack itself."""
-        return self.low[name] if self.low is not None else self.stacks()[name]
+        """The stack to run: its bf16 copy under --precision bf16, the stack cast where used
+        (cast_inside), else the stack itself."""
+        if self.low is not None:
+            return self.low[name]
+        stack = self.stacks()[name]
+        if self.cast is None:
+            return stack
+        # The weights read at each call: under torch.func.functional_call they are the
+        # substituted ones.
+        return lambda x: stacked_forward(
+            stack, [p for layer in stack.layers for p in (layer.weight, layer.bias)], x,
+            dtype=self.cast)
+
+    def cast_inside(self, dtype):
+        """Run the matmuls in dtype by casting the fp32 weights where they are used, instead
+        of keeping bf16 copies (impl compiled: the casts are inside its graphs)."""
+        self.low, self.cast = None, dtype
+
+    def forward(self, obs, action, next_obs):
+        """[P] member losses of [P, N, dim] inputs (for torch.func.functional_call)."""
+        return self.member_losses(obs, action, next_obs)
 
     def member_losses(self, obs, action, next_obs):
         """[P] losses, each member's own mean over its batch."""
