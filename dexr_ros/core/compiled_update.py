@@ -6,7 +6,7 @@ elementwise work of the forward and backward passes alike (a `.backward()` call 
 break: compiling the eager update left every backward pass eager, and it did not pay; see
 docs/performance.md, issue 31). Three compiled pieces: the critics' gradients (with the
 Bellman targets), the actors' and the intrinsic model's; the fused Adam steps and the polyak
-averaging run eager between them, as in impl fast. The intrinsic reward is computed eagerly.
+averaging run eager between them, as in impl fast; the intrinsic reward is compiled too.
 
 bf16: the fp32 masters are cast where they are used, inside the graph, so there are no bf16
 copies to refresh after each optimizer step; the cast's backward gives fp32 gradients of bf16
@@ -31,6 +31,8 @@ class CompiledUpdate:
         self.critic_grads = torch.compile(self._critic_grads)
         self.actor_grads = torch.compile(self._actor_grads)
         self.intrinsic_grads = torch.compile(self._intrinsic_grads)
+        self.intrinsic_reward = (torch.compile(learner.intrinsic.reward)
+                                 if learner.intrinsic is not None else None)
         if learner.intrinsic is not None and precision == 'bf16':
             learner.intrinsic.cast_inside(self.dtype)
 
@@ -39,7 +41,7 @@ class CompiledUpdate:
         n, k = lrn.n, lrn.members
         b, act_dim = batch.action.shape[1], batch.action.shape[2]
         metrics = {}
-        rewards = lrn._rewards(batch, metrics)                                      # [K, n, B]
+        rewards = lrn._rewards(batch, metrics, self.intrinsic_reward)              # [K, n, B]
         # Drawn eagerly, from the same streams and in the same order as impl fast's.
         noise = lrn._smoothing_noise((k, n, b, act_dim)).view(k * n, b, act_dim)
         grads, critic_losses, q_mean, target_mean = self.critic_grads(

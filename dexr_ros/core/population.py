@@ -241,11 +241,13 @@ class PopulationLearner:
         self._train_intrinsic(batch, metrics)
         return metrics
 
-    def _rewards(self, batch, metrics):
-        """[K, n, B] each agent's reward (the intrinsic reward's mean into metrics)."""
+    def _rewards(self, batch, metrics, intrinsic_reward=None):
+        """[K, n, B] each agent's reward (the intrinsic reward's mean into metrics);
+        intrinsic_reward: the model's reward function (default its own, eager)."""
         if self.intrinsic is None:
             return batch.reward.unsqueeze(1)
-        bonus = self.intrinsic.reward(batch.obs, batch.action, batch.next_obs)      # [K, B]
+        bonus = (intrinsic_reward or self.intrinsic.reward)(batch.obs, batch.action,
+                                                             batch.next_obs)       # [K, B]
         metrics['intrinsic_reward'] = bonus.mean(dim=1)
         # Eq. 6 for ext (r), Eq. 7 for int (r + beta * b): one row per agent.
         int_reward = batch.reward + self.betas[:, None] * bonus
