@@ -16,6 +16,20 @@ def test_the_population_benchmark_prints_a_row_per_population_and_precision(caps
     assert all(float(r[2]) > 0 for r in rows)
 
 
+@pytest.mark.slow
+def test_the_population_benchmark_runs_impl_compiled_in_bf16(capsys):
+    from dexr_ros.core.population import has_cxx_compiler
+    if not has_cxx_compiler():
+        pytest.skip("impl 'compiled' needs a C++ compiler")
+    population.main(['--members', '2', '--precisions', 'bf16', '--impl', 'compiled',
+                     '--steps', '12', '--hidden', '8', '8', '--intrinsic-hidden', '8', '8',
+                     '--threads', '1'])
+    rows = [line.split() for line in capsys.readouterr().out.splitlines()
+            if line.split()[:1] == ['2']]
+    assert len(rows) == 1 and rows[0][1] == 'bf16' and rows[0][-1] == '(compiled)'
+    assert float(rows[0][2]) > 0
+
+
 def test_the_population_benchmark_refuses_too_few_steps_to_time():
     with pytest.raises(SystemExit) as stop:
         population.main(['--members', '1', '--steps', '5'])

@@ -121,8 +121,9 @@ def main(argv=None):
                    help='measure every learner this many times, interleaved (every other round in '
                         'reverse order), and report the median')
     p.add_argument('--profile', action='store_true',
-                   help='where the time of one fast td3 and dexr+disagreement update goes: '
-                        'matmuls against everything else (torch.profiler), per precision')
+                   help='where the time of one td3 and dexr+disagreement update goes: '
+                        'matmuls against everything else (torch.profiler), per precision and '
+                        'impl (fast and compiled; reference left out)')
     p.add_argument('--precisions', nargs='+', default=None, choices=['fp32', 'bf16'],
                    help='the precisions to measure (default: fp32; with --profile both); bf16 '
                         'runs on impl fast and compiled')
@@ -145,9 +146,10 @@ def main(argv=None):
     if args.profile:
         print(f'task {args.task}, nets (256, 256), batch 256, torch {torch.__version__}, '
               f'{args.threads} threads')
-        print_profiles({f'fast {alg} {prec}': make_learner(
-            obs_dim, act_dim, high, AgentConfig(algorithm=alg, impl='fast'), precision=prec)
-            for prec in args.precisions for alg in ('td3', 'dexr')}, buf)
+        impls = [i for i in args.impl if i != 'reference'] or ['fast']
+        print_profiles({f'{impl} {alg} {prec}': make_learner(
+            obs_dim, act_dim, high, AgentConfig(algorithm=alg, impl=impl), precision=prec)
+            for impl in impls for prec in args.precisions for alg in ('td3', 'dexr')}, buf)
         return
     clock = time.process_time if args.cpu_time else time.perf_counter
     print(f'task {args.task} (obs {obs_dim}, act {act_dim}), nets (256, 256), batch 256, '

@@ -3,6 +3,7 @@ against one fast single run (K sequential single runs have that run's aggregate 
 
     python -m dexr_ros.benchmarks.population [--task Hopper] [--members 1 4 8 16] [--steps 200]
         [--hidden 64 64] [--intrinsic-hidden 64 64] [--one-output sum baddbmm]
+        [--impl fast compiled]
 
 Every member trains with one update per env step; env stepping, acting, sampling and
 evaluation-free training are all inside the timed loop. For each K it also times the pieces
@@ -24,10 +25,10 @@ from ..runners.host import cpu_description
 WARMUP = 500   # random-action steps before learning, per member
 
 
-def _cfgs(task, k, steps, algorithm, model, hidden, intrinsic_hidden):
+def _cfgs(task, k, steps, algorithm, model, hidden, intrinsic_hidden, impl='fast'):
     return [RunConfig(task=task, steps=WARMUP + steps, seed=s, start_steps=WARMUP,
                       eval_every=0, eval_episodes=0, log_every=10 ** 9,
-                      agent=AgentConfig(algorithm=algorithm, beta=1.0,
+                      agent=AgentConfig(algorithm=algorithm, beta=1.0, impl=impl,
                                         td3=TD3Config(hidden=hidden),
                                         intrinsic=IntrinsicConfig(model=model,
                                                                   hidden=intrinsic_hidden)))
@@ -44,11 +45,11 @@ def _rate(fn, seconds):
 
 
 def measure(task, k, precision, steps, algorithm, model, hidden, device,
-            intrinsic_hidden=(256, 256)):
+            intrinsic_hidden=(256, 256), impl='fast'):
     """(aggregate training env steps/s, pieces per second) of one population."""
     with tempfile.TemporaryDirectory() as tmp:
         trainer = PopulationTrainer(_cfgs(task, k, steps, algorithm, model, hidden,
-                                          intrinsic_hidden),
+                                          intrinsic_hidden, impl),
                                     [f'{tmp}/m{i}' for i in range(k)], progress=False,
                                     tensorboard=False, precision=precision, device=device)
         summary = trainer.train()[0]
@@ -91,6 +92,9 @@ def main(argv=None):
     p.add_argument('--intrinsic-hidden', type=int, nargs='+', default=[256, 256])
     p.add_argument('--threads', type=int, default=2)
     p.add_argument('--device', default='cpu')
+    p.add_argument('--impl', nargs='+', default=['fast'], choices=['fast', 'compiled'],
+                   help="the learner implementations, in this order (compiled: its "
+                        "compilation, in the first updates, is left out of the rate)")
     p.add_argument('--one-output', nargs='+', default=['sum'], choices=ONE_OUTPUT_MODES,
                    help="fp32 one-output layers (the critics' last) as a multiply and sum "
                         '(now) or a baddbmm (before), in this order')
@@ -109,19 +113,21 @@ def main(argv=None):
     base = None
     print(f'{"K":>3} {"prec":>5} {"agg steps/s":>12} {"vs 1 run":>9} | per second: '
           f'{"updates":>8} {"samples":>8} {"act":>8} {"env (all K)":>11}', flush=True)
-    for precision in args.precisions:
-        for mode in args.one_output if precision == 'fp32' else ['sum']:
-            for k in args.members:
-                with one_output(mode):
-                    agg, pc = measure(args.task, k, precision, args.steps, args.algorithm,
-                                      args.intrinsic, hidden, args.device,
-                                      tuple(args.intrinsic_hidden))
-                if base is None:
-                    base = agg           # the first row: one fast single run, or K as given
-                tag = ' (1-out baddbmm)' if mode == 'baddbmm' else ''
-                print(f'{k:>3} {precision:>5} {agg:>12.1f} {agg / base:>8.2f}x | '
-                      f'{"":>11} {pc["update"]:>8.1f} {pc["sample"]:>8.0f} {pc["act"]:>8.0f} '
-                      f'{pc["env"]:>11.0f}{tag}', flush=True)
+    for impl in args.impl:
+        for precision in args.precisions:
+            for mode in args.one_output if precision == 'fp32' else ['sum']:
+                for k in args.members:
+                    with one_output(mode):
+                        agg, pc = measure(args.task, k, precision, args.steps,
+                                          args.algorithm, args.intrinsic, hidden, args.device,
+                                          tuple(args.intrinsic_hidden), impl)
+                    if base is None:
+                        base = agg       # the first row: one fast single run, or K as given
+                    tag = (' (1-out baddbmm)' if mode == 'baddbmm' else '') + \
+                        (f' ({impl})' if impl != 'fast' else '')
+                    print(f'{k:>3} {precision:>5} {agg:>12.1f} {agg / base:>8.2f}x | '
+                          f'{"":>11} {pc["update"]:>8.1f} {pc["sample"]:>8.0f} '
+                          f'{pc["act"]:>8.0f} {pc["env"]:>11.0f}{tag}', flush=True)
     if args.device == 'cpu':
         print('matmul limit (256x256 @ 256x256): ' + ', '.join(
             f'bmm x{k} {name} {bmm_limit(k, dt):.0f} GFLOP/s'
