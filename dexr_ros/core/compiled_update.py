@@ -71,7 +71,7 @@ class CompiledUpdate:
             m = max(1, int(round(lrn.cfg.intrinsic.batch_fraction * b)))
             # A.1: the model trains every env step on 25% of the batch.
             params = dict(model.named_parameters())
-            grads, losses = self.intrinsic_grads({k: p.detach() for k, p in params.items()},
+            grads, losses = self.intrinsic_grads({key: p.detach() for key, p in params.items()},
                                                  batch.obs[:, :m], batch.action[:, :m],
                                                  batch.next_obs[:, :m])
             for key, p in params.items():
@@ -95,6 +95,7 @@ class CompiledUpdate:
                             next_action.repeat_interleave(2, dim=0)], dim=-1)
         tq = stacked_forward(lrn.critic_target, critic_target, x_next,
                              dtype=dtype).view(k, n, 2, b).min(dim=2).values
+        # TD3's target for each agent's reward (Eq. 6 for ext, Eq. 7 for int):
         target = rewards + not_done.unsqueeze(1) * td3.gamma * tq                   # [K, n, B]
         x = lrn._per_agent(torch.cat([obs, action], dim=-1)).repeat_interleave(2, dim=0)
 
