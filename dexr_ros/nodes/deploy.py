@@ -238,3 +238,7 @@ def main(argv=None):
         print('usage: python -m dexr_ros.deploy POLICY_DIR [--ros-args ...]', file=sys.stderr)
         return 2
     return run_node(lambda: DeployNode(policy_dir=ours[0]), ['deploy', *ros_args])
+
+
+if __name__ == '__main__':
+    sys.exit(main())
