@@ -2,7 +2,7 @@
 run records what auto chose."""
 import yaml
 
-from dexr_ros.runners.host import auto_precision
+from dexr_ros.runners.host import auto_precision, precision_warning
 from dexr_ros.train import main as train_main
 
 
@@ -19,6 +19,16 @@ def test_auto_is_bf16_with_amx_or_a_gpu_and_fp32_elsewhere(tmp_path):
     assert auto_precision('cpu', avx512) == 'fp32'
     assert auto_precision('cuda', avx512) == 'bf16'
     assert auto_precision('cpu', tmp_path / 'missing') == 'fp32'
+
+
+def test_bf16_is_warned_of_where_the_cpu_has_no_bf16_matmul_units(tmp_path):
+    avx2 = cpuinfo(tmp_path, ['fma', 'avx2'])
+    assert 'emulated' in precision_warning('bf16', 'cpu', avx2)
+    assert precision_warning('fp32', 'cpu', avx2) is None
+    assert precision_warning('bf16', 'cuda', avx2) is None
+    for flags in (['avx2', 'avx512f', 'avx512_bf16'], ['avx2', 'amx_bf16']):
+        assert precision_warning('bf16', 'cpu', cpuinfo(tmp_path, flags)) is None
+    assert precision_warning('bf16', 'cpu', tmp_path / 'missing') is None
 
 
 def test_a_run_with_auto_records_the_precision_auto_chose(tmp_path, capsys):

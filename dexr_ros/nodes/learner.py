@@ -26,7 +26,7 @@ from ..core.replay import ReplayBuffer, replay_capacity
 from ..core.serialization import pack
 from ..core.tasks import make_task, task_info
 from ..runners.bags import transitions
-from ..runners.host import cpu_description, resolve_precision
+from ..runners.host import cpu_description, precision_warning, resolve_precision
 from ..runners.runio import RunDirectory, load_arrays, load_checkpoint
 from . import qos
 from .auth import SignedPublisher, bag_tag_check, checked, node_signer
@@ -82,6 +82,9 @@ class LearnerNode(Node):
         if precision == 'auto':          # the learner node trains on the CPU
             precision = resolve_precision('auto', 'cpu', self.ALGORITHMS != OFF_POLICY, impl)
             self.get_logger().info(f'precision auto: {precision} ({cpu_description()})')
+        slow = precision_warning(precision)
+        if slow:
+            self.get_logger().warning(slow)
         self.weights_every = int_param(self, 'weights_every', 10, 'publish actor weights every '
                                        'N updates', 1)
         run_dir = str_param(self, 'run_dir', 'runs/ros', 'run directory')

@@ -41,6 +41,19 @@ def resolve_precision(precision, device='cpu', on_policy=False, impl='fast'):
     return auto_precision(device) if not on_policy and impl != 'reference' else 'fp32'
 
 
+def precision_warning(precision, device='cpu', cpuinfo='/proc/cpuinfo'):
+    """A line to warn with where bf16 was asked for on a CPU with neither AMX nor AVX-512
+    BF16: there torch emulates bf16 matmuls (one dexr update ~19x slower than in fp32 on an
+    AMD EPYC with AVX2, docs/performance.md). None elsewhere, and where the flags are unknown."""
+    if precision != 'bf16' or not str(device).startswith('cpu'):
+        return None
+    flags = _cpuinfo(cpuinfo)[1]
+    if not flags or flags & {'amx_bf16', 'avx512_bf16'}:
+        return None
+    return ('bf16 on a CPU without bf16 matmul units (no AMX, no AVX-512 BF16): its matmuls '
+            'are emulated, many times slower than fp32 (--precision auto picks fp32 here)')
+
+
 def cpu_description(cpuinfo='/proc/cpuinfo'):
     """'<model name>, <n> cores, <matrix/bf16 units>' from /proc/cpuinfo (Linux), else what
     the platform module says."""

@@ -29,7 +29,7 @@ from ..core.replay import PHASE_INT, PopulationReplay, buffer_bytes, replay_capa
 from ..core.tasks import (TASK_IDS, env_state, make_task, paper_start_steps, paper_truncation,
                          set_env_state, task_info)
 from ..core.truncation import TruncationSchedule
-from .host import cpu_description, resolve_precision
+from .host import cpu_description, precision_warning, resolve_precision
 from .runio import RunDirectory, load_arrays, load_checkpoint, time_left
 
 
@@ -707,6 +707,9 @@ def main(argv=None, tag_check=None):
             print(f'precision auto: {args.precision} ({cpu_description()}, device '
                   f'{args.device})', flush=True)
         args.precision = args.precision or 'fp32'
+        slow = precision_warning(args.precision, args.device)
+        if slow:
+            print(f'warning: {slow}', file=sys.stderr, flush=True)
         cfgs, outs = population_from_args(args, cfg)
         if cfg.agent.algorithm in ON_POLICY:
             trainer = eipo_trainer(args, cfgs, outs)
