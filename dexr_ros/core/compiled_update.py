@@ -4,9 +4,10 @@ their backward passes.
 torch.func.grad puts a loss's backward pass inside the traced function, so inductor fuses the
 elementwise work of the forward and backward passes alike (a `.backward()` call is a graph
 break: compiling the eager update left every backward pass eager, and it did not pay; see
-docs/performance.md, issue 31). Three compiled pieces: the critics' gradients (with the
-Bellman targets), the actors' and the intrinsic model's; the fused Adam steps and the polyak
-averaging run eager between them, as in impl fast; the intrinsic reward is compiled too.
+docs/performance.md, issue 31). Two compiled pieces: what reads the weights as they are when
+the update starts (the intrinsic reward, the Bellman targets, the critics' and the intrinsic
+model's gradients), and the actors' gradients, which read the critics after their step; the
+fused Adam steps and the polyak averaging run eager between them, as in impl fast.
 
 bf16: the fp32 masters are cast where they are used, inside the graph, so there are no bf16
 copies to refresh after each optimizer step; the cast's backward gives fp32 gradients of bf16
@@ -28,11 +29,8 @@ class CompiledUpdate:
     def __init__(self, learner, precision):
         self.learner = learner
         self.dtype = torch.bfloat16 if precision == 'bf16' else torch.float32
-        self.critic_grads = torch.compile(self._critic_grads)
+        self.critic_and_model_grads = torch.compile(self._critic_and_model_grads)
         self.actor_grads = torch.compile(self._actor_grads)
-        self.intrinsic_grads = torch.compile(self._intrinsic_grads)
-        self.intrinsic_reward = (torch.compile(learner.intrinsic.reward)
-                                 if learner.intrinsic is not None else None)
         if learner.intrinsic is not None and precision == 'bf16':
             learner.intrinsic.cast_inside(self.dtype)
 
@@ -41,12 +39,19 @@ class CompiledUpdate:
         n, k = lrn.n, lrn.members
         b, act_dim = batch.action.shape[1], batch.action.shape[2]
         metrics = {}
-        rewards = lrn._rewards(batch, metrics, self.intrinsic_reward)              # [K, n, B]
+        model = lrn.intrinsic
+        params = dict(model.named_parameters()) if model is not None else {}
         # Drawn eagerly, from the same streams and in the same order as impl fast's.
         noise = lrn._smoothing_noise((k, n, b, act_dim)).view(k * n, b, act_dim)
-        grads, critic_losses, q_mean, target_mean = self.critic_grads(
+        # One graph for everything that reads the weights as they are at the start of the
+        # update: the intrinsic reward, the critics' and the intrinsic model's gradients.
+        critic, intrinsic = self.critic_and_model_grads(
             _detached(lrn.critic), _detached(lrn.actor_target), _detached(lrn.critic_target),
-            batch.obs, batch.action, batch.next_obs, batch.not_done, rewards, noise)
+            {key: p.detach() for key, p in params.items()},
+            batch.obs, batch.action, batch.next_obs, batch.not_done, batch.reward, noise)
+        grads, critic_losses, q_mean, target_mean = critic
+        if model is not None:
+            metrics['intrinsic_reward'] = intrinsic[2]
         for p, g in zip(lrn.critic.parameters(), grads):
             p.grad = g
         lrn.critic_opt.step()
@@ -66,25 +71,31 @@ class CompiledUpdate:
             for i, name in enumerate(lrn.names):
                 metrics[f'{name}/actor_loss'] = actor_losses[:, i]
 
-        model = lrn.intrinsic
         if model is not None:
-            m = max(1, int(round(lrn.cfg.intrinsic.batch_fraction * b)))
-            # A.1: the model trains every env step on 25% of the batch.
-            params = dict(model.named_parameters())
-            grads, losses = self.intrinsic_grads({key: p.detach() for key, p in params.items()},
-                                                 batch.obs[:, :m], batch.action[:, :m],
-                                                 batch.next_obs[:, :m])
+            grads, losses, _ = intrinsic
             for key, p in params.items():
                 p.grad = grads[key]
             model.optimizer.step()
             metrics['intrinsic_loss'] = losses
         return metrics
 
-    def _critic_grads(self, critic, actor_target, critic_target, obs, action, next_obs,
-                      not_done, rewards, noise):
+    def _critic_and_model_grads(self, critic, actor_target, critic_target, intrinsic, obs,
+                                action, next_obs, not_done, reward, noise):
+        """((critic gradients, losses, Q and target means), (the intrinsic model's gradients,
+        losses, reward mean) or None)."""
         lrn, dtype = self.learner, self.dtype
         td3, n, k = lrn.cfg.td3, lrn.n, lrn.members
         b = action.shape[1]
+        model, model_out = lrn.intrinsic, None
+        if model is None:
+            rewards = reward.unsqueeze(1)                                           # [K, 1, B]
+        else:
+            bonus = model.reward(obs, action, next_obs)                              # [K, B]
+            rewards = lrn._agent_rewards(reward, bonus)                             # [K, n, B]
+            m = lrn._model_batch(b)
+            grads, losses = self._intrinsic_grads(intrinsic, obs[:, :m], action[:, :m],
+                                                  next_obs[:, :m])
+            model_out = (grads, losses, bonus.mean(dim=1))
         noise = (noise * td3.policy_noise).clamp(-td3.noise_clip, td3.noise_clip)
         next_obs_per_agent = lrn._per_agent(next_obs)
         next_action = (lrn.max_action * torch.tanh(stacked_forward(
@@ -105,7 +116,7 @@ class CompiledUpdate:
             return losses.sum(), (losses.detach(), q.detach()[:, :, 0].mean(dim=2))
 
         grads, (losses, q_mean) = grad(loss, has_aux=True)(critic)
-        return grads, losses, q_mean, target.mean(dim=2)
+        return (grads, losses, q_mean, target.mean(dim=2)), model_out
 
     def _actor_grads(self, actor, critic, obs):
         """Each actor ascends its own agent's Q1 (delayed policy updates); the critic's

@@ -241,23 +241,28 @@ class PopulationLearner:
         self._train_intrinsic(batch, metrics)
         return metrics
 
-    def _rewards(self, batch, metrics, intrinsic_reward=None):
-        """[K, n, B] each agent's reward (the intrinsic reward's mean into metrics);
-        intrinsic_reward: the model's reward function (default its own, eager)."""
+    def _rewards(self, batch, metrics):
+        """[K, n, B] each agent's reward (the intrinsic reward's mean into metrics)."""
         if self.intrinsic is None:
             return batch.reward.unsqueeze(1)
-        bonus = (intrinsic_reward or self.intrinsic.reward)(batch.obs, batch.action,
-                                                             batch.next_obs)       # [K, B]
+        bonus = self.intrinsic.reward(batch.obs, batch.action, batch.next_obs)       # [K, B]
         metrics['intrinsic_reward'] = bonus.mean(dim=1)
+        return self._agent_rewards(batch.reward, bonus)
+
+    def _agent_rewards(self, reward, bonus):
+        """[K, n, B] from the task's reward [K, B] and the intrinsic reward [K, B]."""
         # Eq. 6 for ext (r), Eq. 7 for int (r + beta * b): one row per agent.
-        int_reward = batch.reward + self.betas[:, None] * bonus
-        return torch.stack([batch.reward if name == 'ext' else int_reward
+        int_reward = reward + self.betas[:, None] * bonus
+        return torch.stack([reward if name == 'ext' else int_reward
                             for name in self.names], dim=1)
+
+    def _model_batch(self, b):
+        """A.1: the model trains every env step on 25% of the batch (of b)."""
+        return max(1, int(round(self.cfg.intrinsic.batch_fraction * b)))
 
     def _train_intrinsic(self, batch, metrics):
         if self.intrinsic is not None:
-            m = max(1, int(round(self.cfg.intrinsic.batch_fraction * batch.obs.shape[1])))
-            # A.1: the model trains every env step on 25% of the batch.
+            m = self._model_batch(batch.obs.shape[1])
             metrics.update(self.intrinsic.update(batch.obs[:, :m], batch.action[:, :m],
                                                  batch.next_obs[:, :m]))
 

@@ -44,6 +44,11 @@ class StackedLinear(nn.Module):
         if (self.one_output_as_sum and w.shape[2] == 1 and x.shape[1] >= ONE_OUTPUT_MIN_BATCH
                 and w.dtype == torch.float32 and w.device.type == 'cpu'):
             return (x * w.transpose(1, 2)).sum(dim=2, keepdim=True) + b
+        if w.dtype == torch.float32 and torch.compiler.is_compiling():
+            # In a compiled graph (impl compiled) the bias add fuses into the kernel that
+            # follows (ReLU, the loss); baddbmm would first copy the broadcast bias into its
+            # output (docs/performance.md, "Fewer, larger graphs").
+            return torch.bmm(x, w) + b
         return torch.baddbmm(b, x, w)
 
 
