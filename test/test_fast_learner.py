@@ -36,9 +36,12 @@ def pair(algorithm, model='disagreement', beta=3.0):
     return ref, fast
 
 
-def run(learner, data):
+def run(learner, data, beta_from=None):
+    """beta_from: (i, beta): beta set before the i-th update (as ros2 param set does)."""
     torch.manual_seed(5)   # the target-smoothing noise draws
-    for batch in data:
+    for i, batch in enumerate(data):
+        if beta_from is not None and i == beta_from[0]:
+            learner.set_beta(beta_from[1])
         metrics = learner.update(batch)
     return metrics
 
@@ -153,8 +156,9 @@ def test_adam_moments_both_targets_and_the_intrinsic_model_match(model):
 @pytest.mark.parametrize('model', ['disagreement', 'icm', 'dynamics'])
 def test_the_compiled_update_computes_what_the_fast_one_does(model):
     """impl compiled against fast after 20 updates (actor and critic steps, smoothing noise
-    from torch's global stream): every stack, both targets, both Adams, the intrinsic model
-    and its Adam, and the reference-format actors the policy side gets."""
+    from torch's global stream, beta changed after 10: the compiled graph reads it, it must
+    not have kept the first value): every stack, both targets, both Adams, the intrinsic
+    model and its Adam, and the reference-format actors the policy side gets."""
     if not has_cxx_compiler():
         pytest.skip("impl 'compiled' needs a C++ compiler")
     _, fast = pair('dexr', model)
@@ -162,7 +166,7 @@ def test_the_compiled_update_computes_what_the_fast_one_does(model):
                        AgentConfig(**{**vars(fast.cfg), 'impl': 'compiled'}))
     comp.load_state_dict(fast.state_dict())
     data = batches()
-    assert_same_training(fast, run(fast, data), comp, run(comp, data))
+    assert_same_training(fast, run(fast, data, (10, 0.5)), comp, run(comp, data, (10, 0.5)))
 
 
 def assert_same_training(fast, m_fast, other, m_other):
