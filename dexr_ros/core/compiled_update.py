@@ -51,7 +51,7 @@ class CompiledUpdate:
             batch.obs, batch.action, batch.next_obs, batch.not_done, batch.reward, noise)
         grads, critic_losses, q_mean, target_mean = critic
         if model is not None:
-            metrics['intrinsic_reward'] = intrinsic[2]
+            model_grads, model_losses, metrics['intrinsic_reward'] = intrinsic
         for p, g in zip(lrn.critic.parameters(), grads):
             p.grad = g
         lrn.critic_opt.step()
@@ -72,11 +72,10 @@ class CompiledUpdate:
                 metrics[f'{name}/actor_loss'] = actor_losses[:, i]
 
         if model is not None:
-            grads, losses, _ = intrinsic
             for key, p in params.items():
-                p.grad = grads[key]
+                p.grad = model_grads[key]
             model.optimizer.step()
-            metrics['intrinsic_loss'] = losses
+            metrics['intrinsic_loss'] = model_losses
         return metrics
 
     def _critic_and_model_grads(self, critic, actor_target, critic_target, intrinsic, obs,
