@@ -10,6 +10,7 @@ from dexr_ros.core.fast_learner import FastLearner
 from dexr_ros.core.population import has_cxx_compiler
 from dexr_ros.core.replay import Batch
 from dexr_ros.core.serialization import pack, unpack_into
+from dexr_ros.core.stacked import BF16_MATMUL_MODES, StackedLinear, bf16_matmuls
 
 OBS, ACT, B = 5, 2, 64
 # float32 with different reduction orders (bmm vs mm): after 20 updates the parameters agree
@@ -286,3 +287,50 @@ def test_a_bf16_learner_loaded_from_a_checkpoint_uses_the_loaded_intrinsic_model
     resumed.load_state_dict(saved.state_dict())
     torch.testing.assert_close(resumed.intrinsic.reward(*args), saved.intrinsic.reward(*args),
                                rtol=0, atol=0)
+
+
+def test_a_bf16_layer_via_fp32_rounds_the_exact_product_as_torchs_bf16_kernel_does():
+    """bf16 operands multiplied in fp32 and rounded once (hosts without bf16 units): against
+    the float64 product of the same bf16 values, within one bf16 step, as torch's kernel is."""
+    torch.manual_seed(0)
+    layer = StackedLinear(3, 40, 24).to(torch.bfloat16)
+    x = torch.randn(3, 50, 40).to(torch.bfloat16)
+    exact = torch.baddbmm(layer.bias.double(), x.double(), layer.weight.double())
+    step = 2.0 ** (torch.floor(torch.log2(exact.abs().clamp_min(1e-30))) - 7)
+    with torch.no_grad():
+        for mode in BF16_MATMUL_MODES:
+            with bf16_matmuls(mode):
+                out = layer(x)
+            assert out.dtype == torch.bfloat16, mode
+            assert ((out.double() - exact).abs() <= step).all(), mode
+    with pytest.raises(ValueError, match="unknown bf16 matmul mode 'fp16'"):
+        with bf16_matmuls('fp16'):
+            pass
+
+
+def test_a_bf16_update_via_fp32_matmuls_computes_what_the_native_one_does():
+    """One dexr update's every gradient (critics, actors, intrinsic model) with bf16 matmuls
+    done natively and via fp32, both against fp32 from the same weights: the same error."""
+    torch.manual_seed(0)
+    cfg = AgentConfig(algorithm='dexr', beta=3.0, intrinsic=IntrinsicConfig(hidden=(32, 32)),
+                      td3=TD3Config(hidden=(32, 32), batch_size=B, policy_delay=1))
+    high = np.array([1.0, 0.5], np.float32)
+    learners = {mode: FastLearner(OBS, ACT, high, cfg, precision=p)
+                for mode, p in (('exact', 'fp32'), ('native', 'bf16'), ('fp32', 'bf16'))}
+    for lrn in learners.values():
+        lrn.load_state_dict(learners['exact'].state_dict())
+    data = batches(1)
+    for mode, lrn in learners.items():
+        with bf16_matmuls('native' if mode == 'exact' else mode):
+            run(lrn, data)
+    for name in ('critic', 'actor', 'intrinsic'):
+        exact, native, via = (list(getattr(learners[m], name).named_parameters())
+                              for m in learners)
+        for (key, e), (_, n), (_, v) in zip(exact, native, via):
+            scale = e.grad.abs().max().item()
+            assert scale > 0, f'{name}.{key}: no gradient'
+            err_native = (n.grad - e.grad).abs().max().item() / scale
+            err_via = (v.grad - e.grad).abs().max().item() / scale
+            assert err_via <= 1.25 * max(err_native, 2 ** -8), f'{name}.{key}'
+            assert err_native <= 1.25 * max(err_via, 2 ** -8), f'{name}.{key}'
+            assert 0 < err_via, f'{name}.{key}: via fp32 is not bf16'

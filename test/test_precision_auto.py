@@ -23,7 +23,7 @@ def test_auto_is_bf16_with_amx_or_a_gpu_and_fp32_elsewhere(tmp_path):
 
 def test_bf16_is_warned_of_where_the_cpu_has_no_bf16_matmul_units(tmp_path):
     avx2 = cpuinfo(tmp_path, ['fma', 'avx2'])
-    assert 'emulated' in precision_warning('bf16', 'cpu', avx2)
+    assert 'no faster than fp32' in precision_warning('bf16', 'cpu', avx2)
     assert precision_warning('fp32', 'cpu', avx2) is None
     assert precision_warning('bf16', 'cuda', avx2) is None
     for flags in (['avx2', 'avx512f', 'avx512_bf16'], ['avx2', 'amx_bf16']):

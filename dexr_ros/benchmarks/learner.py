@@ -2,6 +2,7 @@
 
     python -m dexr_ros.benchmarks.learner [--task Hopper] [--seconds 10] [--threads 2]
         [--impl fast] [--one-output sum baddbmm] [--rounds 3] [--precisions fp32 bf16]
+        [--bf16-matmuls native fp32]
         [--cpu-time --threads 1]
     python -m dexr_ros.benchmarks.learner --profile [--precisions fp32 bf16]
 
@@ -17,7 +18,8 @@ import torch
 from ..core.algorithms import make_learner
 from ..core.config import IMPLS, AgentConfig, IntrinsicConfig
 from ..core.replay import ReplayBuffer
-from ..core.stacked import ONE_OUTPUT_MODES, one_output
+from ..core.stacked import (BF16_MATMUL_MODES, ONE_OUTPUT_MODES, StackedLinear, bf16_matmuls,
+                            one_output)
 from ..core.tasks import make_task
 from ..runners.host import cpu_description
 
@@ -117,6 +119,10 @@ def main(argv=None):
     p.add_argument('--one-output', nargs='+', default=['sum'], choices=ONE_OUTPUT_MODES,
                    help="fp32 one-output layers (the critics' last) as a multiply and sum "
                         '(now) or a baddbmm (before); both: side by side')
+    p.add_argument('--bf16-matmuls', nargs='+', default=None, choices=BF16_MATMUL_MODES,
+                   help="bf16 layers with torch's bf16 kernels (native) or as fp32 products of "
+                        'the bf16 operands, rounded to bf16 (fp32); default: what this host '
+                        'uses (native with AMX or AVX-512 BF16); both: side by side')
     p.add_argument('--rounds', type=int, default=1,
                    help='measure every learner this many times, interleaved (every other round in '
                         'reverse order), and report the median')
@@ -136,7 +142,12 @@ def main(argv=None):
                 'ones too)')
     if args.precisions is None:
         args.precisions = ['fp32', 'bf16'] if args.profile else ['fp32']
+    if args.bf16_matmuls is None:
+        args.bf16_matmuls = ['fp32' if StackedLinear.bf16_via_fp32 else 'native']
     print(f'host: {cpu_description()}', flush=True)   # numbers compare within one host
+    if 'bf16' in args.precisions:
+        print(f'bf16 matmuls: {" and ".join(args.bf16_matmuls)} (this host: '
+              f'{"fp32" if StackedLinear.bf16_via_fp32 else "native"})')
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
     env = make_task(args.task)
@@ -147,9 +158,10 @@ def main(argv=None):
         print(f'task {args.task}, nets (256, 256), batch 256, torch {torch.__version__}, '
               f'{args.threads} threads')
         impls = [i for i in args.impl if i != 'reference'] or ['fast']
-        print_profiles({f'{impl} {alg} {prec}': make_learner(
-            obs_dim, act_dim, high, AgentConfig(algorithm=alg, impl=impl), precision=prec)
-            for impl in impls for prec in args.precisions for alg in ('td3', 'dexr')}, buf)
+        with bf16_matmuls(args.bf16_matmuls[0]):
+            print_profiles({f'{impl} {alg} {prec}': make_learner(
+                obs_dim, act_dim, high, AgentConfig(algorithm=alg, impl=impl), precision=prec)
+                for impl in impls for prec in args.precisions for alg in ('td3', 'dexr')}, buf)
         return
     clock = time.process_time if args.cpu_time else time.perf_counter
     print(f'task {args.task} (obs {obs_dim}, act {act_dim}), nets (256, 256), batch 256, '
@@ -160,9 +172,10 @@ def main(argv=None):
     for prec in args.precisions:
         for impl in args.impl if prec == 'fp32' else [i for i in args.impl
                                                         if i != 'reference']:
-            # The one-output modes are fp32 layers': bf16 runs once.
-            for mode in args.one_output if impl != 'reference' and prec == 'fp32' \
-                    else args.one_output[:1]:
+            # The one-output modes are fp32 layers', the bf16 matmul modes bf16 layers'.
+            modes = (args.bf16_matmuls if prec == 'bf16' else
+                     args.one_output if impl != 'reference' else args.one_output[:1])
+            for mode in modes:
                 for algorithm, model in rows:
                     cfg = AgentConfig(algorithm=algorithm, impl=impl,
                                       intrinsic=IntrinsicConfig(model=model or 'disagreement'))
@@ -173,22 +186,24 @@ def main(argv=None):
         p.error('nothing to measure: bf16 runs on --impl fast and compiled only')
 
     def measure(key):
-        with one_output(key[2]):
+        with one_output(key[2]) if key[1] == 'fp32' else bf16_matmuls(key[2]):
             return updates_per_second(learners[key], buf, args.seconds, 256, clock)
 
     rounds = interleaved(measure, learners, args.rounds)
     results = {key: float(np.median(v)) for key, v in rounds.items()}
     label = 'updates/s' if args.rounds == 1 else f'median of {args.rounds}'
-    print(f'{"learner":<40}{label:>14}{"ms/update":>12}{"vs td3":>10}'
+    print(f'{"learner":<46}{label:>14}{"ms/update":>12}{"vs td3":>10}'
           + ('  rounds' if args.rounds > 1 else ''))
     for key, ups in results.items():
         impl, prec, mode, algorithm, model = key
         base = results[(impl, prec, mode, 'td3', None)]
         name = (f'{impl}' + (f' {prec}' if prec != 'fp32' else '')
                 + (' (1-out baddbmm)' if mode == 'baddbmm' else '')
+                + (f' (matmuls {"via fp32" if mode == "fp32" else mode})'
+                   if prec == 'bf16' and len(args.bf16_matmuls) > 1 else '')
                 + f' {algorithm}' + (f'+{model}' if model else ''))
         each = ('  ' + ' '.join(f'{x:.1f}' for x in rounds[key]) if args.rounds > 1 else '')
-        print(f'{name:<40}{ups:>14.1f}{1000 / ups:>12.2f}{ups / base:>9.2f}x{each}')
+        print(f'{name:<46}{ups:>14.1f}{1000 / ups:>12.2f}{ups / base:>9.2f}x{each}')
     cps = collection_steps_per_second(env, args.seconds)
     print(f'collection, no learning (random actions): {cps:.0f} env steps/s')
 

@@ -17,11 +17,25 @@ from torch import nn
 # (acting, evaluation), bf16 and other devices keep the baddbmm.
 ONE_OUTPUT_MIN_BATCH = 64
 ONE_OUTPUT_MODES = ('sum', 'baddbmm')
+BF16_MATMUL_MODES = ('native', 'fp32')
+
+
+def cpu_has_bf16_units():
+    """Whether this CPU multiplies bf16 in hardware (AMX or AVX-512 BF16), as torch sees it."""
+    try:
+        return bool(torch.cpu._is_amx_tile_supported() or torch.cpu._is_avx512_bf16_supported())
+    except AttributeError:                  # a torch without these probes: assume it has them
+        return True
 
 
 class StackedLinear(nn.Module):
     """K independent linear layers: x [K, N, in] -> [K, N, out] in one baddbmm."""
     one_output_as_sum = True
+    # Without bf16 units torch's CPU bf16 matmul is a scalar fallback, ~60x slower than fp32's
+    # (AMD EPYC, AVX2; docs/performance.md). There a bf16 layer multiplies its bf16 operands
+    # in fp32 (exact: a bf16 value is an fp32 one) and rounds the result to bf16 once, what a
+    # bf16 unit computes (bf16 products, fp32 sums) up to the order of the sums.
+    bf16_via_fp32 = not cpu_has_bf16_units()
 
     def __init__(self, k, in_dim, out_dim):
         super().__init__()
@@ -49,7 +63,24 @@ class StackedLinear(nn.Module):
             # follows (ReLU, the loss); baddbmm would first copy the broadcast bias into its
             # output (docs/performance.md, "Fewer, larger graphs").
             return torch.bmm(x, w) + b
+        if self.bf16_via_fp32 and w.dtype == torch.bfloat16 and w.device.type == 'cpu':
+            return torch.baddbmm(b.float(), x.float(), w.float()).to(torch.bfloat16)
         return torch.baddbmm(b, x, w)
+
+
+@contextmanager
+def bf16_matmuls(mode):
+    """Within it, every bf16 layer on the CPU multiplies as `mode`: 'native' (torch's bf16
+    kernels) or 'fp32' (bf16 operands multiplied in fp32, the result rounded to bf16; the
+    default where the CPU has no bf16 units). The equivalence test compares the two."""
+    if mode not in BF16_MATMUL_MODES:
+        raise ValueError(f'unknown bf16 matmul mode {mode!r}; choose from {BF16_MATMUL_MODES}')
+    before = StackedLinear.bf16_via_fp32
+    StackedLinear.bf16_via_fp32 = mode == 'fp32'
+    try:
+        yield
+    finally:
+        StackedLinear.bf16_via_fp32 = before
 
 
 @contextmanager

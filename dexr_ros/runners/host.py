@@ -43,15 +43,17 @@ def resolve_precision(precision, device='cpu', on_policy=False, impl='fast'):
 
 def precision_warning(precision, device='cpu', cpuinfo='/proc/cpuinfo'):
     """A line to warn with where bf16 was asked for on a CPU with neither AMX nor AVX-512
-    BF16: there torch emulates bf16 matmuls (one dexr update ~19x slower than in fp32 on an
-    AMD EPYC with AVX2, docs/performance.md). None elsewhere, and where the flags are unknown."""
+    BF16: there its matmuls run as fp32 products of the bf16 operands (core/stacked.py; torch's
+    own bf16 kernel there is ~60x slower than fp32), so bf16 computes bf16's numbers at no gain
+    in speed. None elsewhere, and where the flags are unknown."""
     if precision != 'bf16' or not str(device).startswith('cpu'):
         return None
     flags = _cpuinfo(cpuinfo)[1]
     if not flags or flags & {'amx_bf16', 'avx512_bf16'}:
         return None
-    return ('bf16 on a CPU without bf16 matmul units (no AMX, no AVX-512 BF16): its matmuls '
-            'are emulated, many times slower than fp32 (--precision auto picks fp32 here)')
+    return ('bf16 on a CPU without bf16 matmul units (no AMX, no AVX-512 BF16) is no faster '
+            "than fp32: its matmuls run in fp32 on the bf16 operands, for bf16's numbers "
+            '(--precision auto picks fp32 here)')
 
 
 def cpu_description(cpuinfo='/proc/cpuinfo'):
