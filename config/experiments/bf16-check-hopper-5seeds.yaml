@@ -2,8 +2,8 @@
 # 50k, (256, 256)) at five seeds: at three its mean over evaluations put bf16 11% below fp32
 # with separate intervals, where the final returns overlapped. Seeds 0-2 are the kept runs
 # (copy docs/results/data/bf16-check/Hopper into the root first: finished runs are skipped);
-# 3 and 4 run as one population job of two per precision (~1 h on a 2-core host with AMX;
-# without AMX or AVX-512 BF16 torch emulates bf16 matmuls, ~19x slower: ~9 h for bf16).
+# 3 and 4 run as one population job of two per precision (~1 h on a 2-core host, with AMX or
+# without: where the CPU has no bf16 units bf16's matmuls run via fp32, core/stacked.py).
 #   python -m dexr_ros.experiments run config/experiments/bf16-check-hopper-5seeds.yaml \
 #     --out runs/bf16-check --no-figures
 seeds: [0, 1, 2, 3, 4]
