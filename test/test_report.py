@@ -212,6 +212,12 @@ def test_bf16_beside_fp32_claim_and_bf16_runs_stay_out_of_the_other_claims():
              for s in range(3)]
     _, [(_, row)] = rc.precision_comparison(fp32 + worse)
     assert "| no: bf16's mean is below fp32's 95% interval |" in row
+    # The same final return after a run spent lower: the means over evaluations separate.
+    steady = [_run('Hopper', 'dexr', 1.0, s, [100, 300, 300 + 10 * s]) for s in range(3)]
+    late = [_run('Hopper', 'dexr', 1.0, s, [100, 150, 305 + 10 * s], precision='bf16')
+            for s in range(3)]
+    _, [(_, row)] = rc.precision_comparison(steady + late)
+    assert "| no: over evaluations bf16's interval lies below fp32's |" in row
     # Without an fp32 twin (other seeds) there is nothing to compare.
     assert rc.precision_comparison([_run('Hopper', 'dexr', 1.0, 7, [1, 2], precision='bf16')]
                                    + fp32) == ('', [])
@@ -220,7 +226,7 @@ def test_bf16_beside_fp32_claim_and_bf16_runs_stay_out_of_the_other_claims():
     narrow = [replace(r, hidden=(64, 64), evals={**r.evals, 'mean_return': r.evals[
         'mean_return'] * 0 + 1.0}) for r in fp32]
     _, [(_, row)] = rc.precision_comparison(fp32 + narrow + same)
-    assert '(n=3, 3)' in row and 'fp32 310.0 [' in row
+    assert '(n=3, 3)' in row and 'fp32 310.0 [' in row and 'over evaluations bf16 ' in row
     # bf16 runs that collapse with beta do not leak into the beta claims of the fp32 grid.
     grid = _beta_grid({'dexr': 0, 'exp': 80, 'derl': 40})
     lossy = [_run(r.task, r.algorithm, r.beta, r.seed, [100, -500 * r.beta], precision='bf16')

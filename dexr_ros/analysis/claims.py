@@ -356,7 +356,8 @@ def precision_comparison(runs):
     """(markdown, claim rows): each in-process cell trained in bf16 beside the same cell in
     fp32 (same task, algorithm, intrinsic model, beta, seeds and budget); the claim holds when
     bf16's mean final score is inside fp32's 95% interval or above it (the rule of the TD3
-    sanity check)."""
+    sanity check) and, over the whole run, bf16's interval of the mean over evaluations
+    reaches fp32's or lies above it (issue 31, goal 3: intervals overlapping)."""
     lines, claims = [], []
     low = [r for r in runs if not r.via_ros and r.precision != 'fp32']
     for (task, alg, model, beta, prec), rs in sorted(
@@ -376,13 +377,18 @@ def precision_comparison(runs):
                   f'{fmt_ci(low_mean, digits)} |', '']
         if not (np.isfinite(low_final[0]) and np.isfinite(full_final[0])):
             verdict = 'inconclusive: no scores'
-        elif low_final[0] >= full_final[1]:
-            verdict = f"yes: {prec}'s mean is inside fp32's 95% interval or above it"
-        else:
+        elif low_final[0] < full_final[1]:
             verdict = f"no: {prec}'s mean is below fp32's 95% interval"
+        elif low_mean[2] < full_mean[1]:
+            verdict = f"no: over evaluations {prec}'s interval lies below fp32's"
+        else:
+            verdict = (f"yes: {prec}'s mean is inside fp32's 95% interval or above it, and "
+                       'over evaluations the intervals overlap')
         claims.append(('precision', f'| {prec} learns as well as fp32 ({task}, {name}) | - '
-                                    f'(issue 11: before {prec} may become a default) | {prec} '
-                                    f'{fmt_ci(low_final, digits)}, fp32 '
-                                    f'{fmt_ci(full_final, digits)} '
+                                    f'(issue 11: before {prec} may become a default) | final '
+                                    f'{prec} {fmt_ci(low_final, digits)}, fp32 '
+                                    f'{fmt_ci(full_final, digits)}; over evaluations {prec} '
+                                    f'{fmt_ci(low_mean, digits)}, fp32 '
+                                    f'{fmt_ci(full_mean, digits)} '
                                     f'(n={len(rs)}, {len(twin)}) | {verdict} |'))
     return '\n'.join(lines), claims
