@@ -9,7 +9,7 @@ def test_the_population_benchmark_prints_a_row_per_population_and_precision(caps
     population.main(['--members', '1', '2', '--precisions', 'fp32', 'bf16', '--steps', '12',
                      '--hidden', '8', '8', '--intrinsic-hidden', '8', '8', '--threads', '1'])
     out = capsys.readouterr().out
-    assert 'host: ' in out
+    assert 'host: ' in out and 'bf16 matmuls: ' in out
     rows = [line.split() for line in out.splitlines() if line.split()[:1] in (['1'], ['2'])]
     assert [(r[0], r[1]) for r in rows] == [('1', 'fp32'), ('2', 'fp32'), ('1', 'bf16'),
                                             ('2', 'bf16')]
@@ -41,3 +41,12 @@ def test_the_learner_benchmark_prints_a_rate_per_learner(capsys):
                   '--precisions', 'fp32', 'bf16'])
     out = capsys.readouterr().out
     assert 'fast bf16 dexr+disagreement' in out and 'collection, no learning' in out
+
+
+def test_the_learner_benchmark_sets_bf16s_two_matmul_modes_side_by_side(capsys):
+    learner.main(['--seconds', '0.05', '--threads', '1', '--impl', 'fast',
+                  '--precisions', 'bf16', '--bf16-matmuls', 'native', 'fp32'])
+    out = capsys.readouterr().out
+    assert 'bf16 matmuls: native and fp32 (this host: ' in out
+    for mode in ('native', 'via fp32'):
+        assert f'fast bf16 (matmuls {mode}) dexr+disagreement' in out

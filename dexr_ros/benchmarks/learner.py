@@ -18,8 +18,8 @@ import torch
 from ..core.algorithms import make_learner
 from ..core.config import IMPLS, AgentConfig, IntrinsicConfig
 from ..core.replay import ReplayBuffer
-from ..core.stacked import (BF16_MATMUL_MODES, ONE_OUTPUT_MODES, StackedLinear, bf16_matmuls,
-                            one_output)
+from ..core.stacked import (BF16_MATMUL_MODES, ONE_OUTPUT_MODES, StackedLinear,
+                            bf16_matmul_mode, bf16_matmuls, one_output)
 from ..core.tasks import make_task
 from ..runners.host import cpu_description
 
@@ -147,7 +147,7 @@ def main(argv=None):
     print(f'host: {cpu_description()}', flush=True)   # numbers compare within one host
     if 'bf16' in args.precisions:
         print(f'bf16 matmuls: {" and ".join(args.bf16_matmuls)} (this host: '
-              f'{"fp32" if StackedLinear.bf16_via_fp32 else "native"})')
+              f'{bf16_matmul_mode()})')
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
     env = make_task(args.task)

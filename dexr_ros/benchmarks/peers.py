@@ -18,7 +18,7 @@ import torch
 
 from ..core.algorithms import make_learner
 from ..core.config import PRECISIONS, AgentConfig, IntrinsicConfig, RunConfig
-from ..core.stacked import one_output as one_output_mode
+from ..core.stacked import bf16_matmul_mode, one_output as one_output_mode
 from ..core.tasks import make_task
 from ..runners.train import Trainer
 from ..runners.host import cpu_description
@@ -125,6 +125,8 @@ def main(argv=None):
                         'and report the median')
     args = p.parse_args(argv)
     print(f'host: {cpu_description()}', flush=True)   # numbers compare within one host
+    if 'bf16' in args.precisions:
+        print(f'bf16 matmuls: {bf16_matmul_mode()}')
     torch.set_num_threads(args.threads)
     print(f'task {args.task}, (256, 256) nets, batch 256, 1 update per env step, '
           f'{args.steps} timed steps after {WARMUP} random ones, {args.threads} threads')

@@ -18,7 +18,7 @@ import numpy as np
 import torch
 
 from ..core.config import AgentConfig, IntrinsicConfig, RunConfig, TD3Config
-from ..core.stacked import ONE_OUTPUT_MODES, one_output
+from ..core.stacked import ONE_OUTPUT_MODES, bf16_matmul_mode, one_output
 from ..runners.train import CLOCK_AFTER_UPDATES, PopulationTrainer
 from ..runners.host import cpu_description
 
@@ -103,6 +103,8 @@ def main(argv=None):
         p.error(f'--steps must be above {CLOCK_AFTER_UPDATES}: the trainer times training '
                 'from its first updates on')
     print(f'host: {cpu_description()}', flush=True)   # numbers compare within one host
+    if 'bf16' in args.precisions:
+        print(f'bf16 matmuls: {bf16_matmul_mode()}')
     torch.set_num_threads(args.threads)
     hidden = tuple(args.hidden)
     where = args.device if args.device != 'cuda' else torch.cuda.get_device_name()

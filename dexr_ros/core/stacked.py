@@ -68,6 +68,12 @@ class StackedLinear(nn.Module):
         return torch.baddbmm(b, x, w)
 
 
+def bf16_matmul_mode():
+    """What this process's bf16 layers do, for a benchmark's header."""
+    return ('via fp32 (no bf16 units here: bf16 numbers at fp32 speed)'
+            if StackedLinear.bf16_via_fp32 else 'native')
+
+
 @contextmanager
 def bf16_matmuls(mode):
     """Within it, every bf16 layer on the CPU multiplies as `mode`: 'native' (torch's bf16
