@@ -43,10 +43,11 @@ def test_the_learner_benchmark_prints_a_rate_per_learner(capsys):
     assert 'fast bf16 dexr+disagreement' in out and 'collection, no learning' in out
 
 
-def test_the_learner_benchmark_sets_bf16s_two_matmul_modes_side_by_side(capsys):
+def test_the_learner_benchmark_runs_bf16_in_the_matmul_mode_asked_for(capsys):
+    # via fp32 only: torch's own bf16 kernel takes ~0.5 s an update on a CPU without bf16 units
     learner.main(['--seconds', '0.05', '--threads', '1', '--impl', 'fast',
-                  '--precisions', 'bf16', '--bf16-matmuls', 'native', 'fp32'])
+                  '--precisions', 'bf16', '--bf16-matmuls', 'fp32'])
     out = capsys.readouterr().out
-    assert 'bf16 matmuls: native and fp32 (this host: ' in out
-    for mode in ('native', 'via fp32'):
-        assert f'fast bf16 (matmuls {mode}) dexr+disagreement' in out
+    assert 'bf16 matmuls: fp32 (this host: ' in out and 'fast bf16 dexr+disagreement' in out
+    with pytest.raises(SystemExit):
+        learner.main(['--precisions', 'bf16', '--bf16-matmuls', 'fp16'])
