@@ -154,15 +154,16 @@ def test_adam_moments_both_targets_and_the_intrinsic_model_match(model):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize('model', ['disagreement', 'icm', 'dynamics'])
-def test_the_compiled_update_computes_what_the_fast_one_does(model):
+@pytest.mark.parametrize('algorithm,model', [('dexr', 'disagreement'), ('dexr', 'icm'),
+                                             ('dexr', 'dynamics'), ('td3', None)])
+def test_the_compiled_update_computes_what_the_fast_one_does(algorithm, model):
     """impl compiled against fast after 20 updates (actor and critic steps, smoothing noise
     from torch's global stream, beta changed after 10: the compiled graph reads it, it must
     not have kept the first value): every stack, both targets, both Adams, the intrinsic
     model and its Adam, and the reference-format actors the policy side gets."""
     if not has_cxx_compiler():
         pytest.skip("impl 'compiled' needs a C++ compiler")
-    _, fast = pair('dexr', model)
+    _, fast = pair(algorithm, model or 'disagreement')
     comp = FastLearner(OBS, ACT, np.array([1.0, 0.5], np.float32),
                        AgentConfig(**{**vars(fast.cfg), 'impl': 'compiled'}))
     comp.load_state_dict(fast.state_dict())
@@ -174,6 +175,9 @@ def assert_same_training(fast, m_fast, other, m_other):
     """Every stack, both targets, both Adams, the intrinsic model and its Adam, the
     reference-format actors the policy side gets and the metrics, after the same updates."""
     for name in ('actor', 'critic', 'actor_target', 'critic_target', 'intrinsic'):
+        if getattr(fast, name) is None:                  # td3: no intrinsic model
+            assert getattr(other, name) is None
+            continue
         for (key, a), b in zip(getattr(fast, name).state_dict().items(),
                                getattr(other, name).state_dict().values()):
             torch.testing.assert_close(b, a, rtol=0, atol=ATOL, msg=f'{name}.{key}')
@@ -182,11 +186,13 @@ def assert_same_training(fast, m_fast, other, m_other):
                         getattr(other, name).state.values()):
             for key in ('exp_avg', 'exp_avg_sq'):
                 torch.testing.assert_close(b[key], a[key], rtol=1e-4, atol=1e-6)
-    for a, b in zip(fast.intrinsic.optimizer.state.values(),
-                    other.intrinsic.optimizer.state.values()):
-        torch.testing.assert_close(b['exp_avg'], a['exp_avg'], rtol=1e-4, atol=1e-6)
+    if fast.intrinsic is not None:
+        for a, b in zip(fast.intrinsic.optimizer.state.values(),
+                        other.intrinsic.optimizer.state.values()):
+            torch.testing.assert_close(b['exp_avg'], a['exp_avg'], rtol=1e-4, atol=1e-6)
     obs = torch.randn(7, OBS)
-    for name in ('ext', 'int'):
+    assert set(other.actors()) == set(fast.actors())
+    for name in fast.actors():
         torch.testing.assert_close(other.actors()[name](obs), fast.actors()[name](obs),
                                    rtol=0, atol=ATOL)
     assert other.updates == fast.updates == 20

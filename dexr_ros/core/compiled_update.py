@@ -85,16 +85,14 @@ class CompiledUpdate:
         lrn, dtype = self.learner, self.dtype
         td3, n, k = lrn.cfg.td3, lrn.n, lrn.members
         b = action.shape[1]
-        model, model_out = lrn.intrinsic, None
-        if model is None:
-            rewards = reward.unsqueeze(1)                                           # [K, 1, B]
-        else:
+        model, model_out, bonus = lrn.intrinsic, None, None
+        if model is not None:
             bonus = model.reward(obs, action, next_obs)                              # [K, B]
-            rewards = lrn._agent_rewards(reward, bonus)                             # [K, n, B]
             m = lrn._model_batch(b)
             grads, losses = self._intrinsic_grads(intrinsic, obs[:, :m], action[:, :m],
                                                   next_obs[:, :m])
             model_out = (grads, losses, bonus.mean(dim=1))
+        rewards = lrn._agent_rewards(reward, bonus)                               # [K, n, B]
         noise = (noise * td3.policy_noise).clamp(-td3.noise_clip, td3.noise_clip)
         next_obs_per_agent = lrn._per_agent(next_obs)
         next_action = (lrn.max_action * torch.tanh(stacked_forward(

@@ -244,13 +244,16 @@ class PopulationLearner:
     def _rewards(self, batch, metrics):
         """[K, n, B] each agent's reward (the intrinsic reward's mean into metrics)."""
         if self.intrinsic is None:
-            return batch.reward.unsqueeze(1)
+            return self._agent_rewards(batch.reward)
         bonus = self.intrinsic.reward(batch.obs, batch.action, batch.next_obs)       # [K, B]
         metrics['intrinsic_reward'] = bonus.mean(dim=1)
         return self._agent_rewards(batch.reward, bonus)
 
-    def _agent_rewards(self, reward, bonus):
-        """[K, n, B] from the task's reward [K, B] and the intrinsic reward [K, B]."""
+    def _agent_rewards(self, reward, bonus=None):
+        """[K, n, B] from the task's reward [K, B] and the intrinsic reward [K, B] (None:
+        td3, one agent on the task's reward)."""
+        if bonus is None:
+            return reward.unsqueeze(1)
         # Eq. 6 for ext (r), Eq. 7 for int (r + beta * b): one row per agent.
         int_reward = reward + self.betas[:, None] * bonus
         return torch.stack([reward if name == 'ext' else int_reward
