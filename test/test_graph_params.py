@@ -5,6 +5,7 @@ from dexr_msgs.msg import Action, LearnerStatus
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
+from dexr_ros.runners.host import auto_precision
 from graph_helpers import close_nodes, make_graph, set_param
 
 pytestmark = pytest.mark.ros
@@ -62,6 +63,9 @@ def test_out_of_range_values_are_refused_with_a_reason(graph, executor, spin_unt
     result = set_param(probe, executor, spin_until, 'learner', 'algorithm', 'td3')
     assert not result.successful and 'read-only' in result.reason
     assert learner.get_parameter('algorithm').value == 'dexr'
+    # precision: 'auto' unless given, decided for this host (issue 31, goal 3)
+    assert learner.get_parameter('precision').value == 'auto'
+    assert getattr(learner.learner, 'precision', 'fp32') == auto_precision('cpu')
 
 
 def test_beta_change_is_reported_and_takes_what_users_type(graph, executor, spin_until):

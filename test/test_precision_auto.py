@@ -1,5 +1,6 @@
-"""--precision auto: bf16 where the host has AMX or the device is a GPU, fp32 elsewhere; the
-run records what auto chose."""
+"""--precision auto, the default: bf16 where the host has AMX or the device is a GPU, fp32
+elsewhere; the run records what auto chose."""
+import pytest
 import yaml
 
 from dexr_ros.runners.host import auto_precision, precision_warning
@@ -31,11 +32,13 @@ def test_bf16_is_warned_of_where_the_cpu_has_no_bf16_matmul_units(tmp_path):
     assert precision_warning('bf16', 'cpu', tmp_path / 'missing') is None
 
 
-def test_a_run_with_auto_records_the_precision_auto_chose(tmp_path, capsys):
+@pytest.mark.parametrize('given', [['--precision', 'auto'], []])
+def test_a_run_with_auto_the_default_records_the_precision_auto_chose(tmp_path, capsys,
+                                                                       given):
     out = tmp_path / 'run'
     code = train_main(['--task', 'Hopper', '--algorithm', 'td3', '--steps', '60',
                        '--start-steps', '50', '--eval-every', '0', '--hidden', '8', '8',
-                       '--precision', 'auto', '--out', str(out), '--no-progress'])
+                       *given, '--out', str(out), '--no-progress'])
     assert code == 0
     chosen = auto_precision('cpu')                   # this host's answer
     assert f'precision auto: {chosen}' in capsys.readouterr().out

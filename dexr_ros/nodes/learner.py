@@ -71,10 +71,9 @@ class LearnerNode(Node):
                                   'evaluation', 0)
         log_every = int_param(self, 'log_every', d.log_every, 'updates per train.csv row', 1)
         threads = int_param(self, 'threads', d.threads, 'torch threads (0: default)', 0)
-        precision = str_param(self, 'precision', 'fp32', 'matmul precision (bf16: bf16 copies '
-                              'of fp32 masters; auto: bf16 where the host has AMX or the '
-                              'device is a GPU; not yet compared for learning, see '
-                              'docs/performance.md)', (*PRECISIONS, 'auto'))
+        precision = str_param(self, 'precision', 'auto', 'matmul precision (bf16: bf16 copies '
+                              'of fp32 masters; auto, the default: bf16 where the host has '
+                              'AMX, fp32 elsewhere and for eipo)', (*PRECISIONS, 'auto'))
         impl = str_param(self, 'impl', d.agent.impl, 'learner implementation (compiled: the '
                          'gradients through torch.compile, backward passes included, tens of '
                          'seconds to compile at the first update; reference: the plain one)',

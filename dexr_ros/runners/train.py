@@ -566,9 +566,10 @@ def build_parser():
                    help="eipo's stage switch: compare the raw objective means (default) or, "
                    'as the official code, the means after normalising them')
     p.add_argument('--precision', choices=(*PRECISIONS, 'auto'),
-                   help='matmul precision (default fp32): bf16 keeps fp32 masters, Adam state '
-                   'and losses; auto: bf16 where the host has AMX or the device is a GPU, '
-                   'fp32 elsewhere (not the default until bf16 is shown to learn as fp32)')
+                   help='matmul precision (default auto: bf16 where the host has AMX or the '
+                   'device is a GPU, fp32 elsewhere and for eipo): bf16 keeps fp32 masters, '
+                   'Adam state and losses (shown to learn as fp32 does: docs/results.md, '
+                   'bf16-check)')
     p.add_argument('--device', help='cpu (default) or cuda')
     p.add_argument('--threads', type=int, help='torch threads (0: torch default)')
     p.add_argument('--out', help='run directory (default runs/<task>-<algorithm>-s<seed>); '
@@ -701,12 +702,12 @@ def main(argv=None, tag_check=None):
             replay_check = tag_check(args.replay_key_dir)
         cfg = config_from_args(args)
         args.device = args.device or 'cpu'
+        args.precision = args.precision or 'auto'           # issue 31, goal 3
         if args.precision == 'auto':
             args.precision = resolve_precision('auto', args.device,
                                                cfg.agent.algorithm in ON_POLICY, cfg.agent.impl)
             print(f'precision auto: {args.precision} ({cpu_description()}, device '
                   f'{args.device})', flush=True)
-        args.precision = args.precision or 'fp32'
         slow = precision_warning(args.precision, args.device)
         if slow:
             print(f'warning: {slow}', file=sys.stderr, flush=True)
