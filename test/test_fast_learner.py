@@ -239,6 +239,20 @@ def test_impl_compiled_is_refused_where_it_cannot_run(monkeypatch):
         FastLearner(OBS, ACT, np.ones(ACT, np.float32), cfg)
 
 
+def gradient_errors(exact, *others):
+    """{'critic.<param>': (each other learner's largest gradient error against exact's,
+    relative to exact's largest gradient)} over the critics, actors and intrinsic model."""
+    errors = {}
+    for name in ('critic', 'actor', 'intrinsic'):
+        stacks = [list(getattr(lrn, name).named_parameters()) for lrn in (exact, *others)]
+        for (key, e), *rest in zip(*stacks):
+            scale = e.grad.abs().max().item()
+            assert scale > 0, f'{name}.{key}: no gradient'
+            errors[f'{name}.{key}'] = tuple((o.grad - e.grad).abs().max().item() / scale
+                                            for _, o in rest)
+    return errors
+
+
 @pytest.mark.slow
 def test_the_compiled_update_in_bf16_computes_what_the_fast_one_does():
     """The masters cast inside the compiled graphs against impl fast's refreshed bf16 copies,
@@ -264,16 +278,8 @@ def test_the_compiled_update_in_bf16_computes_what_the_fast_one_does():
     assert learners['fast', 'bf16'].low is not None
     data = batches(1)
     metrics = {key: run(lrn, data) for key, lrn in learners.items()}   # critic and actor steps
-    for name in ('critic', 'actor', 'intrinsic'):
-        exact, fast, comp = (list(getattr(learners[key], name).named_parameters())
-                             for key in learners)
-        for (key, e), (_, f), (_, c) in zip(exact, fast, comp):
-            scale = e.grad.abs().max().item()
-            assert scale > 0, f'{name}.{key}: no gradient'
-            err_fast = (f.grad - e.grad).abs().max().item() / scale
-            err_comp = (c.grad - e.grad).abs().max().item() / scale
-            print(name, key, err_fast, err_comp)
-            assert err_comp <= 1.25 * max(err_fast, 2 ** -8), f'{name}.{key}'
+    for where, (err_fast, err_comp) in gradient_errors(*learners.values()).items():
+        assert err_comp <= 1.25 * max(err_fast, 2 ** -8), where
     for key, value in metrics['fast', 'bf16'].items():
         assert metrics['compiled', 'bf16'][key].item() == pytest.approx(value.item(), rel=1e-2,
                                                                          abs=1e-4), key
@@ -329,14 +335,7 @@ def test_a_bf16_update_via_fp32_matmuls_computes_what_the_native_one_does():
     for mode, lrn in learners.items():
         with bf16_matmuls('native' if mode == 'exact' else mode):
             run(lrn, data)
-    for name in ('critic', 'actor', 'intrinsic'):
-        exact, native, via = (list(getattr(learners[m], name).named_parameters())
-                              for m in learners)
-        for (key, e), (_, n), (_, v) in zip(exact, native, via):
-            scale = e.grad.abs().max().item()
-            assert scale > 0, f'{name}.{key}: no gradient'
-            err_native = (n.grad - e.grad).abs().max().item() / scale
-            err_via = (v.grad - e.grad).abs().max().item() / scale
-            assert err_via <= 1.25 * max(err_native, 2 ** -8), f'{name}.{key}'
-            assert err_native <= 1.25 * max(err_via, 2 ** -8), f'{name}.{key}'
-            assert 0 < err_via, f'{name}.{key}: via fp32 is not bf16'
+    for where, (err_native, err_via) in gradient_errors(*learners.values()).items():
+        assert err_via <= 1.25 * max(err_native, 2 ** -8), where
+        assert err_native <= 1.25 * max(err_via, 2 ** -8), where
+        assert 0 < err_via, f'{where}: via fp32 is not bf16'

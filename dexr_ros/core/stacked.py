@@ -75,32 +75,30 @@ def bf16_matmul_mode():
 
 
 @contextmanager
+def _stacked_linear_setting(name, value):
+    before = getattr(StackedLinear, name)
+    setattr(StackedLinear, name, value)
+    try:
+        yield
+    finally:
+        setattr(StackedLinear, name, before)
+
+
 def bf16_matmuls(mode):
     """Within it, every bf16 layer on the CPU multiplies as `mode`: 'native' (torch's bf16
     kernels) or 'fp32' (bf16 operands multiplied in fp32, the result rounded to bf16; the
     default where the CPU has no bf16 units). The equivalence test compares the two."""
     if mode not in BF16_MATMUL_MODES:
         raise ValueError(f'unknown bf16 matmul mode {mode!r}; choose from {BF16_MATMUL_MODES}')
-    before = StackedLinear.bf16_via_fp32
-    StackedLinear.bf16_via_fp32 = mode == 'fp32'
-    try:
-        yield
-    finally:
-        StackedLinear.bf16_via_fp32 = before
+    return _stacked_linear_setting('bf16_via_fp32', mode == 'fp32')
 
 
-@contextmanager
 def one_output(mode):
     """Within it, every one-output layer of this process computes as `mode`: 'sum' (the
     default) or 'baddbmm'. Benchmarks measure both, the equivalence test compares them."""
     if mode not in ONE_OUTPUT_MODES:
         raise ValueError(f'unknown one-output mode {mode!r}; choose from {ONE_OUTPUT_MODES}')
-    before = StackedLinear.one_output_as_sum
-    StackedLinear.one_output_as_sum = mode == 'sum'
-    try:
-        yield
-    finally:
-        StackedLinear.one_output_as_sum = before
+    return _stacked_linear_setting('one_output_as_sum', mode == 'sum')
 
 
 class StackedMLP(nn.Module):
