@@ -51,3 +51,14 @@ def test_the_learner_benchmark_runs_bf16_in_the_matmul_mode_asked_for(capsys):
     assert 'bf16 matmuls: fp32 (this host: ' in out and 'fast bf16 dexr+disagreement' in out
     with pytest.raises(SystemExit):
         learner.main(['--precisions', 'bf16', '--bf16-matmuls', 'fp16'])
+
+
+def test_the_learner_profile_prints_each_rounds_other_time(capsys):
+    learner.main(['--profile', '--rounds', '2', '--threads', '1', '--impl', 'fast',
+                  '--precisions', 'fp32'])
+    out = capsys.readouterr().out
+    assert 'medians of 2 interleaved rounds' in out
+    for name in ('fast td3 fp32', 'fast dexr fp32'):
+        row = next(line for line in out.splitlines() if line.startswith(name + ' '))
+        assert len(row.split('other: ')[1].split(', ')) == 2, row
+    assert 'the most time outside matmuls' in out

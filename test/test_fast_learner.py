@@ -1,4 +1,6 @@
 """The fast (stacked) learner computes what the reference learner computes."""
+import copy
+
 import numpy as np
 import pytest
 import torch
@@ -160,18 +162,24 @@ def test_the_compiled_update_computes_what_the_fast_one_does(algorithm, model):
     """impl compiled against fast after 20 updates (actor and critic steps, smoothing noise
     from torch's global stream, beta changed after 10: the compiled graph reads it, it must
     not have kept the first value): every stack, both targets, both Adams, the intrinsic
-    model and its Adam, and the reference-format actors the policy side gets."""
+    model and its Adam, and the reference-format actors the policy side gets. It starts from
+    a checkpoint of impl fast's after 3 updates: compiled steps torch's Adam state as loaded
+    (moments and step counts), as a resumed run does."""
     if not has_cxx_compiler():
         pytest.skip("impl 'compiled' needs a C++ compiler")
     _, fast = pair(algorithm, model or 'disagreement')
+    run(fast, batches(3, seed=2))
     comp = FastLearner(OBS, ACT, np.array([1.0, 0.5], np.float32),
                        AgentConfig(**{**vars(fast.cfg), 'impl': 'compiled'}))
-    comp.load_state_dict(fast.state_dict())
+    # A copy, as a checkpoint file gives: torch's Optimizer.load_state_dict keeps the very
+    # tensors it is given, so both learners would step the same Adam moments.
+    comp.load_state_dict(copy.deepcopy(fast.state_dict()))
     data = batches()
-    assert_same_training(fast, run(fast, data, (10, 0.5)), comp, run(comp, data, (10, 0.5)))
+    assert_same_training(fast, run(fast, data, (10, 0.5)), comp, run(comp, data, (10, 0.5)),
+                         updates=23)
 
 
-def assert_same_training(fast, m_fast, other, m_other):
+def assert_same_training(fast, m_fast, other, m_other, updates=20):
     """Every stack, both targets, both Adams, the intrinsic model and its Adam, the
     reference-format actors the policy side gets and the metrics, after the same updates."""
     for name in ('actor', 'critic', 'actor_target', 'critic_target', 'intrinsic'):
@@ -186,16 +194,19 @@ def assert_same_training(fast, m_fast, other, m_other):
                         getattr(other, name).state.values()):
             for key in ('exp_avg', 'exp_avg_sq'):
                 torch.testing.assert_close(b[key], a[key], rtol=1e-4, atol=1e-6)
+            assert torch.equal(b['step'], a['step'])     # Adam's bias correction reads it
     if fast.intrinsic is not None:
         for a, b in zip(fast.intrinsic.optimizer.state.values(),
                         other.intrinsic.optimizer.state.values()):
-            torch.testing.assert_close(b['exp_avg'], a['exp_avg'], rtol=1e-4, atol=1e-6)
+            for key in ('exp_avg', 'exp_avg_sq'):
+                torch.testing.assert_close(b[key], a[key], rtol=1e-4, atol=1e-6)
+            assert torch.equal(b['step'], a['step'])
     obs = torch.randn(7, OBS)
     assert set(other.actors()) == set(fast.actors())
     for name in fast.actors():
         torch.testing.assert_close(other.actors()[name](obs), fast.actors()[name](obs),
                                    rtol=0, atol=ATOL)
-    assert other.updates == fast.updates == 20
+    assert other.updates == fast.updates == updates
     for key in m_fast:
         assert m_other[key].item() == pytest.approx(m_fast[key].item(), rel=1e-4,
                                                     abs=1e-6), key

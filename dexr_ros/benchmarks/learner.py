@@ -93,18 +93,22 @@ def profile_update(learner, buf, updates=60, batch_size=256, top=10):
     return {'wall': wall, 'matmul': matmul, 'other': wall - matmul, 'top': rest}
 
 
-def print_profiles(learners, buf):
+def print_profiles(learners, buf, rounds=1):
+    """One profile of each learner per round, interleaved; medians (with each round's
+    "other") when rounds > 1."""
     print(f'{"learner":<34}{"ms/update":>10}{"matmul":>9}{"other":>9}  (torch.profiler, '
-          'self CPU time; the profiler adds its own overhead to "other")')
-    tops = {}
-    for name, learner in learners.items():
-        r = profile_update(learner, buf)
-        tops[name] = r['top']
-        print(f'{name:<34}{r["wall"]:>10.2f}{r["matmul"]:>9.2f}{r["other"]:>9.2f}'
-              f'  ({100 * r["matmul"] / r["wall"]:.0f}% matmul)')
-    for name, top in tops.items():
-        print(f'{name}: the most time outside matmuls, ms per update')
-        for ms, op in top:
+          'self CPU time; the profiler adds its own overhead to "other"'
+          + (f'; medians of {rounds} interleaved rounds' if rounds > 1 else '') + ')')
+    runs = interleaved(lambda name: profile_update(learners[name], buf), learners, rounds)
+    for name, rs in runs.items():
+        wall, matmul, other = (float(np.median([r[key] for r in rs]))
+                               for key in ('wall', 'matmul', 'other'))
+        each = ('  other: ' + ', '.join(f'{r["other"]:.2f}' for r in rs) if rounds > 1 else '')
+        print(f'{name:<34}{wall:>10.2f}{matmul:>9.2f}{other:>9.2f}'
+              f'  ({100 * matmul / wall:.0f}% matmul){each}')
+    for name, rs in runs.items():
+        print(f'{name}: the most time outside matmuls, ms per update (last round)')
+        for ms, op in rs[-1]['top']:
             print(f'    {ms:7.3f}  {op}')
 
 
@@ -124,8 +128,8 @@ def main(argv=None):
                         'the bf16 operands, rounded to bf16 (fp32); default: what this host '
                         'uses (native with AMX or AVX-512 BF16); both: side by side')
     p.add_argument('--rounds', type=int, default=1,
-                   help='measure every learner this many times, interleaved (every other round in '
-                        'reverse order), and report the median')
+                   help='measure (or profile) every learner this many times, interleaved (every '
+                        'other round in reverse order), and report the median')
     p.add_argument('--profile', action='store_true',
                    help='where the time of one td3 and dexr+disagreement update goes: '
                         'matmuls against everything else (torch.profiler), per precision and '
@@ -161,7 +165,8 @@ def main(argv=None):
         with bf16_matmuls(args.bf16_matmuls[0]):
             print_profiles({f'{impl} {alg} {prec}': make_learner(
                 obs_dim, act_dim, high, AgentConfig(algorithm=alg, impl=impl), precision=prec)
-                for impl in impls for prec in args.precisions for alg in ('td3', 'dexr')}, buf)
+                for impl in impls for prec in args.precisions for alg in ('td3', 'dexr')}, buf,
+                args.rounds)
         return
     clock = time.process_time if args.cpu_time else time.perf_counter
     print(f'task {args.task} (obs {obs_dim}, act {act_dim}), nets (256, 256), batch 256, '

@@ -6,8 +6,11 @@ elementwise work of the forward and backward passes alike (a `.backward()` call 
 break: compiling the eager update left every backward pass eager, and it did not pay; see
 docs/performance.md, issue 31). Two compiled pieces: what reads the weights as they are when
 the update starts (the intrinsic reward, the Bellman targets, the critics' and the intrinsic
-model's gradients), and the actors' gradients, which read the critics after their step; the
-fused Adam steps and the polyak averaging run eager between them, as in impl fast.
+model's gradients, and their Adam steps), and the actors' gradients, Adam step and the
+targets' polyak averaging, which read the critics after their step. Adam's arithmetic runs
+in the graphs (optim.adam_step_, on the optimizers' own state) where impl fast calls torch's
+fused Adam: inductor fuses it with the gradients' last kernels, and each eager step cost as
+much in Optimizer.step's bookkeeping as in its kernel.
 
 bf16: the fp32 masters are cast where they are used, inside the graph, so there are no bf16
 copies to refresh after each optimizer step; the cast's backward gives fp32 gradients of bf16
@@ -16,11 +19,18 @@ precision, as LowPrecisionCopy.push_grads does in impl fast.
 import torch
 from torch.func import functional_call, grad
 
+from .optim import adam_hyperparameters, adam_inputs, adam_step_
 from .stacked import stacked_forward
 
 
 def _detached(module):
     return [p.detach() for p in module.parameters()]
+
+
+def _leave_grads(module, grads):
+    """The gradients on .grad, where impl fast's backward leaves them."""
+    for p, g in zip(module.parameters(), grads):
+        p.grad = g
 
 
 class CompiledUpdate:
@@ -29,8 +39,12 @@ class CompiledUpdate:
     def __init__(self, learner, precision):
         self.learner = learner
         self.dtype = torch.bfloat16 if precision == 'bf16' else torch.float32
-        self.critic_and_model_grads = torch.compile(self._critic_and_model_grads)
-        self.actor_grads = torch.compile(self._actor_grads)
+        self.critic_and_model_step = torch.compile(self._critic_and_model_step)
+        self.actor_step = torch.compile(self._actor_step)
+        self.adam = {'critic': adam_hyperparameters(learner.critic_opt),
+                     'actor': adam_hyperparameters(learner.actor_opt)}
+        if learner.intrinsic is not None:
+            self.adam['intrinsic'] = adam_hyperparameters(learner.intrinsic.optimizer)
         if learner.intrinsic is not None and precision == 'bf16':
             learner.intrinsic.cast_inside(self.dtype)
 
@@ -40,58 +54,57 @@ class CompiledUpdate:
         b, act_dim = batch.action.shape[1], batch.action.shape[2]
         metrics = {}
         model = lrn.intrinsic
-        params = dict(model.named_parameters()) if model is not None else {}
         # Drawn eagerly, from the same streams and in the same order as impl fast's.
         noise = lrn._smoothing_noise((k, n, b, act_dim)).view(k * n, b, act_dim)
         # One graph for everything that reads the weights as they are at the start of the
-        # update: the intrinsic reward, the critics' and the intrinsic model's gradients.
-        critic, intrinsic = self.critic_and_model_grads(
-            _detached(lrn.critic), _detached(lrn.actor_target), _detached(lrn.critic_target),
-            {key: p.detach() for key, p in params.items()},
+        # update: the intrinsic reward, the critics' and the intrinsic model's steps.
+        critic, intrinsic = self.critic_and_model_step(
+            adam_inputs(lrn.critic_opt), _detached(lrn.actor_target),
+            _detached(lrn.critic_target),
+            adam_inputs(model.optimizer) if model is not None else None,
             batch.obs, batch.action, batch.next_obs, batch.not_done, batch.reward, noise)
         grads, critic_losses, q_mean, target_mean = critic
-        if model is not None:
-            model_grads, model_losses, metrics['intrinsic_reward'] = intrinsic
-        for p, g in zip(lrn.critic.parameters(), grads):
-            p.grad = g
-        lrn.critic_opt.step()
+        _leave_grads(lrn.critic, grads)
         for i, name in enumerate(lrn.names):
             metrics[f'{name}/critic_loss'] = critic_losses[:, i]
             metrics[f'{name}/q'] = q_mean[:, i]
             metrics[f'{name}/target'] = target_mean[:, i]
+        if model is not None:
+            model_grads, metrics['intrinsic_loss'], metrics['intrinsic_reward'] = intrinsic
+            _leave_grads(model, model_grads)
 
         if actor_step:
-            grads, actor_losses = self.actor_grads(_detached(lrn.actor), _detached(lrn.critic),
-                                                   batch.obs)
-            for p, g in zip(lrn.actor.parameters(), grads):
-                p.grad = g
-            lrn.actor_opt.step()
-            lrn._polyak()
+            grads, actor_losses = self.actor_step(
+                adam_inputs(lrn.actor_opt), _detached(lrn.critic), _detached(lrn.actor_target),
+                _detached(lrn.critic_target), batch.obs)
+            _leave_grads(lrn.actor, grads)
             lrn._after_actor_step()
             for i, name in enumerate(lrn.names):
                 metrics[f'{name}/actor_loss'] = actor_losses[:, i]
-
-        if model is not None:
-            for key, p in params.items():
-                p.grad = model_grads[key]
-            model.optimizer.step()
-            metrics['intrinsic_loss'] = model_losses
         return metrics
 
-    def _critic_and_model_grads(self, critic, actor_target, critic_target, intrinsic, obs,
-                                action, next_obs, not_done, reward, noise):
-        """((critic gradients, losses, Q and target means), (the intrinsic model's gradients,
-        losses, reward mean) or None)."""
+    def _critic_and_model_step(self, critic_adam, actor_target, critic_target, model_adam,
+                               obs, action, next_obs, not_done, reward, noise):
+        """The critics' and the intrinsic model's Adam steps (their parameters and moments
+        in place): ((critic gradients, losses, Q and target means), (the intrinsic model's
+        gradients, losses, reward mean) or None)."""
         lrn, dtype = self.learner, self.dtype
         td3, n, k = lrn.cfg.td3, lrn.n, lrn.members
         b = action.shape[1]
+        critic = critic_adam[0]
         model, model_out, bonus = lrn.intrinsic, None, None
         if model is not None:
-            bonus = model.reward(obs, action, next_obs)                              # [K, B]
+            # Its weights as given (functional_call), not read off the module: the graph
+            # steps these tensors, and two aliases of one stepped tensor would not be traced.
+            names = [name for name, _ in model.named_parameters()]
+            weights = dict(zip(names, model_adam[0]))
+            bonus = functional_call(model, weights, (obs, action, next_obs),
+                                    {'rewards': True})                              # [K, B]
             m = lrn._model_batch(b)
-            grads, losses = self._intrinsic_grads(intrinsic, obs[:, :m], action[:, :m],
+            grads, losses = self._intrinsic_grads(weights, obs[:, :m], action[:, :m],
                                                   next_obs[:, :m])
-            model_out = (grads, losses, bonus.mean(dim=1))
+            model_grads = [grads[name] for name in names]
+            model_out = (model_grads, losses, bonus.mean(dim=1))
         rewards = lrn._agent_rewards(reward, bonus)                               # [K, n, B]
         noise = (noise * td3.policy_noise).clamp(-td3.noise_clip, td3.noise_clip)
         next_obs_per_agent = lrn._per_agent(next_obs)
@@ -113,13 +126,18 @@ class CompiledUpdate:
             return losses.sum(), (losses.detach(), q.detach()[:, :, 0].mean(dim=2))
 
         grads, (losses, q_mean) = grad(loss, has_aux=True)(critic)
+        adam_step_(critic, grads, *critic_adam[1:], *self.adam['critic'])
+        if model is not None:
+            adam_step_(model_adam[0], model_grads, *model_adam[1:], *self.adam['intrinsic'])
         return (grads, losses, q_mean, target.mean(dim=2)), model_out
 
-    def _actor_grads(self, actor, critic, obs):
-        """Each actor ascends its own agent's Q1 (delayed policy updates); the critic's
-        weights are constants here, so no gradient of theirs is computed."""
+    def _actor_step(self, actor_adam, critic, actor_target, critic_target, obs):
+        """Each actor ascends its own agent's Q1 (delayed policy updates; the critic's
+        weights are constants here, so no gradient of theirs is computed), then both targets
+        move toward their networks by tau (TD3's soft update): (gradients, losses)."""
         lrn, dtype = self.learner, self.dtype
         k, n, b = lrn.members, lrn.n, obs.shape[1]
+        actor = actor_adam[0]
         obs_per_agent = lrn._per_agent(obs)
 
         def loss(params):
@@ -131,7 +149,12 @@ class CompiledUpdate:
             losses = -q1.view(k, n, b).mean(dim=2)
             return losses.sum(), losses.detach()
 
-        return grad(loss, has_aux=True)(actor)
+        grads, losses = grad(loss, has_aux=True)(actor)
+        adam_step_(actor, grads, *actor_adam[1:], *self.adam['actor'])
+        tau = lrn.cfg.td3.tau
+        torch._foreach_lerp_(critic_target, critic, tau)
+        torch._foreach_lerp_(actor_target, actor, tau)
+        return grads, losses
 
     def _intrinsic_grads(self, params, obs, action, next_obs):
         model = self.learner.intrinsic

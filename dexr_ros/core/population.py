@@ -70,8 +70,8 @@ def has_cxx_compiler():
 
 def compiled(learner, precision):
     """impl 'compiled' (compiled_update.py): the critics', actors' and intrinsic model's
-    gradients as compiled functions, backward passes inside (inductor fuses their elementwise
-    work with the forward's); Adam and polyak as impl fast. It compiles at the first call
+    gradients as compiled functions, backward passes, Adam steps and polyak averaging inside
+    (inductor fuses their elementwise work with the forward's). It compiles at the first call
     (tens of seconds)."""
     if not has_cxx_compiler():
         raise ValueError("impl 'compiled' needs a C++ compiler (g++ or clang++) for "

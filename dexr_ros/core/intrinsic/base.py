@@ -59,8 +59,11 @@ class IntrinsicModel(torch.nn.Module):
         of keeping bf16 copies (impl compiled: the casts are inside its graphs)."""
         self.low, self.cast = None, dtype
 
-    def forward(self, obs, action, next_obs):
-        """[P] member losses of [P, N, dim] inputs (for torch.func.functional_call)."""
+    def forward(self, obs, action, next_obs, rewards=False):
+        """[P] member losses of [P, N, dim] inputs, or with rewards [P, N] member rewards (for
+        torch.func.functional_call)."""
+        if rewards:
+            return self.member_rewards(obs, action, next_obs)
         return self.member_losses(obs, action, next_obs)
 
     def member_losses(self, obs, action, next_obs):
