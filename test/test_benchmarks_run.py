@@ -54,8 +54,17 @@ def test_the_learner_benchmark_runs_bf16_in_the_matmul_mode_asked_for(capsys):
 
 
 def test_the_learner_profile_prints_each_rounds_other_time(capsys):
-    learner.main(['--profile', '--rounds', '2', '--threads', '1', '--impl', 'fast',
-                  '--precisions', 'fp32'])
+    # Tiny learners and few updates: --profile's own took ~25 s here, most of it torch's
+    # reading of the profiler's events.
+    import numpy as np
+    from dexr_ros.core.algorithms import make_learner
+    from dexr_ros.core.config import AgentConfig, IntrinsicConfig, TD3Config
+    from dexr_ros.core.tasks import make_task
+    buf = learner.filled_buffer(make_task('Hopper'), 500)
+    tiny = {alg: AgentConfig(algorithm=alg, td3=TD3Config(hidden=(8, 8)),
+                             intrinsic=IntrinsicConfig(hidden=(8, 8))) for alg in ('td3', 'dexr')}
+    learner.print_profiles({f'fast {alg} fp32': make_learner(11, 3, np.ones(3, np.float32), c)
+                            for alg, c in tiny.items()}, buf, rounds=2, updates=4)
     out = capsys.readouterr().out
     assert 'medians of 2 interleaved rounds' in out
     for name in ('fast td3 fp32', 'fast dexr fp32'):

@@ -93,13 +93,14 @@ def profile_update(learner, buf, updates=60, batch_size=256, top=10):
     return {'wall': wall, 'matmul': matmul, 'other': wall - matmul, 'top': rest}
 
 
-def print_profiles(learners, buf, rounds=1):
+def print_profiles(learners, buf, rounds=1, updates=60):
     """One profile of each learner per round, interleaved; medians (with each round's
     "other") when rounds > 1."""
     print(f'{"learner":<34}{"ms/update":>10}{"matmul":>9}{"other":>9}  (torch.profiler, '
           'self CPU time; the profiler adds its own overhead to "other"'
           + (f'; medians of {rounds} interleaved rounds' if rounds > 1 else '') + ')')
-    runs = interleaved(lambda name: profile_update(learners[name], buf), learners, rounds)
+    runs = interleaved(lambda name: profile_update(learners[name], buf, updates),
+                       learners, rounds)
     for name, rs in runs.items():
         wall, matmul, other = (float(np.median([r[key] for r in rs]))
                                for key in ('wall', 'matmul', 'other'))

@@ -95,7 +95,8 @@ class CompiledUpdate:
         model, model_out, bonus = lrn.intrinsic, None, None
         if model is not None:
             # Its weights as given (functional_call), not read off the module: the graph
-            # steps these tensors, and two aliases of one stepped tensor would not be traced.
+            # steps these tensors in place, and reading the module's own Parameters too would
+            # give it two aliases of each, one of them written.
             names = [name for name, _ in model.named_parameters()]
             weights = dict(zip(names, model_adam[0]))
             bonus = functional_call(model, weights, (obs, action, next_obs),
