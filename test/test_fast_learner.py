@@ -179,6 +179,35 @@ def test_the_compiled_update_computes_what_the_fast_one_does(algorithm, model):
                          updates=23)
 
 
+def test_adam_step_computes_torchs_fused_adam_on_its_own_state():
+    """impl compiled's Adam (optim.adam_step_, here eager) against torch's fused Adam: 5 steps
+    from the same parameters and gradients, then 5 more after a state_dict round trip; and it
+    refuses what it does not implement."""
+    from dexr_ros.core.optim import adam, adam_inputs, adam_step_
+    torch.manual_seed(0)
+    ref = [torch.nn.Parameter(torch.randn(3, 8, 4)), torch.nn.Parameter(torch.randn(3, 1, 4))]
+    ours = [torch.nn.Parameter(p.detach().clone()) for p in ref]
+    ref_opt, our_opt = adam(ref, 3e-4), adam(ours, 3e-4)
+    for i in range(10):
+        grads = [torch.randn_like(p) for p in ref]
+        for p, g in zip(ref, grads):
+            p.grad = g.clone()
+        ref_opt.step()
+        with torch.no_grad():
+            adam_step_(grads, *adam_inputs(our_opt))
+        if i == 4:
+            our_opt.load_state_dict(copy.deepcopy(our_opt.state_dict()))
+    for a, b in zip(ref, ours):
+        torch.testing.assert_close(b, a, rtol=0, atol=1e-7)
+    for a, b in zip(ref_opt.state.values(), our_opt.state.values()):
+        assert torch.equal(b['step'], a['step']) and b['step'].item() == 10
+        for key in ('exp_avg', 'exp_avg_sq'):
+            torch.testing.assert_close(b[key], a[key], rtol=1e-6, atol=1e-9)
+    decayed = torch.optim.Adam(ours, lr=3e-4, weight_decay=0.01)
+    with pytest.raises(ValueError, match='plain Adam only'):
+        adam_inputs(decayed)
+
+
 def assert_same_training(fast, m_fast, other, m_other, updates=20):
     """Every stack, both targets, both Adams, the intrinsic model and its Adam, the
     reference-format actors the policy side gets and the metrics, after the same updates."""

@@ -19,7 +19,7 @@ precision, as LowPrecisionCopy.push_grads does in impl fast.
 import torch
 from torch.func import functional_call, grad
 
-from .optim import adam_hyperparameters, adam_inputs, adam_step_
+from .optim import adam_inputs, adam_step_
 from .stacked import stacked_forward
 
 
@@ -41,10 +41,6 @@ class CompiledUpdate:
         self.dtype = torch.bfloat16 if precision == 'bf16' else torch.float32
         self.critic_and_model_step = torch.compile(self._critic_and_model_step)
         self.actor_step = torch.compile(self._actor_step)
-        self.adam = {'critic': adam_hyperparameters(learner.critic_opt),
-                     'actor': adam_hyperparameters(learner.actor_opt)}
-        if learner.intrinsic is not None:
-            self.adam['intrinsic'] = adam_hyperparameters(learner.intrinsic.optimizer)
         if learner.intrinsic is not None and precision == 'bf16':
             learner.intrinsic.cast_inside(self.dtype)
 
@@ -127,9 +123,9 @@ class CompiledUpdate:
             return losses.sum(), (losses.detach(), q.detach()[:, :, 0].mean(dim=2))
 
         grads, (losses, q_mean) = grad(loss, has_aux=True)(critic)
-        adam_step_(critic, grads, *critic_adam[1:], *self.adam['critic'])
+        adam_step_(grads, *critic_adam)
         if model is not None:
-            adam_step_(model_adam[0], model_grads, *model_adam[1:], *self.adam['intrinsic'])
+            adam_step_(model_grads, *model_adam)
         return (grads, losses, q_mean, target.mean(dim=2)), model_out
 
     def _actor_step(self, actor_adam, critic, actor_target, critic_target, obs):
@@ -151,7 +147,7 @@ class CompiledUpdate:
             return losses.sum(), losses.detach()
 
         grads, losses = grad(loss, has_aux=True)(actor)
-        adam_step_(actor, grads, *actor_adam[1:], *self.adam['actor'])
+        adam_step_(grads, *actor_adam)
         tau = lrn.cfg.td3.tau
         torch._foreach_lerp_(critic_target, critic, tau)
         torch._foreach_lerp_(actor_target, actor, tau)

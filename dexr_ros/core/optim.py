@@ -17,11 +17,14 @@ def adam(params, lr):
 
 
 def adam_inputs(opt):
-    """What adam_step_ needs of an Adam, for one step: (parameters, first moments, second
-    moments, this step's factors). The step count advances here. State is made as torch's
+    """What adam_step_ needs of an Adam for one step, after the gradients: (parameters, first
+    moments, second moments, this step's factors, beta1, beta2, eps), read at each step (a
+    loaded state_dict brings its own). The step count advances here. State is made as torch's
     fused Adam makes it at its first step, so the optimizer's state_dict (checkpoints, resume,
     either impl) is the same whichever path stepped it."""
     group = opt.param_groups[0]
+    if group['weight_decay'] or group['amsgrad'] or group['maximize']:
+        raise ValueError('adam_step_ implements plain Adam only')
     states = []
     for p in group['params']:
         st = opt.state[p]
@@ -39,20 +42,13 @@ def adam_inputs(opt):
     factors = torch.tensor([group['lr'] / (1 - beta1 ** step), (1 - beta2 ** step) ** 0.5],
                            device=steps[0].device)
     return ([p.detach() for p in group['params']], [st['exp_avg'] for st in states],
-            [st['exp_avg_sq'] for st in states], factors)
+            [st['exp_avg_sq'] for st in states], factors, beta1, beta2, group['eps'])
 
 
-def adam_hyperparameters(opt):
-    """(beta1, beta2, eps): constants of the compiled graph (A.4: Adam's defaults)."""
-    group = opt.param_groups[0]
-    if group['weight_decay'] or group['amsgrad'] or group['maximize']:
-        raise ValueError('adam_step_ implements plain Adam only')
-    return (*group['betas'], group['eps'])
-
-
-def adam_step_(params, grads, exp_avgs, exp_avg_sqs, factors, beta1, beta2, eps):
-    """torch.optim.Adam's step (as its single-tensor and fused CPU kernels compute it), in
-    place, to be traced into a compiled graph; factors from adam_inputs."""
+def adam_step_(grads, params, exp_avgs, exp_avg_sqs, factors, beta1, beta2, eps):
+    """torch.optim.Adam's step (A.4's optimizer; its single-tensor formula, up to the order of
+    a rounding or two against the fused kernel), in place, to be traced into a compiled
+    graph: adam_step_(grads, *adam_inputs(opt))."""
     step_size, bias_correction2_sqrt = factors[0], factors[1]
     for p, g, m, v in zip(params, grads, exp_avgs, exp_avg_sqs):
         m.lerp_(g, 1 - beta1)
