@@ -20,6 +20,7 @@ import torch
 from torch.func import functional_call, grad
 
 from .optim import adam_inputs, adam_step_
+from .population import polyak_
 from .stacked import stacked_forward
 
 
@@ -148,9 +149,7 @@ class CompiledUpdate:
 
         grads, losses = grad(loss, has_aux=True)(actor)
         adam_step_(grads, *actor_adam)
-        tau = lrn.cfg.td3.tau
-        torch._foreach_lerp_(critic_target, critic, tau)
-        torch._foreach_lerp_(actor_target, actor, tau)
+        polyak_(critic_target, critic, actor_target, actor, lrn.cfg.td3.tau)
         return grads, losses
 
     def _intrinsic_grads(self, params, obs, action, next_obs):

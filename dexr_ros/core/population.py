@@ -68,6 +68,13 @@ def has_cxx_compiler():
     return any(shutil.which(c) for c in (os.environ.get('CXX', 'g++'), 'g++', 'clang++'))
 
 
+def polyak_(critic_target, critic, actor_target, actor, tau):
+    """The targets' tensors toward the networks' by tau, in place (TD3's soft update); impl
+    fast calls it on the modules' parameters, impl compiled inside its graph."""
+    torch._foreach_lerp_(critic_target, critic, tau)
+    torch._foreach_lerp_(actor_target, actor, tau)
+
+
 def compiled(learner, precision):
     """impl 'compiled' (compiled_update.py): the critics', actors' and intrinsic model's
     gradients as compiled functions, backward passes, Adam steps and polyak averaging inside
@@ -271,12 +278,9 @@ class PopulationLearner:
 
     @torch.no_grad()
     def _polyak(self):
-        """The targets toward the networks by tau (TD3's soft update)."""
-        tau = self.cfg.td3.tau
-        torch._foreach_lerp_(list(self.critic_target.parameters()),
-                             list(self.critic.parameters()), tau)
-        torch._foreach_lerp_(list(self.actor_target.parameters()),
-                             list(self.actor.parameters()), tau)
+        polyak_(*(list(m.parameters()) for m in (self.critic_target, self.critic,
+                                                 self.actor_target, self.actor)),
+                self.cfg.td3.tau)
 
     def _after_actor_step(self):
         pass
