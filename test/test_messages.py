@@ -44,7 +44,11 @@ def test_every_message_type_round_trips_between_processes(ros_context, executor,
         node.destroy_node()
     finally:
         child.terminate()
-        child.wait(timeout=10)
+        try:
+            child.wait(timeout=10)
+        except subprocess.TimeoutExpired:   # SIGTERM unseen (a loaded CI host): still clean up,
+            child.kill()                    # and let the test's own failure, if any, show
+            child.wait()
 
 
 def test_refusals_are_counted_by_kind_in_flat_memory_under_a_flood():

@@ -19,8 +19,7 @@ precision, as LowPrecisionCopy.push_grads does in impl fast.
 import torch
 from torch.func import functional_call, grad
 
-from .optim import adam_inputs, adam_step_
-from .population import polyak_
+from .optim import adam_inputs, adam_step_, polyak_
 from .stacked import stacked_forward
 
 

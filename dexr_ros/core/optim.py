@@ -1,5 +1,5 @@
-"""The one Adam of the core: fused (one kernel per step) where torch has it, and the same
-step as arithmetic for impl compiled's graphs."""
+"""The core's parameter steps: its one Adam, fused (one kernel per step) where torch has it,
+the same step as arithmetic for impl compiled's graphs, and TD3's soft update."""
 import torch
 
 
@@ -54,3 +54,10 @@ def adam_step_(grads, params, exp_avgs, exp_avg_sqs, factors, beta1, beta2, eps)
         m.lerp_(g, 1 - beta1)
         v.mul_(beta2).addcmul_(g, g, value=1 - beta2)
         p.sub_(step_size * m / (v.sqrt() / bias_correction2_sqrt + eps))
+
+
+def polyak_(critic_target, critic, actor_target, actor, tau):
+    """The targets' tensors toward the networks' by tau, in place (TD3's soft update); impl
+    fast calls it on the modules' parameters, impl compiled inside its graph."""
+    torch._foreach_lerp_(critic_target, critic, tau)
+    torch._foreach_lerp_(actor_target, actor, tau)

@@ -19,7 +19,7 @@ import torch
 from .spec import spec_of
 from .config import PRECISIONS, validated_beta
 from .intrinsic import make_intrinsic
-from .optim import adam
+from .optim import adam, polyak_
 from .stacked import LowPrecisionCopy, StackedMLP
 
 
@@ -66,13 +66,6 @@ def _merge_states(states):
 def has_cxx_compiler():
     """Whether torch.compile's CPU backend (inductor: generated C++) can build here."""
     return any(shutil.which(c) for c in (os.environ.get('CXX', 'g++'), 'g++', 'clang++'))
-
-
-def polyak_(critic_target, critic, actor_target, actor, tau):
-    """The targets' tensors toward the networks' by tau, in place (TD3's soft update); impl
-    fast calls it on the modules' parameters, impl compiled inside its graph."""
-    torch._foreach_lerp_(critic_target, critic, tau)
-    torch._foreach_lerp_(actor_target, actor, tau)
 
 
 def compiled(learner, precision):
