@@ -54,3 +54,13 @@ def test_start_steps_are_td3s_own():
     from dexr_ros.core.config import paper_start_steps
     assert paper_start_steps('HalfCheetah') == paper_start_steps('SparseAnt') == 10_000
     assert paper_start_steps('Hopper') == paper_start_steps('PointMaze-LargeUMaze') == 1_000
+
+
+def test_a_run_recorded_before_the_intrinsic_target_existed_reads_as_delta():
+    """Runs made before 2026-12-22 predicted s' - s; resuming one must go on that way, while a
+    user's partial file gets the new default."""
+    record = to_dict(RunConfig())
+    del record['agent']['intrinsic']['target']
+    assert from_dict(RunConfig, record).agent.intrinsic.target == 'delta'
+    partial = {'agent': {'intrinsic': {'model': 'icm'}}}
+    assert from_dict(RunConfig, partial).agent.intrinsic.target == 'next_obs'

@@ -112,3 +112,28 @@ def test_replay_buffer_records_phase_and_wraps():
     # terminated transitions do not bootstrap; the rest do
     assert all((r == 6.0) == (nd == 0.0) for r, nd in zip(batch.reward.tolist(),
                                                           batch.not_done.tolist()))
+
+
+@pytest.mark.parametrize('model', ['disagreement', 'dynamics'])
+@pytest.mark.parametrize('target', ['next_obs', 'delta'])
+def test_forward_models_regress_on_the_configured_target(model, target):
+    """The official Disagreement code and URLB predict s' (not s' - s): with every output
+    weight zeroed the predictions are the output biases, so the loss is a known function of
+    the target alone."""
+    cfg = IntrinsicConfig(model=model, hidden=(8, 8), target=target)
+    m = make_intrinsic(OBS, ACT, cfg)
+    stack = next(iter(m.stacks().values()))
+    with torch.no_grad():
+        stack.layers[-1].weight.zero_()
+        stack.layers[-1].bias.zero_()
+    b = make_batch(n=16, seed=3)
+    aim = b.next_obs if target == 'next_obs' else b.next_obs - b.obs
+    per_model = aim.pow(2).mean()
+    slots = cfg.ensemble_size if model == 'disagreement' else 1
+    assert torch.allclose(m.loss(b.obs, b.action, b.next_obs), slots * per_model, rtol=1e-5)
+
+
+def test_the_default_target_is_the_next_state():
+    assert IntrinsicConfig().target == 'next_obs'
+    with pytest.raises(ValueError, match='intrinsic target'):
+        AgentConfig(intrinsic=IntrinsicConfig(target='features')).validate()

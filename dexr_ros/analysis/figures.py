@@ -73,7 +73,7 @@ def learning_curves(runs, out):
     return paths
 
 
-def _draw_walls(ax, task):
+def draw_walls(ax, task):
     grid, rows, cols = maze_geometry(task)
     import matplotlib.patches as patches
     for i, row in enumerate(grid):
@@ -114,7 +114,7 @@ def visitation_heatmaps(runs, out):
             h = ax.hist2d(xy[:, 0], xy[:, 1], bins=[cols * 8, rows * 8],
                           range=[[-cols / 2, cols / 2], [-rows / 2, rows / 2]], norm=LogNorm(),
                           cmap='viridis')
-            _draw_walls(ax, task)
+            draw_walls(ax, task)
             beta = '' if r.algorithm == 'td3' else f', beta {r.beta:g}'
             ax.set_title(f'{r.algorithm}{beta}: {len(xy)} steps', fontsize=9)
         fig.colorbar(h[3], ax=axes[0].tolist(), label='visits (log)', shrink=0.8)
@@ -173,7 +173,7 @@ def exploitation_rollouts(runs, out):
                 cands = [r for r in runs if r.task == task and r.algorithm == alg
                          and (alg == 'td3' or r.beta == beta)
                          and (r.path / 'checkpoint.pt').is_file()]
-                _draw_walls(ax, task)
+                draw_walls(ax, task)
                 if not cands:
                     continue
                 r = min(cands, key=lambda r: r.seed)

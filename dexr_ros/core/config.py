@@ -6,6 +6,10 @@ ALGORITHMS = ('dexr', 'td3', 'exp', 'derl', 'eipo')
 ON_POLICY = ('eipo',)                      # PPO-based: core/eipo.py, not the TD3 family
 OFF_POLICY = ('dexr', 'td3', 'exp', 'derl')  # the TD3 family (the ROS graph trains these)
 INTRINSIC_MODELS = ('disagreement', 'icm', 'dynamics')
+# What Disagreement's and Dynamics' forward models predict: the next state (the official
+# Disagreement code and URLB's; Stadie et al.'s Dynamics) or the state change s' - s (what
+# this project predicted before 2026-12-22: blind to novel positions, see docs/results.md).
+INTRINSIC_TARGETS = ('next_obs', 'delta')
 # Matmul precisions of the TD3 family's fast and compiled learners (bf16 matmuls, fp32 masters).
 PRECISIONS = ('fp32', 'bf16')
 # Learners of the TD3 family: stacked networks, the same with its update compiled by
@@ -102,6 +106,18 @@ class IntrinsicConfig:
     ensemble_size: int = 5                 # Disagreement (Pathak et al. 2019)
     feature_dim: int = 64                  # ICM feature size (Pathak et al. 2017)
     icm_forward_weight: float = 0.2        # ICM: (1 - w) * inverse + w * forward loss
+    # Disagreement and Dynamics predict s' (pathak22/exploration-by-disagreement dynamics.py:
+    # next features; rll-research/url_benchmark agent/disagreement.py: next_obs), or 'delta'.
+    target: str = 'next_obs'
+
+    def validate(self):
+        if self.model not in INTRINSIC_MODELS:
+            raise ValueError(f'unknown intrinsic model {self.model!r}; '
+                             f'choose from {INTRINSIC_MODELS}')
+        if self.target not in INTRINSIC_TARGETS:
+            raise ValueError(f'unknown intrinsic target {self.target!r}; '
+                             f'choose from {INTRINSIC_TARGETS}')
+        return self
 
 
 @dataclass(frozen=True)
@@ -183,9 +199,7 @@ class AgentConfig:
     def validate(self):
         if self.algorithm not in ALGORITHMS:
             raise ValueError(f'unknown algorithm {self.algorithm!r}; choose from {ALGORITHMS}')
-        if self.intrinsic.model not in INTRINSIC_MODELS:
-            raise ValueError(f'unknown intrinsic model {self.intrinsic.model!r}; '
-                             f'choose from {INTRINSIC_MODELS}')
+        self.intrinsic.validate()
         if self.impl not in IMPLS:
             raise ValueError(f'unknown learner impl {self.impl!r}; choose from {IMPLS}')
         validated_beta(self.beta)
@@ -243,11 +257,25 @@ def _upgrade_truncation(data):
     return dict(data, truncation=trunc)
 
 
+def _upgrade_intrinsic_target(data):
+    """A run recorded before IntrinsicConfig.target existed predicted s' - s: read it so, so
+    that resuming it goes on as it started. A record holds every other field (to_dict writes
+    them all); a user's partial file gets the default."""
+    agent = data.get('agent')
+    if not isinstance(agent, dict) or not isinstance(agent.get('intrinsic'), dict):
+        return data
+    others = {f.name for f in fields(IntrinsicConfig)} - {'target'}
+    if 'target' in agent['intrinsic'] or not others <= set(agent['intrinsic']):
+        return data
+    intrinsic = dict(agent['intrinsic'], target='delta')
+    return dict(data, agent=dict(agent, intrinsic=intrinsic))
+
+
 def from_dict(cls, data):
     """Build `cls` from a nested dict, refusing unknown keys with their names."""
     data = dict(data or {})
     if cls is RunConfig:
-        data = _upgrade_truncation(data)
+        data = _upgrade_intrinsic_target(_upgrade_truncation(data))
     known = {f.name: f for f in fields(cls)}
     unknown = sorted(set(data) - set(known))
     if unknown:
@@ -268,6 +296,6 @@ def from_dict(cls, data):
 
 __all__ = ['is_maze', 'validated_beta', 'paper_truncation', 'paper_start_steps',
            'PAPER_TRUNCATION', 'TRUNCATION_FIELDS', 'ALGORITHMS', 'INTRINSIC_MODELS', 'IMPLS',
-           'PRECISIONS', 'EIPO_SWITCH_RULES', 'ON_POLICY', 'OFF_POLICY', 'TD3Config',
+           'PRECISIONS', 'EIPO_SWITCH_RULES', 'INTRINSIC_TARGETS', 'ON_POLICY', 'OFF_POLICY', 'TD3Config',
            'IntrinsicConfig', 'TruncationConfig', 'EipoConfig', 'AgentConfig', 'RunConfig',
            'to_dict', 'from_dict', 'replace']

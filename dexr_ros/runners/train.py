@@ -20,9 +20,9 @@ import yaml
 
 from ..core.algorithms import ReferenceAsPopulation
 from ..core.collection import PopulationActing
-from ..core.config import (ALGORITHMS, EIPO_SWITCH_RULES, IMPLS, INTRINSIC_MODELS, ON_POLICY,
-                          PRECISIONS, TRUNCATION_FIELDS, RunConfig, from_dict, replace,
-                          to_dict)
+from ..core.config import (ALGORITHMS, EIPO_SWITCH_RULES, IMPLS, INTRINSIC_MODELS,
+                           INTRINSIC_TARGETS, ON_POLICY, PRECISIONS, TRUNCATION_FIELDS,
+                           RunConfig, from_dict, replace, to_dict)
 from ..core.evaluation import eval_seed, evaluate_members
 from ..core.population import PopulationLearner, network_bytes_estimate
 from ..core.replay import PHASE_INT, PopulationReplay, buffer_bytes, replay_capacity
@@ -553,6 +553,9 @@ def build_parser():
     p.add_argument('--hidden', type=int, nargs='+', help='actor/critic widths, e.g. 256 256')
     p.add_argument('--intrinsic-hidden', type=int, nargs='+',
                    help="intrinsic model's widths (default the paper's 256 256)")
+    p.add_argument('--intrinsic-target', choices=INTRINSIC_TARGETS,
+                   help="what Disagreement's and Dynamics' forward models predict: next_obs "
+                   "(default, as the official code) or delta (s' - s)")
     p.add_argument('--impl', choices=IMPLS,
                    help='learner implementation (default fast; compiled: fast with its '
                    'gradients compiled by torch.compile, backward passes included, fp32 or '
@@ -628,6 +631,8 @@ def config_from_args(args):
     if args.intrinsic_hidden:
         agent = replace(agent, intrinsic=replace(agent.intrinsic,
                                                  hidden=tuple(args.intrinsic_hidden)))
+    if args.intrinsic_target:
+        agent = replace(agent, intrinsic=replace(agent.intrinsic, target=args.intrinsic_target))
     if args.eipo_switch:
         agent = replace(agent, eipo=replace(agent.eipo, switch_rule=args.eipo_switch))
     trunc = cfg.truncation

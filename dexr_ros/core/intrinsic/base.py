@@ -59,6 +59,10 @@ class IntrinsicModel(torch.nn.Module):
         of keeping bf16 copies (impl compiled: the casts are inside its graphs)."""
         self.low, self.cast = None, dtype
 
+    def target(self, obs, next_obs):
+        """What a forward model predicts (cfg.target): s', or s' - s."""
+        return next_obs if self.cfg.target == 'next_obs' else next_obs - obs
+
     def forward(self, obs, action, next_obs, rewards=False):
         """[P] member losses of [P, N, dim] inputs, or with rewards [P, N] member rewards (for
         torch.func.functional_call)."""

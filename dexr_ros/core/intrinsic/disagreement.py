@@ -6,11 +6,15 @@ from .base import IntrinsicModel
 
 
 class Disagreement(IntrinsicModel):
-    """K forward models of s' - s, each from its own initialisation, trained on the same batch.
+    """K forward models of s' (cfg.target: or of s' - s), each from its own initialisation,
+    trained on the same batch.
 
     The reward is the variance of their predictions, averaged over state dimensions: high where
     the models have not been trained to agree, and (unlike prediction error) not inflated by
-    irreducible noise in the dynamics.
+    irreducible noise in the dynamics. Predicting s' (as the official code and URLB do) the
+    models must carry the position through, which they agree on only where they were trained:
+    the reward marks novel places. Predicting s' - s, the change is the same wherever the
+    dynamics are (a point mass in open space), so only contacts stay uncertain.
     """
 
     def __init__(self, obs_dim, act_dim, cfg, members=1, generators=None, precision='fp32'):
@@ -30,7 +34,7 @@ class Disagreement(IntrinsicModel):
 
     def member_losses(self, obs, action, next_obs):
         pred = self._predictions(obs, action)
-        err = (pred - (next_obs - obs).unsqueeze(1)).pow(2).mean(dim=(2, 3))   # [P, K]
+        err = (pred - self.target(obs, next_obs).unsqueeze(1)).pow(2).mean(dim=(2, 3))  # [P, K]
         return err.sum(dim=1)
 
     def member_rewards(self, obs, action, next_obs):

@@ -6,10 +6,11 @@ from .base import IntrinsicModel
 
 
 class Dynamics(IntrinsicModel):
-    """A forward model of the state change; its squared error is the novelty reward.
+    """A forward model of the next state (cfg.target: or of the state change); its squared
+    error is the novelty reward.
 
-    Stadie et al. predict in an autoencoder's feature space for pixels; on low-dimensional
-    MuJoCo states the state itself serves (predicting s' - s, which is the learnable part).
+    Stadie et al. predict the next state's encoding (an autoencoder's, for pixels); on
+    low-dimensional MuJoCo states the state itself serves.
     """
 
     def __init__(self, obs_dim, act_dim, cfg, members=1, generators=None, precision='fp32'):
@@ -22,7 +23,7 @@ class Dynamics(IntrinsicModel):
 
     def _error(self, obs, action, next_obs):
         pred = self.net('forward_model')(torch.cat([obs, action], dim=-1))
-        return (pred - (next_obs - obs)).pow(2).mean(dim=-1)          # [P, N]
+        return (pred - self.target(obs, next_obs)).pow(2).mean(dim=-1)    # [P, N]
 
     def member_losses(self, obs, action, next_obs):
         return self._error(obs, action, next_obs).mean(dim=1)

@@ -1,0 +1,231 @@
+"""Where a PointMaze run's explorer went, and why (issue 39).
+
+From a run directory's replay.npz and checkpoint.pt (a finished run, not the kept CSVs):
+- visitation per phase (ext's steps apart from int's) in windows of the run, goal marked;
+- per phase: the share of actions at the bounds (|a| > 0.99 x max_action in any dimension),
+  of steps near a wall (the ball's centre within WALL_BAND of a wall's face), coverage;
+- the final intrinsic model's reward over the maze's cells, and near walls against away;
+- each agent's Q at its own late transitions against their realised discounted return
+  (r, and for int r + beta x b with b from the final model), and the twin critics' gap, which
+  clipped double Q turns into a negative bias on a reward that is ~always 0.
+
+    python -m dexr_ros.analysis.maze_diagnosis RUN_DIR [RUN_DIR ...] --out DIR
+"""
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from ..core.replay import PHASE_EXT, PHASE_INT
+from ..runners.runio import load_arrays, load_trained
+from .figures import draw_walls
+from .plotting import pyplot, save_figure
+from .runs import maze_geometry
+
+WALL_BAND = 0.15          # the ball (radius 0.1) within 0.05 of touching
+BOUND = 0.99              # an action at its bound (x max_action)
+HORIZON_LEFT = 500        # gamma^500 = 0.007: a return cut by the episode's end is near exact
+LATE_SHARE = 0.2          # "late": the last 20% of the stored data, near the final policy
+
+
+def wall_distance(xy, task):
+    """Distance from each point [N, 2] to the nearest wall block's surface."""
+    grid, rows, cols = maze_geometry(task)
+    best = np.full(len(xy), np.inf)
+    for i, row in enumerate(grid):
+        for j, cell in enumerate(row):
+            if cell != 1:
+                continue
+            x0, y0 = j - cols / 2, rows / 2 - i - 1
+            dx = np.maximum.reduce([x0 - xy[:, 0], np.zeros(len(xy)), xy[:, 0] - (x0 + 1)])
+            dy = np.maximum.reduce([y0 - xy[:, 1], np.zeros(len(xy)), xy[:, 1] - (y0 + 1)])
+            best = np.minimum(best, np.hypot(dx, dy))
+    return best
+
+
+def coverage(xy, task, bins=4):
+    """Share of the free maze's quarter cells that xy visits (as runs.coverage_of)."""
+    grid, rows, cols = maze_geometry(task)
+    if len(xy) == 0:
+        return 0.0
+    ix = np.clip(((xy[:, 0] + cols / 2) * bins).astype(int), 0, cols * bins - 1)
+    iy = np.clip(((rows / 2 - xy[:, 1]) * bins).astype(int), 0, rows * bins - 1)
+    free = np.kron(np.array([[c != 1 for c in row] for row in grid]), np.ones((bins, bins)))
+    seen = np.zeros_like(free, bool)
+    seen[iy, ix] = True
+    return float((seen & free.astype(bool)).sum() / free.sum())
+
+
+def episode_ends(replay):
+    """Index of the last step of each stored episode: a terminal step, or a step whose next
+    observation is not the next row's observation (a time limit, then a reset)."""
+    obs, nxt, not_done = replay['obs'], replay['next_obs'], replay['not_done'].reshape(-1)
+    jump = np.any(nxt[:-1] != obs[1:], axis=1)
+    ends = np.flatnonzero(jump | (not_done[:-1] == 0))
+    return np.append(ends, len(obs) - 1)
+
+
+def discounted_returns(reward, ends, gamma):
+    """Per step, sum_k gamma^k r_{t+k} to its episode's end, and the steps left to it."""
+    ret, left = np.zeros(len(reward)), np.zeros(len(reward), int)
+    start = 0
+    for end in ends:
+        acc = 0.0
+        for t in range(end, start - 1, -1):
+            acc = reward[t] + gamma * acc
+            ret[t], left[t] = acc, end - t
+        start = end + 1
+    return ret, left
+
+
+@torch.no_grad()
+def _twin_q(lrn, agent, obs, action):
+    """[2, N] Q1, Q2 of agent (index) at obs, action."""
+    x = torch.cat([torch.as_tensor(obs), torch.as_tensor(action)], -1)[None]
+    slots = torch.tensor([agent * 2, agent * 2 + 1])
+    return lrn.critic(x.repeat_interleave(2, dim=0), members=slots).reshape(2, -1).numpy()
+
+
+@torch.no_grad()
+def _intrinsic(lrn, obs, action, nxt, chunk=8192):
+    if lrn.intrinsic is None:
+        return None
+    out = [lrn.intrinsic.reward(torch.as_tensor(obs[i:i + chunk]),
+                                torch.as_tensor(action[i:i + chunk]),
+                                torch.as_tensor(nxt[i:i + chunk])).numpy()
+           for i in range(0, len(obs), chunk)]
+    return np.concatenate(out)
+
+
+def _phases(algorithm):
+    return {'ext': PHASE_EXT, 'int': PHASE_INT} if algorithm == 'dexr' else {'all': None}
+
+
+def diagnose(run_dir):
+    """The numbers of one run (a dict), and the arrays its figures need."""
+    run_dir = Path(run_dir)
+    cfg, _, lrn = load_trained(run_dir, 'diagnose')
+    replay = load_arrays(run_dir / 'replay.npz')
+    task, gamma = cfg.task, cfg.agent.td3.gamma
+    obs, act, nxt = replay['obs'], replay['action'], replay['next_obs']
+    reward, phase = replay['reward'].reshape(-1), replay['phase'].reshape(-1)
+    n = len(obs)
+    high = np.abs(act).max() if n else 1.0
+    high = 1.0 if high <= 1.0 + 1e-6 else high
+    at_bound = np.any(np.abs(act) > BOUND * high, axis=1)
+    near_wall = wall_distance(obs[:, :2], task) < WALL_BAND
+    after_warmup = np.arange(n) >= cfg.start_steps
+    b = _intrinsic(lrn, obs, act, nxt)
+    ends = episode_ends(replay)
+    late = np.arange(n) >= int(n * (1 - LATE_SHARE))
+    out = {'run': str(run_dir), 'task': task, 'algorithm': cfg.agent.algorithm,
+           'intrinsic': cfg.agent.intrinsic.model if lrn.intrinsic is not None else None,
+           'target': cfg.agent.intrinsic.target if lrn.intrinsic is not None else None,
+           'beta': float(cfg.agent.beta), 'seed': cfg.seed, 'steps': n,
+           'hidden': list(cfg.agent.td3.hidden), 'goal_rewards': int((reward > 0).sum()),
+           'coverage': coverage(obs[:, :2], task), 'phases': {}}
+    names = lrn.names
+    for label, code in _phases(cfg.agent.algorithm).items():
+        sel = after_warmup & (np.ones(n, bool) if code is None else phase == code)
+        row = {'steps': int(sel.sum()), 'coverage': coverage(obs[sel, :2], task),
+               'at_bound': float(at_bound[sel].mean()) if sel.any() else float('nan'),
+               'near_wall': float(near_wall[sel].mean()) if sel.any() else float('nan')}
+        agent = names.index(label) if label in names else 0
+        r = reward if (names[agent] != 'int' or b is None) else reward + cfg.agent.beta * b
+        ret, left = discounted_returns(r.astype(np.float64), ends, gamma)
+        # Late steps whose return the episode's end barely cuts (a goal ends it exactly, but
+        # is too rare here to count on).
+        pick = sel & late & (left >= HORIZON_LEFT)
+        if pick.any():
+            q = _twin_q(lrn, agent, obs[pick], act[pick])
+            row.update(q=float(q.min(0).mean()), realised=float(ret[pick].mean()),
+                       twin_gap=float(np.abs(q[0] - q[1]).mean()), q_points=int(pick.sum()))
+        out['phases'][label] = row
+    if b is not None:
+        out['intrinsic_near_wall'] = float(b[near_wall & after_warmup].mean())
+        out['intrinsic_away'] = float(b[~near_wall & after_warmup].mean())
+        out['intrinsic_mean'] = float(b.mean())
+    arrays = {'xy': obs[:, :2], 'phase': phase, 'b': b, 'start': cfg.start_steps}
+    return out, arrays
+
+
+def phase_heatmaps(arrays, info, path, windows=4):
+    """Rows: ext's steps, int's steps (dexr) or all (others); columns: windows of the run."""
+    plt = pyplot()
+    from matplotlib.colors import LogNorm
+    task = info['task']
+    _, rows, cols = maze_geometry(task)
+    xy, phase, n = arrays['xy'], arrays['phase'], len(arrays['xy'])
+    phases = _phases(info['algorithm'])
+    edges = np.linspace(0, n, windows + 1).astype(int)
+    fig, axes = plt.subplots(len(phases), windows, figsize=(2.6 * windows, 2.7 * len(phases)),
+                             squeeze=False)
+    for i, (label, code) in enumerate(phases.items()):
+        for w in range(windows):
+            ax = axes[i, w]
+            idx = np.arange(edges[w], edges[w + 1])
+            if code is not None:
+                idx = idx[phase[idx] == code]
+            if len(idx):
+                ax.hist2d(xy[idx, 0], xy[idx, 1], bins=[cols * 8, rows * 8],
+                          range=[[-cols / 2, cols / 2], [-rows / 2, rows / 2]], norm=LogNorm(),
+                          cmap='viridis')
+            draw_walls(ax, task)
+            ax.set_title(f'{label}: steps {edges[w] // 1000}k-{edges[w + 1] // 1000}k '
+                         f'({len(idx)})', fontsize=7)
+    beta = '' if info['algorithm'] == 'td3' else f" {info['intrinsic']}/{info['target']} " \
+        f"beta {info['beta']:g}"
+    fig.suptitle(f"{info['algorithm']}{beta}, seed {info['seed']}: where each phase went",
+                 fontsize=9)
+    return save_figure(fig, path)
+
+
+def intrinsic_map(arrays, info, path):
+    """The final model's mean intrinsic reward per eighth cell over the stored transitions."""
+    if arrays['b'] is None:
+        return None
+    plt = pyplot()
+    from matplotlib.colors import LogNorm
+    task = info['task']
+    _, rows, cols = maze_geometry(task)
+    xy, b = arrays['xy'], arrays['b']
+    rng = [[-cols / 2, cols / 2], [-rows / 2, rows / 2]]
+    bins = [cols * 8, rows * 8]
+    s, _, _ = np.histogram2d(xy[:, 0], xy[:, 1], bins=bins, range=rng, weights=b)
+    c, _, _ = np.histogram2d(xy[:, 0], xy[:, 1], bins=bins, range=rng)
+    mean = np.where(c > 0, s / np.maximum(c, 1), np.nan)
+    fig, ax = plt.subplots(figsize=(3.6, 3.4))
+    im = ax.imshow(mean.T, origin='lower', extent=[*rng[0], *rng[1]], norm=LogNorm(),
+                   cmap='magma')
+    draw_walls(ax, task)
+    fig.colorbar(im, ax=ax, shrink=0.8, label='b (final model)')
+    ax.set_title(f"{info['intrinsic']}/{info['target']} beta {info['beta']:g} "
+                 f"s{info['seed']}", fontsize=8)
+    return save_figure(fig, path)
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(prog='python -m dexr_ros.analysis.maze_diagnosis',
+                                description=__doc__.split('\n')[0])
+    p.add_argument('runs', nargs='+', help='finished PointMaze run directories')
+    p.add_argument('--out', required=True, help='folder for diagnosis.json and the figures')
+    p.add_argument('--windows', type=int, default=4)
+    args = p.parse_args(argv)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for run in args.runs:
+        info, arrays = diagnose(run)
+        name = Path(run).name
+        phase_heatmaps(arrays, info, out / f'phases_{name}.png', args.windows)
+        intrinsic_map(arrays, info, out / f'intrinsic_{name}.png')
+        rows.append(info)
+        print(json.dumps(info))
+    (out / 'diagnosis.json').write_text(json.dumps(rows, indent=1))
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
