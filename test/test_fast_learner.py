@@ -379,3 +379,22 @@ def test_a_bf16_update_via_fp32_matmuls_computes_what_the_native_one_does():
         assert err_via <= 1.25 * max(err_native, 2 ** -8), where
         assert err_native <= 1.25 * max(err_via, 2 ** -8), where
         assert 0 < err_via, f'{where}: via fp32 is not bf16'
+
+
+def test_set_beta_is_what_the_next_update_adds_to_ints_reward():
+    """ros2 param set beta reaches the update (the tensor it reads), not just a field: two
+    copies of one learner, one told a new beta, differ in int's target by exactly
+    (new - old) x the mean bonus on the same batch, and not at all in ext's."""
+    _, fast = pair('dexr', beta=1.0)
+    other = copy.deepcopy(fast)
+    other.set_beta(1000.0)
+    batch = batches(1)[0]
+    torch.manual_seed(5)
+    before = fast.update(batch)
+    torch.manual_seed(5)
+    after = other.update(batch)
+    bonus = float(before['intrinsic_reward'])
+    assert bonus > 0
+    assert float(after['int/target']) - float(before['int/target']) == \
+        pytest.approx(999.0 * bonus, rel=1e-4)
+    assert float(after['ext/target']) == float(before['ext/target'])

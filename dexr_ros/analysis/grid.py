@@ -28,8 +28,8 @@ from pathlib import Path
 
 import yaml
 
-from ..core.config import (ALGORITHMS, EIPO_SWITCH_RULES, PRECISIONS, TRUNCATION_FIELDS,
-                          RunConfig, is_maze, paper_start_steps)
+from ..core.config import (ALGORITHMS, EIPO_SWITCH_RULES, INTRINSIC_TARGETS, PRECISIONS,
+                           TRUNCATION_FIELDS, RunConfig, is_maze, paper_start_steps)
 from ..nodes.domains import private_domain
 from ..runners.host import cpu_description
 
@@ -58,6 +58,7 @@ class RunSpec:
     via_ros: bool = False         # train through the ROS graph (bringup) instead of in-process
     precision: str = 'fp32'       # matmul precision of the TD3 family's learner (fp32, bf16)
     eipo_switch: str = 'raw'      # EIPO's stage-switch rule (EipoConfig.switch_rule)
+    intrinsic_target: str = 'next_obs'   # what the forward models predict (IntrinsicConfig)
 
     @property
     def variant(self):
@@ -65,6 +66,8 @@ class RunSpec:
             name = self.algorithm
         else:
             name = f'{self.algorithm}-{self.intrinsic}-b{self.beta:g}'
+            if self.intrinsic_target != 'next_obs' and self.intrinsic != 'icm':
+                name += f'-{self.intrinsic_target}'
         if self.truncation is not None and self.algorithm == 'dexr':
             p, p_final, decay_steps = self.truncation
             name += f'-p{p:g}-f{p_final:g}-d{decay_steps:g}'
@@ -103,6 +106,7 @@ def expand_grid(grid):
     budgets = grid.get('budget', {})
     common = {k: grid[k] for k in ('start_steps', 'eval_every', 'eval_episodes', 'impl')
               if k in grid}
+    targets = _as_list(grid.get('intrinsic_target'), ['next_obs'])
     if 'hidden' in grid:
         common['hidden'] = tuple(grid['hidden'])
     if 'intrinsic_hidden' in grid:
@@ -110,17 +114,22 @@ def expand_grid(grid):
     specs, seen = [], set()
     for cell in grid.get('cells', []):
         unknown = set(cell) - {'tasks', 'algorithms', 'intrinsic', 'beta', 'truncation',
-                               'via_ros', 'seeds', 'precision', 'eipo_switch'}
+                               'via_ros', 'seeds', 'precision', 'eipo_switch',
+                               'intrinsic_target'}
         if unknown:
             raise ValueError(f'unknown keys in a grid cell: {sorted(unknown)}')
         truncs = [_truncation_triple(t) for t in cell.get('truncation', [])] or [None]
         precisions = _as_list(cell.get('precision'), [grid.get('precision', 'fp32')])
         switches = _as_list(cell.get('eipo_switch'), ['raw'])
-        for task, alg, model, beta, trunc, precision, switch, seed in itertools.product(
+        for task, alg, model, beta, trunc, precision, switch, target, seed in itertools.product(
                 _as_list(cell.get('tasks'), []), _as_list(cell.get('algorithms'), ['dexr']),
                 _as_list(cell.get('intrinsic'), ['disagreement']),
                 _as_list(cell.get('beta'), [1.0]), truncs, precisions, switches,
+                _as_list(cell.get('intrinsic_target'), targets),
                 _as_list(cell.get('seeds'), seeds)):
+            if target not in INTRINSIC_TARGETS:
+                raise ValueError(f'unknown intrinsic_target {target!r} in a grid; choose from '
+                                 f'{INTRINSIC_TARGETS}')
             if switch not in EIPO_SWITCH_RULES:
                 raise ValueError(f'unknown eipo_switch {switch!r} in a grid cell; choose from '
                                  f'{EIPO_SWITCH_RULES}')
@@ -133,16 +142,22 @@ def expand_grid(grid):
             if precision != 'fp32' and alg in ('eipo', 'sb3_td3'):
                 raise ValueError(f'{alg} trains in fp32 only; precision {precision} is for '
                                  'the TD3 family')
+            if cell.get('via_ros') and target != 'next_obs':
+                raise ValueError('a via_ros cell trains the learner node, whose forward models '
+                                 'predict next_obs; intrinsic_target delta is in-process only')
             family = 'PointMaze' if is_maze(task) else 'locomotion'
             steps = int(budgets.get(task, budgets.get(family, grid.get('steps', 100_000))))
             if alg in NO_INTRINSIC:
-                model, beta = 'disagreement', 0.0
+                model, beta, target = 'disagreement', 0.0, 'next_obs'
+            elif model == 'icm':
+                target = 'next_obs'    # ICM predicts its own features: no target to choose
             extra = dict(common)
             extra.setdefault('start_steps', paper_start_steps(task))
             spec = RunSpec(task, alg, model, float(beta), int(seed), steps,
                            trunc if alg == 'dexr' else None, **extra,
                            via_ros=bool(cell.get('via_ros', False)), precision=precision,
-                           eipo_switch=switch if alg == 'eipo' else 'raw')
+                           eipo_switch=switch if alg == 'eipo' else 'raw',
+                           intrinsic_target=target)
             if spec not in seen:
                 seen.add(spec)
                 specs.append(spec)
@@ -197,8 +212,9 @@ def _run_config(spec):
                      agent=AgentConfig(algorithm=spec.algorithm, beta=spec.beta,
                                        impl=spec.impl, td3=TD3Config(hidden=spec.hidden),
                                        eipo=EipoConfig(switch_rule=spec.eipo_switch),
-                                       intrinsic=IntrinsicConfig(model=spec.intrinsic,
-                                                                 hidden=spec.intrinsic_hidden)))
+                                       intrinsic=IntrinsicConfig(
+                                           model=spec.intrinsic, hidden=spec.intrinsic_hidden,
+                                           target=spec.intrinsic_target)))
 
 
 def _finish(spec, out, summary):
@@ -206,7 +222,7 @@ def _finish(spec, out, summary):
                     'intrinsic': spec.intrinsic, 'beta': spec.beta, 'seed': spec.seed,
                     'variant': spec.variant, 'truncation': spec.truncation,
                     'via_ros': spec.via_ros, 'precision': spec.precision,
-                    'cpu': cpu_description()})
+                    'intrinsic_target': spec.intrinsic_target, 'cpu': cpu_description()})
     tmp = out / 'summary.json.tmp'
     tmp.write_text(json.dumps(summary, indent=1))
     os.replace(tmp, out / 'summary.json')   # written last: its presence means "finished"
@@ -356,7 +372,8 @@ def shape_of(spec):
     truncation schedule)."""
     return (spec.task, spec.algorithm, spec.intrinsic, spec.hidden, spec.intrinsic_hidden,
             spec.steps,
-            spec.start_steps, spec.eval_every, spec.eval_episodes, spec.impl, spec.precision)
+            spec.start_steps, spec.eval_every, spec.eval_episodes, spec.impl, spec.precision,
+            spec.intrinsic_target)
 
 
 def pack_jobs(specs, population=1):

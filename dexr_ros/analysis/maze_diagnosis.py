@@ -140,8 +140,12 @@ def diagnose(run_dir):
         pick = sel & late & (left >= HORIZON_LEFT)
         if pick.any():
             q = _twin_q(lrn, agent, obs[pick], act[pick])
+            gap = float(np.abs(q[0] - q[1]).mean())
+            # On a reward that is ~always 0, Q = gamma (Q - E|Q1 - Q2| / 2) at clipped double
+            # Q's fixed point: the bias the twin gap alone predicts.
             row.update(q=float(q.min(0).mean()), realised=float(ret[pick].mean()),
-                       twin_gap=float(np.abs(q[0] - q[1]).mean()), q_points=int(pick.sum()))
+                       twin_gap=gap, q_points=int(pick.sum()),
+                       twin_bias=-gamma / (1 - gamma) * gap / 2)
         out['phases'][label] = row
     if b is not None:
         out['intrinsic_near_wall'] = float(b[near_wall & after_warmup].mean())
@@ -206,6 +210,49 @@ def intrinsic_map(arrays, info, path):
     return save_figure(fig, path)
 
 
+SUMMARY_COLUMNS = (
+    ('coverage', lambda r: r['coverage'], 2),
+    ('goal rewards', lambda r: r['goal_rewards'], 0),
+    ('explorer coverage', lambda r: r['phases'].get('int', r['phases'].get('all', {}))
+     .get('coverage', np.nan), 2),
+    ('explorer at bounds', lambda r: r['phases'].get('int', r['phases'].get('all', {}))
+     .get('at_bound', np.nan), 2),
+    ('explorer near a wall', lambda r: r['phases'].get('int', r['phases'].get('all', {}))
+     .get('near_wall', np.nan), 2),
+    ('b near walls / away', lambda r: r.get('intrinsic_near_wall', np.nan)
+     / r.get('intrinsic_away', np.nan), 2),
+    ('int Q / realised', lambda r: r['phases'].get('int', {}).get('q', np.nan)
+     / r['phases'].get('int', {}).get('realised', np.nan), 2),
+    ('ext Q', lambda r: r['phases'].get('ext', r['phases'].get('all', {})).get('q', np.nan),
+     2),
+    ('ext twin bias', lambda r: r['phases'].get('ext', r['phases'].get('all', {}))
+     .get('twin_bias', np.nan), 2),
+)
+
+
+def summary_table(rows):
+    """Markdown: one line per configuration, each column's mean over seeds [95% bootstrap
+    interval]. The explorer is int for dexr, the one acting policy otherwise."""
+    from .stats import bootstrap_ci, fmt_ci
+    groups = {}
+    for r in rows:
+        key = (r['algorithm'], r['intrinsic'] or '-', r['target'] or '-', r['beta'],
+               tuple(r['hidden']), r['steps'])
+        groups.setdefault(key, []).append(r)
+    head = ['algorithm', 'intrinsic', 'target', 'beta', 'nets', 'steps', 'seeds',
+            *(c[0] for c in SUMMARY_COLUMNS)]
+    lines = ['| ' + ' | '.join(head) + ' |', '|' + '---|' * len(head)]
+    for (alg, model, target, beta, hidden, steps), rs in sorted(groups.items()):
+        cells = [alg, model, target, f'{beta:g}', 'x'.join(map(str, hidden)), str(steps),
+                 ' '.join(str(r['seed']) for r in sorted(rs, key=lambda r: r['seed']))]
+        for _, get, digits in SUMMARY_COLUMNS:
+            vals = [float(get(r)) for r in rs]
+            vals = [v for v in vals if np.isfinite(v)]
+            cells.append(fmt_ci(bootstrap_ci(vals), digits) if vals else '-')
+        lines.append('| ' + ' | '.join(cells) + ' |')
+    return '\n'.join(lines) + '\n'
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(prog='python -m dexr_ros.analysis.maze_diagnosis',
                                 description=__doc__.split('\n')[0])
@@ -224,6 +271,8 @@ def main(argv=None):
         rows.append(info)
         print(json.dumps(info))
     (out / 'diagnosis.json').write_text(json.dumps(rows, indent=1))
+    (out / 'diagnosis.md').write_text(summary_table(rows))
+    print(summary_table(rows))
     return 0
 
 

@@ -1,0 +1,35 @@
+"""The maze diagnosis's geometry and returns (issue 39), on hand-made data."""
+import numpy as np
+import pytest
+
+from dexr_ros.analysis.maze_diagnosis import (coverage, discounted_returns, episode_ends,
+                                              wall_distance)
+
+TASK = 'PointMaze-MediumUMaze'   # 7 x 7 cells, x and y in [-3.5, 3.5]
+
+
+def test_wall_distance_measures_to_the_nearest_block_face():
+    # (0, 0) is the centre of the middle cell, row 3, column 3: a wall (the U's inner wall).
+    # Cell (row 2, col 2) is free: its centre (-1, 1) lies 0.5 above the inner wall's top face
+    # (y = 0.5) and 1.5 from the outer walls.
+    xy = np.array([[-1.0, 1.0], [-1.0, 0.6], [0.0, 0.0]])
+    assert wall_distance(xy, TASK) == pytest.approx([0.5, 0.1, 0.0])
+
+
+def test_coverage_counts_free_quarter_cells():
+    # One point per free quarter cell of a 5 x 5 interior minus the 3 inner-wall cells.
+    free = 22 * 16
+    one = np.array([[-2.4, 2.4]])
+    assert coverage(one, TASK) == pytest.approx(1 / free)
+    assert coverage(np.zeros((0, 2)), TASK) == 0.0
+
+
+def test_episodes_end_at_a_terminal_or_where_the_next_row_does_not_continue():
+    obs = np.array([[0.0], [1.0], [2.0], [10.0], [11.0], [12.0]])
+    nxt = np.array([[1.0], [2.0], [3.0], [11.0], [12.0], [13.0]])   # row 2 -> reset to 10
+    not_done = np.array([1, 1, 1, 1, 0, 1], np.float32)            # row 4: the goal
+    ends = episode_ends({'obs': obs, 'next_obs': nxt, 'not_done': not_done})
+    assert ends.tolist() == [2, 4, 5]
+    ret, left = discounted_returns(np.array([0, 0, 1.0, 0, 1.0, 2.0]), ends, 0.5)
+    assert ret.tolist() == [0.25, 0.5, 1.0, 0.5, 1.0, 2.0]
+    assert left.tolist() == [2, 1, 0, 1, 0, 0]
