@@ -25,20 +25,32 @@ def test_pointmaze_hides_the_goal_and_pays_one_on_reaching_it():
     env = make_task('PointMaze-MediumUMaze')
     obs, _ = env.reset(seed=0)
     assert obs.shape == (4,) and obs.dtype == np.float32     # position and velocity only
-    maze = env.unwrapped.maze
+    point = env.unwrapped.point_env
+    assert np.allclose(obs, np.concatenate([point.data.qpos, point.data.qvel]), atol=1e-6)
     goal = env.unwrapped.goal
+    # Away from the goal a step pays 0 and goes on.
+    _, reward, terminated, _, info = env.step(np.zeros(2, np.float32))
+    assert reward == 0.0 and not terminated and not info['success']
     # Put the point on the goal: the next step pays 1 and terminates.
-    env.unwrapped.point_env.set_state(np.array([*goal]), np.zeros(2))
+    point.set_state(np.array([*goal]), np.zeros(2))
     _, reward, terminated, _, info = env.step(np.zeros(2, np.float32))
     assert reward == 1.0 and terminated and info['success']
-    assert maze is not None
 
 
 def test_sparse_locomotion_pays_only_above_the_speed_threshold():
     env = make_task('SparseHopper')
     env.reset(seed=0)
-    rewards = [env.step(env.action_space.sample())[1] for _ in range(50)]
-    assert set(rewards) <= {0.0, 1.0}
+    hopper = env.unwrapped
+    paid = {}
+    for speed in (0.0, 3.0):       # the threshold is 1 m/s
+        env.reset(seed=0)
+        qvel = hopper.init_qvel.copy()
+        qvel[0] = speed
+        hopper.set_state(hopper.init_qpos.copy(), qvel)
+        _, reward, _, _, info = env.step(np.zeros(env.action_space.shape, np.float32))
+        assert reward == float(info['x_velocity'] > 1.0)
+        paid[speed] = reward
+    assert paid == {0.0: 0.0, 3.0: 1.0}
     assert task_info('SparseHopper').sparse and not task_info('Hopper').sparse
 
 

@@ -146,6 +146,14 @@ def diagnose(run_dir):
             row.update(q=float(q.min(0).mean()), realised=float(ret[pick].mean()),
                        twin_gap=gap, q_points=int(pick.sum()),
                        twin_bias=-gamma / (1 - gamma) * gap / 2)
+        late_sel = sel & late
+        if late_sel.any():
+            with torch.no_grad():
+                pre = lrn.actors()[names[agent]].net(torch.as_tensor(obs[late_sel])).numpy()
+            # The deterministic action at the bound in some dimension, and how deep into
+            # tanh's flat part (|pre-activation| > 3: gradient below 1%) the actor sits.
+            row.update(actor_at_bound=float((np.abs(np.tanh(pre)) > BOUND).any(1).mean()),
+                       actor_saturated=float((np.abs(pre) > 3).any(1).mean()))
         out['phases'][label] = row
     if b is not None:
         out['intrinsic_near_wall'] = float(b[near_wall & after_warmup].mean())
@@ -219,6 +227,8 @@ SUMMARY_COLUMNS = (
      .get('at_bound', np.nan), 2),
     ('explorer near a wall', lambda r: r['phases'].get('int', r['phases'].get('all', {}))
      .get('near_wall', np.nan), 2),
+    ('explorer actor saturated', lambda r: r['phases'].get('int', r['phases'].get('all', {}))
+     .get('actor_saturated', np.nan), 2),
     ('b near walls / away', lambda r: r.get('intrinsic_near_wall', np.nan)
      / r.get('intrinsic_away', np.nan), 2),
     ('int Q / realised', lambda r: r['phases'].get('int', {}).get('q', np.nan)
