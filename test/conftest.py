@@ -19,23 +19,15 @@ os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.pop('ROS_STATIC_PEERS', None)
 os.environ.setdefault('RCUTILS_LOGGING_BUFFERED_STREAM', '0')
 
-# The tests' range of domain ids (dexr_ros/nodes/domains.py; 0 is a user's). Spread runs by pid
-# so two test runs on one machine are unlikely to share ids; each test gets the next one.
-_domain_counter = [0]
-
-
-def _next_domain_id():
-    from dexr_ros.nodes.domains import private_domain
-    _domain_counter[0] += 1
-    return private_domain('tests', os.getpid() + _domain_counter[0])
-
-
 @pytest.fixture
 def ros_domain_id(monkeypatch):
-    """Give this test its own ROS domain; child processes inherit it through the environment."""
-    domain_id = _next_domain_id()
-    monkeypatch.setenv('ROS_DOMAIN_ID', str(domain_id))
-    return domain_id
+    """Give this test its own ROS domain, claimed host-wide (nodes/domains.py: no other suite,
+    benchmark or grid on this machine holds it meanwhile); child processes inherit it through
+    the environment."""
+    from dexr_ros.nodes.domains import claim_domain
+    with claim_domain() as claim:
+        monkeypatch.setenv('ROS_DOMAIN_ID', str(claim.domain_id))
+        yield claim.domain_id
 
 
 @pytest.fixture

@@ -30,7 +30,7 @@ import yaml
 
 from ..core.config import (ALGORITHMS, EIPO_SWITCH_RULES, INTRINSIC_TARGETS, PRECISIONS,
                            TRUNCATION_FIELDS, RunConfig, is_maze, paper_start_steps)
-from ..nodes.domains import private_domain
+from ..nodes.domains import claim_domain
 from ..runners.host import cpu_description
 
 
@@ -179,11 +179,12 @@ def run_via_ros(spec, out, trunc):
             'precision': spec.precision, 'impl': spec.impl}},
         'policy': {'ros__parameters': {f: getattr(trunc, f) for f in TRUNCATION_FIELDS}},
         'sim': {'ros__parameters': {}}}))
-    # Its own ROS domain, discovery on this machine only: parallel cells never meet.
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
-               ROS_DOMAIN_ID=str(private_domain('grid')))
+    # Its own ROS domain, held while the cell runs, discovery on this machine only: parallel
+    # cells (and test suites, benchmarks) never meet.
     start = time.monotonic()
-    with open(out / 'bringup.log', 'w') as log:
+    with claim_domain() as claim, open(out / 'bringup.log', 'w') as log:
+        env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+                   ROS_DOMAIN_ID=str(claim.domain_id))
         code = subprocess.call([sys.executable, '-m', 'dexr_ros.bringup', '--config',
                                 str(config), '--out', str(out), '--no-progress'],
                                stdout=log, stderr=subprocess.STDOUT, env=env)

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..nodes.domains import private_domain
+from ..nodes.domains import process_domain
 from ..runners.host import cpu_description
 
 
@@ -69,7 +69,7 @@ def main(argv=None):
     p.add_argument('--seconds', type=float, default=20.0)
     args = p.parse_args(argv)
     print(f'host: {cpu_description()}', flush=True)   # numbers compare within one host
-    os.environ.setdefault('ROS_DOMAIN_ID', str(private_domain('benchmarks')))
+    os.environ.setdefault('ROS_DOMAIN_ID', str(process_domain()))
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     policy = Path(args.policy)
     policy = policy / 'policy' if (policy / 'policy' / 'policy.yaml').is_file() else policy

@@ -26,7 +26,7 @@ from ..core.config import TruncationConfig
 from ..core.serialization import pack
 from ..core.tasks import make_task
 from ..core.truncation import TruncationSchedule
-from ..nodes.domains import private_domain
+from ..nodes.domains import process_domain
 from ..runners.host import cpu_description
 from .learner import interleaved
 
@@ -377,7 +377,7 @@ def main(argv=None):
     args = p.parse_args(argv)
     print(f'host: {cpu_description()}', flush=True)   # numbers compare within one host
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    os.environ.setdefault('ROS_DOMAIN_ID', str(private_domain('benchmarks')))
+    os.environ.setdefault('ROS_DOMAIN_ID', str(process_domain()))
     hidden = [256, 256]
     if args.messages:
         costs, per_kind = message_costs(hidden)
