@@ -398,3 +398,22 @@ def test_set_beta_is_what_the_next_update_adds_to_ints_reward():
     assert float(after['int/target']) - float(before['int/target']) == \
         pytest.approx(999.0 * bonus, rel=1e-4)
     assert float(after['ext/target']) == float(before['ext/target'])
+
+
+def test_int_reward_scale_multiplies_ints_whole_reward_and_leaves_ext_alone():
+    """int_reward_scale c: int regresses on c (r + beta b), ext on r. With c = 1 nothing
+    changes (the paper's); with c = 0.5 int's target's reward part halves."""
+    _, fast = pair('dexr', beta=3.0)
+    scaled_cfg = AgentConfig(**{**vars(fast.cfg), 'int_reward_scale': 0.5})
+    scaled = FastLearner(OBS, ACT, np.array([1.0, 0.5], np.float32), scaled_cfg)
+    scaled.load_state_dict(copy.deepcopy(fast.state_dict()))
+    batch = batches(1)[0]
+    bonus = fast.intrinsic.reward(batch.obs, batch.action, batch.next_obs)
+    rows = fast._agent_rewards(batch.reward[None], bonus[None])[0]
+    halved = scaled._agent_rewards(batch.reward[None], bonus[None])[0]
+    ext, intr = fast.names.index('ext'), fast.names.index('int')
+    assert torch.equal(rows[ext], batch.reward) and torch.equal(halved[ext], batch.reward)
+    assert torch.allclose(rows[intr], batch.reward + 3.0 * bonus)
+    assert torch.allclose(halved[intr], 0.5 * (batch.reward + 3.0 * bonus))
+    with pytest.raises(ValueError, match='int_reward_scale'):
+        AgentConfig(int_reward_scale=0.0).validate()

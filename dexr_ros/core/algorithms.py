@@ -39,7 +39,8 @@ class Learner:
             if name == 'ext':
                 reward = batch.reward                              # Eq. 6: task reward only
             else:
-                reward = batch.reward + self.beta * bonus          # Eq. 7: r + beta * b
+                # Eq. 7: r + beta * b (times int_reward_scale, 1 in the paper)
+                reward = self.cfg.int_reward_scale * (batch.reward + self.beta * bonus)
             for key, value in agent.update(batch, reward).items():
                 metrics[f'{name}/{key}'] = value
         if self.intrinsic is not None:

@@ -191,6 +191,10 @@ class AgentConfig:
 
     algorithm: str = 'dexr'                # one of ALGORITHMS
     beta: float = 1.0                      # intrinsic reward scale (Eq. 7)
+    # int learns from int_reward_scale x (r + beta b): a positive constant leaves Eq. 7's
+    # objective (its argmax) as it is and divides int's Q, and with it the action gradients
+    # its actor follows (docs/maze-diagnosis.md). 1 is the paper's.
+    int_reward_scale: float = 1.0
     impl: str = 'fast'                     # one of IMPLS
     td3: TD3Config = field(default_factory=TD3Config)
     intrinsic: IntrinsicConfig = field(default_factory=IntrinsicConfig)
@@ -203,6 +207,9 @@ class AgentConfig:
         if self.impl not in IMPLS:
             raise ValueError(f'unknown learner impl {self.impl!r}; choose from {IMPLS}')
         validated_beta(self.beta)
+        scale = float(self.int_reward_scale)
+        if not (0.0 < scale < float('inf')):
+            raise ValueError(f'int_reward_scale must be a finite number > 0, got {scale}')
         self.eipo.validate()
         return self
 

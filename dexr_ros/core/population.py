@@ -106,6 +106,8 @@ class PopulationLearner:
         # values as given for reports (0.001 is not exactly a float32).
         self.beta_values = [validated_beta(c.beta) for c in cfgs]
         self.betas = torch.tensor(self.beta_values, device=self.device)
+        self.int_scales = torch.tensor([float(c.int_reward_scale) for c in cfgs],
+                                       device=self.device)
         self.max_action = torch.as_tensor(max_action, dtype=torch.float32, device=self.device)
         self.actor = StackedMLP(k * n, obs_dim, td3.hidden, act_dim)
         self.critic = StackedMLP(2 * k * n, obs_dim + act_dim, td3.hidden, 1)
@@ -254,8 +256,9 @@ class PopulationLearner:
         td3, one agent on the task's reward)."""
         if bonus is None:
             return reward.unsqueeze(1)
-        # Eq. 6 for ext (r), Eq. 7 for int (r + beta * b): one row per agent.
-        int_reward = reward + self.betas[:, None] * bonus
+        # Eq. 6 for ext (r), Eq. 7 for int (r + beta * b, times int_reward_scale): one row
+        # per agent.
+        int_reward = self.int_scales[:, None] * (reward + self.betas[:, None] * bonus)
         return torch.stack([reward if name == 'ext' else int_reward
                             for name in self.names], dim=1)
 

@@ -535,6 +535,9 @@ def build_parser():
     p.add_argument('--algorithm', choices=ALGORITHMS)
     p.add_argument('--intrinsic', choices=INTRINSIC_MODELS)
     p.add_argument('--beta', type=float, help='intrinsic reward scale (Eq. 7)')
+    p.add_argument('--int-reward-scale', type=float,
+                   help="int learns from this x (r + beta b) (default 1, the paper's): the "
+                   "same objective, its Q divided (docs/maze-diagnosis.md)")
     p.add_argument('--truncation-p', type=float, help='initial truncation probability p')
     p.add_argument('--truncation-p-final', type=float, help='floor of p')
     p.add_argument('--truncation-decay-start', type=int,
@@ -622,6 +625,8 @@ def config_from_args(args):
         agent = replace(agent, algorithm=args.algorithm)
     if args.beta is not None:
         agent = replace(agent, beta=args.beta)
+    if args.int_reward_scale is not None:
+        agent = replace(agent, int_reward_scale=args.int_reward_scale)
     if args.impl:
         agent = replace(agent, impl=args.impl)
     if args.intrinsic:
