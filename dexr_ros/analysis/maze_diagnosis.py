@@ -88,6 +88,16 @@ def _twin_q(lrn, agent, obs, action):
     return lrn.critic(x.repeat_interleave(2, dim=0), members=slots).reshape(2, -1).numpy()
 
 
+def _q_action_gradient(lrn, agent, obs, action):
+    """Median |dQ1/da| (the largest component) at obs, action: what the actor follows, and
+    what Adam's epsilon is compared with once tanh has flattened it."""
+    a = torch.as_tensor(action).clone().requires_grad_(True)
+    x = torch.cat([torch.as_tensor(obs), a], -1)[None]
+    q = lrn.critic(x, members=torch.tensor([agent * 2]))
+    (grad,) = torch.autograd.grad(q.sum(), a)
+    return float(grad.abs().max(1).values.median())
+
+
 @torch.no_grad()
 def _intrinsic(lrn, obs, action, nxt, chunk=8192):
     if lrn.intrinsic is None:
@@ -153,7 +163,10 @@ def diagnose(run_dir):
             # The deterministic action at the bound in some dimension, and how deep into
             # tanh's flat part (|pre-activation| > 3: gradient below 1%) the actor sits.
             row.update(actor_at_bound=float((np.abs(np.tanh(pre)) > BOUND).any(1).mean()),
-                       actor_saturated=float((np.abs(pre) > 3).any(1).mean()))
+                       actor_saturated=float((np.abs(pre) > 3).any(1).mean()),
+                       actor_preactivation=float(np.median(np.abs(pre).max(1))),
+                       q_action_gradient=_q_action_gradient(lrn, agent, obs[late_sel],
+                                                            act[late_sel]))
         out['phases'][label] = row
     if b is not None:
         out['intrinsic_near_wall'] = float(b[near_wall & after_warmup].mean())
@@ -229,6 +242,14 @@ SUMMARY_COLUMNS = (
      .get('near_wall', np.nan), 2),
     ('explorer actor saturated', lambda r: r['phases'].get('int', r['phases'].get('all', {}))
      .get('actor_saturated', np.nan), 2),
+    ('explorer max pre-tanh (median)', lambda r: r['phases'].get('int', r['phases'].get(
+        'all', {})).get('actor_preactivation', np.nan), 1),
+    ('explorer dQ/da (median)', lambda r: r['phases'].get('int', r['phases'].get(
+        'all', {})).get('q_action_gradient', np.nan), 3),
+    ('ext max pre-tanh (median)', lambda r: r['phases'].get('ext', {}).get(
+        'actor_preactivation', np.nan), 1),
+    ('ext dQ/da (median)', lambda r: r['phases'].get('ext', {}).get(
+        'q_action_gradient', np.nan), 4),
     ('b near walls / away', lambda r: r.get('intrinsic_near_wall', np.nan)
      / r.get('intrinsic_away', np.nan), 2),
     ('int Q / realised', lambda r: r['phases'].get('int', {}).get('q', np.nan)
