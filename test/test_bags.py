@@ -1,5 +1,6 @@
 """A run recorded the ROS way (a rosbag2 bag, MCAP), read back by a second library, refused
 row by row where it is bad, readable when cut short, and replayed into a replay buffer."""
+import os
 import shutil
 import subprocess
 import sys
@@ -215,20 +216,29 @@ def test_the_recorder_takes_in_what_is_sent_just_after_its_stop_signal(tmp_path,
     from dexr_msgs.msg import EvaluationResult
     from dexr_ros.nodes import qos
     bag = tmp_path / 'bag'
+    log_path = tmp_path / 'recorder.log'
+    log = open(log_path, 'w')
     rec = subprocess.Popen([sys.executable, '-m', 'dexr_ros.nodes.recorder', '--ros-args',
                             '-p', f'bag_dir:={bag}', '-p', 'drain_quiet:=3.0',
-                            '-p', 'topics:=[/evaluation=dexr_msgs/msg/EvaluationResult]'])
+                            '-p', 'topics:=[/evaluation=dexr_msgs/msg/EvaluationResult]'],
+                           stdout=log, stderr=subprocess.STDOUT,
+                           env=dict(os.environ, PYTHONUNBUFFERED='1'))
     node = Node('sender', context=ros_context)
     pub = node.create_publisher(EvaluationResult, '/evaluation', qos.EVENTS)
     spin_until(lambda: pub.get_subscription_count() == 1, 60, 'the recorder')
     try:
         rec.send_signal(signal.SIGINT)
-        time.sleep(0.5)       # the signal taken before the message comes (3 s of quiet asked)
+        # The signal taken (its log line) before the message comes: 3 s of quiet asked.
+        deadline = time.monotonic() + 30
+        while 'stop signal taken' not in log_path.read_text():
+            assert rec.poll() is None and time.monotonic() < deadline, log_path.read_text()
+            time.sleep(0.05)
         pub.publish(EvaluationResult(env_steps=300, mean_return=1.5))
         assert rec.wait(timeout=30) == 0
     finally:
         if rec.poll() is None:
             rec.kill()
         node.destroy_node()
+        log.close()
     got = [m.env_steps for _, _, m, _ in read_messages(bag)]
     assert got == [300]

@@ -97,13 +97,12 @@ def test_short_run_trains_pushes_weights_and_exits_clean(tmp_path, ros_context, 
 def test_a_dying_child_is_named_and_the_rest_stopped(tmp_path, ros_domain_id):
     config, out = tmp_path / 'config.yaml', tmp_path / 'run'
     write_config(config, sim_extra={'horizon': -1})       # out of range: the sim refuses it
-    start = time.monotonic()
+    # The timeout is the deadline: a bringup that waited on its other children would hang.
     proc = subprocess.run([sys.executable, '-m', 'dexr_ros.bringup', '--config', str(config),
                            '--out', str(out), '--no-progress'],
                           capture_output=True, text=True, timeout=180)
     assert proc.returncode == 1
     assert 'sim exited with code 2' in proc.stderr and 'horizon' in proc.stderr
-    assert time.monotonic() - start < 120
     assert not processes_mentioning(str(out))
 
 

@@ -50,7 +50,12 @@ def test_sigterm_and_sighup_stop_the_run_like_ctrl_c(tmp_path, ros_domain_id, si
     assert proc.returncode == code, output[-3000:]
     assert 'Traceback' not in output
     assert f'stopped by {signal.Signals(signum).name}' in output
-    assert (out / 'checkpoint.pt').is_file()            # the learner's final checkpoint
+    # The learner's final checkpoint loads into a learner and holds the transitions it took.
+    from dexr_ros.runners.runio import load_arrays, load_trained
+    _, ckpt, learner = load_trained(out)
+    assert ckpt['env_steps'] > 50 and ckpt['learner']['updates'] > 0     # past start_steps
+    assert set(learner.actors()) == {'ext', 'int'}                       # dexr's two agents
+    assert len(load_arrays(out / 'replay.npz')['reward']) == ckpt['env_steps']
     assert not wait_no_processes(out, 10)
 
 

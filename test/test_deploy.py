@@ -147,16 +147,23 @@ def test_a_missing_joint_refuses_activation_and_stale_states_get_the_safe_comman
         for _ in range(3):                    # extra joints are ignored
             publish(HOPPER_JOINTS + ['extra'])
             spin_until(lambda: deploy.counts['joint states'] > 0, 10.0, 'a full joint state')
+        # Its control timer's ticks, counted: silence is proven over ticks it took, not time.
+        ticks = [0]
+        on_tick = deploy.on_tick
+
+        def counted_tick():
+            ticks[0] += 1
+            on_tick()
+        deploy.on_tick = counted_tick           # before activate, which makes the timer
         assert deploy.trigger_activate() == TransitionCallbackReturn.SUCCESS
         spin_until(lambda: deploy.counts['commands'] >= 1, 10.0, 'a command')
         # No joint state any more: after 150 ms one safe command (zeros), then silence.
         spin_until(lambda: deploy.counts['watchdog trips'] == 1 and commands[-1] == [0.0] * 3,
                    10.0, 'the watchdog and its safe command (zeros)')
-        sent = len(commands)
-        end = time.monotonic() + 0.5
-        while time.monotonic() < end:
-            executor.spin_once(timeout_sec=0.05)
-        assert len(commands) == sent          # stopped commanding
+        sent, tick_at_trip = deploy.counts['commands'], ticks[0]
+        spin_until(lambda: ticks[0] >= tick_at_trip + 10, 10.0, 'ten more control ticks')
+        assert deploy.counts['commands'] == sent      # ten ticks, no command: it stopped
+        assert deploy.counts['safe commands'] == 1    # and sent the safe one only once
         assert deploy.diagnostic_values()['watchdog trips'] == 1
     finally:
         for node in (deploy, probe):
@@ -190,14 +197,21 @@ def test_ctrl_c_sends_the_safe_command_before_the_node_goes(tmp_path, ros_contex
         client = probe.create_client(ChangeState, '/deploy/change_state')
         spin_until(client.service_is_ready, 60.0, 'the deploy node')
         spin_until(lambda: states.get_subscription_count() > 0, 20.0, 'its subscription')
-        for transition in (Transition.TRANSITION_CONFIGURE, Transition.TRANSITION_ACTIVATE):
+        def change(transition):
+            future = client.call_async(ChangeState.Request(transition=Transition(id=transition)))
+            spin_until(future.done, 20.0, 'the transition')
+            return future.result().success
+
+        assert change(Transition.TRANSITION_CONFIGURE)
+        # Activation is refused until a joint state has arrived: offer one and ask again
+        # until it is taken (a failed activate leaves the node inactive, so asking is safe).
+        deadline = time.monotonic() + 30.0
+        while True:
             states.publish(JointState(name=HOPPER_JOINTS, position=[0.1] * 6,
                                       velocity=[0.0] * 6))
-            time.sleep(0.2)
-            future = client.call_async(ChangeState.Request(
-                transition=Transition(id=transition)))
-            spin_until(future.done, 20.0, 'the transition')
-            assert future.result().success
+            if change(Transition.TRANSITION_ACTIVATE):
+                break
+            assert time.monotonic() < deadline, 'activation refused for 30 s of joint states'
 
         def commanding():
             # A state every spin until the node commands (not a fixed burst that a slow

@@ -76,6 +76,7 @@ class RecorderNode(Node):
                                      lambda data, n=name: self.on_message(n, data), deep,
                                      raw=True)
         self.last_message = time.monotonic()
+        self.draining = False
         self.create_timer(1.0, self.writer.write_metadata)
         self.get_logger().info(f'recording {len(topics)} topics into {self.bag_dir}')
 
@@ -93,6 +94,10 @@ def spin_until_drained(node, stop):
     def going():
         if not stop:
             return True
+        if not node.draining:
+            node.draining = True     # said once: a user (and a test) sees the signal taken
+            node.get_logger().info(f'stop signal taken: draining until {node.drain_quiet:g} s '
+                                   'of quiet, then closing the bag')
         now = time.monotonic()
         quiet = now - max(node.last_message, stop[0])
         return quiet <= node.drain_quiet and now - stop[0] <= DRAIN_MAX
