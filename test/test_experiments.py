@@ -157,6 +157,7 @@ def test_an_interrupted_population_job_resumes_from_its_checkpoint(tmp_path, cap
     for out in outs:
         ckpt = load_checkpoint(out / 'checkpoint.pt')
         assert ckpt['env_steps'] == 300 and ckpt['learner']['updates'] == 200
+        assert json.loads((out / 'summary.json').read_text())['resumed_at_step'] == 150
         assert [r.split(',')[0] for r in (out / 'evaluations.csv').read_text().split()[1:]] \
             == ['150', '300']
 

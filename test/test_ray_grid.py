@@ -117,14 +117,19 @@ def test_a_job_whose_node_dies_is_retried_and_continues_from_its_checkpoint(clus
     finally:
         c.add_node(num_cpus=1, object_store_memory=80 * MB)   # the fixture's two again
     assert result['failures'] == []
+    resumed = []
     for spec in experiments.expand_grid(grid):
         out = spec.directory(root)
         assert (out / 'summary.json').is_file()
+        resumed.append(json.loads((out / 'summary.json').read_text()).get('resumed_at_step'))
         evals = [int(r['env_steps']) for r in rows(out / 'evaluations.csv')]
         assert evals == [150, 300, 450, 600]
         episodes = [int(r['episode']) for r in rows(out / 'episodes.csv')]
         assert episodes == list(range(1, len(episodes) + 1)) and len(episodes) > 5   # none twice
         assert json.loads((out / 'summary.json').read_text())['env_steps'] == 600
+    # The killed node's job was retried from its checkpoint, not trained again from step 0
+    # (a failed resume deletes the run and restarts it: every assertion above would hold).
+    assert any(at is not None and 0 < at < 600 for at in resumed), resumed
 
 
 def test_without_ray_the_grid_never_imports_it(tmp_path):

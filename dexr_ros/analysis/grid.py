@@ -252,6 +252,8 @@ def _run_job(specs, root, extend_from=None):
     from ..runners.train import PopulationTrainer
     outs = [s.directory(root) for s in specs]
     resumable, note = _resumable(specs, outs), {}
+    if resumable is not None:        # a retried or re-run job: where its checkpoints left it
+        note = {'resumed_at_step': resumable.t}
     old_root = _shorter_runs_in(specs, extend_from) if resumable is None else None
     if old_root is not None:
         resumable = _extended(specs, outs, old_root)
