@@ -7,7 +7,9 @@ import rclpy
 from dexr_msgs.msg import Action
 
 from dexr_ros.core.config import TruncationConfig
+from dexr_ros.core.replay import PHASE_INT
 from dexr_ros.core.truncation import TruncationSchedule
+from dexr_ros.runners.runio import load_arrays
 from graph_helpers import close_nodes, make_graph
 
 pytestmark = pytest.mark.ros
@@ -69,9 +71,23 @@ def test_p_follows_the_runs_steps_for_short_and_long_episodes(ros_context, execu
         t = int(e['env_steps']) - 1
         assert EXPECTED.p_at(t) <= float(e['truncation_p']) * (1 + 1e-6) <= \
             EXPECTED.p_at(t - SLACK) * (1 + 1e-5)
-    shares = [float(r['int_share']) for r in csv.DictReader(open(tmp_path / 'run' /
-                                                                 'train.csv'))]
-    assert shares and all(0.0 <= s <= 1.0 for s in shares)
+    # Each window's int share is the share of int's transitions the learner took in it (their
+    # phases, kept in replay.npz), and the episodes' int steps (length less ext's prefix) are
+    # those transitions too (one actor: the logged episodes are the run's first steps; the
+    # last one's report may come after the learner stopped).
+    phase = load_arrays(tmp_path / 'run' / 'replay.npz')['phase']
+    assert len(phase) == STEPS
+    is_int = phase == PHASE_INT
+    start = 0
+    rows = list(csv.DictReader(open(tmp_path / 'run' / 'train.csv')))
+    assert rows
+    for row in rows:
+        end = int(row['env_steps'])
+        assert float(row['int_share']) == pytest.approx(is_int[start:end].mean()), end
+        start = end
+    logged = sum(int(e['length']) for e in episodes)
+    assert sum(int(e['length']) - int(e['ext_steps']) for e in episodes) == \
+        is_int[:logged].sum() > 0
 
 
 def test_a_restarted_policy_continues_the_schedule(ros_context, executor, spin_until,

@@ -42,6 +42,13 @@ def test_p_follows_the_steps_from_warm_up_to_budget_for_short_and_long_episodes(
         assert p[1000] == pytest.approx(0.01 * 0.1 ** (799 / 2000))
         assert p[2000] == pytest.approx(0.01 * 0.1 ** (1799 / 2000))
     assert min(p.values()) > t.truncation_p_final     # the floor only at the budget's end
-    # int's share of each window's steps is logged; by the end the ext prefix is longer.
-    shares = [float(r['int_share']) for r in train]
-    assert all(0.0 <= s <= 1.0 for s in shares) and len(shares) == (STEPS - WARM_UP) // 200
+    # int's share of each window's steps, logged in train.csv, is what the episodes that
+    # window holds say (their length less ext's prefix); 20-step episodes tile the windows.
+    assert len(train) == (STEPS - WARM_UP) // 200
+    if length == 20:
+        for row in train:
+            end = int(row['env_steps'])
+            inside = [e for e in episodes if end - 200 < int(e['env_steps']) <= end]
+            int_steps = sum(int(e['length']) - int(e['ext_steps']) for e in inside)
+            assert float(row['int_share']) == pytest.approx(int_steps / 200), end
+        assert any(float(r['int_share']) > 0 for r in train)    # int did act
