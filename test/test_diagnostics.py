@@ -35,12 +35,15 @@ def test_state_refusals_per_reason_and_the_current_p(ros_context, executor, spin
         spin_until(lambda: any('actor id 7' in v for v in values('/learner').values()), 20.0,
                    'the refusal in the learner diagnostics')
         lv = values('/learner')
-        assert int(lv['received']) > 0 and int(lv['refused']) >= 1 and 'lost' in lv
+        # In one process nothing is lost: lockstep holds the sim until the learner takes it.
+        assert int(lv['received']) > 0 and int(lv['refused']) >= 1 and int(lv['lost']) == 0
         assert latest['/learner'].level in (DiagnosticStatus.OK, DiagnosticStatus.WARN)
         spin_until(lambda: float(values('/policy')['truncation p (current)']) < 0.1, 20.0,
                    'the decayed p in the policy diagnostics')
         # The parameter says what was set; the diagnostics say where the schedule is now.
         assert policy.get_parameter('truncation_p').value == 0.1
-        assert int(values('/sim')['actor steps']) > 0 and 'lag' in values('/sim')
+        # lockstep: the sim runs at most max_lag steps ahead of what the learner processed
+        sv = values('/sim')
+        assert int(sv['actor steps']) > 0 and 0 <= int(sv['lag']) <= sim.max_lag
     finally:
         close_nodes((*nodes, probe))
