@@ -18,6 +18,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.pop('ROS_STATIC_PEERS', None)
 os.environ.setdefault('RCUTILS_LOGGING_BUFFERED_STREAM', '0')
+# torch.compile's caches in the user's cache directory, not /tmp (often emptied at boot): a
+# second run of the suite reuses the compiled graphs (~1 min each cold on a 2-core host). The
+# caches key each graph by its code, shapes and torch version, so a change recompiles.
+os.environ.setdefault('TORCHINDUCTOR_CACHE_DIR', str(Path(os.environ.get(
+    'XDG_CACHE_HOME', Path.home() / '.cache')) / 'dexr_ros' / 'torchinductor'))
 
 @pytest.fixture
 def ros_domain_id(monkeypatch):

@@ -17,16 +17,20 @@ def test_the_population_benchmark_prints_a_row_per_population_and_precision(caps
 
 
 @pytest.mark.slow
-def test_the_population_benchmark_runs_impl_compiled_in_bf16(capsys):
+def test_the_population_benchmark_runs_impl_compiled(capsys):
+    """The shapes of test_population's compiled ICM population (Hopper, K=2, (16, 16) nets,
+    batch 32), so inductor's graph cache compiles them once for both tests."""
     from dexr_ros.core.population import has_cxx_compiler
     if not has_cxx_compiler():
         pytest.skip("impl 'compiled' needs a C++ compiler")
-    population.main(['--members', '2', '--precisions', 'bf16', '--impl', 'compiled',
-                     '--steps', '12', '--hidden', '8', '8', '--intrinsic-hidden', '8', '8',
-                     '--threads', '1'])
-    rows = [line.split() for line in capsys.readouterr().out.splitlines()
-            if line.split()[:1] == ['2']]
-    assert len(rows) == 1 and rows[0][1] == 'bf16' and rows[0][-1] == '(compiled)'
+    population.main(['--members', '2', '--precisions', 'fp32', '--impl', 'compiled',
+                     '--algorithm', 'dexr', '--intrinsic', 'icm', '--steps', '12',
+                     '--hidden', '16', '16', '--intrinsic-hidden', '16', '16',
+                     '--batch-size', '32', '--threads', '1'])
+    out = capsys.readouterr().out
+    assert 'batch 32' in out
+    rows = [line.split() for line in out.splitlines() if line.split()[:1] == ['2']]
+    assert len(rows) == 1 and rows[0][1] == 'fp32' and rows[0][-1] == '(compiled)'
     assert float(rows[0][2]) > 0
 
 

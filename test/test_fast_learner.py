@@ -156,10 +156,11 @@ def test_adam_moments_both_targets_and_the_intrinsic_model_match(model):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize('algorithm,model', [('dexr', 'disagreement'), ('dexr', 'icm'),
-                                             ('dexr', 'dynamics'), ('td3', None)])
+@pytest.mark.parametrize('algorithm,model', [('dexr', 'disagreement'), ('td3', None)])
 def test_the_compiled_update_computes_what_the_fast_one_does(algorithm, model):
-    """impl compiled against fast after 20 updates (actor and critic steps, smoothing noise
+    """(ICM's and Dynamics' compiled graphs: test_population, as populations; each cold
+    compile is about a minute on a 2-core host, so each graph is compiled once in the suite.)
+    impl compiled against fast after 20 updates (actor and critic steps, smoothing noise
     from torch's global stream, beta changed after 10: the compiled graph reads it, it must
     not have kept the first value): every stack, both targets, both Adams, the intrinsic
     model and its Adam, and the reference-format actors the policy side gets. It starts from

@@ -226,12 +226,15 @@ def test_resume_refuses_a_directory_without_a_checkpoint(tmp_path, capsys):
 
 
 @pytest.mark.slow
-def test_a_compiled_population_trains_the_same_runs(tmp_path):
+@pytest.mark.parametrize('model', ['icm', 'dynamics'])
+def test_a_compiled_population_trains_the_same_runs(tmp_path, model):
     """impl compiled for a population (each member's smoothing noise from its own
-    generator): the same runs as impl fast, weights, targets and Adam states."""
+    generator): the same runs as impl fast, weights, targets and Adam states. ICM and
+    Dynamics here, Disagreement and td3 in test_fast_learner: each intrinsic model's graph
+    compiled once in the suite (test_benchmarks_run shares the ICM one's shapes)."""
     if not has_cxx_compiler():
         pytest.skip("impl 'compiled' needs a C++ compiler")
-    cfgs = members('dexr', 'icm')[:2]
+    cfgs = members('dexr', model)[:2]
     compiled = [replace(c, agent=replace(c.agent, impl='compiled')) for c in cfgs]
     fast = [tmp_path / f'fast{k}' for k in range(2)]
     comp = [tmp_path / f'comp{k}' for k in range(2)]

@@ -25,11 +25,12 @@ from ..runners.host import cpu_description
 WARMUP = 500   # random-action steps before learning, per member
 
 
-def _cfgs(task, k, steps, algorithm, model, hidden, intrinsic_hidden, impl='fast'):
+def _cfgs(task, k, steps, algorithm, model, hidden, intrinsic_hidden, impl='fast',
+          batch_size=256):
     return [RunConfig(task=task, steps=WARMUP + steps, seed=s, start_steps=WARMUP,
                       eval_every=0, eval_episodes=0, log_every=10 ** 9,
                       agent=AgentConfig(algorithm=algorithm, beta=1.0, impl=impl,
-                                        td3=TD3Config(hidden=hidden),
+                                        td3=TD3Config(hidden=hidden, batch_size=batch_size),
                                         intrinsic=IntrinsicConfig(model=model,
                                                                   hidden=intrinsic_hidden)))
             for s in range(k)]
@@ -45,11 +46,11 @@ def _rate(fn, seconds):
 
 
 def measure(task, k, precision, steps, algorithm, model, hidden, device,
-            intrinsic_hidden=(256, 256), impl='fast'):
+            intrinsic_hidden=(256, 256), impl='fast', batch_size=256):
     """(aggregate training env steps/s, pieces per second) of one population."""
     with tempfile.TemporaryDirectory() as tmp:
         trainer = PopulationTrainer(_cfgs(task, k, steps, algorithm, model, hidden,
-                                          intrinsic_hidden, impl),
+                                          intrinsic_hidden, impl, batch_size),
                                     [f'{tmp}/m{i}' for i in range(k)], progress=False,
                                     tensorboard=False, precision=precision, device=device)
         summary = trainer.train()[0]
@@ -90,6 +91,7 @@ def main(argv=None):
     p.add_argument('--steps', type=int, default=200, help='timed training steps per member')
     p.add_argument('--hidden', type=int, nargs='+', default=[256, 256])
     p.add_argument('--intrinsic-hidden', type=int, nargs='+', default=[256, 256])
+    p.add_argument('--batch-size', type=int, default=256, help="TD3's batch (A.4.1: 256)")
     p.add_argument('--threads', type=int, default=2)
     p.add_argument('--device', default='cpu')
     p.add_argument('--impl', nargs='+', default=['fast'], choices=['fast', 'compiled'],
@@ -99,6 +101,8 @@ def main(argv=None):
                    help="fp32 one-output layers (the critics' last) as a multiply and sum "
                         '(now) or a baddbmm (before), in this order')
     args = p.parse_args(argv)
+    if args.batch_size < 1:
+        p.error('--batch-size must be at least 1')
     if args.steps <= CLOCK_AFTER_UPDATES:
         p.error(f'--steps must be above {CLOCK_AFTER_UPDATES}: the trainer times training '
                 'from its first updates on')
@@ -109,7 +113,7 @@ def main(argv=None):
     hidden = tuple(args.hidden)
     where = args.device if args.device != 'cuda' else torch.cuda.get_device_name()
     print(f'task {args.task}, {args.algorithm}+{args.intrinsic}, {hidden} nets, intrinsic '
-          f'{tuple(args.intrinsic_hidden)}, batch 256, '
+          f'{tuple(args.intrinsic_hidden)}, batch {args.batch_size}, '
           f'1 update per env step per member, {args.steps} timed steps after {WARMUP} random '
           f'ones, {args.threads} threads, device {where}', flush=True)
     base = None
@@ -122,7 +126,8 @@ def main(argv=None):
                     with one_output(mode):
                         agg, pc = measure(args.task, k, precision, args.steps,
                                           args.algorithm, args.intrinsic, hidden, args.device,
-                                          tuple(args.intrinsic_hidden), impl)
+                                          tuple(args.intrinsic_hidden), impl,
+                                          args.batch_size)
                     if base is None:
                         base = agg       # the first row: one fast single run, or K as given
                     tag = (' (1-out baddbmm)' if mode == 'baddbmm' else '') + \
