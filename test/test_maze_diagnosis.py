@@ -33,3 +33,16 @@ def test_episodes_end_at_a_terminal_or_where_the_next_row_does_not_continue():
     ret, left = discounted_returns(np.array([0, 0, 1.0, 0, 1.0, 2.0]), ends, 0.5)
     assert ret.tolist() == [0.25, 0.5, 1.0, 0.5, 1.0, 2.0]
     assert left.tolist() == [2, 1, 0, 1, 0, 0]
+
+
+def test_the_summary_keeps_runs_of_another_int_reward_scale_apart():
+    from dexr_ros.analysis.maze_diagnosis import summary_table
+    row = {'algorithm': 'dexr', 'intrinsic': 'disagreement', 'target': 'next_obs',
+           'beta': 10000.0, 'hidden': [64, 64], 'steps': 100, 'coverage': 0.5,
+           'goal_rewards': 0, 'phases': {}}
+    rows = [{**row, 'seed': s, 'int_reward_scale': c, 'coverage': 0.1 if c == 1 else 0.9}
+            for s in (0, 1) for c in (1.0, 0.01)]
+    lines = summary_table(rows).splitlines()[2:]
+    assert len(lines) == 2
+    by_scale = {line.split(' | ')[4]: line.split(' | ')[8] for line in lines}
+    assert by_scale == {'1': '0.10 [0.10, 0.10]', '0.01': '0.90 [0.90, 0.90]'}

@@ -134,6 +134,7 @@ def diagnose(run_dir):
            'intrinsic': cfg.agent.intrinsic.model if lrn.intrinsic is not None else None,
            'target': cfg.agent.intrinsic.target if lrn.intrinsic is not None else None,
            'beta': float(cfg.agent.beta), 'seed': cfg.seed, 'steps': n,
+           'int_reward_scale': float(cfg.agent.int_reward_scale),
            'hidden': list(cfg.agent.td3.hidden), 'goal_rewards': int((reward > 0).sum()),
            'coverage': coverage(obs[:, :2], task), 'phases': {}}
     names = lrn.names
@@ -143,7 +144,9 @@ def diagnose(run_dir):
                'at_bound': float(at_bound[sel].mean()) if sel.any() else float('nan'),
                'near_wall': float(near_wall[sel].mean()) if sel.any() else float('nan')}
         agent = names.index(label) if label in names else 0
-        r = reward if (names[agent] != 'int' or b is None) else reward + cfg.agent.beta * b
+        # int learns from c (r + beta b) (c: int_reward_scale), its Q is measured against that
+        r = reward if (names[agent] != 'int' or b is None) else \
+            cfg.agent.int_reward_scale * (reward + cfg.agent.beta * b)
         ret, left = discounted_returns(r.astype(np.float64), ends, gamma)
         # Late steps whose return the episode's end barely cuts (a goal ends it exactly, but
         # is too rare here to count on).
@@ -268,13 +271,15 @@ def summary_table(rows):
     groups = {}
     for r in rows:
         key = (r['algorithm'], r['intrinsic'] or '-', r['target'] or '-', r['beta'],
-               tuple(r['hidden']), r['steps'])
+               r.get('int_reward_scale', 1.0), tuple(r['hidden']), r['steps'])
         groups.setdefault(key, []).append(r)
-    head = ['algorithm', 'intrinsic', 'target', 'beta', 'nets', 'steps', 'seeds',
+    head = ['algorithm', 'intrinsic', 'target', 'beta', 'int reward scale', 'nets', 'steps',
+            'seeds',
             *(c[0] for c in SUMMARY_COLUMNS)]
     lines = ['| ' + ' | '.join(head) + ' |', '|' + '---|' * len(head)]
-    for (alg, model, target, beta, hidden, steps), rs in sorted(groups.items()):
-        cells = [alg, model, target, f'{beta:g}', 'x'.join(map(str, hidden)), str(steps),
+    for (alg, model, target, beta, scale, hidden, steps), rs in sorted(groups.items()):
+        cells = [alg, model, target, f'{beta:g}', f'{scale:g}', 'x'.join(map(str, hidden)),
+                 str(steps),
                  ' '.join(str(r['seed']) for r in sorted(rs, key=lambda r: r['seed']))]
         for _, get, digits in SUMMARY_COLUMNS:
             vals = [float(get(r)) for r in rs]
