@@ -28,6 +28,7 @@ WALL_BAND = 0.15          # the ball (radius 0.1) within 0.05 of touching
 BOUND = 0.99              # an action at its bound (x max_action)
 HORIZON_LEFT = 500        # gamma^500 = 0.007: a return cut by the episode's end is near exact
 LATE_SHARE = 0.2          # "late": the last 20% of the stored data, near the final policy
+TIME_WINDOW = 1000        # steps per point of the at-bounds curve over the run
 
 
 def wall_distance(xy, task):
@@ -142,7 +143,12 @@ def diagnose(run_dir):
         sel = after_warmup & (np.ones(n, bool) if code is None else phase == code)
         row = {'steps': int(sel.sum()), 'coverage': coverage(obs[sel, :2], task),
                'at_bound': float(at_bound[sel].mean()) if sel.any() else float('nan'),
-               'near_wall': float(near_wall[sel].mean()) if sel.any() else float('nan')}
+               'near_wall': float(near_wall[sel].mean()) if sel.any() else float('nan'),
+               # when the bang-bang sets in: the share at the bounds per TIME_WINDOW steps
+               'at_bound_over_time': [
+                   float(at_bound[w:w + TIME_WINDOW][sel[w:w + TIME_WINDOW]].mean())
+                   if sel[w:w + TIME_WINDOW].any() else float('nan')
+                   for w in range(0, n, TIME_WINDOW)]}
         agent = names.index(label) if label in names else 0
         # int learns from c (r + beta b) (c: int_reward_scale), its Q is measured against that
         r = reward if (names[agent] != 'int' or b is None) else \
@@ -289,6 +295,43 @@ def summary_table(rows):
     return '\n'.join(lines) + '\n'
 
 
+def config_label(r):
+    if r['algorithm'] == 'td3':
+        return 'td3'
+    scale = r.get('int_reward_scale', 1.0)
+    return (f"{r['algorithm']} {r['intrinsic']} beta {r['beta']:g}"
+            + (f" (int x{scale:g})" if scale != 1 else '')
+            + (' delta' if r['target'] == 'delta' else ''))
+
+
+def bounds_figure(rows, path):
+    """The explorer's share of actions at the bounds over the run, per configuration (mean
+    over seeds, each seed faint): when the bang-bang sets in."""
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(6.4, 3.6))
+    groups = {}
+    for r in rows:
+        groups.setdefault(config_label(r), []).append(r)
+    for i, (label, rs) in enumerate(sorted(groups.items())):
+        curves = [r['phases'].get('int', r['phases'].get('all', {})).get('at_bound_over_time')
+                  for r in rs]
+        curves = [np.array(c) for c in curves if c]
+        if not curves:
+            continue
+        n = min(len(c) for c in curves)
+        x = (np.arange(n) + 0.5) * TIME_WINDOW / 1000
+        colour = f'C{i % 10}'
+        for c in curves:
+            ax.plot(x, c[:n], color=colour, alpha=0.25, lw=0.8)
+        ax.plot(x, np.nanmean([c[:n] for c in curves], axis=0), color=colour, lw=2,
+                label=f'{label} ({len(curves)} seeds)')
+    ax.set_xlabel('env steps (k)')
+    ax.set_ylabel("explorer's actions at a bound")
+    ax.set_ylim(0, 1)
+    ax.legend(fontsize=7, loc='lower right')
+    return save_figure(fig, path)
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(prog='python -m dexr_ros.analysis.maze_diagnosis',
                                 description=__doc__.split('\n')[0])
@@ -307,6 +350,7 @@ def main(argv=None):
         rows.append(info)
         print(json.dumps(info))
     (out / 'diagnosis.json').write_text(json.dumps(rows, indent=1))
+    bounds_figure(rows, out / 'bounds_over_time.png')
     (out / 'diagnosis.md').write_text(summary_table(rows))
     print(summary_table(rows))
     return 0
