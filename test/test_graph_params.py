@@ -1,5 +1,8 @@
 """Runtime parameters through the set_parameters service, as `ros2 param set` sends them."""
+import copy
+
 import pytest
+import torch
 import rclpy
 from dexr_msgs.msg import Action, LearnerStatus
 from rclpy.parameter import Parameter
@@ -76,6 +79,23 @@ def test_beta_change_is_reported_and_takes_what_users_type(graph, executor, spin
     assert result.successful, result.reason
     spin_until(lambda: statuses and statuses[-1].beta == 10000.0, 20.0, 'beta in the status')
     assert learner.get_parameter('beta').value == 10000.0
+    # It reached what the next update reads: the learner as the parameter left it, against a
+    # copy told the old beta, on one batch from its buffer: int's target differs by exactly
+    # (10000 - 1) x the bonus, ext's not at all (the executor is idle between spins).
+    spin_until(lambda: learner.learner.updates > 0, 60.0, 'training')
+    now = copy.deepcopy(learner.learner)
+    before = copy.deepcopy(now)
+    before.set_beta(1.0)
+    batch = learner.buffer.sample(learner.cfg.agent.td3.batch_size)
+    torch.manual_seed(5)
+    old = before.update(batch)
+    torch.manual_seed(5)
+    new = now.update(batch)
+    bonus = float(old['intrinsic_reward'])
+    assert bonus > 0
+    assert float(new['int/target']) - float(old['int/target']) == \
+        pytest.approx(9999.0 * bonus, rel=1e-3)
+    assert float(new['ext/target']) == float(old['ext/target'])
     # ...and `1e-3` arrives as a string.
     result = set_param(probe, executor, spin_until, 'learner', 'beta', '1e-3',
                        Parameter.Type.STRING)
