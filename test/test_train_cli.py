@@ -210,3 +210,31 @@ def test_a_kept_cell_of_the_results_page_reads_as_the_config_it_ran():
         assert t['truncation_p'] == recorded['truncation']['truncation_p']
         if recorded['agent']['algorithm'] == 'dexr':     # the per-episode decay's intent
             assert (t['truncation_decay_start'], t['truncation_decay_steps']) == (1000, 29000)
+
+
+def test_a_population_from_the_command_line_writes_one_run_directory_per_member(tmp_path):
+    """--seeds x --betas: one member per pair, each its own complete run with its own seed
+    and beta recorded (the README's population command)."""
+    from dexr_ros.train import main
+    root = tmp_path / 'pop'
+    assert main(['--task', 'Hopper', '--algorithm', 'dexr', '--steps', '150',
+                 '--start-steps', '100', '--eval-every', '150', '--eval-episodes', '1',
+                 '--hidden', '8', '8', '--intrinsic-hidden', '8', '8', '--threads', '1',
+                 '--seeds', '0', '1', '--betas', '1', '100', '--no-progress',
+                 '--out', str(root)]) == 0
+    dirs = sorted(p.name for p in root.iterdir())
+    assert dirs == ['Hopper-dexr-b1-s0', 'Hopper-dexr-b1-s1', 'Hopper-dexr-b100-s0',
+                    'Hopper-dexr-b100-s1']
+    for name in dirs:
+        cfg = yaml.safe_load((root / name / 'config.yaml').read_text())
+        beta, seed = name.split('-b')[1].split('-s')
+        assert (cfg['agent']['beta'], cfg['seed']) == (float(beta), int(seed))
+        ckpt = load_checkpoint(root / name / 'checkpoint.pt')
+        assert ckpt['env_steps'] == 150 and ckpt['learner']['updates'] == 50
+        assert [int(r['env_steps']) for r in csv.DictReader(
+            open(root / name / 'evaluations.csv'))] == [150]
+    # the members are different runs (their own seeds), not one run written four times
+    # (across betas the evaluated ext may agree this early: beta moves only int)
+    for beta in ('1', '100'):
+        assert (root / f'Hopper-dexr-b{beta}-s0' / 'evaluations.csv').read_text() != \
+            (root / f'Hopper-dexr-b{beta}-s1' / 'evaluations.csv').read_text()
