@@ -175,3 +175,31 @@ def test_the_progress_rate_starts_over_when_a_restarted_learner_counts_from_its_
     rate.add(5.0, 500)
     assert rate.add(6.0, 300) == 0.0                      # restarted: no negative rate
     assert rate.add(8.0, 320) == pytest.approx(10.0)
+
+
+def test_the_respawn_limit_restarts_a_dying_node_that_many_times_then_gives_up(tmp_path,
+                                                                             capsys):
+    """--respawn N: a node that keeps dying is started N more times (the learner and the
+    policy with resume:=true), then the bringup gives up on it and says so; a node that
+    refused its parameters (code 2) is not restarted at all."""
+    import os
+    import types
+    from dexr_ros.nodes.bringup import Child, supervise
+    monitor = types.SimpleNamespace(take_pending=lambda: None, status=None, restarts=0,
+                                    episodes=0, last_eval=None)
+    stop = {'signal': None}
+    dies = [sys.executable, '-c', 'import sys; sys.exit(3)']
+    learner = Child('learner', list(dies), tmp_path / 'learner.log', dict(os.environ))
+    reason, dead = supervise([learner], monitor, 100, False, stop, respawn=2)
+    assert (reason, dead) == ('died', learner)
+    assert learner.restarts == 2 and monitor.restarts == 2
+    assert learner.cmd[-2:] == ['-p', 'resume:=true']        # from its checkpoint
+    err = capsys.readouterr().err
+    assert 'restart 1 of 2' in err and 'restart 2 of 2' in err and 'restart 3' not in err
+    assert '[bringup] restart 2' in learner.tail()
+    refuses = Child('sim', [sys.executable, '-c', 'import sys; sys.exit(2)'],
+                    tmp_path / 'sim.log', dict(os.environ))
+    reason, dead = supervise([refuses], monitor, 100, False, stop, respawn=3)
+    assert (reason, dead, refuses.restarts) == ('died', refuses, 0)
+    for child in (learner, refuses):
+        child.wait(5)
