@@ -290,3 +290,29 @@ def test_a_missing_or_malformed_grid_is_refused_in_one_line(tmp_path, capsys):
     assert experiments.main(['status', str(tmp_path / 'none.yaml')]) == 2
     assert 'cannot read the grid file' in capsys.readouterr().err
     assert not (tmp_path / 'r').exists()                  # nothing written for a bad grid
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_a_via_ros_cell_trains_through_the_graph(tmp_path, ros_domain_id):
+    """A grid cell with via_ros: the bringup's three node processes train it (the
+    evidence-ros comparison's path); its run directory has the learner's record, and the
+    report reads it as a graph run."""
+    from dexr_ros.runners.runio import load_arrays
+    grid = {'seeds': [0], 'budget': {'PointMaze': 300}, 'start_steps': 100, 'eval_every': 150,
+            'eval_episodes': 1, 'hidden': [8, 8], 'intrinsic_hidden': [8, 8],
+            'cells': [{'tasks': ['PointMaze-MediumUMaze'], 'algorithms': ['dexr'],
+                       'beta': [1], 'via_ros': True}]}
+    path, root = tmp_path / 'g.yaml', tmp_path / 'grid'
+    path.write_text(yaml.safe_dump(grid))
+    _, failures = experiments.run_grid(path, root, workers=1)
+    assert not failures
+    (spec,) = experiments.expand_grid(grid)
+    out = spec.directory(root)
+    summary = json.loads((out / 'summary.json').read_text())
+    assert summary['via_ros'] is True and summary['env_steps'] == 300
+    assert (out / 'logs' / 'learner.log').is_file()          # the graph's, not in-process
+    evals = [int(r.split(',')[0]) for r in (out / 'evaluations.csv').read_text().split()[1:]]
+    assert evals == [150, 300]
+    assert len(load_arrays(out / 'replay.npz')['reward']) == 300
+    assert [r.via_ros for r in load_runs(root)] == [True]
