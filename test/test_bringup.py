@@ -203,3 +203,28 @@ def test_the_respawn_limit_restarts_a_dying_node_that_many_times_then_gives_up(t
     assert (reason, dead, refuses.restarts) == ('died', refuses, 0)
     for child in (learner, refuses):
         child.wait(5)
+
+
+def test_a_train_runs_config_yaml_starts_a_graph_run_with_the_same_settings(tmp_path,
+                                                                            ros_domain_id):
+    """One configuration behind both commands: the bringup takes the RunConfig a train run
+    recorded, and its learner node records the same RunConfig (issue 40)."""
+    from dexr_ros.train import main as train_main
+    first, second = tmp_path / 'inproc', tmp_path / 'graph'
+    assert train_main(['--task', 'PointMaze-MediumUMaze', '--steps', '300', '--start-steps',
+                       '100', '--eval-every', '150', '--eval-episodes', '1', '--hidden', '8',
+                       '8', '--intrinsic-hidden', '8', '8', '--batch-size', '32', '--lr',
+                       '0.001', '--int-reward-scale', '0.5', '--intrinsic-target', 'delta',
+                       '--truncation-p', '0.2', '--threads', '1', '--precision', 'fp32',
+                       '--seed', '4', '--no-progress', '--out', str(first)]) == 0
+    proc = subprocess.run([sys.executable, '-m', 'dexr_ros.bringup', '--config',
+                           str(first / 'config.yaml'), '--out', str(second), '--no-progress'],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    recorded = [yaml.safe_load((d / 'config.yaml').read_text()) for d in (first, second)]
+    keys = set(recorded[0]) - {'population', 'device'}
+    assert {k: recorded[1][k] for k in keys} == {k: recorded[0][k] for k in keys}
+    assert recorded[1]['agent']['int_reward_scale'] == 0.5
+    assert recorded[1]['truncation']['truncation_p'] == 0.2
+    ckpt = load_checkpoint(second / 'checkpoint.pt')
+    assert ckpt['env_steps'] == 300

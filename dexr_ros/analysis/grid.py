@@ -29,7 +29,7 @@ from pathlib import Path
 import yaml
 
 from ..core.config import (ALGORITHMS, EIPO_SWITCH_RULES, INTRINSIC_TARGETS, PRECISIONS,
-                           TRUNCATION_FIELDS, RunConfig, is_maze, paper_start_steps)
+                           RunConfig, is_maze, paper_start_steps, to_dict)
 from ..nodes.domains import claim_domain
 from ..runners.host import cpu_description
 
@@ -142,9 +142,6 @@ def expand_grid(grid):
             if precision != 'fp32' and alg in ('eipo', 'sb3_td3'):
                 raise ValueError(f'{alg} trains in fp32 only; precision {precision} is for '
                                  'the TD3 family')
-            if cell.get('via_ros') and target != 'next_obs':
-                raise ValueError('a via_ros cell trains the learner node, whose forward models '
-                                 'predict next_obs; intrinsic_target delta is in-process only')
             family = 'PointMaze' if is_maze(task) else 'locomotion'
             steps = int(budgets.get(task, budgets.get(family, grid.get('steps', 100_000))))
             if alg in NO_INTRINSIC:
@@ -164,21 +161,14 @@ def expand_grid(grid):
     return specs
 
 
-def run_via_ros(spec, out, trunc):
+def run_via_ros(spec, out):
     """Train one RunSpec through the ROS graph: the bringup, its three node processes."""
     import subprocess
     out.mkdir(parents=True, exist_ok=True)
+    # The same RunConfig the in-process path trains (the bringup gives each node its part).
     config = out / 'bringup.yaml'
-    config.write_text(yaml.safe_dump({
-        'learner': {'ros__parameters': {
-            'task': spec.task, 'algorithm': spec.algorithm, 'intrinsic': spec.intrinsic,
-            'beta': spec.beta, 'hidden': list(spec.hidden),
-            'intrinsic_hidden': list(spec.intrinsic_hidden), 'steps': spec.steps,
-            'seed': spec.seed, 'start_steps': spec.start_steps, 'eval_every': spec.eval_every,
-            'eval_episodes': spec.eval_episodes, 'threads': 1,
-            'precision': spec.precision, 'impl': spec.impl}},
-        'policy': {'ros__parameters': {f: getattr(trunc, f) for f in TRUNCATION_FIELDS}},
-        'sim': {'ros__parameters': {}}}))
+    config.write_text(yaml.safe_dump({**to_dict(_run_config(spec)),
+                                      'precision': spec.precision}))
     # Its own ROS domain, held while the cell runs, discovery on this machine only: parallel
     # cells (and test suites, benchmarks) never meet.
     start = time.monotonic()
@@ -266,8 +256,7 @@ def _run_job(specs, root, extend_from=None):
         if out.exists():
             shutil.rmtree(out)       # an unfinished run without a resumable checkpoint restarts
     if specs[0].via_ros:
-        spec, cfg = specs[0], _run_config(specs[0])
-        return [_finish(spec, outs[0], run_via_ros(spec, outs[0], cfg.truncation))]
+        return [_finish(specs[0], outs[0], run_via_ros(specs[0], outs[0]))]
     if specs[0].algorithm == 'eipo':
         from ..runners.onpolicy import EipoTrainer
         spec = specs[0]
@@ -326,7 +315,6 @@ def _extended(specs, outs, old_root):
     """The job's population continued from the same runs finished at a smaller budget in
     old_root (copied into the new root), where that equals training them to the new
     budget from the start; else None, with the reason in the log."""
-    from ..core.config import to_dict
     from ..runners.runio import load_checkpoint
     from ..runners.train import PopulationTrainer
     olds = [s.directory(old_root) for s in specs]

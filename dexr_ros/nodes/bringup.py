@@ -23,8 +23,9 @@ from pathlib import Path
 
 import yaml
 
-from ..core.config import (ALGORITHMS, ON_POLICY, TRUNCATION_FIELDS, EipoConfig,
-                          paper_start_steps, paper_truncation)
+from ..core.config import (ON_POLICY, PRECISIONS, TRUNCATION_FIELDS, EipoConfig, RunConfig,
+                          from_dict, paper_start_steps, paper_truncation)
+from ..core.options import BY_PATH, add_run_flags, flags_given, node_options, node_params
 
 NODE_MODULES = {'learner': 'dexr_ros.nodes.learner', 'sim': 'dexr_ros.nodes.sim',
                 'policy': 'dexr_ros.nodes.policy', 'robot': 'dexr_ros.nodes.robot'}
@@ -49,15 +50,21 @@ def build_parser():
     p = argparse.ArgumentParser(
         prog='python -m dexr_ros.bringup',
         description='Train DEXR (or a baseline) as a graph of rclpy nodes: sim, policy, learner.')
-    p.add_argument('--config', help=f'ROS params-file YAML (default: {default_config_path()})')
-    p.add_argument('--task', help='task id, e.g. PointMaze-MediumUMaze, Hopper, SparseHopper')
-    p.add_argument('--algorithm', choices=ALGORITHMS)
-    p.add_argument('--intrinsic', choices=['disagreement', 'icm', 'dynamics'])
-    p.add_argument('--beta', type=float, help='intrinsic reward scale (Eq. 7)')
-    p.add_argument('--steps', type=int, help='env step budget, all actors together')
-    p.add_argument('--start-steps', type=int, help='random-action warm-up, all actors together')
-    p.add_argument('--hidden', type=int, nargs='+', help='network widths, e.g. 256 256')
-    p.add_argument('--seed', type=int)
+    p.add_argument('--config', help='a run configuration: RunConfig fields, as train takes '
+                   "(a run's own config.yaml included), or a ROS params file with a section "
+                   f'per node (default: {default_config_path()}); flags override it')
+    # Every RunConfig field that applies to the graph: the same flags as train's, from one
+    # table (core/options.py), each given to the node that owns it.
+    add_run_flags(p, graph=True)
+    p.add_argument('--precision', choices=(*PRECISIONS, 'auto'),
+                   help="the learner's matmul precision (default auto: bf16 where the host "
+                   'has AMX, fp32 elsewhere and for eipo); the learner node trains on the CPU')
+    p.add_argument('--replay-from', metavar='BAG',
+                   help='a rosbag2 bag (bringup --record) whose transitions fill the replay '
+                   'buffer before training: offline data as a warm start, checked row by row')
+    p.add_argument('--replay-key-dir', metavar='DIR',
+                   help="with --replay-from, the recording run's key directory (<run "
+                   "dir>/keys): rows its actors did not tag are refused")
     p.add_argument('--actors', type=int, default=1,
                    help='sim+policy pairs (default 1); with --role learner: all the run has, '
                    'on every host; with --role actors: the ones this host starts')
@@ -125,6 +132,10 @@ def resolve_params(args):
         raw = yaml.safe_load(path.read_text()) or {}
     except (OSError, yaml.YAMLError) as e:
         raise SystemExit(f'error: cannot read config {path}: {e}')
+    if not isinstance(raw, dict):
+        raise SystemExit(f'error: {path} does not hold a mapping')
+    if raw and not set(raw) & set(NODE_MODULES):
+        raw = params_of_run_config(raw, path)
     params = {}
     for name in NODE_MODULES:
         section = raw.get(name, {}) or {}
@@ -133,12 +144,13 @@ def resolve_params(args):
     if unknown:
         raise SystemExit(f'error: {path}: unknown node sections {unknown}; '
                          f'expected {sorted(NODE_MODULES)}')
+    for option_path, value in flags_given(args, graph=True).items():
+        option = BY_PATH[option_path]
+        params[option.node][option.param] = value
+    for key in ('precision', 'replay_from', 'replay_key_dir'):
+        if getattr(args, key) is not None:
+            params['learner'][key] = getattr(args, key)
     learner = params['learner']
-    for key in ('task', 'algorithm', 'intrinsic', 'beta', 'steps', 'seed', 'start_steps',
-                'hidden'):
-        value = getattr(args, key)
-        if value is not None:
-            learner[key] = value
     if args.actors < 1:
         raise SystemExit('error: --actors must be >= 1')
     learner.setdefault('task', 'PointMaze-MediumUMaze')
@@ -157,11 +169,44 @@ def resolve_params(args):
         params[name]['task'] = learner['task']
         params[name]['seed'] = learner['seed']
     params['policy']['algorithm'] = learner['algorithm']
+    # The learner records the policy's run options in config.yaml (it does not act on them).
+    learner.update({o.param: params['policy'][o.param] for o in node_options('policy')
+                    if o.param in params['policy']})
     if 'hidden' in learner:
         params['policy']['hidden'] = learner['hidden']
     out = Path(args.out or f"runs/ros-{learner['task']}-{learner['algorithm']}-s{learner['seed']}")
     learner['run_dir'] = str(out)
     return params, out
+
+
+RUN_RECORD_KEYS = ('precision', 'device', 'population')   # beside RunConfig in config.yaml
+
+
+def params_of_run_config(raw, path):
+    """A RunConfig YAML (train's --config, a run's config.yaml) as the nodes' sections: every
+    field the graph has, given to the node that owns it (core/options.py)."""
+    record = {k: raw.pop(k) for k in (*RUN_RECORD_KEYS, 'weights_every') if k in raw}
+    try:
+        cfg = from_dict(RunConfig, raw).validate()
+    except (TypeError, ValueError) as e:
+        raise SystemExit(f'error: {path}: {e}')
+    sections = {name: {'ros__parameters': node_params(cfg, name)}
+                for name in ('learner', 'policy')}
+    learner = sections['learner']['ros__parameters']
+    if cfg.agent.algorithm in ON_POLICY:
+        # The on-policy learner node's widths and rollout are eipo's; the TD3 family's warm-up,
+        # batch, noise and schedule are not its options (_on_policy_params says so otherwise).
+        learner.update(hidden=list(cfg.agent.eipo.hidden), rollout_steps=cfg.agent.eipo.num_steps)
+        for key in ('start_steps', 'batch_size'):
+            learner.pop(key)
+        sections['policy'] = {}
+    for key in ('precision', 'weights_every'):
+        if key in record:
+            learner[key] = record[key]
+    if record.get('device', 'cpu') != 'cpu':
+        print(f"[bringup] note: {path} trained on {record['device']}; the learner node trains "
+              'on the CPU', file=sys.stderr)
+    return sections
 
 
 def _user_task_horizon(task):

@@ -18,10 +18,10 @@ from dexr_msgs.msg import EpisodeSummary, EvaluationResult, LearnerStatus, Polic
 from rclpy.node import Node
 
 from ..core.algorithms import make_learner
-from ..core.config import (IMPLS, OFF_POLICY, ON_POLICY, INTRINSIC_MODELS, PRECISIONS, AgentConfig,
-                           IntrinsicConfig, RunConfig, TD3Config, is_maze, to_dict,
-                           validated_beta)
+from ..core.config import (OFF_POLICY, ON_POLICY, PRECISIONS, TD3Config, is_maze, replace,
+                           to_dict, validated_beta)
 from ..core.evaluation import eval_seed, evaluate
+from ..core.options import config_from_params, node_options
 from ..core.replay import ReplayBuffer, replay_capacity
 from ..core.serialization import pack
 from ..core.tasks import make_task, task_info
@@ -32,8 +32,8 @@ from . import qos
 from .auth import SignedPublisher, bag_tag_check, checked, node_signer
 from .diagnostics import Diagnostics
 from .messages import Rejected, RejectCounter, check_transition, weights_fields
-from .params import (accept, bool_param, coerce_yaml_numbers, float_param, int_list_param,
-                     int_param, refuse, str_param, task_param)
+from .params import (accept, bool_param, coerce_yaml_numbers, declare_options, int_param,
+                     refuse, str_param)
 from .spin import run_node
 
 
@@ -48,36 +48,20 @@ class LearnerNode(Node):
     def __init__(self, **kwargs):
         super().__init__('learner', **kwargs)
         coerce_yaml_numbers(self)
-        d = RunConfig()
-        task = task_param(self, d.task)
-        algorithm = str_param(self, 'algorithm', self.ALGORITHMS[0], 'algorithm',
-                              self.ALGORITHMS)
-        intrinsic = str_param(self, 'intrinsic', d.agent.intrinsic.model,
-                              'intrinsic reward model', INTRINSIC_MODELS)
-        beta = float_param(self, 'beta', d.agent.beta, 'intrinsic reward scale in the int '
-                           'target r + beta * b (Eq. 7)', 0.0, 1e12)
-        hidden = int_list_param(self, 'hidden', list(self.DEFAULT_HIDDEN), 'network widths')
-        intrinsic_hidden = int_list_param(self, 'intrinsic_hidden',
-                                          list(d.agent.intrinsic.hidden),
-                                          "intrinsic model's widths")
-        batch_size = int_param(self, 'batch_size', d.agent.td3.batch_size, 'batch size', 1)
-        steps = int_param(self, 'steps', d.steps, 'env step budget (0: no limit)', 0)
-        seed = int_param(self, 'seed', d.seed, 'seed', 0)
-        start_steps = int_param(self, 'start_steps', d.start_steps, 'transitions (all actors) '
-                                'before the first update', 0)
-        eval_every = int_param(self, 'eval_every', d.eval_every, 'evaluate the ext actor every '
-                               'N transitions (0: never)', 0)
-        eval_episodes = int_param(self, 'eval_episodes', d.eval_episodes, 'episodes per '
-                                  'evaluation', 0)
-        log_every = int_param(self, 'log_every', d.log_every, 'updates per train.csv row', 1)
-        threads = int_param(self, 'threads', d.threads, 'torch threads (0: default)', 0)
+        # Every RunConfig field the graph has, one parameter each (core/options.py).
+        values = declare_options(self, node_options('learner'),
+                                 defaults={'hidden': self.DEFAULT_HIDDEN,
+                                           'algorithm': self.ALGORITHMS[0]},
+                                 choices={'algorithm': self.ALGORITHMS})
+        task_info(values['task'])        # an unknown task is refused with the known ones
+        # The policy's options too, so that config.yaml records the whole run.
+        values.update(declare_options(self, node_options('policy'), record_only=True))
+        task, algorithm, beta = values['task'], values['algorithm'], values['beta']
+        intrinsic, hidden, seed = values['intrinsic'], values['hidden'], values['seed']
+        impl, threads = values['impl'], values['threads']
         precision = str_param(self, 'precision', 'auto', 'matmul precision (bf16: bf16 copies '
                               'of fp32 masters; auto, the default: bf16 where the host has '
                               'AMX, fp32 elsewhere and for eipo)', (*PRECISIONS, 'auto'))
-        impl = str_param(self, 'impl', d.agent.impl, 'learner implementation (compiled: the '
-                         'gradients through torch.compile, backward passes included, tens of '
-                         'seconds to compile at the first update; reference: the plain one)',
-                         IMPLS)
         if precision == 'auto':          # the learner node trains on the CPU
             precision = resolve_precision('auto', 'cpu', self.ALGORITHMS != OFF_POLICY, impl)
             self.get_logger().info(f'precision auto: {precision} ({cpu_description()})')
@@ -102,15 +86,9 @@ class LearnerNode(Node):
         self.add_on_set_parameters_callback(self.validate_params)
         self.add_post_set_parameters_callback(self.apply_params)
 
-        agent = AgentConfig(algorithm=algorithm, beta=beta, impl=impl,
-                            td3=TD3Config(hidden=tuple(hidden), batch_size=batch_size),
-                            intrinsic=IntrinsicConfig(model=intrinsic,
-                                                      hidden=tuple(intrinsic_hidden)))
-        self.cfg = RunConfig(task=task, steps=steps, seed=seed, start_steps=start_steps,
-                             eval_every=eval_every, eval_episodes=eval_episodes,
-                             log_every=log_every, threads=threads,
-                             agent=self.agent_config(agent, tuple(hidden), actors, extra)
-                             ).validate()
+        cfg = config_from_params(values)
+        self.cfg = replace(cfg, agent=self.agent_config(cfg.agent, tuple(hidden), actors,
+                                                        extra)).validate()
         if threads > 0:
             torch.set_num_threads(threads)
         torch.manual_seed(seed)

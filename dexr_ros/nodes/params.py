@@ -96,3 +96,29 @@ def bool_param(node, name, default, description, read_only=True):
     desc = ParameterDescriptor(type=ParameterType.PARAMETER_BOOL, description=description,
                                read_only=read_only)
     return bool(node.declare_parameter(name, bool(default), desc).value)
+
+
+def declare_options(node, options, defaults=None, choices=None, record_only=False):
+    """Declare each run option (core/options.py) as a parameter, its descriptor from the
+    option's help, type and range (read-only unless the option changes at runtime); returns
+    {parameter: value}. defaults / choices: {parameter: ...} where this node differs.
+    record_only: another node's options, held here read-only for this node's record."""
+    defaults, choices = defaults or {}, choices or {}
+    values = {}
+    for o in options:
+        default = defaults.get(o.param, o.default())
+        read_only = record_only or not o.runtime
+        help = o.help + (f' (as the {o.node} node started with it, for the run record; the '
+                         f'{o.node} node acts on it)' if record_only else '')
+        if isinstance(default, (tuple, list)):
+            values[o.param] = int_list_param(node, o.param, list(default), help, read_only)
+        elif isinstance(default, str):
+            values[o.param] = str_param(node, o.param, default, help,
+                                        choices.get(o.param, o.choices) or None, read_only)
+        elif isinstance(default, int):
+            values[o.param] = int_param(node, o.param, default, help, o.low, o.high,
+                                        read_only)
+        else:
+            values[o.param] = float_param(node, o.param, default, help, o.low, o.high,
+                                          read_only)
+    return values

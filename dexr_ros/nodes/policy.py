@@ -20,13 +20,14 @@ from rclpy.node import Node
 from ..core.collection import ActingPolicy, make_actors
 from ..core.config import OFF_POLICY, TRUNCATION_FIELDS, RunConfig, TD3Config, TruncationConfig
 from ..core.serialization import WeightsError, from_manifest, unpack_into
+from ..core.options import node_options
 from ..core.tasks import task_spaces
 from ..core.truncation import TruncationSchedule
 from . import qos
 from .auth import SignedPublisher, checked, node_signer
 from .diagnostics import Diagnostics
 from .messages import Rejected, RejectCounter, check_observation, to_f32
-from .params import (accept, bool_param, coerce_yaml_numbers, float_param, int_list_param,
+from .params import (accept, bool_param, coerce_yaml_numbers, declare_options, int_list_param,
                      int_param, refuse, str_param, task_param)
 from .spin import run_node
 
@@ -157,25 +158,10 @@ class PolicyNode(ActorNodeBase):
         defaults = RunConfig()
         start_steps = int_param(self, 'start_steps', defaults.start_steps, 'uniformly random '
                                 'actions first (this actor)', 0)
-        expl_noise = float_param(self, 'expl_noise', defaults.agent.td3.expl_noise,
-                                 'Gaussian collection noise x max_action (TD3)', 0.0, 10.0,
-                                 read_only=True)
-        d = defaults.truncation
-        trunc = TruncationConfig(
-            float_param(self, 'truncation_p', d.truncation_p, 'DEXR: probability of handing '
-                        'over to int before each step, until truncation_decay_start; setting '
-                        'it resets p to this value from the current step (A.1: 1 - gamma)',
-                        0.0, 1.0),
-            float_param(self, 'truncation_p_final', d.truncation_p_final, 'floor of p, '
-                        'reached at run step truncation_decay_start + truncation_decay_steps '
-                        '(A.1: 1/H)', 0.0, 1.0),
-            int_param(self, 'truncation_decay_start', d.truncation_decay_start, "the run's env "
-                      'step (all actors) from which p falls (default: the end of the random '
-                      'warm-up)', 0, read_only=False),
-            int_param(self, 'truncation_decay_steps', d.truncation_decay_steps, 'p falls '
-                      "geometrically over this many of the run's env steps (all actors) to "
-                      'truncation_p_final; 0: p stays at truncation_p', 0,
-                      read_only=False)).validate()
+        # Its run options (the collection noise, DEXR's schedule), core/options.py.
+        values = declare_options(self, node_options('policy'))
+        expl_noise = values.pop('expl_noise')
+        trunc = TruncationConfig(**values).validate()
         # Where the schedule and the warm-up count are kept across restarts and --resume
         # (the bringup names a file in the run directory; '' keeps nothing).
         self.state_file = str_param(self, 'state_file', '', 'JSON file of the schedule and '

@@ -20,15 +20,14 @@ import yaml
 
 from ..core.algorithms import ReferenceAsPopulation
 from ..core.collection import PopulationActing
-from ..core.config import (ALGORITHMS, EIPO_SWITCH_RULES, IMPLS, INTRINSIC_MODELS,
-                           INTRINSIC_TARGETS, ON_POLICY, PRECISIONS, TRUNCATION_FIELDS,
-                           RunConfig, from_dict, replace, to_dict)
+from ..core.config import ON_POLICY, PRECISIONS, RunConfig, from_dict, replace, to_dict
 from ..core.evaluation import eval_seed, evaluate_members
 from ..core.population import PopulationLearner, network_bytes_estimate
 from ..core.replay import PHASE_INT, PopulationReplay, buffer_bytes, replay_capacity
-from ..core.tasks import (TASK_IDS, env_state, make_task, paper_start_steps, paper_truncation,
+from ..core.tasks import (env_state, make_task, paper_start_steps, paper_truncation,
                          set_env_state, task_info)
 from ..core.truncation import TruncationSchedule
+from ..core.options import add_run_flags, flags_given, set_path
 from .host import cpu_description, precision_warning, resolve_precision
 from .runio import RunDirectory, load_arrays, load_checkpoint, time_left
 
@@ -530,54 +529,21 @@ def build_parser():
     p = argparse.ArgumentParser(prog='python -m dexr_ros.train',
                                 description=__doc__.split('\n')[0])
     p.add_argument('--config', help='YAML file with RunConfig fields (flags override it)')
-    p.add_argument('--task', help=f'one of {", ".join(TASK_IDS)}; or gym:<EnvId> (a gymnasium '
-                   'env with Box spaces) or <module>:<callable> returning one')
-    p.add_argument('--algorithm', choices=ALGORITHMS)
-    p.add_argument('--intrinsic', choices=INTRINSIC_MODELS)
-    p.add_argument('--beta', type=float, help='intrinsic reward scale (Eq. 7)')
-    p.add_argument('--int-reward-scale', type=float,
-                   help="int learns from this x (r + beta b) (default 1, the paper's): the "
-                   "same objective, its Q divided (docs/maze-diagnosis.md)")
-    p.add_argument('--truncation-p', type=float, help='initial truncation probability p')
-    p.add_argument('--truncation-p-final', type=float, help='floor of p')
-    p.add_argument('--truncation-decay-start', type=int,
-                   help='env step at which p starts to fall (default: the end of the warm-up)')
-    p.add_argument('--truncation-decay-steps', type=int,
-                   help='env steps over which p falls geometrically to its floor (default: '
-                   'the rest of the budget; 0: p stays constant)')
+    # Every RunConfig field's flag, from the one table the bringup and the nodes share.
+    add_run_flags(p)
     p.add_argument('--paper-truncation', action='store_true',
                    help="use the task's A.5 truncation schedule even if --config sets one "
                    '(the default otherwise)')
-    p.add_argument('--steps', type=int, help='env step budget')
-    p.add_argument('--start-steps', type=int, help='uniformly random actions first (default: '
-                   "TD3's own, 10k on HalfCheetah/Ant, 1k elsewhere)")
-    p.add_argument('--eval-every', type=int)
-    p.add_argument('--eval-episodes', type=int)
-    p.add_argument('--hidden', type=int, nargs='+', help='actor/critic widths, e.g. 256 256')
-    p.add_argument('--intrinsic-hidden', type=int, nargs='+',
-                   help="intrinsic model's widths (default the paper's 256 256)")
-    p.add_argument('--intrinsic-target', choices=INTRINSIC_TARGETS,
-                   help="what Disagreement's and Dynamics' forward models predict: next_obs "
-                   "(default, as the official code) or delta (s' - s)")
-    p.add_argument('--impl', choices=IMPLS,
-                   help='learner implementation (default fast; compiled: fast with its '
-                   'gradients compiled by torch.compile, backward passes included, fp32 or '
-                   'bf16, tens of seconds to compile; reference: the plain one)')
-    p.add_argument('--seed', type=int)
     p.add_argument('--seeds', type=int, nargs='+',
                    help='train one member per seed (x --betas) as one population')
     p.add_argument('--betas', type=float, nargs='+',
                    help='train one member per beta (x --seeds) as one population')
-    p.add_argument('--eipo-switch', choices=EIPO_SWITCH_RULES,
-                   help="eipo's stage switch: compare the raw objective means (default) or, "
-                   'as the official code, the means after normalising them')
     p.add_argument('--precision', choices=(*PRECISIONS, 'auto'),
                    help='matmul precision (default auto: bf16 where the host has AMX or the '
                    'device is a GPU, fp32 elsewhere and for eipo): bf16 keeps fp32 masters, '
                    'Adam state and losses (shown to learn as fp32 does: docs/results.md, '
                    'bf16-check)')
     p.add_argument('--device', help='cpu (default) or cuda')
-    p.add_argument('--threads', type=int, help='torch threads (0: torch default)')
     p.add_argument('--out', help='run directory (default runs/<task>-<algorithm>-s<seed>); '
                    'for a population, the folder of its members (default runs/)')
     p.add_argument('--resume', metavar='RUN_DIR',
@@ -614,39 +580,20 @@ def config_from_args(args):
                   'a population; this single run matches it to float rounding, not bit for '
                   'bit', file=sys.stderr)
         cfg = from_dict(RunConfig, given)
-    names = ('task', 'steps', 'seed', 'start_steps', 'eval_every', 'eval_episodes', 'threads')
-    top = {k: getattr(args, k) for k in names if getattr(args, k) is not None}
-    cfg = replace(cfg, **top)
+    flags = flags_given(args)
+    for path, value in flags.items():
+        if not path.startswith('truncation.'):
+            cfg = set_path(cfg, path, value)
     task_info(cfg.task)  # refuses an unknown task id with the list of known ones
-    if 'start_steps' not in top and 'start_steps' not in given:
+    if 'start_steps' not in flags and 'start_steps' not in given:
         cfg = replace(cfg, start_steps=paper_start_steps(cfg.task))
-    agent = cfg.agent
-    if args.algorithm:
-        agent = replace(agent, algorithm=args.algorithm)
-    if args.beta is not None:
-        agent = replace(agent, beta=args.beta)
-    if args.int_reward_scale is not None:
-        agent = replace(agent, int_reward_scale=args.int_reward_scale)
-    if args.impl:
-        agent = replace(agent, impl=args.impl)
-    if args.intrinsic:
-        agent = replace(agent, intrinsic=replace(agent.intrinsic, model=args.intrinsic))
-    if args.hidden:
-        agent = replace(agent, td3=replace(agent.td3, hidden=tuple(args.hidden)))
-    if args.intrinsic_hidden:
-        agent = replace(agent, intrinsic=replace(agent.intrinsic,
-                                                 hidden=tuple(args.intrinsic_hidden)))
-    if args.intrinsic_target:
-        agent = replace(agent, intrinsic=replace(agent.intrinsic, target=args.intrinsic_target))
-    if args.eipo_switch:
-        agent = replace(agent, eipo=replace(agent.eipo, switch_rule=args.eipo_switch))
-    trunc = cfg.truncation
     if args.paper_truncation or 'truncation' not in given:
-        trunc = paper_truncation(cfg.task, cfg.steps, cfg.start_steps, task_info(cfg.task).horizon)
-    for name in TRUNCATION_FIELDS:
-        if getattr(args, name) is not None:
-            trunc = replace(trunc, **{name: getattr(args, name)})
-    return replace(cfg, agent=agent, truncation=trunc).validate()
+        cfg = replace(cfg, truncation=paper_truncation(cfg.task, cfg.steps, cfg.start_steps,
+                                                       task_info(cfg.task).horizon))
+    for path, value in flags.items():
+        if path.startswith('truncation.'):
+            cfg = set_path(cfg, path, value)
+    return cfg.validate()
 
 
 def population_from_args(args, cfg):
