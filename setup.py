@@ -18,6 +18,9 @@ ENTRY_POINTS = {
     'export': 'dexr_ros.export:main',
     'deploy': 'dexr_ros.deploy:main',
     'robot': 'dexr_ros.nodes.robot:main',
+    'report': 'dexr_ros.report:main',
+    'render': 'dexr_ros.render:main',
+    'lsvi_compare': 'dexr_ros.lsvi_compare:main',
 }
 # colcon (setup.py build / install / develop) installs the scripts into lib/dexr_ros, where
 # `ros2 run dexr_ros <name>` finds them by their plain names. pip (a wheel, editable or not)

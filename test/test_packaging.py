@@ -83,3 +83,21 @@ def test_scripts_on_path_do_not_take_generic_names():
     for name in ('bringup', 'learner', 'sim', 'policy', 'train', 'experiments', 'ctl'):
         assert (bin_dir / f'dexr-{name}').is_file(), name
         assert not (bin_dir / name).exists(), f'{name} would shadow other tools on PATH'
+
+
+def test_every_command_has_a_console_script_and_its_help_exits_0(capsys):
+    """Each `python -m dexr_ros.<command>` (the package top's thin modules, and the benchmarks)
+    answers --help with exit 0 and has a console script (issue 40)."""
+    import importlib
+    text = (REPO / 'setup.py').read_text()
+    targets = set(re.findall(r"'(dexr_ros\.[\w.]+):main'", text))
+    commands = sorted(p.stem for p in (REPO / 'dexr_ros').glob('*.py') if p.stem != '__init__')
+    assert commands and {f'dexr_ros.{c}' for c in commands} <= targets
+    benchmarks = [f'benchmarks.{p.stem}' for p in (REPO / 'dexr_ros' / 'benchmarks').glob('*.py')
+                  if 'def main' in p.read_text()]
+    for name in commands + benchmarks:
+        module = importlib.import_module(f'dexr_ros.{name}')
+        with pytest.raises(SystemExit) as stop:
+            module.main(['--help'])
+        assert stop.value.code == 0, name
+        assert 'usage:' in capsys.readouterr().out, name

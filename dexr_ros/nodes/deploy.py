@@ -232,12 +232,19 @@ class DeployNode(LifecycleNode):
 def main(argv=None):
     """`python -m dexr_ros.deploy POLICY_DIR [--ros-args ...]`."""
     argv = sys.argv[1:] if argv is None else list(argv)
+    import argparse
     ros = argv.index('--ros-args') if '--ros-args' in argv else len(argv)
     ours, ros_args = argv[:ros], argv[ros:]
-    if len(ours) != 1 or ours[0].startswith('-'):
-        print('usage: python -m dexr_ros.deploy POLICY_DIR [--ros-args ...]', file=sys.stderr)
-        return 2
-    return run_node(lambda: DeployNode(policy_dir=ours[0]), ['deploy', *ros_args])
+    parser = argparse.ArgumentParser(
+        prog='python -m dexr_ros.deploy',
+        description='Run an exported policy (python -m dexr_ros.export) on ros2_control\'s '
+        'standard topics: joint_states in, commands out, a lifecycle node (docs/deploy.md). '
+        'Everything after --ros-args goes to ROS: parameters (-p name:=value), remaps, '
+        '--params-file.')
+    parser.add_argument('policy_dir', metavar='POLICY_DIR',
+                        help='the folder python -m dexr_ros.export wrote')
+    args = parser.parse_args(ours)           # --help exits 0; a bad line exits 2, as before
+    return run_node(lambda: DeployNode(policy_dir=args.policy_dir), ['deploy', *ros_args])
 
 
 if __name__ == '__main__':
