@@ -101,3 +101,20 @@ def test_every_command_has_a_console_script_and_its_help_exits_0(capsys):
             module.main(['--help'])
         assert stop.value.code == 0, name
         assert 'usage:' in capsys.readouterr().out, name
+
+
+def test_the_benchmarks_share_impl_precision_and_one_output(capsys):
+    """learner, population and peers measure the same choices under the same flags (issue 40);
+    peers' earlier flags still select what they did."""
+    import importlib
+    for name in ('learner', 'population', 'peers'):
+        with pytest.raises(SystemExit):
+            importlib.import_module(f'dexr_ros.benchmarks.{name}').main(['--help'])
+        text = capsys.readouterr().out
+        for flag in ('--impl', '--precision', '--one-output'):
+            assert re.search(rf'{flag}\b', text), (name, flag)
+    from dexr_ros.benchmarks.peers import variants
+    assert variants(['reference', 'fast', 'compiled'], ['fp32', 'bf16'], ['sum', 'baddbmm']) == [
+        ('reference', 'fp32', 'sum'), ('fast', 'fp32', 'sum'), ('fast', 'fp32', 'baddbmm'),
+        ('fast', 'bf16', 'sum'), ('compiled', 'fp32', 'sum'), ('compiled', 'fp32', 'baddbmm'),
+        ('compiled', 'bf16', 'sum')]

@@ -520,7 +520,7 @@ def run_grid(grid_path, root=None, workers=None, extend_from=None, ray_address=N
 
 def main(argv=None):
     ap = argparse.ArgumentParser(prog='python -m dexr_ros.experiments',
-                                 description=__doc__.split('\n')[0])
+                                 description=__doc__.split('\n\n')[0])
     sub = ap.add_subparsers(dest='cmd', required=True)
     r = sub.add_parser('run', help='run (or resume) a grid, then draw its figures')
     r.add_argument('grid', help='grid YAML, e.g. config/experiments/small.yaml')
@@ -542,7 +542,8 @@ def main(argv=None):
     st.add_argument('--out', '--root', dest='root', help='the grid root (default as for run)')
     f = sub.add_parser('figures', help='aggregate run directories and draw the figures')
     f.add_argument('root')
-    f.add_argument('--out', help='figure directory (default <root>/figures)')
+    # --out is the grid root in run and status; the figures' folder has its own name.
+    f.add_argument('--figures-dir', help='figure directory (default <root>/figures)')
     args = ap.parse_args(argv)
     from . import figures
     try:
@@ -560,7 +561,7 @@ def main(argv=None):
             for path in figures.make_all(root):
                 print(f'[experiments] wrote {path}')
         return 1 if failures else 0
-    for path in figures.make_all(Path(args.root), args.out):
+    for path in figures.make_all(Path(args.root), args.figures_dir):
         print(f'[experiments] wrote {path}')
     return 0
 

@@ -334,7 +334,7 @@ def bounds_figure(rows, path):
 
 def main(argv=None):
     p = argparse.ArgumentParser(prog='python -m dexr_ros.analysis.maze_diagnosis',
-                                description=__doc__.split('\n')[0])
+                                description=__doc__.split('\n\n')[0])
     p.add_argument('runs', nargs='+', help='finished PointMaze run directories')
     p.add_argument('--out', required=True, help='folder for diagnosis.json and the figures')
     p.add_argument('--windows', type=int, default=4)

@@ -1,4 +1,4 @@
-"""python -m dexr_ros.render RUN_DIR [--episodes N] [--out FILE.mp4]: what a run learned, on video.
+"""python -m dexr_ros.render RUN_DIR [--eval-episodes N] [--out FILE.mp4]: what a run learned, on video.
 
 Headless MuJoCo rendering (gymnasium's renderer on mujoco.Renderer): set MUJOCO_GL=egl (the
 default here; Mesa's EGL needs no display) or MUJOCO_GL=osmesa (software, slower, where EGL is
@@ -141,9 +141,10 @@ def save_strip(frames, path, n=6):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(prog='python -m dexr_ros.render', description=__doc__.split(
-        '\n')[0])
+        '\n\n')[0])
     ap.add_argument('run_dir')
-    ap.add_argument('--episodes', type=int, default=1, help='evaluated episodes (default 1)')
+    ap.add_argument('--eval-episodes', '--episodes', dest='episodes', type=int, default=1,
+                    help='evaluated episodes (default 1; the name train uses)')
     ap.add_argument('--out', help='the mp4 (default RUN_DIR/policy.mp4)')
     ap.add_argument('--size', type=int, nargs=2, default=[320, 240], metavar=('W', 'H'))
     ap.add_argument('--max-steps', type=int, default=1000, help='frames per episode, at most')

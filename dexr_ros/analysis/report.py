@@ -184,7 +184,7 @@ def page(sections, claim_rows, roots, note):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(prog='python -m dexr_ros.report',
-                                 description=__doc__.split('\n')[0])
+                                 description=__doc__.split('\n\n')[0])
     ap.add_argument('roots', nargs='+', help='grid roots (runs/<grid>) to report on')
     ap.add_argument('--out', '--docs', dest='docs', default='docs',
                     help='the docs folder: results/ goes in it (default docs)')

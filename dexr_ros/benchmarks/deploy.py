@@ -62,7 +62,7 @@ def measure(policy_dir, rate, seconds, lockstep):
 
 def main(argv=None):
     p = argparse.ArgumentParser(prog='python -m dexr_ros.benchmarks.deploy',
-                                description=__doc__.split('\n')[0])
+                                description=__doc__.split('\n\n')[0])
     p.add_argument('policy', help='a policy directory (python -m dexr_ros.export) or a run '
                    'directory with one under policy/')
     p.add_argument('--rate', type=float, default=50.0, help='commands per second (timer mode)')

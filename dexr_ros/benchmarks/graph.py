@@ -355,7 +355,7 @@ def monitor_cpu(seconds=8.0, rate=100.0):
 
 def main(argv=None):
     p = argparse.ArgumentParser(prog='python -m dexr_ros.benchmarks.graph',
-                                description=__doc__.split('\n')[0])
+                                description=__doc__.split('\n\n')[0])
     p.add_argument('--task', default='PointMaze-MediumUMaze')
     p.add_argument('--steps', type=int, default=3000)
     p.add_argument('--max-lag', type=int, default=4)

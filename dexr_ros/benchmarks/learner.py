@@ -1,10 +1,10 @@
 """Learner updates per second (td3 vs dexr with each intrinsic model) and raw collection speed.
 
     python -m dexr_ros.benchmarks.learner [--task Hopper] [--seconds 10] [--threads 2]
-        [--impl fast] [--one-output sum baddbmm] [--rounds 3] [--precisions fp32 bf16]
+        [--impl fast] [--one-output sum baddbmm] [--rounds 3] [--precision fp32 bf16]
         [--bf16-matmuls native fp32]
         [--cpu-time --threads 1]
-    python -m dexr_ros.benchmarks.learner --profile [--precisions fp32 bf16]
+    python -m dexr_ros.benchmarks.learner --profile [--precision fp32 bf16]
 
 One update = what the learner does per env step: td3 one TD3 update; dexr two TD3 updates, the
 intrinsic reward of the batch and one intrinsic-model update. Numbers, not asserts.
@@ -115,7 +115,7 @@ def print_profiles(learners, buf, rounds=1, updates=60):
 
 def main(argv=None):
     p = argparse.ArgumentParser(prog='python -m dexr_ros.benchmarks.learner',
-                                description=__doc__.split('\n')[0])
+                                description=__doc__.split('\n\n')[0])
     p.add_argument('--task', default='Hopper')
     p.add_argument('--seconds', type=float, default=10.0, help='per measurement')
     p.add_argument('--threads', type=int, default=2)
@@ -135,7 +135,7 @@ def main(argv=None):
                    help='where the time of one td3 and dexr+disagreement update goes: '
                         'matmuls against everything else (torch.profiler), per precision and '
                         'impl (fast and compiled; reference left out)')
-    p.add_argument('--precisions', nargs='+', default=None, choices=['fp32', 'bf16'],
+    p.add_argument('--precision', '--precisions', dest='precisions', nargs='+', default=None, choices=['fp32', 'bf16'],
                    help='the precisions to measure (default: fp32; with --profile both); bf16 '
                         'runs on impl fast and compiled')
     p.add_argument('--cpu-time', action='store_true',

@@ -3,7 +3,7 @@ model), env steps per second with one update per step, on the same task and size
 achieved GFLOP/s of our update against a plain matmul of the same shapes (the practical limit).
 
     python -m dexr_ros.benchmarks.peers [--task Hopper] [--steps 2000] [--threads 2] \
-        [--skip-reference] [--precisions fp32 bf16] [--compiled] [--one-output-baddbmm] \
+        [--impl reference fast compiled] [--precision fp32 bf16] [--one-output sum baddbmm] \
         [--rounds 3]
 
 stable-baselines3 is an optional benchmark dependency: pip install -r tools/requirements-bench.txt
@@ -18,12 +18,13 @@ import torch
 
 from ..core.algorithms import make_learner
 from ..core.config import PRECISIONS, AgentConfig, IntrinsicConfig, RunConfig
-from ..core.stacked import bf16_matmul_mode, one_output as one_output_mode
+from ..core.stacked import ONE_OUTPUT_MODES, bf16_matmul_mode, one_output as one_output_mode
 from ..core.tasks import make_task
 from ..runners.train import Trainer
 from ..runners.host import cpu_description
 from .learner import filled_buffer, interleaved
 
+IMPLS = ('reference', 'fast', 'compiled')
 WARMUP = 1000  # random-action steps before learning, for every contender
 
 
@@ -102,28 +103,46 @@ def matmul_limit(seconds=2.0):
     return out
 
 
+def variants(impls, precisions, one_outputs):
+    """(impl, precision, one-output mode) to measure: the reference learner is fp32 with the
+    multiply and sum only, and a one-output mode is an fp32 choice."""
+    return [(impl, prec, one_output) for impl in impls for prec in precisions
+            for one_output in one_outputs
+            if (impl != 'reference' or (prec, one_output) == ('fp32', 'sum'))
+            and (prec == 'fp32' or one_output == 'sum')]
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(prog='python -m dexr_ros.benchmarks.peers',
-                                description=__doc__.split('\n')[0])
+                                description=__doc__.split('\n\n')[0])
     p.add_argument('--task', default='Hopper')
     p.add_argument('--steps', type=int, default=2000, help='timed training steps per contender')
     p.add_argument('--threads', type=int, default=2)
-    p.add_argument('--skip-reference', action='store_true')
+    # The flags the learner and population benchmarks share (issue 40): --impl, --precision,
+    # --one-output, each a list measured side by side.
+    p.add_argument('--impl', nargs='+', default=['reference', 'fast'], choices=IMPLS,
+                   help='the learners to measure (reference: fp32 only; compiled: the '
+                        'gradients compiled with their backward passes, compilation left out '
+                        'of the timing)')
     p.add_argument('--precision', '--precisions', dest='precisions', nargs='+', default=['fp32'],
                    choices=PRECISIONS,
-                   help='the fast learner once per matmul precision (bf16: bf16 copies of '
-                        'fp32 masters, docs/performance.md)')
-    p.add_argument('--compiled', action='store_true',
-                   help='also impl compiled, in each precision (the gradients compiled with '
-                        'their backward passes; its compilation is left out of the timing)')
-    p.add_argument('--one-output-baddbmm', action='store_true',
-                   help="also the fast fp32 learner with its one-output layers (the critics' "
-                        'last) as a baddbmm, as before they became a multiply and sum')
+                   help='each impl once per matmul precision (bf16: bf16 copies of fp32 '
+                        'masters, docs/performance.md)')
+    p.add_argument('--one-output', nargs='+', default=['sum'], choices=ONE_OUTPUT_MODES,
+                   help="fp32 one-output layers (the critics' last) as a multiply and sum (now) "
+                        'or a baddbmm (before); both: side by side')
+    # The flags these were before (docs/performance.md's earlier commands), kept working.
+    p.add_argument('--skip-reference', action='store_true', help=argparse.SUPPRESS)
+    p.add_argument('--compiled', action='store_true', help=argparse.SUPPRESS)
+    p.add_argument('--one-output-baddbmm', action='store_true', help=argparse.SUPPRESS)
     p.add_argument('--rounds', type=int, default=1,
                    help='train every contender this many times, interleaved (every other '
                         'round in reverse order, so no contender always runs first or last), '
                         'and report the median')
     args = p.parse_args(argv)
+    args.impl = [i for i in dict.fromkeys(args.impl + ['compiled'] * args.compiled)
+                 if not (args.skip_reference and i == 'reference')]
+    args.one_output = list(dict.fromkeys(args.one_output + ['baddbmm'] * args.one_output_baddbmm))
     print(f'host: {cpu_description()}', flush=True)   # numbers compare within one host
     if 'bf16' in args.precisions:
         print(f'bf16 matmuls: {bf16_matmul_mode()}')
@@ -131,13 +150,8 @@ def main(argv=None):
     print(f'task {args.task}, (256, 256) nets, batch 256, 1 update per env step, '
           f'{args.steps} timed steps after {WARMUP} random ones, {args.threads} threads')
     contenders = {'stable-baselines3 TD3': lambda: sb3_steps_per_second(args.task, args.steps)}
-    impls = ['fast'] if args.skip_reference else ['reference', 'fast']
-    # The reference learner is fp32 only.
-    variants = [(impl, 'fp32', 'sum') for impl in impls] + \
-        [('fast', prec, 'sum') for prec in args.precisions if prec != 'fp32'] + \
-        ([('compiled', prec, 'sum') for prec in args.precisions] if args.compiled else []) + \
-        ([('fast', 'fp32', 'baddbmm')] if args.one_output_baddbmm else [])
-    for impl, prec, one_output in variants:
+    impls = args.impl
+    for impl, prec, one_output in variants(impls, args.precisions, args.one_output):
         label = impl if prec == 'fp32' else f'{impl} {prec}'
         label += ' (1-out baddbmm)' if one_output == 'baddbmm' else ''
         for algorithm, model in (('td3', 'disagreement'), ('dexr', 'disagreement'),
@@ -160,7 +174,7 @@ def main(argv=None):
         print(f'{name:<42}{sps:>14.1f}{ratio}{each}')
     limit = matmul_limit()
     print('matmul limit: ' + ', '.join(f'{k} {v:.0f} GFLOP/s' for k, v in limit.items()))
-    for impl in impls:
+    for impl in [i for i in impls if i != 'compiled']:    # FLOPs counted on the eager update
         for algorithm, model in (('td3', 'disagreement'), ('dexr', 'disagreement')):
             gf, rate = achieved_gflops(args.task, algorithm, model, impl)
             name = f'{impl} {algorithm}' + ('+' + model if algorithm == 'dexr' else '')

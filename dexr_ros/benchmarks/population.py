@@ -81,7 +81,7 @@ def bmm_limit(k, dtype, seconds=1.0):
 
 def main(argv=None):
     p = argparse.ArgumentParser(prog='python -m dexr_ros.benchmarks.population',
-                                description=__doc__.split('\n')[0])
+                                description=__doc__.split('\n\n')[0])
     p.add_argument('--task', default='Hopper')
     p.add_argument('--algorithm', default='dexr')
     p.add_argument('--intrinsic', default='disagreement')

@@ -20,7 +20,7 @@ from ..runners.runio import RunDirectory, load_arrays
 
 def main(argv=None):
     p = argparse.ArgumentParser(prog='python -m dexr_ros.benchmarks.replay_io',
-                                description=__doc__.split('\n')[0])
+                                description=__doc__.split('\n\n')[0])
     p.add_argument('--task', default='Humanoid')
     p.add_argument('--transitions', type=int, default=1_000_000)
     p.add_argument('--out', '--dir', dest='dir', help='where to write (default: a temporary '

@@ -116,7 +116,7 @@ def export(run_dir, out=None):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(prog='python -m dexr_ros.export', description=__doc__.split(
-        '\n')[0])
+        '\n\n')[0])
     ap.add_argument('run_dir', help='a run directory with checkpoint.pt (train or bringup)')
     ap.add_argument('--out', help='where policy.onnx and policy.yaml go (default '
                     'RUN_DIR/policy)')

@@ -156,7 +156,7 @@ def format_status(m):
 
 def build_parser():
     p = argparse.ArgumentParser(prog='python -m dexr_ros.ctl',
-                                description=__doc__.split('\n')[0])
+                                description=__doc__.split('\n\n')[0])
     p.add_argument('--timeout', type=float, default=5.0, help='seconds to wait for an answer')
     sub = p.add_subparsers(dest='cmd', required=True)
     param = sub.add_parser('param', help='list, get, set or describe a node parameter')

@@ -527,7 +527,7 @@ class Trainer(PopulationTrainer):
 
 def build_parser():
     p = argparse.ArgumentParser(prog='python -m dexr_ros.train',
-                                description=__doc__.split('\n')[0])
+                                description=__doc__.split('\n\n')[0])
     p.add_argument('--config', help='YAML file with RunConfig fields (flags override it)')
     # Every RunConfig field's flag, from the one table the bringup and the nodes share.
     add_run_flags(p)

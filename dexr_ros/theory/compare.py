@@ -40,7 +40,7 @@ def first_below(curve, eps):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(prog='python -m dexr_ros.lsvi_compare',
-                                 description=__doc__.split('\n')[0])
+                                 description=__doc__.split('\n\n')[0])
     ap.add_argument('--episodes', type=int, default=1500)
     ap.add_argument('--seeds', type=int, nargs='+', default=list(range(5)),
                     help='one run per seed (default 0 1 2 3 4)')
