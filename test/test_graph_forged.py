@@ -152,3 +152,22 @@ def test_weights_far_ahead_are_refused_and_a_frozen_policy_recovers(ros_context,
         assert refused >= RESYNC_AFTER - 1
         version = policy.version
         spin_until(lambda: policy.version > version, 30.0, 'updates to flow again')
+
+
+def test_an_implausible_reward_under_the_actors_own_id_is_refused(graph, spin_until):
+    """A host may lie about its own actor, but not with a reward no step of the task can
+    give (issue 42): 1e30 on the sparse maze would blow up both critics for every member."""
+    (learner, policy, sim), forger, actions = graph
+    pub = forger.create_publisher(Transition, 'transition', 10)
+    spin_until(lambda: learner.learner.updates > 5, 60.0, 'training to start')
+    for reward in (1e30, -2.0):
+        msg = _transition(0, int(learner.processed[0]) + 1)
+        msg.reward = reward
+        pub.publish(msg)
+    spin_until(lambda: learner.reject.total >= 2, 20.0, 'both refused')
+    reasons = ' '.join(learner.reject.last.values())
+    assert 'outside the task bound +-1' in reasons, reasons
+    assert np.abs(learner.buffer.reward[:learner.buffer.size]).max() <= 1.0
+    updates = learner.learner.updates
+    keeps_running(actions, spin_until)
+    spin_until(lambda: learner.learner.updates > updates + 20, 30.0, 'training to go on')

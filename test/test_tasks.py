@@ -135,3 +135,22 @@ def test_mujoco_warnings_are_python_warnings_shown_once_per_message(capfd):
         warnings.simplefilter('error')
         make_task('HalfCheetah').close()
     assert 'MuJoCo warning: compiler attribute \'settotalmass\'' in capfd.readouterr().err
+
+
+def test_each_task_bounds_the_values_a_transition_may_carry():
+    """Sparse tasks pay 0 or 1, dense locomotion less than 1000 a step, a gym: env's spaces
+    bound its observations; a parameter sets the bound where a task has none (issue 42)."""
+    from dexr_ros.core.tasks import EXTERNAL_REWARD_BOUND, value_bounds
+    maze = value_bounds('PointMaze-MediumUMaze')
+    zeros4, zeros2 = np.zeros(4, np.float32), np.zeros(2, np.float32)
+    assert maze.reward == 1.0 and maze.problem(zeros4, zeros2, 1.0, zeros4) is None
+    assert 'reward 1e+30 outside the task bound +-1' in maze.problem(zeros4, zeros2, 1e30, zeros4)
+    assert 'action outside' in maze.problem(zeros4, zeros2 + 1.5, 0.0, zeros4)
+    assert value_bounds('SparseHopper').reward == 1.0
+    assert value_bounds('Hopper').reward == 1000.0
+    assert value_bounds('Hopper', max_abs_reward=50.0).reward == 50.0
+    pendulum = value_bounds('gym:Pendulum-v1')      # obs in [-1, 1] x [-1, 1] x [-8, 8]
+    assert pendulum.reward == EXTERNAL_REWARD_BOUND
+    ok, action = np.array([1.0, 0.0, 8.0], np.float32), np.zeros(1, np.float32)
+    assert pendulum.problem(ok, action, -16.0, ok) is None
+    assert 'next_observation outside' in pendulum.problem(ok, action, 0.0, ok * [1, 1, 2])

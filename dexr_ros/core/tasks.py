@@ -80,6 +80,15 @@ LOCOMOTION = ('Hopper', 'Walker2d', 'HalfCheetah', 'Ant', 'Humanoid')
 SPARSE_THRESHOLDS = {'Hopper': 1.0, 'Walker2d': 1.0, 'HalfCheetah': 2.0, 'Ant': 2.0,
                      'Humanoid': 1.0}
 HORIZON = 1000
+# The largest |reward| of one step a transition may carry (issue 42): a host can lie about its
+# own actor, but not with a value no step of the task can give. Sparse tasks pay 0 or 1 (A.2,
+# A.3). A dense v5 locomotion step pays a healthy bonus (<= 5) plus a weight (<= 1.25) times
+# the forward speed, less control and contact costs; no body reaches 100 m/s, so 1000 keeps a
+# wide margin. gym:/factory tasks: their own finite reward_range, else the learner's
+# max_abs_reward parameter, which defaults to EXTERNAL_REWARD_BOUND.
+SPARSE_REWARD_BOUND = 1.0
+DENSE_REWARD_BOUND = 1000.0
+EXTERNAL_REWARD_BOUND = 1e6
 
 
 class HiddenGoalPointMaze(gym.ObservationWrapper):
@@ -279,6 +288,59 @@ def make_task(task_id, horizon=None, render_size=None):
         env = gym.make(f'{info.family}-v5', max_episode_steps=horizon, **render)
         return Float32Observation(SparseForwardReward(env, SPARSE_THRESHOLDS[info.family]))
     return Float32Observation(gym.make(f'{info.family}-v5', max_episode_steps=horizon, **render))
+
+
+@dataclass(frozen=True)
+class ValueBounds:
+    """What a transition of a task may hold: |reward| <= reward, observations inside
+    [obs_low, obs_high] where those are finite, |action| <= action."""
+    reward: float
+    obs_low: np.ndarray
+    obs_high: np.ndarray
+    action: np.ndarray
+
+    def problem(self, obs, action, reward, next_obs):
+        """Why a transition is implausible for the task, or None."""
+        if not abs(reward) <= self.reward * (1 + 1e-6):
+            return f'reward {reward:.6g} outside the task bound +-{self.reward:g}'
+        if (np.abs(action) > self.action * (1 + 1e-5) + 1e-6).any():
+            return f'action outside the bounds +-{np.round(self.action, 3).tolist()}'
+        for what, o in (('observation', obs), ('next_observation', next_obs)):
+            if (o < self.obs_low - 1e-5 * np.abs(self.obs_low) - 1e-6).any() or \
+                    (o > self.obs_high + 1e-5 * np.abs(self.obs_high) + 1e-6).any():
+                return f"{what} outside the task's observation space"
+        return None
+
+
+def _declared_reward_range(env):
+    """A finite (low, high) an env declares (gymnasium 1.x dropped the attribute; envs of
+    older code may still set it), else None."""
+    for e in (env, getattr(env, 'unwrapped', env)):
+        r = getattr(e, 'reward_range', None)
+        if r is not None and len(r) == 2 and np.all(np.isfinite(np.asarray(r, float))):
+            return float(r[0]), float(r[1])
+    return None
+
+
+def value_bounds(task_id, max_abs_reward=0.0):
+    """The task's ValueBounds. `max_abs_reward` > 0 sets the reward bound (any task); 0 takes
+    the task's own (SPARSE/DENSE_REWARD_BOUND, an external env's reward_range, else
+    EXTERNAL_REWARD_BOUND)."""
+    info = _parse(task_id)
+    env = make_task(task_id)
+    try:
+        space, act = env.observation_space, env.action_space
+        if max_abs_reward > 0:
+            reward = float(max_abs_reward)
+        elif info.family != 'external':
+            reward = SPARSE_REWARD_BOUND if info.sparse else DENSE_REWARD_BOUND
+        else:
+            declared = _declared_reward_range(env)
+            reward = max(map(abs, declared)) if declared else EXTERNAL_REWARD_BOUND
+        return ValueBounds(reward, space.low.astype(np.float64), space.high.astype(np.float64),
+                           act.high.astype(np.float32))
+    finally:
+        env.close()
 
 
 def task_spaces(task_id):

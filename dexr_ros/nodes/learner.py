@@ -24,7 +24,7 @@ from ..core.evaluation import eval_seed, evaluate
 from ..core.options import config_from_params, node_options
 from ..core.replay import ReplayBuffer, replay_capacity
 from ..core.serialization import pack
-from ..core.tasks import make_task, task_info
+from ..core.tasks import EXTERNAL_REWARD_BOUND, make_task, task_info, value_bounds
 from ..runners.bags import transitions
 from ..runners.host import cpu_description, precision_warning, resolve_precision
 from ..runners.runio import RunDirectory, load_arrays, load_checkpoint
@@ -32,8 +32,8 @@ from . import qos
 from .auth import SignedPublisher, bag_tag_check, checked, node_signer
 from .diagnostics import Diagnostics
 from .messages import Rejected, RejectCounter, check_transition, weights_fields
-from .params import (accept, bool_param, coerce_yaml_numbers, declare_options, int_param,
-                     refuse, str_param)
+from .params import (accept, bool_param, coerce_yaml_numbers, declare_options, float_param,
+                     int_param, refuse, str_param)
 from .spin import run_node
 
 
@@ -83,6 +83,11 @@ class LearnerNode(Node):
         self.max_step_jump = int_param(
             self, 'max_step_jump', 100, "largest gap in an actor's step counter taken as lost "
             'data; a bigger jump is refused (lockstep keeps real gaps within max_lag + 1)', 1)
+        max_abs_reward = float_param(
+            self, 'max_abs_reward', 0.0, 'largest |reward| a transition may carry; bigger is '
+            'refused (0, the default: the task\'s own bound, 1 for sparse tasks, 1000 for dense '
+            f'locomotion, a gym: env\'s finite reward_range, else {EXTERNAL_REWARD_BOUND:g})',
+            0.0, 1e300, read_only=True)
         self.add_on_set_parameters_callback(self.validate_params)
         self.add_post_set_parameters_callback(self.apply_params)
 
@@ -97,6 +102,7 @@ class LearnerNode(Node):
         obs_dim = self.eval_env.observation_space.shape[0]
         act_dim = self.eval_env.action_space.shape[0]
         self.obs_dim, self.act_dim = obs_dim, act_dim
+        self.bounds = value_bounds(task, max_abs_reward)   # what no step of the task can give
         self.reject = RejectCounter(self.get_logger())
         self.signer = node_signer(self, 'learner')      # before build_core: a bag's tags
         self.build_core(precision)
@@ -163,7 +169,8 @@ class LearnerNode(Node):
         rows = []
         if replay_from:
             rows, refused = transitions(replay_from, self.obs_dim, self.act_dim,
-                                        self.bag_tag_check(replay_from, replay_keys))
+                                        self.bag_tag_check(replay_from, replay_keys),
+                                        self.bounds)
             self.get_logger().info(f'{replay_from}: {len(rows)} transitions into the replay '
                                    'buffer' + (f'; refused {refused}' if refused else ''))
         capacity = replay_capacity(self.cfg.steps + len(rows) if self.cfg.steps else 0)
@@ -236,7 +243,7 @@ class LearnerNode(Node):
             self.duplicates += 1            # a re-send after a slow answer: already have it
             return self.publish_status()
         try:
-            parsed = check_transition(msg, self.obs_dim, self.act_dim)
+            parsed = check_transition(msg, self.obs_dim, self.act_dim, self.bounds)
         except Rejected as e:
             return self.reject('transition', str(e))
         if self.done:

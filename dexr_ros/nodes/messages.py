@@ -54,12 +54,18 @@ def check_observation(msg, obs_dim):
     return finite_vector(msg.observation, obs_dim, 'observation')
 
 
-def check_transition(msg, obs_dim, act_dim):
+def check_transition(msg, obs_dim, act_dim, bounds=None):
+    """The transition's arrays and reward; `bounds` (core.tasks.ValueBounds) also refuses
+    values no step of the task can give (issue 42: a genuine key may still carry a lie)."""
     obs = finite_vector(msg.observation, obs_dim, 'observation')
     nxt = finite_vector(msg.next_observation, obs_dim, 'next_observation')
     act = finite_vector(msg.action, act_dim, 'action')
     if not np.isfinite(msg.reward):
         raise Rejected('reward is NaN or inf')
+    if bounds is not None:
+        problem = bounds.problem(obs, act, float(msg.reward), nxt)
+        if problem:
+            raise Rejected(problem)
     if msg.phase not in PHASES:
         raise Rejected(f'unknown phase {msg.phase}')
     if msg.actor_steps < 1:

@@ -200,13 +200,14 @@ def _salvage(path, topics, cdr):
             return          # the unfinished end: everything before it was whole
 
 
-def transitions(bag_dir, obs_dim, act_dim, check_tag=None):
+def transitions(bag_dir, obs_dim, act_dim, check_tag=None, bounds=None):
     """The bag's dexr_msgs/Transition messages as checked rows (obs, action, reward,
     next_obs, terminated, phase), and {reason: count} of the rows refused: a bag is untrusted
     input (wrong sizes, NaN or inf, unknown phase; a transition its sim re-sent, once).
     check_tag(cdr bytes): raises ValueError (the reason, counted as given: the caller keeps its
     kinds few) where a row's authentication tag is not its actor's under the recording run's
-    keys (the learner node's check)."""
+    keys (the learner node's check). bounds (core.tasks.ValueBounds): rows outside the task's
+    values are refused too."""
     rows, refused, seen = [], {}, set()
 
     def refuse(reason):
@@ -230,6 +231,8 @@ def transitions(bag_dir, obs_dim, act_dim, check_tag=None):
             refuse('NaN or inf')
         elif msg.phase not in (0, 1):
             refuse('unknown phase')
+        elif bounds is not None and bounds.problem(obs, act, float(msg.reward), nxt):
+            refuse('outside the task\'s values')
         elif (msg.actor_id, msg.actor_steps) in seen:
             refuse('duplicate')     # re-sent by its sim; the learner counted it so too
         else:
