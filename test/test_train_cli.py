@@ -1,5 +1,6 @@
 """The in-process runner end to end: a tiny DEXR run writes a complete run directory."""
 import csv
+import json
 import subprocess
 import sys
 
@@ -144,6 +145,12 @@ def test_resume_with_steps_takes_a_finished_run_on_to_a_larger_budget(tmp_path, 
     evals = list(csv.DictReader(open(out / 'evaluations.csv')))
     assert [int(r['env_steps']) for r in evals] == [100, 200, 300]
     assert yaml.safe_load((out / 'config.yaml').read_text())['steps'] == 300
+    # The run recorded its host itself, once per start (issue 41: no CPU added later by hand).
+    from dexr_ros.runners.host import cpu_description
+    from dexr_ros.runners.runio import recorded_cpu
+    starts = json.loads((out / 'host.json').read_text())['starts']
+    assert [s['cpu'] for s in starts] == [cpu_description()] * 2
+    assert recorded_cpu(out) == cpu_description()
 
 
 def test_a_grid_jobs_progress_line_says_how_long_is_left():

@@ -11,6 +11,7 @@ import numpy as np
 import yaml
 
 from ..core.config import is_maze
+from ..runners.runio import recorded_cpu
 
 
 @dataclass
@@ -135,7 +136,7 @@ def load_runs(root):
                         truncation=tuple(explicit) if explicit else schedule_of(trunc),
                         start_steps=int(cfg.get('start_steps', 0)),
                         eipo_switch=str(agent.get('eipo', {}).get('switch_rule', 'raw')),
-                        cpu=str(meta.get('cpu', '')),
+                        cpu=str(meta.get('cpu', '') or recorded_cpu(path)),
                         evals=dedup_last(read_csv(path / 'evaluations.csv')),
                         train=read_csv(path / 'train.csv')))
     return runs

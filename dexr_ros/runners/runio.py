@@ -4,6 +4,7 @@ Every CSV row is flushed when written and checkpoints are replaced atomically, s
 loses at most the steps since the last checkpoint and never leaves a torn file.
 """
 import csv
+import json
 import math
 import os
 from pathlib import Path
@@ -42,6 +43,35 @@ class CsvLog:
             self.file.close()
 
 
+def record_host(path, resume=False):
+    """host.json: the CPU this run ran on, written by the run itself when it starts (one entry
+    per start; a resumed run adds its host), so a result never carries a CPU added later."""
+    from datetime import datetime, timezone
+    from .host import cpu_description
+    path = Path(path) / 'host.json'
+    starts = []
+    if resume and path.is_file():
+        try:
+            starts = list(json.loads(path.read_text()).get('starts', []))
+        except (ValueError, AttributeError):
+            starts = []             # unreadable: start the record again rather than fail
+    starts.append({'cpu': cpu_description(),
+                   'started': datetime.now(timezone.utc).isoformat(timespec='seconds')})
+    tmp = path.with_suffix('.json.tmp')
+    tmp.write_text(json.dumps({'starts': starts}, indent=1))
+    os.replace(tmp, path)
+
+
+def recorded_cpu(path):
+    """The CPU(s) a run recorded in host.json ('A then B' after a resume elsewhere), or ''."""
+    try:
+        starts = json.loads((Path(path) / 'host.json').read_text())['starts']
+        cpus = list(dict.fromkeys(str(s['cpu']) for s in starts))
+    except (OSError, ValueError, KeyError, TypeError):
+        return ''
+    return ' then '.join(cpus)
+
+
 class RunDirectory:
     def __init__(self, path, config_dict, tensorboard=True, resume=False):
         self.path = Path(path)
@@ -49,6 +79,7 @@ class RunDirectory:
         self.resume = resume
         with open(self.path / 'config.yaml', 'w') as f:
             yaml.safe_dump(config_dict, f, sort_keys=False)
+        record_host(self.path, resume)
         self.logs = {}
         self.tb = None
         if tensorboard:
