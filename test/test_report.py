@@ -54,7 +54,7 @@ def test_report_tables_claim_and_kept_data(tmp_path):
     report.main([str(root), '--out', str(docs), '--page', str(docs / 'results.md')])
     text = (docs / 'results.md').read_text()
     assert '| our td3 matches stable-baselines3 TD3 on Hopper' in text
-    assert 'DEXR keeps its return as beta grows' in text and 'inconclusive: no runs' in text
+    assert 'DEXR keeps its return as beta grows' in text and 'not shown: no runs' in text
     assert '](results/evidence-td3.png)' in text
 
 
@@ -111,15 +111,15 @@ def test_beta_robustness_claim_holds_only_when_exp_loses_and_dexr_does_not():
         'evaluations) |' in evals_row and 'mean over evaluations averaged over betas' in evals_row
     _, [(_, row), _, (_, mean_row), _] = rc.beta_robustness(_beta_grid({'dexr': 80, 'exp': 0,
                                                                       'derl': 0}))
-    assert row.endswith('| no: Exp does not lose return here |')
+    assert row.endswith("| no: exp's drop is lower, the intervals apart |")
     assert mean_row.startswith('| DEXR returns more than derl and exp over the range')
-    assert mean_row.endswith("| no: derl and exp's mean is higher |")
+    assert mean_row.endswith("| no: derl and exp's mean is higher, the intervals apart |")
     _, [(_, row), (_, derl_row), (_, mean_row), _] = rc.beta_robustness(
         _beta_grid({'dexr': 90, 'exp': 80, 'derl': 40}))
-    assert row.endswith("| no: exp's drop is lower |")
-    assert derl_row.endswith("| no: derl's drop is lower |")
+    assert row.endswith("| no: exp's drop is lower, the intervals apart |")
+    assert derl_row.endswith("| no: derl's drop is lower, the intervals apart |")
     _, [_, _, (_, mean_row), _] = rc.beta_robustness(_beta_grid({'dexr': 0, 'exp': 1, 'derl': 1}))
-    assert '| inconclusive: the intervals overlap (derl, exp) |' in mean_row
+    assert '| not shown: the intervals overlap (derl, exp) |' in mean_row
     q_text, [(key, q_row)] = rc.q_overestimation(_beta_grid({'dexr': 0, 'exp': 80, 'derl': 0}))
     assert key == 'q' and '| yes: its interval' in q_row    # dexr's gap 12, exp's 72 on average
 
@@ -129,7 +129,7 @@ def test_eipo_on_locomotion_is_a_claim_beside_dexrs_mean_over_betas():
     grid = _beta_grid({'dexr': 0, 'exp': 80, 'derl': 40})     # dexr's mean over betas: 310
     _, claims = rc.beta_robustness(grid)
     assert 'eipo' not in dict(claims)                          # no EIPO runs: no row
-    for eipo_final, verdict in ((700, "no: eipo (beta 1, raw switch)'s mean is higher"),
+    for eipo_final, verdict in ((700, "no: eipo (beta 1, raw switch)'s mean is higher, the intervals apart"),
                                 (100, 'yes: its interval lies beyond every other')):
         eipo = [_run('Hopper', 'eipo', 1.0, s, [100, eipo_final + s]) for s in range(5)]
         row = dict(rc.beta_robustness(grid + eipo)[1])['eipo']
@@ -144,7 +144,8 @@ def test_eipo_on_locomotion_is_a_claim_beside_dexrs_mean_over_betas():
                                     eipo_switch='normalised') for s in range(5)]
     rows = [r for k, r in rc.beta_robustness(grid + eipo + official)[1] if k == 'eipo']
     assert len(rows) == 2 and 'normalised switch) | Fig. 8' in rows[0]
-    assert rows[0].endswith("| no: eipo (beta 1, normalised switch)'s mean is higher |")
+    assert rows[0].endswith("| no: eipo (beta 1, normalised switch)'s mean is higher, the "
+                            'intervals apart |')
     assert rows[1].endswith('| yes: its interval lies beyond every other |')
 
 
@@ -161,7 +162,7 @@ def test_cells_of_other_network_sizes_are_never_pooled():
     [big] = [r for r in exp_rows if '(Hopper, 10k steps, (256, 256) nets)' in r]
     [little] = [r for r in exp_rows if '(Hopper, 10k steps, (64, 64) nets)' in r]
     assert big.endswith('| yes: Exp loses return and DEXR loses less |')
-    assert little.endswith('| no: Exp does not lose return here |')
+    assert little.endswith("| no: exp's drop is lower, the intervals apart |")
 
 
 def test_maze_and_ros_twin_claims():
@@ -188,7 +189,7 @@ def test_maze_and_ros_twin_claims():
     [at_one] = [row for key, row in more if key == 'maze' and ', beta 1) |' in row]
     assert 'more often than eipo (raw switch), exp and td3' in at_one
     ros_text, [(key, row)] = rc.ros_twin(runs)
-    assert key == 'ros' and '| yes: the intervals overlap' in row
+    assert key == 'ros' and '| yes: the difference 0.01 [' in row and 'inside +-0.20 |' in row
     assert '| ROS graph | 3 | 0.85 [' in ros_text and '| in-process | 3 | 0.84 [' in ros_text
     assert ros_text.count('| - |') == 2       # no visits recorded: no coverage, said as '-'
     # A graph that learned nothing is told apart from its twin.
@@ -197,7 +198,14 @@ def test_maze_and_ros_twin_claims():
     for r in broken[-3:]:
         r.via_ros = True
     _, [(_, row)] = rc.ros_twin(broken)
-    assert '| no: the intervals separate |' in row
+    assert '| no: the difference -0.84 [' in row and 'beyond +-0.20 |' in row
+    # Graph seeds that spread more than the margin allows: neither shown.
+    wide = [r for r in runs if not r.via_ros] + [
+        _run(task, 'dexr', 1.0, s, [0, (0.3, 0.84, 1.0)[s]]) for s in range(3)]
+    for r in wide[-3:]:
+        r.via_ros = True
+    _, [(_, row)] = rc.ros_twin(wide)
+    assert '| not shown: the difference' in row and 'reaches beyond +-0.20 |' in row
 
 
 def test_bf16_beside_fp32_claim_and_bf16_runs_stay_out_of_the_other_claims():
@@ -206,18 +214,20 @@ def test_bf16_beside_fp32_claim_and_bf16_runs_stay_out_of_the_other_claims():
     same = [_run('Hopper', 'dexr', 1.0, s, [100, 305 + 10 * s], precision='bf16')
             for s in range(3)]
     text, [(key, row)] = rc.precision_comparison(fp32 + same)
-    assert key == 'precision' and "| yes: bf16's mean is inside fp32's" in row
+    assert key == 'precision' and '| yes: final, the difference 5.0 [5.0, 5.0] lies inside ' \
+        '+-31.0; over evaluations, the difference 5.0 [5.0, 5.0] lies inside +-31.0 |' in row
     assert '| fp32 | 3 | 310.0 [' in text and '| bf16 | 3 | 315.0 [' in text
     worse = [_run('Hopper', 'dexr', 1.0, s, [100, 150 + 10 * s], precision='bf16')
              for s in range(3)]
     _, [(_, row)] = rc.precision_comparison(fp32 + worse)
-    assert "| no: bf16's mean is below fp32's 95% interval |" in row
+    assert '| no: final, the difference -150.0 [-150.0, -150.0] lies beyond +-31.0;' in row
     # The same final return after a run spent lower: the means over evaluations separate.
     steady = [_run('Hopper', 'dexr', 1.0, s, [100, 300, 300 + 10 * s]) for s in range(3)]
     late = [_run('Hopper', 'dexr', 1.0, s, [100, 150, 305 + 10 * s], precision='bf16')
             for s in range(3)]
     _, [(_, row)] = rc.precision_comparison(steady + late)
-    assert "| no: over evaluations bf16's interval lies below fp32's |" in row
+    assert '| no: final, the difference 5.0 [5.0, 5.0] lies inside +-31.0; over evaluations, ' \
+        'the difference -72.5 [-72.5, -72.5] lies beyond +-30.5 |' in row
     # Without an fp32 twin (other seeds) there is nothing to compare.
     assert rc.precision_comparison([_run('Hopper', 'dexr', 1.0, 7, [1, 2], precision='bf16')]
                                    + fp32) == ('', [])
@@ -304,7 +314,7 @@ def test_the_mean_over_evaluations_is_a_claim_of_its_own():
     runs = [_run('Hopper', alg, beta, s, [100, 300 + 100 * (alg == 'dexr') + s, 400 + 5 * s])
             for alg in ('dexr', 'exp') for beta in (1.0, 1000.0) for s in range(5)]
     rows = dict(rc.beta_robustness(runs)[1])
-    assert "| inconclusive: the intervals overlap (exp) |" in rows['beta_mean']
+    assert "| not shown: the intervals overlap (exp) |" in rows['beta_mean']
     assert 'dexr 406 [' in rows['beta_mean_evals'] and 'exp 356 [' in rows['beta_mean_evals']
     assert rows['beta_mean_evals'].endswith('| yes: its interval lies beyond every other |')
 

@@ -1,8 +1,11 @@
 """The evidence issue's questions, answered from finished runs: tables and claim rows.
 
-Every interval is a 95% percentile bootstrap over seeds (report.bootstrap_ci). A claim reads
-"yes" only where the intervals separate in the claimed direction, "no" where the means point
-the other way, and "inconclusive" otherwise; each row says which numbers decided it.
+Every interval is a 95% percentile bootstrap over seeds (report.bootstrap_ci). Three verdicts,
+one rule both ways (issue 41): "yes" where the intervals separate in the claimed direction,
+"no" where they separate the other way, "not shown" otherwise. A claim of equivalence (the ROS
+graph against the in-process runner, bf16 against fp32, our TD3 against SB3's) is "yes" where
+the interval of the difference lies inside a stated margin, "no" where it lies outside it, and
+"not shown" otherwise. Each row says which numbers decided it.
 """
 from collections import defaultdict
 
@@ -54,19 +57,26 @@ def _paired(runs, betas, score):
     return {s: [v[b] for b in betas] for s, v in sorted(table.items()) if set(betas) <= set(v)}
 
 
+VERDICTS = ('yes', 'no', 'not shown')
+# Equivalence margins: a success rate within 0.2 (one seed in five), a return within 10% of the
+# reference cell's mean (its magnitude).
+SUCCESS_MARGIN = 0.2
+RELATIVE_MARGIN = 0.1
+
+
 def _verdict(ours, other, higher_is_better=True):
-    """'yes' if our interval lies beyond the other's in the better direction, 'no' if our
-    mean is not better, else 'inconclusive'."""
+    """'yes' if our interval lies beyond the other's in the better direction, 'no' if it lies
+    beyond it in the worse one, else 'not shown'."""
     (m, lo, hi), (om, olo, ohi) = ours, other
     if not higher_is_better:
         m, lo, hi, om, olo, ohi = -m, -hi, -lo, -om, -ohi, -olo
     if not (np.isfinite(m) and np.isfinite(om)):
-        return 'inconclusive'
+        return 'not shown'
     if lo > ohi:
         return 'yes'
-    if m < om:
+    if hi < olo:
         return 'no'
-    return 'inconclusive'
+    return 'not shown'
 
 
 def _explained(ours, others, higher_is_better=True, what='mean'):
@@ -77,9 +87,10 @@ def _explained(ours, others, higher_is_better=True, what='mean'):
         return 'yes: its interval lies beyond every other'
     if verdict == 'no':
         side = 'higher' if higher_is_better else 'lower'
-        return f'no: {" and ".join(n for n, x in v.items() if x == "no")}{what} is {side}'
-    return ('inconclusive: the intervals overlap ('
-            + ', '.join(n for n, x in v.items() if x == 'inconclusive') + ')')
+        return (f'no: {" and ".join(n for n, x in v.items() if x == "no")}{what} is {side}, '
+                'the intervals apart')
+    return ('not shown: the intervals overlap ('
+            + ', '.join(n for n, x in v.items() if x == 'not shown') + ')')
 
 
 def _combine(verdicts):
@@ -87,7 +98,36 @@ def _combine(verdicts):
         return 'yes'
     if any(v == 'no' for v in verdicts):
         return 'no'
-    return 'inconclusive'
+    return 'not shown'
+
+
+def paired_difference(ours, reference, score):
+    """(mean, low, high) of score(ours) - score(reference) over the seeds both have."""
+    a = {r.seed: score(r) for r in ours}
+    b = {r.seed: score(r) for r in reference}
+    return bootstrap_ci([a[s] - b[s] for s in sorted(set(a) & set(b))])
+
+
+def margin_for(reference_ci, is_maze):
+    """The equivalence margin of a comparison against `reference_ci` (see SUCCESS_MARGIN)."""
+    if is_maze:
+        return SUCCESS_MARGIN
+    return RELATIVE_MARGIN * abs(reference_ci[0]) if np.isfinite(reference_ci[0]) else np.nan
+
+
+def equivalence(diff, margin, digits=1):
+    """'yes' / 'no' / 'not shown' for "the same within +-margin", from the difference's interval,
+    with the numbers that decided it."""
+    m, lo, hi = diff
+    if not (np.isfinite(m) and np.isfinite(margin)):
+        return 'not shown: no scores'
+    said = f'the difference {fmt_ci(diff, digits)}'
+    bound = f'+-{margin:.{digits}f}'
+    if -margin <= lo and hi <= margin:
+        return f'yes: {said} lies inside {bound}'
+    if lo > margin or hi < -margin:
+        return f'no: {said} lies beyond {bound}'
+    return f'not shown: {said} reaches beyond {bound}'
 
 
 # --- step 2: robustness to beta (Fig. 5, 8) ----------------------------------------------------
@@ -132,15 +172,17 @@ def beta_robustness(runs):
             for other, name in (('exp', 'Exp'), ('derl', 'DeRL')):
                 if other not in drops:
                     continue
-                if drops[other][1] > 0:
-                    verdict = _explained(drops['dexr'], {other: drops[other]},
-                                         higher_is_better=False, what="'s drop")
-                    verdict = verdict.replace('yes: its interval lies beyond every other',
-                                              f'yes: {name} loses return and DEXR loses less')
-                elif drops[other][0] <= 0:
-                    verdict = f'no: {name} does not lose return here'
-                else:
-                    verdict = f"inconclusive: {name}'s drop interval includes 0"
+                # "DEXR loses less than Exp" is shown by the intervals either way; "where Exp
+                # loses it" needs Exp's drop above 0 for a yes.
+                verdict = _explained(drops['dexr'], {other: drops[other]},
+                                     higher_is_better=False, what="'s drop")
+                if verdict.startswith('yes'):
+                    verdict = (f'yes: {name} loses return and DEXR loses less'
+                               if drops[other][1] > 0 else
+                               f"not shown: DEXR loses less, but {name}'s drop interval "
+                               'includes 0')
+                elif not verdict.startswith('no') and drops[other][2] <= 0:
+                    verdict = f"not shown: {name}'s drop interval lies at or below 0"
                 why = (f'drop in final return from beta {betas[0]:g} to {betas[-1]:g}: dexr '
                        f'{fmt_ci(drops["dexr"], 0)}, {other} {fmt_ci(drops[other], 0)} '
                        f'(n = {seeds["dexr"]}, {seeds[other]} seeds)')
@@ -340,24 +382,25 @@ def ros_twin(runs):
                   f'{fmt_ci(gc, 2)} |',
                   f'| in-process | {len(twin)} | {fmt_ci(i, 2)} | {fmt_ci(im, 2)} | '
                   f'{fmt_ci(ic, 2)} |', '']
-        overlap = g[1] <= i[2] and i[1] <= g[2]
+        digits = 2 if rs[0].is_maze else 1
+        margin = margin_for(i, rs[0].is_maze)
+        verdict = equivalence(paired_difference(rs, twin, lambda r: r.final_score()), margin,
+                              digits)
         cover = (f'; coverage: graph {fmt_ci(gc, 2)}, in-process {fmt_ci(ic, 2)}'
                  if np.isfinite(gc[0]) and np.isfinite(ic[0]) else '')
         claims.append(('ros', f'| the ROS graph learns like the in-process runner ({task}, '
                               f'{alg}, beta {beta:g}) | - | final: graph {fmt_ci(g, 2)}, '
-                              f'in-process {fmt_ci(i, 2)} (n={len(rs)}){cover} | '
-                              + ('yes: the intervals overlap, no difference detected'
-                                 if overlap else 'no: the intervals separate') + ' |'))
+                              f'in-process {fmt_ci(i, 2)} (n={len(rs)}){cover}; graph - '
+                              f'in-process within +-{margin:.{digits}f} | {verdict} |'))
     return '\n'.join(lines), claims
 
 
 # --- issue 11: bf16 learns as well as fp32 before it may become a default ---------------------
 def precision_comparison(runs):
     """(markdown, claim rows): each in-process cell trained in bf16 beside the same cell in
-    fp32 (same task, algorithm, intrinsic model, beta, seeds and budget); the claim holds when
-    bf16's mean final score is inside fp32's 95% interval or above it (the rule of the TD3
-    sanity check) and, over the whole run, bf16's interval of the mean over evaluations
-    reaches fp32's or lies above it (issue 31, goal 3: intervals overlapping)."""
+    fp32 (same task, algorithm, intrinsic model, beta, seeds and budget); equivalence (the
+    module's rule) of the final score and of the mean over evaluations, paired by seed.
+    (A bf16 cell better than fp32 beyond the margin also reads "no": not the same.)"""
     lines, claims = [], []
     low = [r for r in runs if not r.via_ros and r.precision != 'fp32']
     for (task, alg, model, beta, prec), rs in sorted(
@@ -375,15 +418,13 @@ def precision_comparison(runs):
                   f'{fmt_ci(full_mean, digits)} |',
                   f'| {prec} | {len(rs)} | {fmt_ci(low_final, digits)} | '
                   f'{fmt_ci(low_mean, digits)} |', '']
-        if not (np.isfinite(low_final[0]) and np.isfinite(full_final[0])):
-            verdict = 'inconclusive: no scores'
-        elif low_final[0] < full_final[1]:
-            verdict = f"no: {prec}'s mean is below fp32's 95% interval"
-        elif low_mean[2] < full_mean[1]:
-            verdict = f"no: over evaluations {prec}'s interval lies below fp32's"
-        else:
-            verdict = (f"yes: {prec}'s mean is inside fp32's 95% interval or above it, and "
-                       'over evaluations the intervals overlap')
+        # Equivalence on both measures: the final score and the mean over evaluations.
+        final, over = (equivalence(paired_difference(rs, twin, score),
+                                   margin_for(ref, rs[0].is_maze), digits).split(': ', 1)
+                       for score, ref in ((lambda r: r.final_score(), full_final),
+                                          (lambda r: r.mean_score(), full_mean)))
+        verdict = (f'{_combine([final[0], over[0]])}: final, {final[1]}; over evaluations, '
+                   f'{over[1]}')
         claims.append(('precision', f'| {prec} learns as well as fp32 ({task}, {name}) | - '
                                     f'(issue 11: before {prec} may become a default) | final '
                                     f'{prec} {fmt_ci(low_final, digits)}, fp32 '
