@@ -13,6 +13,7 @@ From a run directory's replay.npz and checkpoint.pt (a finished run, not the kep
 """
 import argparse
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -171,13 +172,26 @@ def diagnose(run_dir):
                 pre = lrn.actors()[names[agent]].net(torch.as_tensor(obs[late_sel])).numpy()
             # The deterministic action at the bound in some dimension, and how deep into
             # tanh's flat part (|pre-activation| > 3: gradient below 1%) the actor sits.
+            signs = np.sign(pre).astype(int)
+            _, counts = np.unique(signs, axis=0, return_counts=True)
             row.update(actor_at_bound=float((np.abs(np.tanh(pre)) > BOUND).any(1).mean()),
+                       # A state-independent policy: the share of late states whose action
+                       # points into the most common quadrant (0.25 for random directions).
+                       actor_one_direction=float(counts.max() / len(signs)),
+                       # tanh's slope at the median state's smallest |pre-activation|: how
+                       # much of dQ/da still reaches the actor's weights.
+                       actor_tanh_slope=float(np.median(1 - np.tanh(np.abs(pre).min(1)) ** 2)),
                        actor_saturated=float((np.abs(pre) > 3).any(1).mean()),
                        actor_preactivation=float(np.median(np.abs(pre).max(1))),
                        q_action_gradient=_q_action_gradient(lrn, agent, obs[late_sel],
                                                             act[late_sel]))
         out['phases'][label] = row
     if b is not None:
+        # Does b pay for speed? (obs[2:4] is the ball's velocity after the step.)
+        speed = np.linalg.norm(nxt[:, 2:4], axis=1)
+        keep = after_warmup & np.isfinite(b)
+        out['intrinsic_speed_corr'] = float(np.corrcoef(b[keep], speed[keep])[0, 1]) \
+            if keep.sum() > 2 and b[keep].std() > 0 and speed[keep].std() > 0 else float('nan')
         out['intrinsic_near_wall'] = float(b[near_wall & after_warmup].mean())
         out['intrinsic_away'] = float(b[~near_wall & after_warmup].mean())
         out['intrinsic_mean'] = float(b.mean())
@@ -259,6 +273,11 @@ SUMMARY_COLUMNS = (
         'actor_preactivation', np.nan), 1),
     ('ext dQ/da (median)', lambda r: r['phases'].get('ext', {}).get(
         'q_action_gradient', np.nan), 4),
+    ('explorer one direction', lambda r: r['phases'].get('int', r['phases'].get('all', {}))
+     .get('actor_one_direction', np.nan), 2),
+    ('explorer tanh slope (median)', lambda r: r['phases'].get('int', r['phases'].get(
+        'all', {})).get('actor_tanh_slope', np.nan), 4),
+    ('corr(b, speed)', lambda r: r.get('intrinsic_speed_corr', np.nan), 2),
     ('b near walls / away', lambda r: r.get('intrinsic_near_wall', np.nan)
      / r.get('intrinsic_away', np.nan), 2),
     ('int Q / realised', lambda r: r['phases'].get('int', {}).get('q', np.nan)
@@ -344,7 +363,8 @@ def main(argv=None):
     rows = []
     for run in args.runs:
         info, arrays = diagnose(run)
-        name = Path(run).name
+        # Named by configuration: runs of different grids share directory names.
+        name = re.sub(r'[^A-Za-z0-9.]+', '-', config_label(info)).strip('-') + f"-s{info['seed']}"
         phase_heatmaps(arrays, info, out / f'phases_{name}.png', args.windows)
         intrinsic_map(arrays, info, out / f'intrinsic_{name}.png')
         rows.append(info)
