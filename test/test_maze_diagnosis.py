@@ -46,3 +46,20 @@ def test_the_summary_keeps_runs_of_another_int_reward_scale_apart():
     assert len(lines) == 2
     by_scale = {line.split(' | ')[4]: line.split(' | ')[8] for line in lines}
     assert by_scale == {'1': '0.10 [0.10, 0.10]', '0.01': '0.90 [0.90, 0.90]'}
+
+
+def test_the_diagnosis_page_holds_the_table_of_its_kept_data():
+    """docs/maze-diagnosis.md's table is what maze_diagnosis computes from the kept
+    diagnosis JSON, so a re-run that changes a number changes the page (issue 39, 41)."""
+    import json
+    import re
+    from pathlib import Path
+    from dexr_ros.analysis.maze_diagnosis import summary_table
+    repo = Path(__file__).resolve().parents[1]
+    page = (repo / 'docs' / 'maze-diagnosis.md').read_text()
+    blocks = re.findall(r'<!-- table: (\S+) -->\n(.*?)<!-- end table -->', page, re.S)
+    assert blocks
+    for source, table in blocks:
+        assert table == summary_table(json.loads((repo / source).read_text())), source
+    for figure in re.findall(r'\((results/maze-diagnosis/[^)]+\.png)\)', page):
+        assert (repo / 'docs' / figure).is_file(), figure

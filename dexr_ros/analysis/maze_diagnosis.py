@@ -354,10 +354,18 @@ def bounds_figure(rows, path):
 def main(argv=None):
     p = argparse.ArgumentParser(prog='python -m dexr_ros.analysis.maze_diagnosis',
                                 description=__doc__.split('\n\n')[0])
-    p.add_argument('runs', nargs='+', help='finished PointMaze run directories')
-    p.add_argument('--out', required=True, help='folder for diagnosis.json and the figures')
+    p.add_argument('runs', nargs='*', help='finished PointMaze run directories')
+    p.add_argument('--out', help='folder for diagnosis.json and the figures')
     p.add_argument('--windows', type=int, default=4)
+    p.add_argument('--table', metavar='DIAGNOSIS_JSON',
+                   help="print the summary table of a kept diagnosis.json (the page's table; "
+                        'no run directories needed)')
     args = p.parse_args(argv)
+    if args.table:
+        print(summary_table(json.loads(Path(args.table).read_text())), end='')
+        return 0
+    if not args.runs or not args.out:
+        p.error('give run directories and --out (or --table DIAGNOSIS_JSON)')
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     rows = []
