@@ -371,3 +371,29 @@ def test_a_maze_grid_of_eipo_alone_draws_its_figures(tmp_path):
     from dexr_ros.analysis import figures
     eipo = [_run('PointMaze-MediumUMaze', 'eipo', 1.0, s, [0, 1.0]) for s in range(2)]
     assert figures.exploitation_rollouts(eipo, tmp_path) == []
+
+
+def test_the_whole_results_page_and_every_figure_redraw_from_the_kept_data(tmp_path):
+    """docs/results.md, its tables and every figure are what the report makes of
+    docs/results/data today, byte for byte: a stale sentence of the generated part, a stale
+    figure or a kept CSV changed without redrawing fails here (issue 41)."""
+    import re
+    from pathlib import Path
+    repo = Path(__file__).resolve().parents[1]
+    docs = repo / 'docs'
+    page = (docs / 'results.md').read_text()
+    roots = re.search(r'python -m dexr_ros\.report ((?:runs/\S+ )+)--page', page).group(1).split()
+    kept = [str(docs / 'results' / 'data' / Path(r).name) for r in roots]
+    out = tmp_path / 'docs'
+    assert report.main([*kept, '--out', str(out), '--page', str(out / 'results.md'),
+                        '--note', str(docs / 'results' / 'notes.md')]) == 0
+    assert (out / 'results.md').read_text() == page, \
+        'docs/results.md is stale: redraw it with the command at its top'
+    assert (out / 'results' / 'tables.md').read_text() == (docs / 'results' / 'tables.md') \
+        .read_text()
+    drawn = sorted(p.name for p in (out / 'results').glob('*.png'))
+    shown = sorted(set(re.findall(r'\]\(results/([^/)]+\.png)\)', page)))
+    assert shown and set(shown) <= set(drawn)
+    for name in drawn:
+        assert (out / 'results' / name).read_bytes() == (docs / 'results' / name).read_bytes(), \
+            f'docs/results/{name} is stale'
