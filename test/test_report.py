@@ -397,3 +397,20 @@ def test_the_whole_results_page_and_every_figure_redraw_from_the_kept_data(tmp_p
     for name in drawn:
         assert (out / 'results' / name).read_bytes() == (docs / 'results' / name).read_bytes(), \
             f'docs/results/{name} is stale'
+
+
+def test_the_notes_quote_results_only_through_references():
+    """docs/results/notes.md types no result by hand: an interval or a share in its prose
+    would go stale when a cell is re-run; references are filled by the report (issue 41)."""
+    import re
+    from pathlib import Path
+    notes = (Path(__file__).resolve().parents[1] / 'docs' / 'results' / 'notes.md').read_text()
+    prose = report.REFERENCE.sub('', notes)
+    assert not re.findall(r'-?\d[\d.]* \[-?\d', prose), 'an interval typed by hand'
+    assert not re.findall(r'\d%', prose), 'a share typed by hand'
+    # A reference to a cell the data does not hold is refused, not printed as is.
+    import pytest
+    with pytest.raises(ValueError, match='no root given holds cell g/t/c'):
+        report.fill_references('{{final g/t/c}}', {})
+    with pytest.raises(ValueError, match='does not know'):
+        report.fill_references('{{median g/t/c}}', {})

@@ -12,6 +12,7 @@ seed bands, and writes <docs>/results/tables.md plus the claims the runs can ans
 are traceable: every row names its grid root and runs.
 """
 import argparse
+import re
 import shutil
 import sys
 from collections import defaultdict
@@ -162,6 +163,50 @@ CLAIMS = [
 ]
 
 
+# A note quotes a cell's numbers through a reference the report fills from the data, so a
+# re-run updates the sentence (issue 41): {{final GRID/TASK/CELL}} is the cell's final score,
+# mean over seeds [95% interval]; mean: the mean over evaluations; cover: the coverage of the
+# collected data (mazes); acted: the share of learning steps int acted (dexr); seeds: how many.
+REFERENCE = re.compile(r'\{\{(final|mean|cover|acted|seeds)\s+([^{}\s]+)\}\}')
+
+
+def _reference_value(kind, rs):
+    digits = 2 if rs[0].is_maze else 0
+    if kind == 'seeds':
+        return str(len(rs))
+    if kind == 'final':
+        return fmt_ci(bootstrap_ci([r.final_score() for r in rs]), digits)
+    if kind == 'mean':
+        return fmt_ci(bootstrap_ci([r.mean_score() for r in rs]), digits)
+    if kind == 'cover':
+        cov = [c[0] for c in map(coverage_of, rs) if c is not None]
+        return fmt_ci(bootstrap_ci(cov), 2) if cov else '-'
+    shares = [r.int_share() for r in rs]
+    return f'{np.nanmean(shares):.0%}' if np.isfinite(shares).any() else '-'
+
+
+def fill_references(note, cells_by_name):
+    """The note with every {{kind GRID/TASK/CELL}} replaced by the number from the data; a
+    reference to a cell the roots do not hold is refused (ValueError naming it)."""
+    def fill(match):
+        kind, name = match.groups()
+        if name not in cells_by_name:
+            raise ValueError(f'the note quotes {match.group(0)}, but no root given holds cell '
+                             f'{name}')
+        return _reference_value(kind, cells_by_name[name])
+    filled = REFERENCE.sub(fill, note)
+    if '{{' in filled:
+        bad = filled[filled.index('{{'):][:60].split('}}')[0] + '}}'
+        raise ValueError(f'the note has a reference the report does not know: {bad!r} '
+                         '(kinds: final, mean, cover, acted, seeds; then GRID/TASK/CELL)')
+    return filled
+
+
+def cell_name(root, run):
+    """GRID/TASK/CELL: how a note names the cell a run belongs to."""
+    return f'{Path(root).name}/{run.path.parent.relative_to(root).as_posix()}'
+
+
 def page(sections, claim_rows, roots, note):
     done = {key for key, _ in claim_rows}
     rows = [row for _, row in claim_rows]
@@ -206,8 +251,11 @@ def main(argv=None):
     out = Path(args.docs) / 'results'
     data = out / 'data'
     sections, claims, everything = [], [], []
+    by_cell = defaultdict(list)
     for root in map(Path, args.roots):
         runs = load_runs(root)
+        for r in runs:
+            by_cell[cell_name(root, r)].append(r)
         if not runs:
             print(f'error: no finished runs under {root}', file=sys.stderr)
             return 2
@@ -248,6 +296,11 @@ def main(argv=None):
     (out / 'tables.md').write_text('\n'.join(tables))
     if args.page:
         note = Path(args.note).read_text() if args.note else ''
+        try:
+            note = fill_references(note, by_cell)
+        except ValueError as e:
+            print(f'error: {e}', file=sys.stderr)
+            return 2
         # Links in the page are relative to it; the figures live under <docs>/results.
         body = [sec.replace('](', '](results/') for sec in sections]
         Path(args.page).write_text(page(body, claims, args.roots, note))
