@@ -410,8 +410,8 @@ def test_int_reward_scale_multiplies_ints_whole_reward_and_leaves_ext_alone():
     scaled.load_state_dict(copy.deepcopy(fast.state_dict()))
     batch = batches(1)[0]
     bonus = fast.intrinsic.reward(batch.obs, batch.action, batch.next_obs)
-    rows = fast._agent_rewards(batch.reward[None], bonus[None])[0]
-    halved = scaled._agent_rewards(batch.reward[None], bonus[None])[0]
+    rows = fast.agent_rewards(batch.reward[None], bonus[None])[0]
+    halved = scaled.agent_rewards(batch.reward[None], bonus[None])[0]
     ext, intr = fast.names.index('ext'), fast.names.index('int')
     assert torch.equal(rows[ext], batch.reward) and torch.equal(halved[ext], batch.reward)
     assert torch.allclose(rows[intr], batch.reward + 3.0 * bonus)

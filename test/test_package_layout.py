@@ -126,3 +126,44 @@ def test_the_bringup_finds_its_default_config_from_where_it_now_lives():
     from dexr_ros.nodes.bringup import default_config_path
     path = default_config_path()
     assert path.is_file() and path == ROOT.parent / 'config' / 'default.yaml'
+
+
+# Underscore names of other libraries this package uses on purpose, each with its reason.
+FOREIGN_PRIVATE = {
+    'torch._foreach_lerp_', 'torch._foreach_add_', 'torch._foreach_copy_',  # fused optimizer steps
+    'torch._dynamo',                       # marking the compiled update's dynamic shapes
+    'torch.cpu._is_amx_tile_supported', 'torch.cpu._is_avx512_bf16_supported',  # host facts
+    'os._exit',                            # the bringup's last resort after a signal storm
+    'Rollout._fields',                     # a namedtuple's public API, underscore by design
+    'limit._elapsed_steps',                # gymnasium TimeLimit's counter (resume mid-episode)
+    'self.u._get_obs', 'self.u._get_rew',  # MuJoCo envs' own observation and reward
+}
+
+
+def private_uses(source):
+    """`x._name` (x not self, cls or super()) and `from m import _name` in a module's code."""
+    uses = []
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Attribute) and node.attr.startswith('_') \
+                and not node.attr.startswith('__'):
+            v = node.value
+            if isinstance(v, ast.Name) and v.id in ('self', 'cls'):
+                continue
+            if isinstance(v, ast.Call) and getattr(v.func, 'id', None) == 'super':
+                continue
+            uses.append(ast.unparse(node))
+        elif isinstance(node, ast.ImportFrom):
+            uses += [f'import {a.name}' for a in node.names
+                     if a.name.startswith('_') and not a.name.startswith('__')]
+    return uses
+
+
+def test_no_module_reads_another_ones_private_names():
+    """Objects work through each other's public interfaces (issue 40): no module reaches into
+    another's underscore attributes or imports its underscore names."""
+    bad = {f'{p.relative_to(ROOT.parent)}: {u}' for p in ROOT.rglob('*.py')
+           for u in private_uses(p.read_text()) if u not in FOREIGN_PRIVATE}
+    assert not bad, sorted(bad)
+    # The check sees both kinds.
+    assert sorted(private_uses('lrn._per_agent(x)\nfrom .a import _b\nself._c\n')) == [
+        'import _b', 'lrn._per_agent']

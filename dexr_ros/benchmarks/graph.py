@@ -153,8 +153,8 @@ def learning_rates(task, steps, start_steps, hidden, workdir, seed=0, log_every=
 
 def _torch_cat_pack(modules, version):
     """The weights packing before this benchmark's fix (torch.cat), for the before/after."""
-    from ..core.serialization import WeightsPacket, _named_tensors, compute_checksum
-    tensors = _named_tensors(modules)
+    from ..core.serialization import WeightsPacket, named_tensors, compute_checksum
+    tensors = named_tensors(modules)
     names = tuple(n for n, _ in tensors)
     shapes = tuple(tuple(t.shape) for _, t in tensors)
     data = torch.cat([t.detach().reshape(-1).float() for _, t in tensors]).numpy()

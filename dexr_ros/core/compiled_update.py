@@ -51,7 +51,7 @@ class CompiledUpdate:
         metrics = {}
         model = lrn.intrinsic
         # Drawn eagerly, from the same streams and in the same order as impl fast's.
-        noise = lrn._smoothing_noise((k, n, b, act_dim)).view(k * n, b, act_dim)
+        noise = lrn.smoothing_noise((k, n, b, act_dim)).view(k * n, b, act_dim)
         # One graph for everything that reads the weights as they are at the start of the
         # update: the intrinsic reward, the critics' and the intrinsic model's steps.
         critic, intrinsic = self.critic_and_model_step(
@@ -74,7 +74,7 @@ class CompiledUpdate:
                 adam_inputs(lrn.actor_opt), _detached(lrn.critic), _detached(lrn.actor_target),
                 _detached(lrn.critic_target), batch.obs)
             _leave_grads(lrn.actor, grads)
-            lrn._after_actor_step()
+            lrn.after_actor_step()
             for i, name in enumerate(lrn.names):
                 metrics[f'{name}/actor_loss'] = actor_losses[:, i]
         return metrics
@@ -97,14 +97,14 @@ class CompiledUpdate:
             weights = dict(zip(names, model_adam[0]))
             bonus = functional_call(model, weights, (obs, action, next_obs),
                                     {'rewards': True})                              # [K, B]
-            m = lrn._model_batch(b)
+            m = lrn.model_batch(b)
             grads, losses = self._intrinsic_grads(weights, obs[:, :m], action[:, :m],
                                                   next_obs[:, :m])
             model_grads = [grads[name] for name in names]
             model_out = (model_grads, losses, bonus.mean(dim=1))
-        rewards = lrn._agent_rewards(reward, bonus)                               # [K, n, B]
+        rewards = lrn.agent_rewards(reward, bonus)                               # [K, n, B]
         noise = (noise * td3.policy_noise).clamp(-td3.noise_clip, td3.noise_clip)
-        next_obs_per_agent = lrn._per_agent(next_obs)
+        next_obs_per_agent = lrn.per_agent(next_obs)
         next_action = (lrn.max_action * torch.tanh(stacked_forward(
             lrn.actor_target, actor_target, next_obs_per_agent, dtype=dtype))
             + noise * lrn.max_action).clamp(-lrn.max_action, lrn.max_action)
@@ -115,7 +115,7 @@ class CompiledUpdate:
                              dtype=dtype).view(k, n, 2, b).min(dim=2).values
         # TD3's target for each agent's reward (Eq. 6 for ext, Eq. 7 for int):
         target = rewards + not_done.unsqueeze(1) * td3.gamma * tq                   # [K, n, B]
-        x = lrn._per_agent(torch.cat([obs, action], dim=-1)).repeat_interleave(2, dim=0)
+        x = lrn.per_agent(torch.cat([obs, action], dim=-1)).repeat_interleave(2, dim=0)
 
         def loss(params):
             q = stacked_forward(lrn.critic, params, x, dtype=dtype).view(k, n, 2, b)
@@ -135,7 +135,7 @@ class CompiledUpdate:
         lrn, dtype = self.learner, self.dtype
         k, n, b = lrn.members, lrn.n, obs.shape[1]
         actor = actor_adam[0]
-        obs_per_agent = lrn._per_agent(obs)
+        obs_per_agent = lrn.per_agent(obs)
 
         def loss(params):
             a = lrn.max_action * torch.tanh(stacked_forward(lrn.actor, params, obs_per_agent,

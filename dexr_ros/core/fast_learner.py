@@ -62,7 +62,7 @@ class FastLearner(PopulationLearner):
             self.actor.export_member(i, self.actor_modules[name].net)
         self._actors_stale = False
 
-    def _after_actor_step(self):
+    def after_actor_step(self):
         self._actors_stale = True
 
     def update(self, batch):

@@ -134,7 +134,7 @@ class PopulationLearner:
         self.actor_opt = adam(self.actor.parameters(), td3.lr)
         self.critic_opt = adam(self.critic.parameters(), td3.lr)
         if self.intrinsic is not None and self.device.type != 'cpu':
-            self.intrinsic._finish(None, precision)   # optimizer over the moved parameters
+            self.intrinsic.prepare(None, precision)   # optimizer over the moved parameters
         self.noise_generators = noise_generators
         self.low = None
         # impl compiled casts the masters inside its graphs: no bf16 copies to keep.
@@ -159,15 +159,15 @@ class PopulationLearner:
             self.betas[m] = beta
 
     # --- the update --------------------------------------------------------------------------
-    def _per_agent(self, x):
+    def per_agent(self, x):
         """[K, B, d] -> [K * n, B, d]: every agent of a member sees its member's batch."""
         k, b, d = x.shape
         return x.unsqueeze(1).expand(k, self.n, b, d).reshape(k * self.n, b, d)
 
     def _policy(self, name, obs):
-        return self.max_action * torch.tanh(self.net(name)(self._per_agent(obs)))
+        return self.max_action * torch.tanh(self.net(name)(self.per_agent(obs)))
 
-    def _smoothing_noise(self, shape):
+    def smoothing_noise(self, shape):
         """[K, n, B, act] target-policy noise, each member from its own stream."""
         if self.noise_generators is None:
             return torch.stack([torch.stack([torch.randn(shape[2:], device=self.device)
@@ -191,18 +191,18 @@ class PopulationLearner:
         rewards = self._rewards(batch, metrics)
 
         with torch.no_grad():
-            noise = self._smoothing_noise((k, n, b, act_dim)).view(k * n, b, act_dim)
+            noise = self.smoothing_noise((k, n, b, act_dim)).view(k * n, b, act_dim)
             noise = (noise * td3.policy_noise).clamp(-td3.noise_clip, td3.noise_clip)
             next_action = (self._policy('actor_target', batch.next_obs)
                            + noise * self.max_action).clamp(-self.max_action, self.max_action)
             # Clipped double Q: each agent's two target critics see its own next action.
-            x_next = torch.cat([self._per_agent(batch.next_obs).repeat_interleave(2, dim=0),
+            x_next = torch.cat([self.per_agent(batch.next_obs).repeat_interleave(2, dim=0),
                                 next_action.repeat_interleave(2, dim=0)], dim=-1)
             tq = self.net('critic_target')(x_next).view(k, n, 2, b).min(dim=2).values
             target = rewards + batch.not_done.unsqueeze(1) * td3.gamma * tq         # [K, n, B]
 
         x = torch.cat([batch.obs, batch.action], dim=-1)
-        q = self.net('critic')(self._per_agent(x).repeat_interleave(2, dim=0)).view(k, n, 2, b)
+        q = self.net('critic')(self.per_agent(x).repeat_interleave(2, dim=0)).view(k, n, 2, b)
         critic_losses = (q - target.unsqueeze(2)).pow(2).mean(dim=3).sum(dim=2)     # [K, n]
         self.critic_opt.zero_grad(set_to_none=True)
         if self.low is not None:
@@ -222,7 +222,7 @@ class PopulationLearner:
         if actor_step:
             # Delayed policy updates: each actor ascends its own agent's Q1.
             a = self._policy('actor', batch.obs)
-            xq = torch.cat([self._per_agent(batch.obs), a], dim=-1)
+            xq = torch.cat([self.per_agent(batch.obs), a], dim=-1)
             # Q1's weights detached (a view of them): the gradient reaches the actions only,
             # without the weight gradients TD3 computes for the critic here and throws away.
             q1 = self.net('critic')(xq, members=slice(0, 2 * k * n, 2), detach=True)
@@ -236,7 +236,7 @@ class PopulationLearner:
             if self.low is not None:
                 for name in ('actor', 'actor_target', 'critic_target'):
                     self.low[name].refresh()
-            self._after_actor_step()
+            self.after_actor_step()
             for i, name in enumerate(self.names):
                 metrics[f'{name}/actor_loss'] = actor_losses[:, i].detach()
 
@@ -246,12 +246,12 @@ class PopulationLearner:
     def _rewards(self, batch, metrics):
         """[K, n, B] each agent's reward (the intrinsic reward's mean into metrics)."""
         if self.intrinsic is None:
-            return self._agent_rewards(batch.reward)
+            return self.agent_rewards(batch.reward)
         bonus = self.intrinsic.reward(batch.obs, batch.action, batch.next_obs)       # [K, B]
         metrics['intrinsic_reward'] = bonus.mean(dim=1)
-        return self._agent_rewards(batch.reward, bonus)
+        return self.agent_rewards(batch.reward, bonus)
 
-    def _agent_rewards(self, reward, bonus=None):
+    def agent_rewards(self, reward, bonus=None):
         """[K, n, B] from the task's reward [K, B] and the intrinsic reward [K, B] (None:
         td3, one agent on the task's reward)."""
         if bonus is None:
@@ -262,13 +262,13 @@ class PopulationLearner:
         return torch.stack([reward if name == 'ext' else int_reward
                             for name in self.names], dim=1)
 
-    def _model_batch(self, b):
+    def model_batch(self, b):
         """A.1: the model trains every env step on 25% of the batch (of b)."""
         return max(1, int(round(self.cfg.intrinsic.batch_fraction * b)))
 
     def _train_intrinsic(self, batch, metrics):
         if self.intrinsic is not None:
-            m = self._model_batch(batch.obs.shape[1])
+            m = self.model_batch(batch.obs.shape[1])
             metrics.update(self.intrinsic.update(batch.obs[:, :m], batch.action[:, :m],
                                                  batch.next_obs[:, :m]))
 
@@ -278,7 +278,7 @@ class PopulationLearner:
                                                  self.actor_target, self.actor)),
                 self.cfg.td3.tau)
 
-    def _after_actor_step(self):
+    def after_actor_step(self):
         pass
 
     # --- acting and evaluation ---------------------------------------------------------------
@@ -287,7 +287,7 @@ class PopulationLearner:
         """Deterministic actions [K, act] of obs [K, obs_dim], member k's agent agent_index[k]
         (fp32 masters)."""
         x = torch.as_tensor(obs, dtype=torch.float32, device=self.device).unsqueeze(1)
-        out = self.max_action * torch.tanh(self.actor(self._per_agent(x)))       # [K*n, 1, a]
+        out = self.max_action * torch.tanh(self.actor(self.per_agent(x)))       # [K*n, 1, a]
         out = out.view(self.members, self.n, -1)
         idx = torch.as_tensor(agent_index, device=self.device)
         return out[torch.arange(self.members, device=self.device), idx].cpu().numpy()
@@ -335,7 +335,7 @@ class PopulationLearner:
         if self.low is not None:
             for copy in self.low.values():
                 copy.refresh()
-        self._after_actor_step()
+        self.after_actor_step()
 
     def memory_bytes(self):
         """Parameters, targets and Adam moments of the whole population, in bytes."""

@@ -44,7 +44,7 @@ def compute_checksum(version, names, shapes, data):
     return h.hexdigest()
 
 
-def _named_tensors(modules):
+def named_tensors(modules):
     """(name, tensor) of every parameter and buffer, named by module key: 'ext/net.0.weight'."""
     out = []
     for key in sorted(modules):
@@ -55,7 +55,7 @@ def _named_tensors(modules):
 
 def pack(modules, version):
     """Flatten a {name: nn.Module} dict (e.g. {'ext': actor, 'int': actor}) into one packet."""
-    tensors = _named_tensors(modules)
+    tensors = named_tensors(modules)
     names = tuple(n for n, _ in tensors)
     shapes = tuple(tuple(t.shape) for _, t in tensors)
     # numpy's concatenate, not torch.cat: torch.cat of ~100 small tensors runs its intra-op
@@ -84,7 +84,7 @@ def from_manifest(version, names, ranks, dims, data, checksum):
 
 def check(packet, modules):
     """Raise WeightsError unless `packet` fits `modules` exactly and is intact."""
-    expected = _named_tensors(modules)
+    expected = named_tensors(modules)
     exp_names = tuple(n for n, _ in expected)
     if packet.names != exp_names:
         missing = sorted(set(exp_names) - set(packet.names))
@@ -109,7 +109,7 @@ def unpack_into(packet, modules):
     flat = torch.from_numpy(np.array(packet.data, dtype=np.float32, copy=True))
     offset = 0
     with torch.no_grad():
-        for name, t in _named_tensors(modules):
+        for name, t in named_tensors(modules):
             n = t.numel()
             t.copy_(flat[offset:offset + n].view(t.shape).to(t.dtype))
             offset += n

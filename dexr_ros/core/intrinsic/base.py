@@ -29,7 +29,7 @@ class IntrinsicModel(torch.nn.Module):
         """name -> StackedMLP, in the order their members are initialised."""
         raise NotImplementedError
 
-    def _finish(self, generators=None, precision='fp32'):
+    def prepare(self, generators=None, precision='fp32'):
         """Per-member init (each member from its own stream), optimizer, precision."""
         if generators is not None:
             s = self.slots_per_member

@@ -21,7 +21,7 @@ class Disagreement(IntrinsicModel):
         super().__init__(cfg, members)
         self.k = self.slots_per_member = cfg.ensemble_size
         self.ensemble = StackedMLP(self.members * self.k, obs_dim + act_dim, cfg.hidden, obs_dim)
-        self._finish(generators, precision)
+        self.prepare(generators, precision)
 
     def stacks(self):
         return {'ensemble': self.ensemble}

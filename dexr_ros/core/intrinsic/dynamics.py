@@ -16,7 +16,7 @@ class Dynamics(IntrinsicModel):
     def __init__(self, obs_dim, act_dim, cfg, members=1, generators=None, precision='fp32'):
         super().__init__(cfg, members)
         self.forward_model = StackedMLP(self.members, obs_dim + act_dim, cfg.hidden, obs_dim)
-        self._finish(generators, precision)
+        self.prepare(generators, precision)
 
     def stacks(self):
         return {'forward_model': self.forward_model}

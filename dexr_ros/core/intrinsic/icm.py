@@ -20,7 +20,7 @@ class ICM(IntrinsicModel):
         self.encoder = StackedMLP(p, obs_dim, cfg.hidden, f)
         self.inverse_model = StackedMLP(p, 2 * f, cfg.hidden, act_dim)
         self.forward_model = StackedMLP(p, f + act_dim, cfg.hidden, f)
-        self._finish(generators, precision)
+        self.prepare(generators, precision)
 
     def stacks(self):
         return {'encoder': self.encoder, 'inverse_model': self.inverse_model,
