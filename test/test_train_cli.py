@@ -245,3 +245,41 @@ def test_a_population_from_the_command_line_writes_one_run_directory_per_member(
     for beta in ('1', '100'):
         assert (root / f'Hopper-dexr-b{beta}-s0' / 'evaluations.csv').read_text() != \
             (root / f'Hopper-dexr-b{beta}-s1' / 'evaluations.csv').read_text()
+
+
+@pytest.fixture
+def small_disk(tmp_path):
+    """A 600 kB tmpfs as the run's disk (root only; skipped elsewhere), unmounted after."""
+    mnt = tmp_path / 'disk'
+    mnt.mkdir()
+    if subprocess.run(['mount', '-t', 'tmpfs', '-o', 'size=600k', 'tmpfs', str(mnt)],
+                      capture_output=True).returncode != 0:
+        pytest.skip('mounting a tmpfs needs root')
+    yield mnt
+    subprocess.run(['umount', str(mnt)], capture_output=True)
+
+
+def test_a_full_disk_stops_the_run_in_one_line_and_resume_finishes_it(small_disk, capsys):
+    """Issue 42: the write that does not fit stops the run cleanly (exit 1, one line naming
+    the file), leaves no temp file and no torn CSV row, the last checkpoint loads, and after
+    space is freed --resume finishes the budget."""
+    from dexr_ros.runners.train import main
+    out = small_disk / 'run'
+    assert main(['--task', 'Hopper', '--algorithm', 'td3', '--steps', '3000', '--start-steps',
+                 '200', '--eval-every', '500', '--eval-episodes', '1', '--hidden', '8', '8',
+                 '--threads', '1', '--no-progress', '--out', str(out)]) == 1
+    err = capsys.readouterr().err
+    [line] = [x for x in err.splitlines() if x.startswith('error:')]
+    assert 'No space left on device' in line and f'--resume {out}' in line
+    assert 'Traceback' not in err
+    assert not list(out.glob('*.tmp*'))
+    for path in out.glob('*.csv'):
+        rows = list(csv.reader(open(path, newline='')))
+        assert {len(r) for r in rows} == {len(rows[0])}, f'{path.name} has a torn row'
+    saved = load_checkpoint(out / 'checkpoint.pt')['env_steps']
+    assert 0 < saved < 3000
+    subprocess.run(['mount', '-o', 'remount,size=8m', str(small_disk)], check=True)
+    assert main(['--resume', str(out), '--no-progress']) == 0
+    assert load_checkpoint(out / 'checkpoint.pt')['env_steps'] == 3000
+    evals = [int(r['env_steps']) for r in csv.DictReader(open(out / 'evaluations.csv'))]
+    assert evals == list(range(500, 3001, 500))

@@ -4,6 +4,7 @@ Every CSV row is flushed when written and checkpoints are replaced atomically, s
 loses at most the steps since the last checkpoint and never leaves a torn file.
 """
 import csv
+import io
 import json
 import math
 import os
@@ -13,30 +14,70 @@ import torch
 import yaml
 
 
+class WriteFailed(OSError):
+    """A run file could not be written (a full disk, a lost mount): one line saying which file
+    and why. Nothing half-written is left behind: temp files are removed, a CSV row that did
+    not fit is cut off again."""
+
+
+def _atomically(path, write):
+    """write(tmp) then rename over `path`; on failure the temp file goes and WriteFailed
+    says why (torch.save reports a full disk as a RuntimeError)."""
+    path = Path(path)
+    tmp = path.with_name(path.name + '.tmp')
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    except (OSError, RuntimeError) as e:
+        tmp.unlink(missing_ok=True)
+        reason = getattr(e, 'strerror', None) or str(e).splitlines()[0]
+        raise WriteFailed(f'cannot write {path}: {reason}') from e
+
+
 class CsvLog:
     """Append rows to a CSV; the header is the first row's keys, later new keys are refused.
-    append=True continues an existing file (a resumed run) under its own header."""
+    append=True continues an existing file (a resumed run) under its own header.
+
+    Each row goes to the file in one write and is on disk when write() returns; a row that
+    does not fit (a full disk) is cut off again, so the file never ends in a torn row."""
 
     def __init__(self, path, append=False):
         self.path = Path(path)
         self.fields = None
         self.file = None
         self.append = append
+        self.extras = 'raise'
+
+    def _line(self, row):
+        buf = io.StringIO()
+        csv.DictWriter(buf, self.fields, extrasaction=self.extras).writerow(row)
+        return buf.getvalue()
+
+    def _put(self, text):
+        fd = self.file.fileno()
+        start = os.lseek(fd, 0, os.SEEK_END)
+        data = text.encode()
+        try:
+            while data:
+                data = data[os.write(fd, data):]
+        except OSError as e:
+            os.ftruncate(fd, start)
+            raise WriteFailed(f'cannot write {self.path}: {e.strerror or e}') from e
 
     def write(self, row):
         if self.file is None:
             if self.append and self.path.is_file() and self.path.stat().st_size:
                 with open(self.path, newline='') as f:
                     self.fields = next(csv.reader(f))
-                self.file = open(self.path, 'a', newline='')
-                self.writer = csv.DictWriter(self.file, self.fields, extrasaction='ignore')
+                self.extras = 'ignore'
+                self.file = open(self.path, 'ab', buffering=0)
             else:
                 self.fields = list(row)
-                self.file = open(self.path, 'w', newline='')
-                self.writer = csv.DictWriter(self.file, self.fields)
-                self.writer.writeheader()
-        self.writer.writerow(row)
-        self.file.flush()
+                self.file = open(self.path, 'wb', buffering=0)
+                buf = io.StringIO()
+                csv.writer(buf).writerow(self.fields)
+                self._put(buf.getvalue())
+        self._put(self._line(row))
 
     def close(self):
         if self.file is not None:
@@ -98,9 +139,7 @@ class RunDirectory:
                     self.tb.add_scalar(f'{name}/{key}', float(value), step)
 
     def save_checkpoint(self, state, name='checkpoint.pt'):
-        tmp = self.path / (name + '.tmp')
-        torch.save(state, tmp)
-        os.replace(tmp, self.path / name)
+        _atomically(self.path / name, lambda tmp: torch.save(state, tmp))
 
     def flush(self):
         for log in self.logs.values():
@@ -122,15 +161,21 @@ class RunDirectory:
         """Arrays as one uncompressed .npz, replaced atomically: a 1M-transition replay buffer
         writes at disk speed and loads memory-mapped-fast, with no pickling."""
         import numpy as np
-        tmp = self.path / (name + '.tmp.npz')
-        np.savez(tmp, **arrays)
-        os.replace(tmp, self.path / name)
+
+        def write(tmp):
+            with open(tmp, 'wb') as f:      # a file object: savez adds no .npz to its name
+                np.savez(f, **arrays)
+        _atomically(self.path / name, write)
 
     def save_visits(self, obs, phase):
         """Where a PointMaze run's collected data went (Figure 4a): x, y of every stored
         transition and who acted, in collection order (figures.coverage_of reads it)."""
         import numpy as np
-        np.savez_compressed(self.path / 'visits.npz', xy=obs[:, :2], phase=phase)
+
+        def write(tmp):
+            with open(tmp, 'wb') as f:
+                np.savez_compressed(f, xy=obs[:, :2], phase=phase)
+        _atomically(self.path / 'visits.npz', write)
 
     def close(self):
         for log in self.logs.values():

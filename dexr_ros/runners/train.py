@@ -29,7 +29,7 @@ from ..core.tasks import (env_state, make_task, paper_start_steps, paper_truncat
 from ..core.truncation import TruncationSchedule
 from ..core.options import add_run_flags, flags_given, set_path
 from .host import cpu_description, precision_warning, resolve_precision
-from .runio import RunDirectory, load_arrays, load_checkpoint, time_left
+from .runio import RunDirectory, WriteFailed, load_arrays, load_checkpoint, time_left
 
 
 def _trained_device(ckpt, out_dir):
@@ -685,8 +685,18 @@ def main(argv=None, tag_check=None):
         print(f'interrupted: checkpoint kept; continue with python -m dexr_ros.train --resume '
               f'{outs[0]}', file=sys.stderr)
         return 130
+    except WriteFailed as e:
+        return write_failed(e, outs[0])
     report(results, outs)
     return 0
+
+
+def write_failed(error, out):
+    """A full disk (or a lost mount) stops the run cleanly: one line, the last good checkpoint
+    kept (files are replaced atomically, the replay before the checkpoint that names it)."""
+    print(f'error: {error}; the run stopped, its last checkpoint kept: free space, then '
+          f'python -m dexr_ros.train --resume {out}', file=sys.stderr)
+    return 1
 
 
 def resume_main(args):
@@ -708,6 +718,8 @@ def resume_main(args):
         print(f'interrupted again: checkpoint kept; --resume {args.resume} continues',
               file=sys.stderr)
         return 130
+    except WriteFailed as e:
+        return write_failed(e, args.resume)
     report(results, trainer.out_dirs)
     return 0
 
