@@ -65,8 +65,9 @@ def test_eipo_trains_through_the_bringup_with_two_actors(tmp_path, ros_context, 
 
 
 def _transition(actor_steps, version, rng):
+    # The maze's sparse reward, 0 or 1: anything else is refused as no step of it (issue 42).
     msg = Transition(actor_id=0, actor_steps=actor_steps, step=actor_steps - 1,
-                     reward=float(rng.normal()), policy_version=version)
+                     reward=float(rng.random() < 0.1), policy_version=version)
     msg.observation = to_f32(rng.normal(size=4))
     msg.next_observation = to_f32(rng.normal(size=4))
     sample = rng.normal(size=2)
@@ -93,27 +94,29 @@ def test_stale_transitions_are_counted_and_a_rollout_that_cannot_fill_is_cut(
         tmp_path, ros_context, executor, spin_until):
     learner, feeder, pub = _learner_and_feeder(tmp_path, ros_context, executor, spin_until,
                                                rollout_timeout=0.5)
-    rng = np.random.default_rng(0)
-    assert learner.version == 1                      # its initial weights are out
-    # Three steps acted with weights older than the learner's: counted, not trained on.
-    for t in range(1, 4):
-        pub.publish(_transition(t, 0, rng))
-    spin_until(lambda: learner.received == 3, 10.0, 'three transitions')
-    assert learner.stale == 3 and learner.learner.updates == 0
-    # Then a full share with the current version: exactly one update, the next version out.
-    for t in range(4, 12):
-        pub.publish(_transition(t, 1, rng))
-    spin_until(lambda: learner.learner.updates == 1, 20.0, 'the rollout update')
-    assert learner.version == 2 and learner.stale == 3
-    # A step of version 2 is lost (never sent); five arrive, then nothing: after the timeout
-    # the update runs on the five, and the learner does not wait for ever.
-    for t in range(13, 18):
-        pub.publish(_transition(t, 2, rng))
-    spin_until(lambda: learner.learner.updates == 2, 20.0, 'the cut rollout update')
-    assert learner.lost == 1 and learner.stale == 3 and learner.version == 3
-    rows = list(csv.DictReader(open(tmp_path / 'run' / 'train.csv')))
-    assert [int(r['env_steps']) for r in rows] == [11, 16]
-    close_nodes((learner, feeder))
+    try:
+        rng = np.random.default_rng(0)
+        assert learner.version == 1                      # its initial weights are out
+        # Three steps acted with weights older than the learner's: counted, not trained on.
+        for t in range(1, 4):
+            pub.publish(_transition(t, 0, rng))
+        spin_until(lambda: learner.received == 3, 10.0, 'three transitions')
+        assert learner.stale == 3 and learner.learner.updates == 0
+        # Then a full share with the current version: exactly one update, the next version out.
+        for t in range(4, 12):
+            pub.publish(_transition(t, 1, rng))
+        spin_until(lambda: learner.learner.updates == 1, 20.0, 'the rollout update')
+        assert learner.version == 2 and learner.stale == 3
+        # A step of version 2 is lost (never sent); five arrive, then nothing: after the timeout
+        # the update runs on the five, and the learner does not wait for ever.
+        for t in range(13, 18):
+            pub.publish(_transition(t, 2, rng))
+        spin_until(lambda: learner.learner.updates == 2, 20.0, 'the cut rollout update')
+        assert learner.lost == 1 and learner.stale == 3 and learner.version == 3
+        rows = list(csv.DictReader(open(tmp_path / 'run' / 'train.csv')))
+        assert [int(r['env_steps']) for r in rows] == [11, 16]
+    finally:  # a failure must not leave a learner on the topic for the next tests
+        close_nodes((learner, feeder))
 
 
 def test_a_learner_restarted_without_a_checkpoint_takes_actors_that_ran_on(
@@ -121,12 +124,14 @@ def test_a_learner_restarted_without_a_checkpoint_takes_actors_that_ran_on(
     """A learner killed before its first checkpoint starts afresh while its sims go on counting:
     an actor's first step sets the baseline (the gap is lost data), later jumps are refused."""
     learner, feeder, pub = _learner_and_feeder(tmp_path, ros_context, executor, spin_until)
-    rng = np.random.default_rng(0)
-    pub.publish(_transition(355, 1, rng))
-    spin_until(lambda: learner.received == 1, 10.0, 'the first transition')
-    assert learner.processed[0] == 355 and learner.lost == 354
-    pub.publish(_transition(355 + 1000, 1, rng))
-    spin_until(lambda: learner.reject.total == 1, 10.0, 'the jump refused')
-    assert learner.processed[0] == 355
-    assert 'jumped from step 355' in ' '.join(learner.reject.last.values())
-    close_nodes((learner, feeder))
+    try:
+        rng = np.random.default_rng(0)
+        pub.publish(_transition(355, 1, rng))
+        spin_until(lambda: learner.received == 1, 10.0, 'the first transition')
+        assert learner.processed[0] == 355 and learner.lost == 354
+        pub.publish(_transition(355 + 1000, 1, rng))
+        spin_until(lambda: learner.reject.total == 1, 10.0, 'the jump refused')
+        assert learner.processed[0] == 355
+        assert 'jumped from step 355' in ' '.join(learner.reject.last.values())
+    finally:
+        close_nodes((learner, feeder))
