@@ -88,3 +88,36 @@ def test_a_step_the_robot_never_answers_is_abandoned_and_the_robot_reset(ros_con
         spin_until(lambda: adapter.actor_steps >= steps + 5, 60.0, 'stepping again after it')
     finally:
         close_nodes(nodes)
+
+
+@pytest.mark.slow
+def test_the_bringup_trains_through_a_robot_world(tmp_path, ros_domain_id, ros_context,
+                                                  executor, spin_until):
+    """`bringup --world robot`: the stand-in robot and the adapter in the sim's place train a
+    few hundred steps to the budget through joint_states and commands (issue 43)."""
+    import yaml
+    from dexr_ros.runners.runio import load_checkpoint
+    from test_bringup import processes_mentioning, run_bringup
+    import rclpy
+    from std_msgs.msg import Float64MultiArray
+    probe = rclpy.create_node('probe', context=ros_context)
+    executor.add_node(probe)
+    commands = []           # what the adapter sent the robot: the actions, through its topic
+    probe.create_subscription(Float64MultiArray, 'commands', commands.append, 100)
+    config, out = tmp_path / 'config.yaml', tmp_path / 'run'
+    config.write_text(yaml.safe_dump({
+        'learner': {'ros__parameters': {'task': 'Hopper', 'algorithm': 'dexr',
+                                        'hidden': [16, 16], 'batch_size': 16, 'steps': 300,
+                                        'start_steps': 100, 'eval_every': 0,
+                                        'weights_every': 20, 'log_every': 50, 'threads': 1}},
+        'policy': {'ros__parameters': {'truncation_p': 0.05}}}))
+    code, output = run_bringup(spin_until, config, out, '--world', 'robot')
+    assert code == 0, output[-3000:]
+    assert load_checkpoint(out / 'checkpoint.pt')['env_steps'] == 300
+    logs = {p.stem: p.read_text() for p in (out / 'logs').glob('*.log')}
+    assert 'robot' in logs, sorted(logs)                  # the stand-in robot ran
+    params = yaml.safe_load((out / 'params' / 'robot.yaml').read_text())
+    assert params['/**']['ros__parameters']['episodes'] == 'external'
+    assert len(commands) >= 100 and len(commands[-1].data) == 3       # Hopper's 3 actuators
+    assert not processes_mentioning(str(out))
+    probe.destroy_node()
