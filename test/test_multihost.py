@@ -107,3 +107,72 @@ def test_actors_on_another_host_feed_the_learner_over_the_veth(two_hosts, tmp_pa
                                f'/sys/class/net/{dev_b}/statistics/tx_bytes'],
                               capture_output=True, text=True).stdout)
     assert sent > 300 * 100, sent
+
+
+def _logged_steps(run_dir):
+    path = run_dir / 'train.csv'
+    if not path.is_file():
+        return 0
+    rows = path.read_text().splitlines()[1:]
+    return int(float(rows[-1].split(',')[0])) if rows else 0
+
+
+def test_a_partition_between_the_hosts_holds_the_actors_and_the_run_finishes_exactly(
+        two_hosts, tmp_path, ros_domain_id):
+    """Issue 42: the link between the hosts taken down for 30 s mid-run. The actors wait
+    (lockstep: a sim steps only when the learner has acknowledged its last transition, and
+    re-sends the last one meanwhile), so nothing is trained twice and at most the transitions in
+    flight are lost, each counted; after the heal the run finishes its budget with exact counts
+    and no node restarted."""
+    (ns_a, dev_a, _), (ns_b, dev_b, _) = two_hosts
+    config = tmp_path / 'config.yaml'
+    config.write_text(yaml.safe_dump({
+        'learner': {'ros__parameters': {'task': 'PointMaze-MediumUMaze', 'hidden': [16, 16],
+                                        'batch_size': 16, 'steps': 600, 'start_steps': 100,
+                                        'eval_every': 0, 'weights_every': 20, 'log_every': 50,
+                                        'threads': 1}},
+        'sim': {'ros__parameters': {'horizon': 60}}}))
+    out_a, out_b = tmp_path / 'learner_host', tmp_path / 'actor_host'
+    learner = _bringup(ns_a, config, out_a, '--role', 'learner', '--actors', '1')
+    deadline = time.monotonic() + 60
+    while not (out_a / 'keys' / 'actor-0.key').is_file():
+        assert learner.poll() is None and time.monotonic() < deadline, learner.stdout.read()
+        time.sleep(0.2)
+    keys_b = tmp_path / 'actor_host_keys'
+    keys_b.mkdir(mode=0o700)
+    for name in ('learner.pub', 'actor-0.key'):
+        shutil.copy2(out_a / 'keys' / name, keys_b / name)
+    actors = _bringup(ns_b, config, out_b, '--role', 'actors', '--actors', '1',
+                      '--key-dir', str(keys_b))
+    try:
+        deadline = time.monotonic() + 180
+        while _logged_steps(out_a) < 200:                 # mid-run: learning has started
+            assert learner.poll() is None and actors.poll() is None, learner.stdout.read()
+            assert time.monotonic() < deadline, 'the run did not reach step 200'
+            time.sleep(0.2)
+        _ip('link', 'set', dev_b, 'down', ns=ns_b)
+        cut_at = _logged_steps(out_a)
+        time.sleep(30)                                    # the partition itself
+        held = _logged_steps(out_a)
+        _ip('link', 'set', dev_b, 'up', ns=ns_b)
+        _ip('route', 'add', '224.0.0.0/4', 'dev', dev_b, ns=ns_b, check=False)
+        learner.wait(timeout=240)
+        actors.wait(timeout=60)
+    finally:
+        for p in (learner, actors):
+            if p.poll() is None:
+                p.kill()
+    out_learner, out_actors = learner.stdout.read(), actors.stdout.read()
+    assert learner.returncode == 0, out_learner[-3000:]
+    assert actors.returncode == 0, out_actors[-3000:]
+    # No progress without the actors (at most the log rows already in flight), then all of it.
+    assert held - cut_at <= 50, (cut_at, held)
+    ckpt = load_checkpoint(out_a / 'checkpoint.pt')
+    c = ckpt['counters']
+    assert ckpt['env_steps'] == 600 and ckpt['learner']['updates'] == 500
+    # Exact: every step the actor took was trained once or counted as lost. Lost: at most the
+    # transitions in flight when the link went (the sim runs up to max_lag, 4, ahead and
+    # re-sends only its last one).
+    assert c['received'] == 600 and c['actor_steps'] == [c['received'] + c['lost']], c
+    assert c['lost'] <= 4 and c['duplicates'] >= 0, c
+    assert 'restart' not in out_learner.lower() and 'restart' not in out_actors.lower()
