@@ -27,7 +27,7 @@ from ..core.serialization import pack
 from ..core.tasks import EXTERNAL_REWARD_BOUND, make_task, task_info, value_bounds
 from ..runners.bags import transitions
 from ..runners.host import cpu_description, precision_warning, resolve_precision
-from ..runners.runio import RunDirectory, load_arrays, load_checkpoint
+from ..runners.runio import RunDirectory, WriteFailed, load_arrays, load_checkpoint
 from . import qos
 from .auth import SignedPublisher, bag_tag_check, checked, node_signer
 from .diagnostics import Diagnostics
@@ -416,7 +416,10 @@ class LearnerNode(Node):
 
     def close(self):
         if not self.done:
-            self.save_checkpoint()   # Ctrl-C: keep what was learned
+            try:
+                self.save_checkpoint()   # Ctrl-C: keep what was learned
+            except WriteFailed as e:     # the disk that stopped the node: the last one stays
+                self.get_logger().error(str(e))
         self.run.close()
 
 

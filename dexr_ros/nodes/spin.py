@@ -63,6 +63,15 @@ def run_node(factory, args=None, spin=spin_until_stopped):
         # A bad parameter: one line that says which, not a traceback.
         print(f'error: {type(e).__name__}: {e}', file=sys.stderr, flush=True)
         code = 2
+    except OSError as e:
+        # A full disk: one line; the files on disk are the last good ones (written atomically).
+        # (runio is imported only here: a node that never writes a run file need not load it.)
+        from ..runners.runio import WriteFailed
+        if not isinstance(e, WriteFailed):
+            raise
+        print(f'error: {e}; the node stopped, its run directory keeps its last good checkpoint '
+              '(free space, then bringup --resume)', file=sys.stderr, flush=True)
+        code = 1
     finally:
         if node is not None:
             try:
