@@ -9,13 +9,24 @@ def overrides(values):
     return [Parameter(k, value=v) for k, v in values.items()]
 
 
+SIGNED = 'signed'
+
+
 def make_graph(context, executor, run_dir, horizon=40, learner_extra=None, policy_extra=None,
-               key_dir=None):
-    """learner + sim + policy with tiny nets and short episodes, all on `executor`."""
+               key_dir=SIGNED):
+    """learner + sim + policy with tiny nets and short episodes, all on `executor`.
+
+    Signed by default, as a run is (issue 43: a test graph then hears no other run's
+    messages): keys of its own beside run_dir, or those in `key_dir`. key_dir=None runs it
+    unsigned, for a test of the checks that stand behind the signatures."""
+    from dexr_ros.nodes.auth import create_run_keys, write_actor_keys
     from dexr_ros.nodes.learner import LearnerNode
     from dexr_ros.nodes.policy import PolicyNode
     from dexr_ros.nodes.sim import SimNode
+    from pathlib import Path
     common = {'task': TASK, 'seed': 0}
+    if key_dir == SIGNED:
+        key_dir = write_actor_keys(create_run_keys(Path(run_dir).parent / 'keys'), [0])
     if key_dir is not None:                   # the run's keys: every message signed
         common['key_dir'] = str(key_dir)
     learner = LearnerNode(context=context, parameter_overrides=overrides({

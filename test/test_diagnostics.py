@@ -13,7 +13,8 @@ pytestmark = pytest.mark.ros
 
 def test_state_refusals_per_reason_and_the_current_p(ros_context, executor, spin_until,
                                                      tmp_path):
-    nodes = make_graph(ros_context, executor, tmp_path / 'run',
+    # Unsigned, so that the refusal below is for its actor id, not for its missing tag.
+    nodes = make_graph(ros_context, executor, tmp_path / 'run', key_dir=None,
                        policy_extra={'truncation_decay_steps': 100, 'truncation_p_final': 0.001})
     learner, policy, sim = nodes
     probe = rclpy.create_node('probe', context=ros_context)

@@ -15,7 +15,8 @@ pytestmark = pytest.mark.ros
 
 @pytest.fixture
 def graph(ros_context, executor, tmp_path):
-    yield from graph_with_forger(ros_context, executor, tmp_path / 'run',
+    # Unsigned: these forgeries test the checks behind the signatures (test_graph_auth signs).
+    yield from graph_with_forger(ros_context, executor, tmp_path / 'run', key_dir=None,
                                  learner_extra={'weights_every': 1000})
 
 
@@ -131,6 +132,7 @@ def test_weights_far_ahead_are_refused_and_a_frozen_policy_recovers(ros_context,
     learner never made takes the learner's back after RESYNC_AFTER refused updates."""
     from dexr_ros.nodes.policy import RESYNC_AFTER
     for nodes, forger, actions in graph_with_forger(ros_context, executor, tmp_path / 'run',
+                                                    key_dir=None,
                                                     learner_extra={'weights_every': 2}):
         learner, policy, sim = nodes
         spin_until(lambda: policy.status_version is not None and policy.version >= 2, 60.0,
