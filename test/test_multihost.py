@@ -176,3 +176,6 @@ def test_a_partition_between_the_hosts_holds_the_actors_and_the_run_finishes_exa
     assert c['received'] == 600 and c['actor_steps'] == [c['received'] + c['lost']], c
     assert c['lost'] <= 4 and c['duplicates'] >= 0, c
     assert 'restart' not in out_learner.lower() and 'restart' not in out_actors.lower()
+    # The learner said the actor went silent (after actor_silence_s, 10 s) and came back.
+    log = (out_a / 'logs' / 'learner.log').read_text()
+    assert 'no transition from actor 0 for' in log and 'actor 0 is back after' in log, log[-2000:]

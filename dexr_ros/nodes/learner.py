@@ -88,6 +88,10 @@ class LearnerNode(Node):
             'refused (0, the default: the task\'s own bound, 1 for sparse tasks, 1000 for dense '
             f'locomotion, a gym: env\'s finite reward_range, else {EXTERNAL_REWARD_BOUND:g})',
             0.0, 1e300, read_only=True)
+        self.actor_silence_s = float_param(
+            self, 'actor_silence_s', 10.0, 'seconds without a transition from an actor before '
+            'the learner says so (diagnostics "silent actors", one log line; it waits, '
+            'training only on new steps)', 0.5, 86400.0)
         self.add_on_set_parameters_callback(self.validate_params)
         self.add_post_set_parameters_callback(self.apply_params)
 
@@ -142,6 +146,11 @@ class LearnerNode(Node):
         self.create_subscription(EpisodeSummary, 'episode', checked(
             self.signer, self.reject, 'episode', self.on_episode), qos.EVENTS)
         self.create_timer(1.0, self.publish_status)   # keeps idle actors informed
+        # A silent actor (a partition, a dead host): said once, and when it is back. The
+        # learner waits meanwhile: it trains one update per new step, none without them.
+        self.heard = {}               # actor -> monotonic time of its last accepted step
+        self.silent = {}              # actor -> its last step's time, while it is silent
+        self.create_timer(1.0, self.check_silence)
         self.diagnostics = Diagnostics(self, self.diagnostic_values, self.reject)
         self.publish_weights()
         self.publish_status()
@@ -193,8 +202,23 @@ class LearnerNode(Node):
         except ValueError as e:
             raise ValueError(f'replay_key_dir: {e}') from None
 
+    def check_silence(self):
+        """Once a second: an actor silent for longer than actor_silence_s, said once."""
+        if self.done:
+            return
+        now = time.monotonic()
+        for actor, last in self.heard.items():
+            if actor not in self.silent and now - last > self.actor_silence_s:
+                self.silent[actor] = last
+                self.get_logger().warning(
+                    f'no transition from actor {actor} for {now - last:.0f} s (a partition or '
+                    'a dead actor host?); waiting for it: no step, no update')
+
     def diagnostic_values(self):
-        return {'run id': self.run_id, 'received': self.received, 'lost': self.lost,
+        now = time.monotonic()
+        return {'silent actors': ' '.join(f'{a}:{now - self.silent[a]:.0f}s'
+                                          for a in sorted(self.silent)) or 'none',
+                'run id': self.run_id, 'received': self.received, 'lost': self.lost,
                 'duplicates': self.duplicates, 'updates': self.learner.updates,
                 'updates/s': self.updates_per_second, 'weights version': self.version,
                 'beta': self.learner.beta, 'done': self.done,
@@ -262,6 +286,11 @@ class LearnerNode(Node):
         self.lost += int(msg.actor_steps - (last or 0) - 1)
         self.unchecked_gap.discard(actor)
         self.processed[actor] = int(msg.actor_steps)
+        now = time.monotonic()
+        if actor in self.silent:
+            self.get_logger().info(f'actor {actor} is back after {now - self.silent.pop(actor):.0f}'
+                                   ' s without a transition')
+        self.heard[actor] = now
         return parsed
 
     def consume(self, msg, obs, action, reward, next_obs):
