@@ -352,9 +352,18 @@ def test_the_page_says_which_cpu_each_grid_ran_on(tmp_path):
         _fake_run(root, 'td3', s, [100, 200])
     meta = root / 'Hopper' / 'td3' / 's0' / 'summary.json'
     meta.write_text(json.dumps({**json.loads(meta.read_text()), 'cpu': 'Xeon, 2 cores, AMX bf16'}))
+    # A run that recorded its host itself (host.json, issue 41) and was resumed on another.
+    from dexr_ros.runners.runio import record_host
+    record_host(root / 'Hopper' / 'td3' / 's1')
+    record_host(root / 'Hopper' / 'td3' / 's1', resume=True)
+    from dexr_ros.runners.host import cpu_description
     report.main([str(root), '--out', str(tmp_path / 'docs')])
     page = (tmp_path / 'docs' / 'results' / 'tables.md').read_text()
-    assert 'Ran on: Xeon, 2 cores, AMX bf16 (1 runs); not recorded (2 runs).' in page
+    assert f'{cpu_description()} (1 runs)' in page and 'not recorded (1 runs).' in page
+    assert 'Xeon, 2 cores, AMX bf16 (1 runs)' in page
+    # The kept data carries the run's own record, so a redraw from it says the same.
+    kept = tmp_path / 'docs' / 'results' / 'data' / 'evidence-td3' / 'Hopper' / 'td3' / 's1'
+    assert (kept / 'host.json').is_file()
 
 
 def test_cpu_description_names_the_model_and_its_matrix_units(tmp_path):

@@ -27,7 +27,7 @@ from .stats import bootstrap_ci, fmt_ci
 
 # A run's record beside the page: what the page reads as it is, the long logs gzipped (the
 # page reads episodes.csv for DEXR's int share; train.csv is kept for whoever looks further).
-KEPT = ('evaluations.csv', 'config.yaml', 'summary.json')
+KEPT = ('evaluations.csv', 'config.yaml', 'summary.json', 'host.json')   # host: its CPU, as it ran
 KEPT_GZIPPED = ('episodes.csv', 'train.csv')
 
 
