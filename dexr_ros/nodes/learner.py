@@ -91,7 +91,7 @@ class LearnerNode(Node):
         self.actor_silence_s = float_param(
             self, 'actor_silence_s', 10.0, 'seconds without a transition from an actor before '
             'the learner says so (diagnostics "silent actors", one log line; it waits, '
-            'training only on new steps)', 0.5, 86400.0)
+            'training only on new steps)', 0.5, 86400.0, read_only=True)
         self.add_on_set_parameters_callback(self.validate_params)
         self.add_post_set_parameters_callback(self.apply_params)
 
