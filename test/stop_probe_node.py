@@ -18,6 +18,10 @@ class StopProbe(Node):
         self.timer = self.create_timer(0.5, self.long_callback)
 
     def long_callback(self):
+        # Wait for the test's listener: 'busy' is volatile, and a publish before discovery has
+        # matched the subscription is lost (a loaded host took over 0.5 s: the test timed out).
+        if self.pub.get_subscription_count() == 0:
+            return
         self.timer.cancel()
         self.pub.publish(String(data='busy'))
         end = time.monotonic() + 1.5
