@@ -64,30 +64,38 @@ def _bringup(ns, config, out, *args):
                             env=env)
 
 
-def test_actors_on_another_host_feed_the_learner_over_the_veth(two_hosts, tmp_path,
-                                                               ros_domain_id):
-    (ns_a, dev_a, _), (ns_b, dev_b, _) = two_hosts
+def _split_run(two_hosts, tmp_path, steps, actors):
+    """A run split over the two hosts: the learner on a, `actors` sim+policy pairs on b.
+    Returns the two bringup processes and their run directories."""
+    (ns_a, _, _), (ns_b, _, _) = two_hosts
     config = tmp_path / 'config.yaml'
     config.write_text(yaml.safe_dump({
         'learner': {'ros__parameters': {'task': 'PointMaze-MediumUMaze', 'hidden': [16, 16],
-                                        'batch_size': 16, 'steps': 300, 'start_steps': 100,
+                                        'batch_size': 16, 'steps': steps, 'start_steps': 100,
                                         'eval_every': 0, 'weights_every': 20, 'log_every': 50,
                                         'threads': 1}},
         'sim': {'ros__parameters': {'horizon': 60}}}))
     out_a, out_b = tmp_path / 'learner_host', tmp_path / 'actor_host'
-    learner = _bringup(ns_a, config, out_a, '--role', 'learner', '--actors', '2')
+    learner = _bringup(ns_a, config, out_a, '--role', 'learner', '--actors', str(actors))
     deadline = time.monotonic() + 60
-    while not (out_a / 'keys' / 'actor-1.key').is_file():
+    while not (out_a / 'keys' / f'actor-{actors - 1}.key').is_file():
         assert learner.poll() is None and time.monotonic() < deadline, learner.stdout.read()
         time.sleep(0.2)
     # "Copy" to the other host what it needs, and only that: the learner's public key and its
     # actors' keys (here the same file system, the keys' mode 0600 kept).
     keys_b = tmp_path / 'actor_host_keys'
     keys_b.mkdir(mode=0o700)
-    for name in ('learner.pub', 'actor-0.key', 'actor-1.key'):
+    for name in ('learner.pub', *(f'actor-{i}.key' for i in range(actors))):
         shutil.copy2(out_a / 'keys' / name, keys_b / name)
-    actors = _bringup(ns_b, config, out_b, '--role', 'actors', '--actors', '2',
-                      '--key-dir', str(keys_b))
+    actor_host = _bringup(ns_b, config, out_b, '--role', 'actors', '--actors', str(actors),
+                          '--key-dir', str(keys_b))
+    return learner, actor_host, out_a, out_b
+
+
+def test_actors_on_another_host_feed_the_learner_over_the_veth(two_hosts, tmp_path,
+                                                               ros_domain_id):
+    _, (ns_b, dev_b, _) = two_hosts
+    learner, actors, out_a, out_b = _split_run(two_hosts, tmp_path, steps=300, actors=2)
     try:
         learner.wait(timeout=240)
         actors.wait(timeout=60)
@@ -124,26 +132,8 @@ def test_a_partition_between_the_hosts_holds_the_actors_and_the_run_finishes_exa
     re-sends the last one meanwhile), so nothing is trained twice and at most the transitions in
     flight are lost, each counted; after the heal the run finishes its budget with exact counts
     and no node restarted."""
-    (ns_a, dev_a, _), (ns_b, dev_b, _) = two_hosts
-    config = tmp_path / 'config.yaml'
-    config.write_text(yaml.safe_dump({
-        'learner': {'ros__parameters': {'task': 'PointMaze-MediumUMaze', 'hidden': [16, 16],
-                                        'batch_size': 16, 'steps': 600, 'start_steps': 100,
-                                        'eval_every': 0, 'weights_every': 20, 'log_every': 50,
-                                        'threads': 1}},
-        'sim': {'ros__parameters': {'horizon': 60}}}))
-    out_a, out_b = tmp_path / 'learner_host', tmp_path / 'actor_host'
-    learner = _bringup(ns_a, config, out_a, '--role', 'learner', '--actors', '1')
-    deadline = time.monotonic() + 60
-    while not (out_a / 'keys' / 'actor-0.key').is_file():
-        assert learner.poll() is None and time.monotonic() < deadline, learner.stdout.read()
-        time.sleep(0.2)
-    keys_b = tmp_path / 'actor_host_keys'
-    keys_b.mkdir(mode=0o700)
-    for name in ('learner.pub', 'actor-0.key'):
-        shutil.copy2(out_a / 'keys' / name, keys_b / name)
-    actors = _bringup(ns_b, config, out_b, '--role', 'actors', '--actors', '1',
-                      '--key-dir', str(keys_b))
+    _, (ns_b, dev_b, _) = two_hosts
+    learner, actors, out_a, out_b = _split_run(two_hosts, tmp_path, steps=600, actors=1)
     try:
         deadline = time.monotonic() + 180
         while _logged_steps(out_a) < 200:                 # mid-run: learning has started

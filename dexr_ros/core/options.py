@@ -205,11 +205,24 @@ def add_run_flags(parser, graph=False, skip=()):
     return parser
 
 
+def add_replay_flags(parser):
+    """--replay-from and --replay-key-dir: offline data for the buffer, the same in train and
+    bringup (not RunConfig fields: an input of this run, not a setting it records)."""
+    parser.add_argument('--replay-from', metavar='BAG',
+                        help='a rosbag2 bag (bringup --record) whose transitions fill the replay '
+                        'buffer before training: offline data as a warm start, checked row by '
+                        'row')
+    parser.add_argument('--replay-key-dir', metavar='DIR',
+                        help="with --replay-from, the recording run's key directory (<run "
+                        "dir>/keys): rows its actors did not tag are refused")
+    return parser
+
+
 def flags_given(args, graph=False):
     """{path: value} of the option flags set on the command line."""
     return {o.path: getattr(args, o.dest) for o in (GRAPH_OPTIONS if graph else OPTIONS)
             if getattr(args, o.dest, None) is not None}
 
 
-__all__ = ['add_run_flags', 'flags_given', 'Option', 'OPTIONS', 'BY_PATH', 'GRAPH_OPTIONS', 'leaf_paths', 'get_path',
+__all__ = ['add_run_flags', 'add_replay_flags', 'flags_given', 'Option', 'OPTIONS', 'BY_PATH', 'GRAPH_OPTIONS', 'leaf_paths', 'get_path',
            'set_path', 'node_options', 'node_params', 'config_from_params']

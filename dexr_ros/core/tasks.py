@@ -322,12 +322,14 @@ def _declared_reward_range(env):
     return None
 
 
-def value_bounds(task_id, max_abs_reward=0.0):
+def value_bounds(task_id, max_abs_reward=0.0, env=None):
     """The task's ValueBounds. `max_abs_reward` > 0 sets the reward bound (any task); 0 takes
     the task's own (SPARSE/DENSE_REWARD_BOUND, an external env's reward_range, else
-    EXTERNAL_REWARD_BOUND)."""
+    EXTERNAL_REWARD_BOUND). `env`: an env of the task the caller already has (left open);
+    without one, a fresh env is made and closed."""
     info = _parse(task_id)
-    env = make_task(task_id)
+    own = env is None
+    env = make_task(task_id) if own else env
     try:
         space, act = env.observation_space, env.action_space
         if max_abs_reward > 0:
@@ -340,7 +342,8 @@ def value_bounds(task_id, max_abs_reward=0.0):
         return ValueBounds(reward, space.low.astype(np.float64), space.high.astype(np.float64),
                            act.high.astype(np.float32))
     finally:
-        env.close()
+        if own:
+            env.close()
 
 
 def task_spaces(task_id):

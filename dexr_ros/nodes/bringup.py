@@ -25,7 +25,8 @@ import yaml
 
 from ..core.config import (ON_POLICY, PRECISIONS, TRUNCATION_FIELDS, EipoConfig, RunConfig,
                           from_dict, paper_start_steps, paper_truncation)
-from ..core.options import BY_PATH, add_run_flags, flags_given, node_options, node_params
+from ..core.options import (BY_PATH, add_replay_flags, add_run_flags, flags_given, node_options,
+                            node_params)
 
 NODE_MODULES = {'learner': 'dexr_ros.nodes.learner', 'sim': 'dexr_ros.nodes.sim',
                 'policy': 'dexr_ros.nodes.policy', 'robot': 'dexr_ros.nodes.robot'}
@@ -59,12 +60,7 @@ def build_parser():
     p.add_argument('--precision', choices=(*PRECISIONS, 'auto'),
                    help="the learner's matmul precision (default auto: bf16 where the host "
                    'has AMX, fp32 elsewhere and for eipo); the learner node trains on the CPU')
-    p.add_argument('--replay-from', metavar='BAG',
-                   help='a rosbag2 bag (bringup --record) whose transitions fill the replay '
-                   'buffer before training: offline data as a warm start, checked row by row')
-    p.add_argument('--replay-key-dir', metavar='DIR',
-                   help="with --replay-from, the recording run's key directory (<run "
-                   "dir>/keys): rows its actors did not tag are refused")
+    add_replay_flags(p)
     p.add_argument('--actors', type=int, default=1,
                    help='sim+policy pairs (default 1); with --role learner: all the run has, '
                    'on every host; with --role actors: the ones this host starts')

@@ -106,7 +106,8 @@ class LearnerNode(Node):
         obs_dim = self.eval_env.observation_space.shape[0]
         act_dim = self.eval_env.action_space.shape[0]
         self.obs_dim, self.act_dim = obs_dim, act_dim
-        self.bounds = value_bounds(task, max_abs_reward)   # what no step of the task can give
+        # What no step of the task can give (from the evaluation env: no second env built).
+        self.bounds = value_bounds(task, max_abs_reward, self.eval_env)
         self.reject = RejectCounter(self.get_logger())
         self.signer = node_signer(self, 'learner')      # before build_core: a bag's tags
         self.build_core(precision)

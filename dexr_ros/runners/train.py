@@ -27,7 +27,7 @@ from ..core.replay import PHASE_INT, PopulationReplay, buffer_bytes, replay_capa
 from ..core.tasks import (env_state, make_task, paper_start_steps, paper_truncation,
                          set_env_state, task_info)
 from ..core.truncation import TruncationSchedule
-from ..core.options import add_run_flags, flags_given, set_path
+from ..core.options import add_replay_flags, add_run_flags, flags_given, set_path
 from .host import cpu_description, precision_warning, resolve_precision
 from .runio import RunDirectory, WriteFailed, load_arrays, load_checkpoint, time_left
 
@@ -550,12 +550,7 @@ def build_parser():
                    help='continue an interrupted run (any member of a population resumes all '
                    'of it) from its last checkpoint; with --steps, a finished run goes on '
                    'to that larger budget; other options are ignored')
-    p.add_argument('--replay-from', metavar='BAG',
-                   help='a rosbag2 bag (bringup --record) whose transitions fill the replay '
-                   'buffer before training: offline data as a warm start, checked row by row')
-    p.add_argument('--replay-key-dir', metavar='DIR',
-                   help="with --replay-from, the recording run's key directory (<run "
-                   "dir>/keys): rows its actors did not tag are refused")
+    add_replay_flags(p)
     p.add_argument('--no-progress', action='store_true')
     return p
 
