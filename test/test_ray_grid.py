@@ -97,7 +97,10 @@ def test_a_root_a_node_cannot_write_is_refused_in_one_line(cluster, tmp_path):
 @pytest.mark.timeout(780)
 def test_a_job_whose_node_dies_is_retried_and_continues_from_its_checkpoint(cluster, tmp_path):
     c, workers = cluster
-    grid = dict(GRID, budget={'locomotion': 600}, eval_every=150,
+    # 1500 steps with a checkpoint every 150: a job needs seconds after its first checkpoint,
+    # time enough to kill its node under it (at 600 steps one job had finished before both
+    # had a checkpoint, and the kill hit nothing).
+    grid = dict(GRID, budget={'locomotion': 1500}, eval_every=150,
                 cells=[{'tasks': ['Hopper'], 'algorithms': ['td3'], 'beta': [1]}])
     path, root = tmp_path / 'g.yaml', tmp_path / 'ray'
     path.write_text(yaml.safe_dump(grid))
@@ -106,16 +109,20 @@ def test_a_job_whose_node_dies_is_retried_and_continues_from_its_checkpoint(clus
         ('root', 'failures'), experiments.run_grid(path, root, ray_address=c.address))))
     driver.start()
     try:
-        # Both jobs past their first checkpoint: kill a worker node under its job.
+        # The first checkpoint: kill both worker nodes, so that whichever node holds the
+        # checkpointed job dies under it; two fresh nodes take the retries.
         deadline = time.monotonic() + 240
-        while len(list(root.rglob('checkpoint.pt'))) < 2:
-            assert time.monotonic() < deadline and driver.is_alive(), 'no checkpoints'
-            time.sleep(0.2)
-        c.remove_node(workers[0], allow_graceful=False)
+        while not list(root.rglob('checkpoint.pt')):
+            assert time.monotonic() < deadline and driver.is_alive(), 'no checkpoint'
+            time.sleep(0.05)
+        for node in workers:
+            c.remove_node(node, allow_graceful=False)
+        workers[:] = [c.add_node(num_cpus=1, object_store_memory=80 * MB) for _ in range(2)]
         driver.join(timeout=480)
-        assert not driver.is_alive(), 'the grid did not finish after the node died'
+        assert not driver.is_alive(), 'the grid did not finish after its nodes died'
     finally:
-        c.add_node(num_cpus=1, object_store_memory=80 * MB)   # the fixture's two again
+        while len(workers) < 2:                       # the fixture's two again
+            workers.append(c.add_node(num_cpus=1, object_store_memory=80 * MB))
     assert result['failures'] == []
     resumed = []
     for spec in experiments.expand_grid(grid):
@@ -123,13 +130,13 @@ def test_a_job_whose_node_dies_is_retried_and_continues_from_its_checkpoint(clus
         assert (out / 'summary.json').is_file()
         resumed.append(json.loads((out / 'summary.json').read_text()).get('resumed_at_step'))
         evals = [int(r['env_steps']) for r in rows(out / 'evaluations.csv')]
-        assert evals == [150, 300, 450, 600]
+        assert evals == list(range(150, 1501, 150))
         episodes = [int(r['episode']) for r in rows(out / 'episodes.csv')]
         assert episodes == list(range(1, len(episodes) + 1)) and len(episodes) > 5   # none twice
-        assert json.loads((out / 'summary.json').read_text())['env_steps'] == 600
+        assert json.loads((out / 'summary.json').read_text())['env_steps'] == 1500
     # The killed node's job was retried from its checkpoint, not trained again from step 0
     # (a failed resume deletes the run and restarts it: every assertion above would hold).
-    assert any(at is not None and 0 < at < 600 for at in resumed), resumed
+    assert any(at is not None and 0 < at < 1500 for at in resumed), resumed
 
 
 def test_without_ray_the_grid_never_imports_it(tmp_path):
