@@ -1,10 +1,10 @@
 """python -m dexr_ros.experiments: run, resume and inspect a grid of runs.
 
-A command of the package; the code is in dexr_ros/analysis/grid.py.
+A command of the package; the code is in dexr_ros/grids/grid.py.
 """
 import sys
 
-from .analysis.grid import main
+from .grids.grid import main
 
 if __name__ == '__main__':
     sys.exit(main())

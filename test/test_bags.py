@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 import yaml
 
-from dexr_ros.runners.bags import BagWriter, qos_profile, read_messages, transitions
-from dexr_ros.runners.runio import load_arrays, load_checkpoint
+from dexr_ros.records.bags import BagWriter, qos_profile, read_messages, transitions
+from dexr_ros.records.runio import load_arrays, load_checkpoint
 
 OBS, ACT = 4, 2
 

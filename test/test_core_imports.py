@@ -16,8 +16,8 @@ def test_core_has_the_expected_modules():
 
 
 def test_no_core_module_imports_rclpy():
-    modules = CORE_MODULES + ['dexr_ros.train', 'dexr_ros.runners.runio',
-                              'dexr_ros.theory.compare', 'dexr_ros.analysis.report']
+    modules = CORE_MODULES + ['dexr_ros.train', 'dexr_ros.records.runio',
+                              'dexr_ros.theory.compare', 'dexr_ros.reporting.report']
     code = ('import sys\n' + ''.join(f'import {m}\n' for m in modules)
             + 'bad = sorted(m for m in sys.modules if m.split(".")[0] in '
               '("rclpy", "rcl_interfaces", "dexr_msgs"))\n'

@@ -5,9 +5,9 @@ import os
 import pytest
 import yaml
 
-from dexr_ros.analysis import figures
-from dexr_ros.analysis.runs import load_runs
-from dexr_ros.analysis import grid as experiments
+from dexr_ros.reporting import figures
+from dexr_ros.reporting.runs import load_runs
+from dexr_ros.grids import grid as experiments
 
 pytestmark = pytest.mark.slow
 
@@ -121,7 +121,7 @@ def test_tiny_grid_runs_resumes_and_draws_every_figure(tmp_path, capsys):
                for s, t in stamps.items())
     assert json.loads((victim / 'summary.json').read_text())['variant'] == specs[3].variant
     # Which CPU it ran on, for the results page (another CPU model diverges bitwise).
-    from dexr_ros.runners.host import cpu_description
+    from dexr_ros.records.host import cpu_description
     assert json.loads((victim / 'summary.json').read_text())['cpu'] == cpu_description()
 
     paths = figures.make_all(root, tmp_path / 'figs')
@@ -139,7 +139,7 @@ def test_tiny_grid_runs_resumes_and_draws_every_figure(tmp_path, capsys):
 
 
 def test_an_interrupted_population_job_resumes_from_its_checkpoint(tmp_path, capfd):
-    from dexr_ros.runners.runio import load_checkpoint
+    from dexr_ros.records.runio import load_checkpoint
     from dexr_ros.runners.train import PopulationTrainer
     grid = {'seeds': [0, 1], 'budget': {'locomotion': 300}, 'start_steps': 100,
             'eval_every': 150, 'eval_episodes': 1, 'hidden': [8, 8], 'population': 2,
@@ -298,7 +298,7 @@ def test_a_via_ros_cell_trains_through_the_graph(tmp_path, ros_domain_id):
     """A grid cell with via_ros: the bringup's three node processes train it (the
     evidence-ros comparison's path); its run directory has the learner's record, and the
     report reads it as a graph run."""
-    from dexr_ros.runners.runio import load_arrays
+    from dexr_ros.records.runio import load_arrays
     grid = {'seeds': [0], 'budget': {'PointMaze': 300}, 'start_steps': 100, 'eval_every': 150,
             'eval_episodes': 1, 'hidden': [8, 8], 'intrinsic_hidden': [8, 8],
             'cells': [{'tasks': ['PointMaze-MediumUMaze'], 'algorithms': ['dexr'],

@@ -8,7 +8,7 @@ from dexr_msgs.msg import Action, LearnerStatus
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from dexr_ros.runners.host import auto_precision
+from dexr_ros.records.host import auto_precision
 from graph_helpers import close_nodes, make_graph, set_param
 
 pytestmark = pytest.mark.ros

@@ -9,7 +9,7 @@ from dexr_msgs.msg import Action
 from dexr_ros.core.config import TruncationConfig
 from dexr_ros.core.replay import PHASE_INT
 from dexr_ros.core.truncation import TruncationSchedule
-from dexr_ros.runners.runio import load_arrays
+from dexr_ros.records.runio import load_arrays
 from graph_helpers import close_nodes, make_graph
 
 pytestmark = pytest.mark.ros

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from dexr_ros.analysis.maze_diagnosis import (coverage, discounted_returns, episode_ends,
+from dexr_ros.reporting.maze_diagnosis import (coverage, discounted_returns, episode_ends,
                                               wall_distance)
 
 TASK = 'PointMaze-MediumUMaze'   # 7 x 7 cells, x and y in [-3.5, 3.5]
@@ -36,7 +36,7 @@ def test_episodes_end_at_a_terminal_or_where_the_next_row_does_not_continue():
 
 
 def test_the_summary_keeps_runs_of_another_int_reward_scale_apart():
-    from dexr_ros.analysis.maze_diagnosis import summary_table
+    from dexr_ros.reporting.maze_diagnosis import summary_table
     row = {'algorithm': 'dexr', 'intrinsic': 'disagreement', 'target': 'next_obs',
            'beta': 10000.0, 'hidden': [64, 64], 'steps': 100, 'coverage': 0.5,
            'goal_rewards': 0, 'phases': {}}
@@ -54,7 +54,7 @@ def test_the_diagnosis_page_holds_the_table_of_its_kept_data():
     import json
     import re
     from pathlib import Path
-    from dexr_ros.analysis.maze_diagnosis import summary_table
+    from dexr_ros.reporting.maze_diagnosis import summary_table
     repo = Path(__file__).resolve().parents[1]
     page = (repo / 'docs' / 'maze-diagnosis.md').read_text()
     blocks = re.findall(r'<!-- table: (\S+) -->\n(.*?)<!-- end table -->', page, re.S)

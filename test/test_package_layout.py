@@ -7,13 +7,15 @@ from pathlib import Path
 import dexr_ros
 
 ROOT = Path(dexr_ros.__file__).parent
-# Lower imports higher never: core is the algorithms, theory the linear-MDP track, runners
-# train in-process, deployment exports a trained policy, nodes are the ROS graph, benchmarks
-# measure, analysis reads runs, and the top level holds only the commands
+# Lower imports higher never, and folders of one layer never import each other: core is the
+# algorithms, theory the linear-MDP track, records what a run writes (run directories, host
+# facts, bags), runners train in-process, deployment exports a trained policy, reporting reads
+# runs into figures and the evidence page, video renders a policy, nodes are the ROS graph,
+# benchmarks measure, grids run experiments, and the top level holds only the commands
 # (python -m dexr_ros.<command>).
-LAYERS = {'core': 0, 'theory': 1, 'runners': 1, 'deployment': 2, 'nodes': 3, 'benchmarks': 4,
-          'analysis': 5}
-TOP = 6
+LAYERS = {'core': 0, 'theory': 1, 'records': 1, 'runners': 2, 'deployment': 2, 'reporting': 2,
+          'video': 2, 'nodes': 3, 'benchmarks': 4, 'grids': 4}
+TOP = 5
 
 
 def module_name(path):
@@ -60,7 +62,8 @@ def test_the_package_has_the_layout_the_docs_draw():
     assert top == ['dexr_ros.bringup', 'dexr_ros.ctl', 'dexr_ros.deploy', 'dexr_ros.experiments',
                    'dexr_ros.export', 'dexr_ros.lsvi_compare', 'dexr_ros.render',
                    'dexr_ros.report', 'dexr_ros.train']
-    assert {m.split('.')[1] for m in MODULES if m.count('.') >= 1} >= set(LAYERS)
+    # Every folder has its place in the layers (a new one must be given one).
+    assert {m.split('.')[1] for m in MODULES if m.count('.') >= 2} == set(LAYERS)
 
 
 def test_no_import_goes_against_the_arrows():
@@ -110,13 +113,13 @@ def test_the_checker_sees_a_cycle_and_a_wrong_arrow(monkeypatch):
     """The two tests above would pass on an empty graph: show they catch what they guard."""
     fake = defaultdict(set, {'dexr_ros.core.a': {'dexr_ros.core.b'},
                              'dexr_ros.core.b': {'dexr_ros.core.a'},
-                             'dexr_ros.core.c': {'dexr_ros.analysis.report'},
-                             'dexr_ros.analysis.report': set()})
+                             'dexr_ros.core.c': {'dexr_ros.reporting.report'},
+                             'dexr_ros.reporting.report': set()})
     monkeypatch.setattr(__import__(__name__), 'GRAPH', fake)
     import pytest
     with pytest.raises(AssertionError, match='import cycles'):
         test_no_import_cycles()
-    with pytest.raises(AssertionError, match='dexr_ros.core.c -> dexr_ros.analysis.report'):
+    with pytest.raises(AssertionError, match='dexr_ros.core.c -> dexr_ros.reporting.report'):
         test_no_import_goes_against_the_arrows()
 
 

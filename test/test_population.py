@@ -10,7 +10,7 @@ import yaml
 from dexr_ros.core.config import (AgentConfig, IntrinsicConfig, RunConfig, TD3Config,
                                   TruncationConfig, replace)
 from dexr_ros.core.population import PopulationLearner, has_cxx_compiler
-from dexr_ros.runners.runio import load_checkpoint
+from dexr_ros.records.runio import load_checkpoint
 from dexr_ros.runners.train import PopulationTrainer, Trainer, main, run_streams
 
 # float32, bmm over K members vs over one: the same kernels, different batch counts. After
@@ -162,7 +162,7 @@ def test_sixteen_hopper_members_with_full_buffers_fit():
 @pytest.mark.parametrize('task,algorithm', [('Hopper', 'dexr'),
                                             ('PointMaze-MediumUMaze', 'derl')])
 def test_an_interrupted_and_resumed_run_equals_the_uninterrupted_one(tmp_path, task, algorithm):
-    from dexr_ros.runners.runio import load_arrays
+    from dexr_ros.records.runio import load_arrays
     cfgs = [replace(c, task=task, steps=390, eval_every=130, log_every=65)
             for c in members(algorithm, 'disagreement')[:2]]
     whole = [tmp_path / f'whole{k}' for k in range(2)]
@@ -194,7 +194,7 @@ def test_an_interrupted_and_resumed_run_equals_the_uninterrupted_one(tmp_path, t
 
 
 def test_a_finished_run_continued_to_a_larger_budget_equals_one_given_it(tmp_path):
-    from dexr_ros.runners.runio import load_arrays
+    from dexr_ros.records.runio import load_arrays
     cfgs = [replace(c, task='PointMaze-MediumUMaze', steps=390, eval_every=130, log_every=65)
             for c in members('derl', 'disagreement')[:2]]
     whole = [tmp_path / f'whole{k}' for k in range(2)]

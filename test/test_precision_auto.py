@@ -3,7 +3,7 @@ elsewhere; the run records what auto chose."""
 import pytest
 import yaml
 
-from dexr_ros.runners.host import auto_precision, precision_warning
+from dexr_ros.records.host import auto_precision, precision_warning
 from dexr_ros.train import main as train_main
 
 

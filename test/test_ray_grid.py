@@ -12,8 +12,8 @@ import time
 import pytest
 import yaml
 
-from dexr_ros.analysis import grid as experiments
-from dexr_ros.analysis.ray_grid import (RayGridError, check_root_writable, connect,
+from dexr_ros.grids import grid as experiments
+from dexr_ros.grids.ray_grid import (RayGridError, check_root_writable, connect,
                                          local_ray_tmpdir)
 
 pytestmark = pytest.mark.slow
@@ -142,7 +142,7 @@ def test_a_job_whose_node_dies_is_retried_and_continues_from_its_checkpoint(clus
 def test_without_ray_the_grid_never_imports_it(tmp_path):
     import subprocess
     import sys
-    code = ('import sys; from dexr_ros.analysis import grid; '
+    code = ('import sys; from dexr_ros.grids import grid; '
             "grid.main(['status', sys.argv[1], '--out', sys.argv[2]]); "
             "print('ray' in sys.modules)")
     path = tmp_path / 'g.yaml'

@@ -2,7 +2,7 @@
 import imageio.v2 as imageio
 import numpy as np
 
-from dexr_ros.analysis.render import EXT_COLOUR, INT_COLOUR, load_actors, render
+from dexr_ros.video.render import EXT_COLOUR, INT_COLOUR, load_actors, render
 from dexr_ros.core.truncation import PhaseSelector, TruncationSchedule
 from dexr_ros.train import main as train_main
 

@@ -5,7 +5,7 @@ import json
 import numpy as np
 import yaml
 
-from dexr_ros.analysis import report, stats
+from dexr_ros.reporting import report, stats
 
 
 def test_bootstrap_interval_brackets_the_mean_and_narrows_with_seeds():
@@ -70,7 +70,7 @@ def test_the_claim_fails_when_our_mean_is_outside_the_peers_interval(tmp_path):
 def _run(task, algorithm, beta, seed, finals, q_gap=0.0, via_ros=False, precision='fp32'):
     """A finished run in memory: evaluations every 5k steps ending on `finals[-1]`."""
     from pathlib import Path
-    from dexr_ros.analysis.runs import Run
+    from dexr_ros.reporting.runs import Run
     steps = np.arange(1, len(finals) + 1) * 5000.0
     key = 'success_rate' if task.startswith('PointMaze') else 'mean_return'
     evals = {'env_steps': steps, key: np.asarray(finals, float),
@@ -95,7 +95,7 @@ def _beta_grid(drop):
 
 
 def test_beta_robustness_claim_holds_only_when_exp_loses_and_dexr_does_not():
-    from dexr_ros.analysis import claims as rc
+    from dexr_ros.reporting import claims as rc
     text, claims = rc.beta_robustness(_beta_grid({'dexr': 0, 'exp': 80, 'derl': 40}))
     assert 'Hopper, 10k steps, (256, 256) nets: robustness to beta' in text
     # dexr: mean over betas 310, no spread; exp: 310 - 120 = 190 on average, drop 240.
@@ -125,7 +125,7 @@ def test_beta_robustness_claim_holds_only_when_exp_loses_and_dexr_does_not():
 
 
 def test_eipo_on_locomotion_is_a_claim_beside_dexrs_mean_over_betas():
-    from dexr_ros.analysis import claims as rc
+    from dexr_ros.reporting import claims as rc
     grid = _beta_grid({'dexr': 0, 'exp': 80, 'derl': 40})     # dexr's mean over betas: 310
     _, claims = rc.beta_robustness(grid)
     assert 'eipo' not in dict(claims)                          # no EIPO runs: no row
@@ -151,7 +151,7 @@ def test_eipo_on_locomotion_is_a_claim_beside_dexrs_mean_over_betas():
 
 def test_cells_of_other_network_sizes_are_never_pooled():
     import dataclasses
-    from dexr_ros.analysis import claims as rc
+    from dexr_ros.reporting import claims as rc
     runs = _beta_grid({'dexr': 0, 'exp': 80, 'derl': 40})
     small = [dataclasses.replace(r, hidden=(64, 64)) for r in _beta_grid({'dexr': 80, 'exp': 0,
                                                                            'derl': 0})]
@@ -166,7 +166,7 @@ def test_cells_of_other_network_sizes_are_never_pooled():
 
 
 def test_maze_and_ros_twin_claims():
-    from dexr_ros.analysis import claims as rc
+    from dexr_ros.reporting import claims as rc
     task = 'PointMaze-MediumUMaze'
     runs = [_run(task, 'td3', 0.0, s, [0, 0.2]) for s in range(5)]
     runs += [_run(task, 'dexr', 1.0, s, [0, 0.8 + 0.04 * s]) for s in range(5)]
@@ -209,7 +209,7 @@ def test_maze_and_ros_twin_claims():
 
 
 def test_bf16_beside_fp32_claim_and_bf16_runs_stay_out_of_the_other_claims():
-    from dexr_ros.analysis import claims as rc
+    from dexr_ros.reporting import claims as rc
     fp32 = [_run('Hopper', 'dexr', 1.0, s, [100, 300 + 10 * s]) for s in range(3)]
     same = [_run('Hopper', 'dexr', 1.0, s, [100, 305 + 10 * s], precision='bf16')
             for s in range(3)]
@@ -246,7 +246,7 @@ def test_bf16_beside_fp32_claim_and_bf16_runs_stay_out_of_the_other_claims():
 
 def test_the_ros_twin_table_sets_the_graphs_coverage_beside_the_in_process_one(tmp_path):
     import json
-    from dexr_ros.analysis import claims as rc
+    from dexr_ros.reporting import claims as rc
     task = 'PointMaze-MediumUMaze'
     runs = []
     for via_ros, share in ((True, 0.5), (False, 0.7)):
@@ -265,7 +265,7 @@ def test_the_ros_twin_table_sets_the_graphs_coverage_beside_the_in_process_one(t
 
 def test_the_beta_figure_has_a_panel_per_task_budget_and_network_size(tmp_path, monkeypatch):
     import dataclasses
-    from dexr_ros.analysis import claims as rc
+    from dexr_ros.reporting import claims as rc
     runs = _beta_grid({'dexr': 0, 'exp': 80, 'derl': 40})
     longer = []
     for r in _beta_grid({'dexr': 0, 'exp': 0, 'derl': 0}):
@@ -310,7 +310,7 @@ def test_the_page_redraws_from_its_kept_data_into_the_same_docs(tmp_path):
 def test_the_mean_over_evaluations_is_a_claim_of_its_own():
     # Level at the end, DEXR ahead on the way (its mid-run evaluation is higher): the final
     # return cannot tell them apart, the mean over evaluations does.
-    from dexr_ros.analysis import claims as rc
+    from dexr_ros.reporting import claims as rc
     runs = [_run('Hopper', alg, beta, s, [100, 300 + 100 * (alg == 'dexr') + s, 400 + 5 * s])
             for alg in ('dexr', 'exp') for beta in (1.0, 1000.0) for s in range(5)]
     rows = dict(rc.beta_robustness(runs)[1])
@@ -353,10 +353,10 @@ def test_the_page_says_which_cpu_each_grid_ran_on(tmp_path):
     meta = root / 'Hopper' / 'td3' / 's0' / 'summary.json'
     meta.write_text(json.dumps({**json.loads(meta.read_text()), 'cpu': 'Xeon, 2 cores, AMX bf16'}))
     # A run that recorded its host itself (host.json, issue 41) and was resumed on another.
-    from dexr_ros.runners.runio import record_host
+    from dexr_ros.records.runio import record_host
     record_host(root / 'Hopper' / 'td3' / 's1')
     record_host(root / 'Hopper' / 'td3' / 's1', resume=True)
-    from dexr_ros.runners.host import cpu_description
+    from dexr_ros.records.host import cpu_description
     report.main([str(root), '--out', str(tmp_path / 'docs')])
     page = (tmp_path / 'docs' / 'results' / 'tables.md').read_text()
     assert f'{cpu_description()} (1 runs)' in page and 'not recorded (1 runs).' in page
@@ -367,7 +367,7 @@ def test_the_page_says_which_cpu_each_grid_ran_on(tmp_path):
 
 
 def test_cpu_description_names_the_model_and_its_matrix_units(tmp_path):
-    from dexr_ros.runners.host import cpu_description
+    from dexr_ros.records.host import cpu_description
     info = tmp_path / 'cpuinfo'
     info.write_text('processor\t: 0\nmodel name\t: AMD EPYC 9B14\nflags\t\t: fpu avx2 avx512f '
                     'avx512_bf16\n\nprocessor\t: 1\nmodel name\t: AMD EPYC 9B14\n')
@@ -377,7 +377,7 @@ def test_cpu_description_names_the_model_and_its_matrix_units(tmp_path):
 
 def test_a_maze_grid_of_eipo_alone_draws_its_figures(tmp_path):
     """evidence-eipo-switch crashed drawing the maze rollouts of no TD3-family actor."""
-    from dexr_ros.analysis import figures
+    from dexr_ros.reporting import figures
     eipo = [_run('PointMaze-MediumUMaze', 'eipo', 1.0, s, [0, 1.0]) for s in range(2)]
     assert figures.exploitation_rollouts(eipo, tmp_path) == []
 

@@ -7,7 +7,7 @@ import sys
 import pytest
 import yaml
 
-from dexr_ros.runners.runio import load_checkpoint
+from dexr_ros.records.runio import load_checkpoint
 
 
 @pytest.mark.slow
@@ -97,7 +97,7 @@ def test_ctrl_c_keeps_a_checkpoint_and_resume_finishes_the_same_run(tmp_path):
 
     import numpy as np
 
-    from dexr_ros.runners.runio import load_arrays
+    from dexr_ros.records.runio import load_arrays
     base = [sys.executable, '-m', 'dexr_ros.train', '--task', 'PointMaze-MediumUMaze',
             '--algorithm', 'dexr', '--steps', '1600', '--start-steps', '100',
             '--eval-every', '800', '--eval-episodes', '1', '--hidden', '8', '8',
@@ -146,8 +146,8 @@ def test_resume_with_steps_takes_a_finished_run_on_to_a_larger_budget(tmp_path, 
     assert [int(r['env_steps']) for r in evals] == [100, 200, 300]
     assert yaml.safe_load((out / 'config.yaml').read_text())['steps'] == 300
     # The run recorded its host itself, once per start (issue 41: no CPU added later by hand).
-    from dexr_ros.runners.host import cpu_description
-    from dexr_ros.runners.runio import recorded_cpu
+    from dexr_ros.records.host import cpu_description
+    from dexr_ros.records.runio import recorded_cpu
     starts = json.loads((out / 'host.json').read_text())['starts']
     assert [s['cpu'] for s in starts] == [cpu_description()] * 2
     assert recorded_cpu(out) == cpu_description()

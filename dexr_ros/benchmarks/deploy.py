@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from ..nodes.domains import process_domain
-from ..runners.host import cpu_description
+from ..records.host import cpu_description
 
 
 def measure(policy_dir, rate, seconds, lockstep):

@@ -27,7 +27,7 @@ from ..core.serialization import pack
 from ..core.tasks import make_task
 from ..core.truncation import TruncationSchedule
 from ..nodes.domains import process_domain
-from ..runners.host import cpu_description
+from ..records.host import cpu_description
 from .learner import interleaved
 
 

@@ -21,7 +21,7 @@ from ..core.replay import ReplayBuffer
 from ..core.stacked import (BF16_MATMUL_MODES, ONE_OUTPUT_MODES, StackedLinear,
                             bf16_matmul_mode, bf16_matmuls, one_output)
 from ..core.tasks import make_task
-from ..runners.host import cpu_description
+from ..records.host import cpu_description
 
 
 def filled_buffer(env, n, seed=0):

@@ -14,8 +14,8 @@ import numpy as np
 
 from ..core.replay import ReplayBuffer
 from ..core.tasks import task_spaces
-from ..runners.host import cpu_description
-from ..runners.runio import RunDirectory, load_arrays
+from ..records.host import cpu_description
+from ..records.runio import RunDirectory, load_arrays
 
 
 def main(argv=None):

@@ -333,7 +333,7 @@ def checked(signer, reject, what, callback):
 
 
 def bag_tag_check(key_dir, kind_of, signer=None):
-    """check(cdr bytes) for runners/bags.transitions: a recorded Transition's tag against its
+    """check(cdr bytes) for records/bags.transitions: a recorded Transition's tag against its
     actor's key, derived from the recording run's actors.key in key_dir (or `signer`'s, a
     learner's own keyring). Raises ValueError with kind_of('tag', reason): the caller keeps
     the reasons few, so a crafted bag cannot grow its refusal counts without bound."""

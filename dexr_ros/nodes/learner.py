@@ -25,9 +25,9 @@ from ..core.options import config_from_params, node_options
 from ..core.replay import ReplayBuffer, replay_capacity
 from ..core.serialization import pack
 from ..core.tasks import EXTERNAL_REWARD_BOUND, make_task, task_info, value_bounds
-from ..runners.bags import transitions
-from ..runners.host import cpu_description, precision_warning, resolve_precision
-from ..runners.runio import RunDirectory, WriteFailed, load_arrays, load_checkpoint
+from ..records.bags import transitions
+from ..records.host import cpu_description, precision_warning, resolve_precision
+from ..records.runio import RunDirectory, WriteFailed, load_arrays, load_checkpoint
 from . import qos
 from .auth import SignedPublisher, bag_tag_check, checked, node_signer
 from .diagnostics import Diagnostics

@@ -1,7 +1,7 @@
 """recorder node: the run's topics into a rosbag2 bag (MCAP), as the graph trains.
 
 It subscribes to each topic raw (the serialized cdr bytes, never deserialized here, so
-recording costs a copy per message) and appends them to runners/bags.BagWriter: chunked MCAP
+recording costs a copy per message) and appends them to records/bags.BagWriter: chunked MCAP
 with each message's ros2msg schema and the topic's offered QoS, and a metadata.yaml that is
 refreshed every couple of seconds, so a bag cut short by a crash is readable up to its last
 complete chunk. `topics` lists 'name=pkg/msg/Type' (the bringup fills it for the run). On a
@@ -15,7 +15,7 @@ from pathlib import Path
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from ..runners.bags import BagWriter, qos_profile
+from ..records.bags import BagWriter, qos_profile
 from . import qos
 from .params import float_param, str_param
 from .spin import run_node, spin_while

@@ -66,7 +66,7 @@ def run_node(factory, args=None, spin=spin_until_stopped):
     except OSError as e:
         # A full disk: one line; the files on disk are the last good ones (written atomically).
         # (runio is imported only here: a node that never writes a run file need not load it.)
-        from ..runners.runio import WriteFailed
+        from ..records.runio import WriteFailed
         if not isinstance(e, WriteFailed):
             raise
         print(f'error: {e}; the node stopped, its run directory keeps its last good checkpoint '

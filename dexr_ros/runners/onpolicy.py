@@ -18,7 +18,7 @@ from ..core.config import is_maze, to_dict
 from ..core.eipo import EipoLearner, Rollout, seeded_generator, to_bounds
 from ..core.evaluation import eval_seed, evaluate
 from ..core.tasks import make_task, task_info
-from .runio import RunDirectory
+from ..records.runio import RunDirectory
 
 
 class EvalAgent:

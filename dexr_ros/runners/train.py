@@ -28,8 +28,8 @@ from ..core.tasks import (env_state, make_task, paper_start_steps, paper_truncat
                          set_env_state, task_info)
 from ..core.truncation import TruncationSchedule
 from ..core.options import add_replay_flags, add_run_flags, flags_given, set_path
-from .host import cpu_description, precision_warning, resolve_precision
-from .runio import RunDirectory, WriteFailed, load_arrays, load_checkpoint, time_left
+from ..records.host import cpu_description, precision_warning, resolve_precision
+from ..records.runio import RunDirectory, WriteFailed, load_arrays, load_checkpoint, time_left
 
 
 def _trained_device(ckpt, out_dir):
@@ -121,6 +121,41 @@ def check_memory(cfgs, obs_dim, act_dim, say=print):
                           'or a smaller step budget')
     say(msg)
     return need
+
+
+def population_checkpoints(out_dirs):
+    """(run directories, their checkpoints) of a population to resume: one member's directory
+    names its whole population; every member must have a checkpoint with resume state."""
+    def read(d):
+        path = Path(d) / 'checkpoint.pt'
+        if not path.is_file():
+            raise ValueError(f'nothing to resume in {d}: it has no checkpoint.pt')
+        ckpt = load_checkpoint(path)
+        if 'resume' not in ckpt:
+            raise ValueError(f'{d}: its checkpoint has no resume state (the reference '
+                             'learner, or an env that cannot be snapshot mid-episode: '
+                             'only MuJoCo tasks can)')
+        return ckpt
+    ckpts = [read(d) for d in out_dirs]
+    members = ckpts[0]['resume']['population']
+    if len(out_dirs) == 1 and len(members) > 1:
+        return members, [read(d) for d in members]
+    if len(members) != len(out_dirs):
+        raise ValueError(f'{out_dirs[0]} trained in a population of {len(members)}; '
+                         f'resume all {len(members)} together, not {len(out_dirs)}')
+    return list(out_dirs), ckpts
+
+
+def check_longer_budget(out_dirs, ckpts, cfgs, steps):
+    """Refuse to continue a run to `steps` where the result would not be the longer run's."""
+    for d, c, cfg in zip(out_dirs, ckpts, cfgs):
+        t = c['resume']['t']
+        if steps < t:
+            raise ValueError(f'{d} is at step {t}; it cannot continue to {steps}')
+        if t > replay_capacity(cfg.steps):
+            # A larger buffer cannot bring back what a full one overwrote.
+            raise ValueError(f'{d}: its replay buffer dropped transitions, so a '
+                             'longer run would not equal one with the larger budget')
 
 
 class PopulationTrainer:
@@ -265,34 +300,11 @@ class PopulationTrainer:
         that the result equals the uninterrupted run (fp32). With `steps`, a run continues
         to that larger budget (a finished one too): equal to a run given that budget from
         the start where nothing else depends on the budget (the caller checks that)."""
-        ckpts = []
-        for d in out_dirs:
-            path = Path(d) / 'checkpoint.pt'
-            if not path.is_file():
-                raise ValueError(f'nothing to resume in {d}: it has no checkpoint.pt')
-            ckpts.append(load_checkpoint(path))
-            if 'resume' not in ckpts[-1]:
-                raise ValueError(f'{d}: its checkpoint has no resume state (the reference '
-                                 'learner, or an env that cannot be snapshot mid-episode: '
-                                 'only MuJoCo tasks can)')
-        members = ckpts[0]['resume']['population']
-        if len(out_dirs) == 1 and len(members) > 1:
-            out_dirs = members                      # one member names its whole population
-            ckpts = [load_checkpoint(Path(d) / 'checkpoint.pt') for d in out_dirs]
-        elif len(members) != len(out_dirs):
-            raise ValueError(f'{out_dirs[0]} trained in a population of {len(members)}; '
-                             f'resume all {len(members)} together, not {len(out_dirs)}')
+        out_dirs, ckpts = population_checkpoints(out_dirs)
         cfgs = [from_dict(RunConfig, c['config']) for c in ckpts]
         if steps is not None:
+            check_longer_budget(out_dirs, ckpts, cfgs, steps)
             cfgs = [replace(c, steps=int(steps)) for c in cfgs]
-            for d, c in zip(out_dirs, ckpts):
-                t = c['resume']['t']
-                if steps < t:
-                    raise ValueError(f'{d} is at step {t}; it cannot continue to {steps}')
-                if t > replay_capacity(from_dict(RunConfig, c['config']).steps):
-                    # A larger buffer cannot bring back what a full one overwrote.
-                    raise ValueError(f'{d}: its replay buffer dropped transitions, so a '
-                                     'longer run would not equal one with the larger budget')
         # The device it trained on (an older checkpoint: its run's config.yaml says); a GPU run
         # resumed on a host without one is refused, not moved to the CPU unasked.
         self = cls(cfgs, out_dirs, progress, tensorboard, ckpts[0].get('precision', 'fp32'),
@@ -304,27 +316,35 @@ class PopulationTrainer:
         # longer budget) goes on writing after what it holds.
         self.buffer.load_member_states(
             replays, ptr=None if steps is None else len(replays[0]['reward']))
-        for k, (c, run) in enumerate(zip(ckpts, self.runs)):
-            r = _current_resume_state(c['resume'])
-            run.truncate_csvs(r['csv_sizes'])
-            self.streams[k]['noise'].set_state(r['noise'])
-            self.buffer.load_sampler_state(k, r['sampler'])
-            if 'config' in c['schedule']:     # (a checkpoint before p followed the steps:
-                self.schedules[k].load_state_dict(c['schedule'])   # its config's schedule)
-            self.acting.selectors[k].load_state_dict(r['selector'])
-            self.acting.explore[k].load_state_dict(r['explore'])
-            self.episodes[k] = c['episodes']
-            self.envs[k].reset(seed=cfgs[k].seed)
-            set_env_state(self.envs[k], r['env'])
-        r0 = [c['resume'] for c in ckpts]
-        self.t = r0[0]['t']
-        self.obs = np.stack([r['obs'].numpy() for r in r0])
-        self.ep_return = np.array([r['episode']['return'] for r in r0])
-        self.ep_len = np.array([r['episode']['length'] for r in r0], np.int64)
-        self.ep_success = np.array([r['episode']['success'] for r in r0], bool)
-        if all(r['last_eval'] is not None for r in r0):
-            self.last_eval = [r['last_eval'] for r in r0]
+        states = [_current_resume_state(c['resume']) for c in ckpts]
+        for k, (ckpt, state) in enumerate(zip(ckpts, states)):
+            self.load_member_state(k, ckpt, state)
+        self.load_episodes_in_flight(states)
         return self
+
+    def load_member_state(self, k, ckpt, state):
+        """Member k's streams, schedule, switch, exploration, env and CSVs as its checkpoint
+        left them (what _checkpoint saved beside the learner's and the buffer's own)."""
+        self.runs[k].truncate_csvs(state['csv_sizes'])
+        self.streams[k]['noise'].set_state(state['noise'])
+        self.buffer.load_sampler_state(k, state['sampler'])
+        if 'config' in ckpt['schedule']:      # (a checkpoint before p followed the steps:
+            self.schedules[k].load_state_dict(ckpt['schedule'])   # its config's schedule)
+        self.acting.selectors[k].load_state_dict(state['selector'])
+        self.acting.explore[k].load_state_dict(state['explore'])
+        self.episodes[k] = ckpt['episodes']
+        self.envs[k].reset(seed=self.cfgs[k].seed)
+        set_env_state(self.envs[k], state['env'])
+
+    def load_episodes_in_flight(self, states):
+        """The step, every member's episode in flight and its last evaluation."""
+        self.t = states[0]['t']
+        self.obs = np.stack([r['obs'].numpy() for r in states])
+        self.ep_return = np.array([r['episode']['return'] for r in states])
+        self.ep_len = np.array([r['episode']['length'] for r in states], np.int64)
+        self.ep_success = np.array([r['episode']['success'] for r in states], bool)
+        if all(r['last_eval'] is not None for r in states):
+            self.last_eval = [r['last_eval'] for r in states]
 
     def _save_visits(self):
         """Where the collected data went (Figure 4a): x, y of every stored transition and who

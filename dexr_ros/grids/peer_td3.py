@@ -14,7 +14,7 @@ from ..core.config import to_dict
 from ..core.evaluation import eval_seed, evaluate
 from ..core.replay import replay_capacity
 from ..core.tasks import make_task
-from ..runners.runio import RunDirectory
+from ..records.runio import RunDirectory
 
 
 class _Sb3Agent:

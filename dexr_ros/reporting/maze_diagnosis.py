@@ -9,7 +9,7 @@ From a run directory's replay.npz and checkpoint.pt (a finished run, not the kep
   (r, and for int r + beta x b with b from the final model), and the twin critics' gap, which
   clipped double Q turns into a negative bias on a reward that is ~always 0.
 
-    python -m dexr_ros.analysis.maze_diagnosis RUN_DIR [RUN_DIR ...] --out DIR
+    python -m dexr_ros.reporting.maze_diagnosis RUN_DIR [RUN_DIR ...] --out DIR
 """
 import argparse
 import json
@@ -20,7 +20,7 @@ import numpy as np
 import torch
 
 from ..core.replay import PHASE_EXT, PHASE_INT
-from ..runners.runio import load_arrays, load_trained
+from ..records.runio import load_arrays, load_trained
 from .figures import draw_walls
 from .plotting import pyplot, save_figure
 from .runs import maze_geometry
@@ -352,7 +352,7 @@ def bounds_figure(rows, path):
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(prog='python -m dexr_ros.analysis.maze_diagnosis',
+    p = argparse.ArgumentParser(prog='python -m dexr_ros.reporting.maze_diagnosis',
                                 description=__doc__.split('\n\n')[0])
     p.add_argument('runs', nargs='*', help='finished PointMaze run directories')
     p.add_argument('--out', help='folder for diagnosis.json and the figures')

@@ -8,7 +8,7 @@ interrupted local grid uses, so a retried job redoes at most what came after its
 checkpoint. Run directories go under the grid root, which every node must see at the same path
 (a shared filesystem: NFS, a cloud file share); the driver checks that each node can write it
 before any job starts. Jobs' progress lines reach the driver's log through Ray's log forwarding.
-python -m dexr_ros.analysis.ray_timing times what that costs on one machine.
+python -m dexr_ros.grids.ray_timing times what that costs on one machine.
 """
 import contextlib
 import os

@@ -31,7 +31,7 @@ import yaml
 from ..core.config import (ALGORITHMS, EIPO_SWITCH_RULES, INTRINSIC_TARGETS, PRECISIONS,
                            RunConfig, is_maze, paper_start_steps, to_dict)
 from ..nodes.domains import claim_domain
-from ..runners.host import cpu_description
+from ..records.host import cpu_description
 
 
 # Algorithms without an intrinsic reward; sb3_td3 is stable-baselines3's TD3, the peer of ours.
@@ -180,7 +180,7 @@ def run_via_ros(spec, out):
                                stdout=log, stderr=subprocess.STDOUT, env=env)
     if code != 0:
         raise RuntimeError(f'bringup exited with {code}; see {out / "bringup.log"}')
-    from .runs import dedup_last, read_csv
+    from ..reporting.runs import dedup_last, read_csv
     evals = dedup_last(read_csv(out / 'evaluations.csv'))
     final = {k: float(v[-1]) for k, v in evals.items()} if evals else {}
     return {'env_steps': spec.steps, 'wall_seconds': time.monotonic() - start,
@@ -263,7 +263,7 @@ def _run_job(specs, root, extend_from=None):
         summary = EipoTrainer(_run_config(spec), outs[0], progress=False).train()
         return [_finish(spec, outs[0], summary)]
     if specs[0].algorithm == 'sb3_td3':
-        from ..benchmarks.peer_td3 import train_sb3_td3
+        from .peer_td3 import train_sb3_td3
         spec = specs[0]
         cfg = _run_config(replace(spec, algorithm='td3'))
         return [_finish(spec, outs[0], train_sb3_td3(cfg, outs[0]))]
@@ -284,7 +284,7 @@ def _in_process_population(spec):
 def _resumable(specs, outs):
     """The job's population, continued from its checkpoints, if every member has one from
     this same job (an interrupted grid goes on where it stopped); else None."""
-    from ..runners.runio import load_checkpoint
+    from ..records.runio import load_checkpoint
     from ..runners.train import PopulationTrainer
     if not _in_process_population(specs[0]):
         return None
@@ -315,7 +315,7 @@ def _extended(specs, outs, old_root):
     """The job's population continued from the same runs finished at a smaller budget in
     old_root (copied into the new root), where that equals training them to the new
     budget from the start; else None, with the reason in the log."""
-    from ..runners.runio import load_checkpoint
+    from ..records.runio import load_checkpoint
     from ..runners.train import PopulationTrainer
     olds = [s.directory(old_root) for s in specs]
     reason = None
@@ -404,7 +404,7 @@ def grid_status(grid_path, root=None):
     """Lines saying where each job of a grid stands: finished, at which step (with its last
     window's rate and the time left at it), or not started. Reads the runs' train.csv only,
     so it is safe beside a running grid."""
-    from ..runners.runio import progress_of, time_left
+    from ..records.runio import progress_of, time_left
     grid, root, specs = _load_grid(grid_path, root)
     jobs = pack_jobs(specs, int(grid.get('population', 1)))
     finished = sum(is_finished(s, root) for s in specs)
@@ -445,7 +445,7 @@ def _stalled(run_dir, rate):
 
 def run_grid(grid_path, root=None, workers=None, extend_from=None, ray_address=None):
     """Run (or resume) a grid: on a local process pool of `workers`, or with `ray_address` on
-    a Ray cluster (analysis/ray_grid.py). Returns (root, failures)."""
+    a Ray cluster (grids/ray_grid.py). Returns (root, failures)."""
     grid, root, specs = _load_grid(grid_path, root)
     todo = [s for s in specs if not is_finished(s, root)]
     # Largest jobs first, so that a population does not start last and run alone.
@@ -545,7 +545,7 @@ def main(argv=None):
     # --out is the grid root in run and status; the figures' folder has its own name.
     f.add_argument('--figures-dir', help='figure directory (default <root>/figures)')
     args = ap.parse_args(argv)
-    from . import figures
+    from ..reporting import figures
     try:
         if args.cmd == 'status':
             print('\n'.join(grid_status(args.grid, args.root)))

@@ -1,7 +1,7 @@
 """What a grid pays for Ray on one machine: a cluster's start-up, and a tiny 4-run grid on the
 local pool against the same grid on a Ray cluster of as many 1-CPU nodes.
 
-    python -m dexr_ros.analysis.ray_timing [--nodes 2] [--steps 200]
+    python -m dexr_ros.grids.ray_timing [--nodes 2] [--steps 200]
 
 Numbers, not asserts; the host's CPU first (numbers compare within one host).
 """
@@ -13,7 +13,7 @@ from pathlib import Path
 
 import yaml
 
-from ..runners.host import cpu_description
+from ..records.host import cpu_description
 from . import grid as experiments
 from .ray_grid import local_ray_tmpdir
 
@@ -27,7 +27,7 @@ def tiny_grid(steps):
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(prog='python -m dexr_ros.analysis.ray_timing',
+    p = argparse.ArgumentParser(prog='python -m dexr_ros.grids.ray_timing',
                                 description='What a grid pays for Ray on one machine '
                                             '(prints numbers).')
     p.add_argument('--nodes', type=int, default=2, help='1-CPU worker nodes (and pool workers)')

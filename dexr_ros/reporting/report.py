@@ -131,7 +131,7 @@ def curves(groups, path, title):
 
 def td3_sanity_claim(groups):
     """Our td3 returns what SB3's TD3 does, within the equivalence margin (evidence step 1;
-    analysis/claims.py's rule)."""
+    reporting/claims.py's rule)."""
     ours = {t: rs for (t, name), rs in groups.items() if name == 'td3'}
     peer = {t: rs for (t, name), rs in groups.items() if name == 'sb3_td3'}
     rows = []

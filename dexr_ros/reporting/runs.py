@@ -11,7 +11,7 @@ import numpy as np
 import yaml
 
 from ..core.config import is_maze
-from ..runners.runio import recorded_cpu
+from ..records.runio import recorded_cpu
 
 
 @dataclass

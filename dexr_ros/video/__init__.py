@@ -1,0 +1,1 @@
+"""Videos of a run's policy (render), the acting phase coloured in."""
