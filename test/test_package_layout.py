@@ -114,13 +114,17 @@ def test_the_checker_sees_a_cycle_and_a_wrong_arrow(monkeypatch):
     fake = defaultdict(set, {'dexr_ros.core.a': {'dexr_ros.core.b'},
                              'dexr_ros.core.b': {'dexr_ros.core.a'},
                              'dexr_ros.core.c': {'dexr_ros.reporting.report'},
-                             'dexr_ros.reporting.report': set()})
+                             'dexr_ros.reporting.report': set(),
+                             'dexr_ros.grids.grid': {'dexr_ros.benchmarks.peers'},
+                             'dexr_ros.benchmarks.peers': set()})
     monkeypatch.setattr(__import__(__name__), 'GRAPH', fake)
     import pytest
     with pytest.raises(AssertionError, match='import cycles'):
         test_no_import_cycles()
     with pytest.raises(AssertionError, match='dexr_ros.core.c -> dexr_ros.reporting.report'):
         test_no_import_goes_against_the_arrows()
+    with pytest.raises(AssertionError, match='dexr_ros.grids.grid -> dexr_ros.benchmarks.peers'):
+        test_no_import_goes_against_the_arrows()     # sideways: one layer, two folders
 
 
 def test_the_bringup_finds_its_default_config_from_where_it_now_lives():
