@@ -228,3 +228,40 @@ def test_a_train_runs_config_yaml_starts_a_graph_run_with_the_same_settings(tmp_
     assert recorded[1]['truncation']['truncation_p'] == 0.2
     ckpt = load_checkpoint(second / 'checkpoint.pt')
     assert ckpt['env_steps'] == 300
+
+
+def test_links_with_carrier_reads_sysfs(tmp_path):
+    from dexr_ros.nodes.network import links_with_carrier
+    for name, carrier in (('lo', '1'), ('eth0', '1'), ('veth1', '0'), ('wlan0', None)):
+        (tmp_path / name).mkdir()
+        if carrier is not None:              # (an interface set down has no readable carrier)
+            (tmp_path / name / 'carrier').write_text(carrier + '\n')
+    assert links_with_carrier(tmp_path) == {'eth0'}
+    assert links_with_carrier(tmp_path / 'absent') == set()
+
+
+def test_a_restart_waits_until_the_runs_links_carry_again(tmp_path, capsys, monkeypatch):
+    """A node that died while a link of the run is down is started again only once the link
+    carries (nodes/network.py: started before, it would never use that link)."""
+    import os
+    import types
+    from dexr_ros.nodes import bringup
+    carrying = {'polls': 0}
+
+    def links():                     # eth0 down for the first 5 polls, then back
+        carrying['polls'] += 1
+        return {'eth0'} if carrying['polls'] > 5 else set()
+    monkeypatch.setattr(bringup, 'links_with_carrier', links)
+    monkeypatch.setattr(bringup, 'POLL_SECONDS', 0.01)
+    monitor = types.SimpleNamespace(take_pending=lambda: None, status=None, restarts=0,
+                                    episodes=0, last_eval=None)
+    learner = bringup.Child('learner', [sys.executable, '-c', 'import sys; sys.exit(3)'],
+                            tmp_path / 'learner.log', dict(os.environ))
+    reason, dead = bringup.supervise([learner], monitor, 100, False, {'signal': None},
+                                     respawn=1, links=frozenset({'eth0'}))
+    assert (reason, dead, learner.restarts) == ('died', learner, 1)
+    assert carrying['polls'] == 6            # held through every poll while eth0 was down
+    err = capsys.readouterr().err
+    assert err.count('its restart waits for eth0 to carry again') == 1, err
+    assert 'restart 1 of 1' in err
+    learner.wait(5)

@@ -64,7 +64,7 @@ def _bringup(ns, config, out, *args):
                             env=env)
 
 
-def _split_run(two_hosts, tmp_path, steps, actors):
+def _split_run(two_hosts, tmp_path, steps, actors, checkpoint_every=0):
     """A run split over the two hosts: the learner on a, `actors` sim+policy pairs on b.
     Returns the two bringup processes and their run directories."""
     (ns_a, _, _), (ns_b, _, _) = two_hosts
@@ -73,7 +73,7 @@ def _split_run(two_hosts, tmp_path, steps, actors):
         'learner': {'ros__parameters': {'task': 'PointMaze-MediumUMaze', 'hidden': [16, 16],
                                         'batch_size': 16, 'steps': steps, 'start_steps': 100,
                                         'eval_every': 0, 'weights_every': 20, 'log_every': 50,
-                                        'threads': 1}},
+                                        'threads': 1, 'checkpoint_every': checkpoint_every}},
         'sim': {'ros__parameters': {'horizon': 60}}}))
     out_a, out_b = tmp_path / 'learner_host', tmp_path / 'actor_host'
     learner = _bringup(ns_a, config, out_a, '--role', 'learner', '--actors', str(actors))
@@ -169,3 +169,61 @@ def test_a_partition_between_the_hosts_holds_the_actors_and_the_run_finishes_exa
     # The learner said the actor went silent (after actor_silence_s, 10 s) and came back.
     log = (out_a / 'logs' / 'learner.log').read_text()
     assert 'no transition from actor 0 for' in log and 'actor 0 is back after' in log, log[-2000:]
+
+
+def _learner_pid(ns):
+    """The learner node's process in namespace `ns` (the bringup's child, not the bringup)."""
+    out = subprocess.run(['ip', 'netns', 'pids', ns], capture_output=True, text=True).stdout
+    for pid in out.split():
+        try:
+            cmd = open(f'/proc/{pid}/cmdline', 'rb').read().split(b'\0')
+        except OSError:
+            continue
+        if b'dexr_ros.nodes.learner' in cmd:
+            return int(pid)
+    return None
+
+
+def test_a_learner_killed_during_a_partition_is_respawned_and_the_actors_take_its_weights(
+        two_hosts, tmp_path, ros_domain_id):
+    """Issue 42: the link down, the learner killed (-9) while it is. The bringup holds its
+    restart until the link carries again (a DDS participant started during the partition never
+    used the link: without the hold the run hung for good), then starts it from its last
+    checkpoint; the actors take its weights (versions past the old ones) and the run finishes."""
+    import signal
+    (ns_a, _, _), (ns_b, dev_b, _) = two_hosts
+    learner, actors, out_a, out_b = _split_run(two_hosts, tmp_path, steps=600, actors=1,
+                                               checkpoint_every=100)
+    try:
+        deadline = time.monotonic() + 180
+        while _logged_steps(out_a) < 250:
+            assert learner.poll() is None and actors.poll() is None, learner.stdout.read()
+            assert time.monotonic() < deadline, 'the run did not reach step 250'
+            time.sleep(0.2)
+        _ip('link', 'set', dev_b, 'down', ns=ns_b)
+        before = load_checkpoint(out_a / 'checkpoint.pt')['counters']['version']
+        pid = _learner_pid(ns_a)
+        assert pid
+        os.kill(pid, signal.SIGKILL)
+        deadline = time.monotonic() + 10          # held while the link is down
+        while time.monotonic() < deadline:
+            assert _learner_pid(ns_a) in (None, pid), 'restarted during the partition'
+            time.sleep(0.2)
+        _ip('link', 'set', dev_b, 'up', ns=ns_b)
+        _ip('route', 'add', '224.0.0.0/4', 'dev', dev_b, ns=ns_b, check=False)
+        learner.wait(timeout=240)
+        actors.wait(timeout=60)
+    finally:
+        for p in (learner, actors):
+            if p.poll() is None:
+                p.kill()
+    out_learner, out_actors = learner.stdout.read(), actors.stdout.read()
+    assert learner.returncode == 0, out_learner[-3000:]
+    assert actors.returncode == 0, out_actors[-3000:]
+    assert 'its restart waits for' in out_learner and 'restart 1 of' in out_learner, \
+        out_learner[-3000:]
+    ckpt = load_checkpoint(out_a / 'checkpoint.pt')
+    c = ckpt['counters']
+    assert ckpt['env_steps'] == 600 and c['version'] > before, c
+    # Every step trained once or counted lost (what the actor took while no learner heard).
+    assert c['received'] == 600 and c['actor_steps'] == [c['received'] + c['lost']], c

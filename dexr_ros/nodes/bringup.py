@@ -27,6 +27,7 @@ from ..core.config import (ON_POLICY, PRECISIONS, TRUNCATION_FIELDS, EipoConfig,
                           from_dict, paper_start_steps, paper_truncation)
 from ..core.options import (BY_PATH, add_replay_flags, add_run_flags, flags_given, node_options,
                             node_params)
+from .network import links_with_carrier
 
 NODE_MODULES = {'learner': 'dexr_ros.nodes.learner', 'sim': 'dexr_ros.nodes.sim',
                 'policy': 'dexr_ros.nodes.policy', 'robot': 'dexr_ros.nodes.robot'}
@@ -271,6 +272,7 @@ class Child:
         self.name, self.cmd, self.env = name, cmd, env
         self.log_path = log_path
         self.restarts = 0
+        self.held = False        # dead, its restart waiting for a link to come back
         self.log = open(log_path, 'w')
         self._start()
 
@@ -484,10 +486,12 @@ class WindowRate:
         return (count - c0) / (t - t0) if t > t0 else 0.0
 
 
-def supervise(children, monitor, steps, progress, stop, respawn=0):
+def supervise(children, monitor, steps, progress, stop, respawn=0, links=frozenset()):
     """Run until done, a stop signal, or a child's death past `respawn` restarts of it.
     A dead sim or policy is started again; a dead learner is started again from its last
-    checkpoint (resume:=true). Returns (reason, dead child)."""
+    checkpoint (resume:=true), each once the network `links` the run started on carry again
+    (nodes/network.py: a node started while one is down would never use it). Returns
+    (reason, dead child)."""
     bar = None
     if progress:
         from tqdm import tqdm
@@ -504,6 +508,16 @@ def supervise(children, monitor, steps, progress, stop, respawn=0):
                 if child.restarts >= respawn or child.proc.returncode == 2 \
                         or (monitor.status and monitor.status.done):
                     return 'died', child
+                down = sorted(links - links_with_carrier()) if links else []
+                if down:
+                    if not child.held:
+                        print(f'[bringup] {child.name} died with code {child.proc.returncode}; '
+                              f'its restart waits for {", ".join(down)} to carry again (a node '
+                              'started while a link is down would never use it)',
+                              file=sys.stderr, flush=True)
+                        child.held = True
+                    continue
+                child.held = False
                 print(f'[bringup] {child.name} died with code {child.proc.returncode}; '
                       f'restart {child.restarts + 1} of {respawn}. Last lines of '
                       f'{child.log_path}:\n{child.tail(8)}', file=sys.stderr, flush=True)
@@ -570,6 +584,8 @@ def main(argv=None):
     if args.first_actor < 0 or (args.role != 'actors' and args.first_actor):
         raise SystemExit('error: --first-actor is for --role actors, and must be >= 0')
     discovery_env(args.discovery)
+    # The links a restarted node must find carrying again (only the subnet mode leaves lo).
+    links = frozenset(links_with_carrier()) if args.discovery == 'subnet' else frozenset()
     print(f"[bringup] {learner['algorithm']} on {learner['task']}: {learner['steps']} steps, "
           f"{args.actors} actor(s), role {args.role}, discovery {args.discovery}"
           f"{' + ROS_STATIC_PEERS' if os.environ.get('ROS_STATIC_PEERS') else ''}; "
@@ -609,7 +625,7 @@ def main(argv=None):
                                   record, args.world)
         try:
             reason, dead = supervise(children, monitor, learner['steps'],
-                                     not args.no_progress, stop, args.respawn)
+                                     not args.no_progress, stop, args.respawn, links)
         finally:
             monitor.close()
     finally:
