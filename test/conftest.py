@@ -87,3 +87,23 @@ def _one_torch_thread():
     torch.set_num_threads(1)
     yield
     torch.set_num_threads(before)
+
+
+@pytest.fixture
+def tmpfs(tmp_path):
+    """tmpfs(size) -> a fresh tmpfs of that size ('600k', '16m') as a disk that can fill up;
+    unmounted after the test. Mounting needs root: skipped (and said) elsewhere."""
+    import subprocess
+    mounts = []
+
+    def mount(size):
+        mnt = tmp_path / f'disk{len(mounts)}'
+        mnt.mkdir()
+        if subprocess.run(['mount', '-t', 'tmpfs', '-o', f'size={size}', 'tmpfs', str(mnt)],
+                          capture_output=True).returncode != 0:
+            pytest.skip('mounting a tmpfs needs root')
+        mounts.append(mnt)
+        return mnt
+    yield mount
+    for mnt in mounts:
+        subprocess.run(['umount', str(mnt)], capture_output=True)

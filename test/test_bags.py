@@ -242,3 +242,22 @@ def test_the_recorder_takes_in_what_is_sent_just_after_its_stop_signal(tmp_path,
         log.close()
     got = [m.env_steps for _, _, m, _ in read_messages(bag)]
     assert got == [300]
+
+
+def test_a_bag_on_a_full_disk_fails_in_one_line_and_reads_back_to_its_last_chunk(tmpfs):
+    """Issue 42: the write the disk refuses raises WriteFailed naming the bag; closing it then
+    raises nothing; what is on disk reads back, in order, up to its last complete chunk."""
+    from dexr_ros.records.runio import WriteFailed
+    disk = tmpfs('128k')
+    writer = BagWriter(disk / 'bag', {'/transition': ('dexr_msgs/msg/Transition', qos_profile())},
+                       chunk_size=4096)
+    rows = [transition_bytes(np.full(OBS, i, np.float32), np.zeros(ACT), n=i)
+            for i in range(5000)]
+    with pytest.raises(WriteFailed, match='bag_0.mcap: No space left on device') as failed:
+        for i, data in enumerate(rows):
+            writer.write('/transition', data, 1_000_000_000 + i)
+    assert '\n' not in str(failed.value)
+    written = writer.counts['/transition']
+    writer.close()
+    back = [m.step for _, _, m, _ in read_messages(disk / 'bag')]
+    assert 0 < len(back) < written and back == list(range(len(back))), (len(back), written)

@@ -188,7 +188,7 @@ def test_the_respawn_limit_restarts_a_dying_node_that_many_times_then_gives_up(t
     monitor = types.SimpleNamespace(take_pending=lambda: None, status=None, restarts=0,
                                     episodes=0, last_eval=None)
     stop = {'signal': None}
-    dies = [sys.executable, '-c', 'import sys; sys.exit(3)']
+    dies = [sys.executable, '-c', 'import sys; sys.exit(5)']      # a crash
     learner = Child('learner', list(dies), tmp_path / 'learner.log', dict(os.environ))
     reason, dead = supervise([learner], monitor, 100, False, stop, respawn=2)
     assert (reason, dead) == ('died', learner)
@@ -197,12 +197,14 @@ def test_the_respawn_limit_restarts_a_dying_node_that_many_times_then_gives_up(t
     err = capsys.readouterr().err
     assert 'restart 1 of 2' in err and 'restart 2 of 2' in err and 'restart 3' not in err
     assert '[bringup] restart 2' in learner.tail()
-    refuses = Child('sim', [sys.executable, '-c', 'import sys; sys.exit(2)'],
-                    tmp_path / 'sim.log', dict(os.environ))
-    reason, dead = supervise([refuses], monitor, 100, False, stop, respawn=3)
-    assert (reason, dead, refuses.restarts) == ('died', refuses, 0)
-    for child in (learner, refuses):
-        child.wait(5)
+    learner.wait(5)
+    # Refused parameters (2) and a full disk (3): the same start would fail the same way.
+    for code in (2, 3):
+        refuses = Child('sim', [sys.executable, '-c', f'import sys; sys.exit({code})'],
+                        tmp_path / f'sim{code}.log', dict(os.environ))
+        reason, dead = supervise([refuses], monitor, 100, False, stop, respawn=3)
+        assert (reason, dead, refuses.restarts) == ('died', refuses, 0)
+        refuses.wait(5)
 
 
 def test_a_train_runs_config_yaml_starts_a_graph_run_with_the_same_settings(tmp_path,
@@ -255,7 +257,7 @@ def test_a_restart_waits_until_the_runs_links_carry_again(tmp_path, capsys, monk
     monkeypatch.setattr(bringup, 'POLL_SECONDS', 0.01)
     monitor = types.SimpleNamespace(take_pending=lambda: None, status=None, restarts=0,
                                     episodes=0, last_eval=None)
-    learner = bringup.Child('learner', [sys.executable, '-c', 'import sys; sys.exit(3)'],
+    learner = bringup.Child('learner', [sys.executable, '-c', 'import sys; sys.exit(5)'],
                             tmp_path / 'learner.log', dict(os.environ))
     reason, dead = bringup.supervise([learner], monitor, 100, False, {'signal': None},
                                      respawn=1, links=frozenset({'eth0'}))

@@ -248,15 +248,9 @@ def test_a_population_from_the_command_line_writes_one_run_directory_per_member(
 
 
 @pytest.fixture
-def small_disk(tmp_path):
-    """A 600 kB tmpfs as the run's disk (root only; skipped elsewhere), unmounted after."""
-    mnt = tmp_path / 'disk'
-    mnt.mkdir()
-    if subprocess.run(['mount', '-t', 'tmpfs', '-o', 'size=600k', 'tmpfs', str(mnt)],
-                      capture_output=True).returncode != 0:
-        pytest.skip('mounting a tmpfs needs root')
-    yield mnt
-    subprocess.run(['umount', str(mnt)], capture_output=True)
+def small_disk(tmpfs):
+    """A 600 kB tmpfs as the run's disk."""
+    return tmpfs('600k')
 
 
 def test_a_full_disk_stops_the_run_in_one_line_and_resume_finishes_it(small_disk, capsys):

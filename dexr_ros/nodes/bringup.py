@@ -15,6 +15,7 @@ import collections
 import copy
 import math
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -27,6 +28,7 @@ from ..core.config import (ON_POLICY, PRECISIONS, TRUNCATION_FIELDS, EipoConfig,
                           from_dict, paper_start_steps, paper_truncation)
 from ..core.options import (BY_PATH, add_replay_flags, add_run_flags, flags_given, node_options,
                             node_params)
+from .exits import NO_RESTART, WRITE_FAILED
 from .network import links_with_carrier
 
 NODE_MODULES = {'learner': 'dexr_ros.nodes.learner', 'sim': 'dexr_ros.nodes.sim',
@@ -504,8 +506,8 @@ def supervise(children, monitor, steps, progress, stop, respawn=0, links=frozens
             for child in children:
                 if child.alive():
                     continue
-                # Code 2 is a node refusing its parameters: starting it again cannot help.
-                if child.restarts >= respawn or child.proc.returncode == 2 \
+                # Refused parameters, a full disk: starting it again cannot help.
+                if child.restarts >= respawn or child.proc.returncode in NO_RESTART \
                         or (monitor.status and monitor.status.done):
                     return 'died', child
                 down = sorted(links - links_with_carrier()) if links else []
@@ -548,6 +550,13 @@ def supervise(children, monitor, steps, progress, stop, respawn=0, links=frozens
     finally:
         if bar is not None:
             bar.close()
+
+
+def free_kib(path):
+    try:
+        return shutil.disk_usage(path).free // 1024
+    except OSError:
+        return '?'
 
 
 def discovery_env(mode):
@@ -633,8 +642,17 @@ def main(argv=None):
             stop_children(children)   # an error of the bringup's own: stop, then report it
     if reason == 'died':
         code = dead.proc.returncode
-        print(f'[bringup] {dead.name} exited with code {code}; stopping the others. '
-              f'Last lines of {dead.log_path}:\n{dead.tail()}', file=sys.stderr, flush=True)
+        if code == WRITE_FAILED:      # one line: what failed (the node's own), what to do
+            error = next((line.removeprefix('error: ').split('; the node stopped')[0]
+                          for line in reversed(dead.tail(40).splitlines())
+                          if line.startswith('error:')),
+                         f'its log could not be written either, {free_kib(out)} KiB free')
+            print(f'[bringup] {dead.name} {NO_RESTART[code]}: {error}; the run stopped, its last '
+                  f'checkpoint kept: free space, then bringup --resume {out}',
+                  file=sys.stderr, flush=True)
+        else:
+            print(f'[bringup] {dead.name} exited with code {code}; stopping the others. '
+                  f'Last lines of {dead.log_path}:\n{dead.tail()}', file=sys.stderr, flush=True)
     stop_children(children)   # further stop signals are absorbed by the handler meanwhile
     if reason == 'died':
         return 1

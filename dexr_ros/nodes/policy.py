@@ -269,11 +269,10 @@ class PolicyNode(ActorNodeBase):
     def save_state(self):
         if not self.state_file:
             return
-        tmp = self.state_file + '.tmp'
-        with open(tmp, 'w') as f:
-            json.dump({'schedule': self.policy.schedule.state_dict(),
-                       'actions': self.policy.steps}, f)
-        os.replace(tmp, self.state_file)
+        from ..records.runio import write_atomically    # (a full disk: WriteFailed)
+        text = json.dumps({'schedule': self.policy.schedule.state_dict(),
+                           'actions': self.policy.steps})
+        write_atomically(self.state_file, lambda tmp: tmp.write_text(text))
 
     def close(self):
         self.save_state()

@@ -9,6 +9,8 @@ from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
+from .exits import BAD_PARAMETERS, WRITE_FAILED
+
 # How long a stopping node waits for its subscribers to acknowledge what it sent last. Fast DDS
 # re-sends a sample its reader missed (a full shared-memory queue on a loaded host) on the
 # writer's next heartbeat, every 3 s by default: a node gone before then loses it (the learner's
@@ -41,6 +43,21 @@ def flush(node, timeout_s=FLUSH_S):
                                       f'acknowledged by every subscriber after {timeout_s:g} s')
 
 
+def _write_failed(error):
+    """A full disk: one line and WRITE_FAILED; the files on disk are the last good ones
+    (written atomically). Any other OSError is a bug and goes up with its traceback. (runio is
+    imported only here: a node that never writes a run file need not load it.)"""
+    from ..records.runio import WriteFailed
+    if not isinstance(error, WriteFailed):
+        raise error
+    try:          # (its log may be on the full disk too: the exit code says it all the same)
+        print(f'error: {error}; the node stopped, its run directory keeps its last good '
+              'checkpoint (free space, then bringup --resume)', file=sys.stderr, flush=True)
+    except OSError:
+        pass
+    return WRITE_FAILED
+
+
 def run_node(factory, args=None, spin=spin_until_stopped):
     """spin(node, stop): how the node runs until a stop signal appends its time to `stop`.
     rclpy's signal handlers are not installed: they shut the context down at once, and a node
@@ -62,22 +79,17 @@ def run_node(factory, args=None, spin=spin_until_stopped):
     except (ValueError, ParameterException) as e:
         # A bad parameter: one line that says which, not a traceback.
         print(f'error: {type(e).__name__}: {e}', file=sys.stderr, flush=True)
-        code = 2
+        code = BAD_PARAMETERS
     except OSError as e:
-        # A full disk: one line; the files on disk are the last good ones (written atomically).
-        # (runio is imported only here: a node that never writes a run file need not load it.)
-        from ..records.runio import WriteFailed
-        if not isinstance(e, WriteFailed):
-            raise
-        print(f'error: {e}; the node stopped, its run directory keeps its last good checkpoint '
-              '(free space, then bringup --resume)', file=sys.stderr, flush=True)
-        code = 1
+        code = _write_failed(e)
     finally:
         if node is not None:
             try:
-                node.close()
+                node.close()          # (its last checkpoint, the bag's end: they may not fit)
                 if rclpy.ok(context=node.context):
                     flush(node)
+            except OSError as e:
+                code = code or _write_failed(e)
             finally:
                 node.destroy_node()
         rclpy.try_shutdown()

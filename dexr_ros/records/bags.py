@@ -16,6 +16,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from .runio import WriteFailed, write_atomically
+
 SEPARATOR = '=' * 80
 METADATA_VERSION = 9          # rosbag2 in Jazzy
 _FOREVER = {'sec': 9223372036, 'nsec': 854775807}
@@ -103,12 +105,23 @@ class BagWriter:
             self.channels[topic] = self.writer.register_channel(
                 topic, 'cdr', schema, {'offered_qos_profiles': yaml.safe_dump([qos])})
             self.counts[topic] = 0
+        try:          # the header and schemas on disk now: a bag cut short still names them
+            self.stream.flush()
+        except OSError as e:
+            raise WriteFailed(f'cannot write {self.dir / self.file}: {e.strerror or e}') from e
         self.start_ns = self.end_ns = None
+        self.failed = False           # a write the disk refused: the bag ends where it broke
         self.metadata_every, self.last_metadata = metadata_every, 0.0
         self.write_metadata()
 
     def write(self, topic, data, log_time_ns):
-        self.writer.add_message(self.channels[topic], log_time_ns, bytes(data), log_time_ns)
+        """One message; WriteFailed (one line) where the disk refuses it. What is on disk stays
+        readable up to its last complete chunk (read_messages salvages a bag without its end)."""
+        try:
+            self.writer.add_message(self.channels[topic], log_time_ns, bytes(data), log_time_ns)
+        except OSError as e:
+            self.failed = True
+            raise WriteFailed(f'cannot write {self.dir / self.file}: {e.strerror or e}') from e
         self.counts[topic] += 1
         self.start_ns = log_time_ns if self.start_ns is None else min(self.start_ns, log_time_ns)
         self.end_ns = log_time_ns if self.end_ns is None else max(self.end_ns, log_time_ns)
@@ -134,14 +147,29 @@ class BagWriter:
             'files': [{'path': self.file, 'starting_time': {'nanoseconds_since_epoch': start},
                        'duration': {'nanoseconds': duration}, 'message_count': total}],
             'custom_data': {'recorded_by': 'dexr_ros'}, 'ros_distro': 'jazzy'}
-        tmp = self.dir / 'metadata.yaml.tmp'
-        tmp.write_text(yaml.safe_dump({'rosbag2_bagfile_information': info}, sort_keys=False))
-        os.replace(tmp, self.dir / 'metadata.yaml')
+        text = yaml.safe_dump({'rosbag2_bagfile_information': info}, sort_keys=False)
+        write_atomically(self.dir / 'metadata.yaml', lambda tmp: tmp.write_text(text))
         self.last_metadata = time.monotonic()
 
     def close(self):
-        self.writer.finish()
-        self.stream.close()
+        """The bag's summary and footer, then its final metadata. After a refused write only
+        the file is closed (its last complete chunk is where a reader stops)."""
+        error = None
+        try:
+            if not self.failed:
+                self.writer.finish()
+        except OSError as e:
+            error = e
+        try:
+            self.stream.close()
+        except OSError as e:
+            error = error or e
+        if self.failed:
+            return
+        if error is not None:
+            self.failed = True
+            raise WriteFailed(f'cannot finish {self.dir / self.file}: '
+                              f'{error.strerror or error}') from error
         self.write_metadata()
 
 
@@ -160,6 +188,8 @@ def read_messages(bag_dir, topics=None, cdr=False):
         reader.open()
     except Exception as e:        # rosbags' own errors: a bag without its end
         files = sorted(bag_dir.glob('*.mcap'))
+        if files and all(p.stat().st_size == 0 for p in files):
+            return                # its writer stopped before anything reached the disk
         if not files or 'end magic' not in str(e):
             raise BagError(f'{bag_dir}: {type(e).__name__}: {e}') from None
         for path in files:

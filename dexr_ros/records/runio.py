@@ -20,7 +20,7 @@ class WriteFailed(OSError):
     not fit is cut off again."""
 
 
-def _atomically(path, write):
+def write_atomically(path, write):
     """write(tmp) then rename over `path`; on failure the temp file goes and WriteFailed
     says why (torch.save reports a full disk as a RuntimeError)."""
     path = Path(path)
@@ -139,7 +139,7 @@ class RunDirectory:
                     self.tb.add_scalar(f'{name}/{key}', float(value), step)
 
     def save_checkpoint(self, state, name='checkpoint.pt'):
-        _atomically(self.path / name, lambda tmp: torch.save(state, tmp))
+        write_atomically(self.path / name, lambda tmp: torch.save(state, tmp))
 
     def flush(self):
         for log in self.logs.values():
@@ -165,7 +165,7 @@ class RunDirectory:
         def write(tmp):
             with open(tmp, 'wb') as f:      # a file object: savez adds no .npz to its name
                 np.savez(f, **arrays)
-        _atomically(self.path / name, write)
+        write_atomically(self.path / name, write)
 
     def save_visits(self, obs, phase):
         """Where a PointMaze run's collected data went (Figure 4a): x, y of every stored
@@ -175,7 +175,7 @@ class RunDirectory:
         def write(tmp):
             with open(tmp, 'wb') as f:
                 np.savez_compressed(f, xy=obs[:, :2], phase=phase)
-        _atomically(self.path / 'visits.npz', write)
+        write_atomically(self.path / 'visits.npz', write)
 
     def close(self):
         for log in self.logs.values():
