@@ -423,3 +423,29 @@ def test_the_notes_quote_results_only_through_references():
         report.fill_references('{{final g/t/c}}', {})
     with pytest.raises(ValueError, match='does not know'):
         report.fill_references('{{median g/t/c}}', {})
+
+
+def test_a_study_of_p_answers_fig_10_with_three_verdicts_and_is_told_apart():
+    """Fig. 10 (issue 41): a grid that varies DEXR's schedule is a study of p (kept out of the
+    other questions' cells); per beta, every schedule's final against the paper's own, paired
+    by seed, inside the margin (yes), beyond it (no), or neither (not shown)."""
+    from dataclasses import replace
+    from dexr_ros.reporting import claims as rc
+    paper, flat = (0.01, 0.001, 10000), (0.1, 0.1, 0)      # (budget 10k, no warm-up here)
+
+    def study(offset):
+        return [replace(_run('Hopper', 'dexr', 1.0, s, [100, 300 + 5 * s
+                                                        + (offset(s) if sch == flat else 0)]),
+                        truncation=sch) for sch in (paper, flat) for s in range(5)]
+    exp = [_run('Hopper', 'exp', 1.0, s, [100, 200]) for s in range(5)]
+    same = study(lambda s: 0)
+    assert rc.varies_schedule(same) and not rc.varies_schedule(same[:5] + exp)
+    text, [(key, row)] = rc.schedule_sensitivity(same, exp)
+    assert key == 'schedule' and row.endswith('| yes: every difference lies inside the margin |')
+    assert "paper's schedule's (0.01 -> 0.001, 310 [" in row and '0.1: 0 [0, 0]' in row
+    assert '| 1 | 0.01 -> 0.001 | 5 | 310.0 [' in text
+    assert '| 1 | exp (no switch) | 5 | 200.0 [200.0, 200.0] |' in text
+    _, [(_, far)] = rc.schedule_sensitivity(study(lambda s: 100), exp)
+    assert far.endswith('| no: a difference lies beyond the margin |')
+    _, [(_, noisy)] = rc.schedule_sensitivity(study(lambda s: (-1) ** s * 80), exp)
+    assert noisy.endswith('| not shown: a difference reaches beyond the margin |')

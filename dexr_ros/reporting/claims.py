@@ -433,3 +433,127 @@ def precision_comparison(runs):
                                     f'{fmt_ci(full_mean, digits)} '
                                     f'(n={len(rs)}, {len(twin)}) | {verdict} |'))
     return '\n'.join(lines), claims
+
+
+# --- Fig. 10: sensitivity to the truncation schedule ------------------------------------------
+def varies_schedule(runs):
+    """True for a grid that varies DEXR's truncation schedule within a cell (a study of p):
+    its runs answer Fig. 10 and are never pooled into the other questions' cells."""
+    seen = defaultdict(set)
+    for r in runs:
+        seen[_setting(r), r.algorithm, r.beta, r.seed].add(r.truncation)
+    return any(len(s) > 1 for s in seen.values())
+
+
+def short_schedule(schedule):
+    """'0.1' for a constant p, '0.1 -> 0.001' for a falling one."""
+    p, p_final = schedule[0], schedule[1]
+    return f'{p:g}' if p_final == p or not schedule[2] else f'{p:g} -> {p_final:g}'
+
+
+def paper_schedule(run):
+    """A.5's schedule of the run's task over its budget, as the runs record a schedule."""
+    from ..core.config import paper_truncation
+    t = paper_truncation(run.task, budget(run), run.start_steps)
+    return (t.truncation_p, t.truncation_p_final, t.truncation_decay_steps)
+
+
+def schedule_sensitivity(study, runs):
+    """(markdown, claim rows) of Fig. 10 from a study of p (`study`: dexr under several
+    schedules), with Exp's runs of the same setting and beta from `runs` beside it (Exp has
+    no switch). The claim, per setting and beta: every schedule's final return lies within the
+    equivalence margin of the paper's own schedule (A.5), by the paired difference per seed."""
+    exp = _by([r for r in runs if r.algorithm == 'exp' and _plain(r)], 'task', 'beta')
+    lines, claims = [], []
+    for (setting,), group in sorted(_by([r for r in study if r.algorithm == 'dexr'
+                                         and _plain(r)], 'task').items()):
+        reference = paper_schedule(group[0])
+        schedules = sorted({r.truncation for r in group}, key=lambda s: (s != reference, s))
+        lines += [f'### {setting}: DEXR under {len(schedules)} schedules of p', '',
+                  f"The paper's schedule (A.5) is {short_schedule(reference)}; a falling p "
+                  'falls from the end of the random warm-up to the end of the budget. Exp (no '
+                  'switch) at the same beta, from the grid that ran it, where there is one.', '',
+                  '| beta | schedule (p) | seeds | final | mean over evaluations | int acted | '
+                  "final - paper's schedule (paired) |", '|---|---|---|---|---|---|---|']
+        for beta in sorted({r.beta for r in group}):
+            at = {s: [r for r in group if r.beta == beta and r.truncation == s]
+                  for s in schedules}
+            ref = at.get(reference) or []
+            ref_ci = bootstrap_ci([r.final_score() for r in ref])
+            margin = margin_for(ref_ci, group[0].is_maze)
+            verdicts, diffs = [], []
+            for s, rs in at.items():
+                if not rs:
+                    continue
+                shares = [r.int_share() for r in rs]
+                share = f'{np.nanmean(shares):.0%}' if np.isfinite(shares).any() else '-'
+                diff = '-'
+                if s != reference and ref:
+                    d = paired_difference(rs, ref, lambda r: r.final_score())
+                    verdicts.append(equivalence(d, margin, 0).split(':')[0])
+                    diffs.append(f'{short_schedule(s)}: {fmt_ci(d, 0)}')
+                    diff = fmt_ci(d)
+                lines.append(f'| {beta:g} | {short_schedule(s)} | {len(rs)} | '
+                             f'{fmt_ci(bootstrap_ci([r.final_score() for r in rs]))} | '
+                             f'{fmt_ci(bootstrap_ci([r.mean_score() for r in rs]))} | {share} | '
+                             f'{diff} |')
+            exp_rs = exp.get((setting, beta), [])
+            if exp_rs:
+                lines.append(f'| {beta:g} | exp (no switch) | {len(exp_rs)} | '
+                             f'{fmt_ci(bootstrap_ci([r.final_score() for r in exp_rs]))} | '
+                             f'{fmt_ci(bootstrap_ci([r.mean_score() for r in exp_rs]))} | - | - |')
+            if not verdicts:
+                continue
+            verdict = _combine(verdicts)
+            said = {'yes': 'every difference lies inside the margin',
+                    'no': 'a difference lies beyond the margin',
+                    'not shown': 'a difference reaches beyond the margin'}[verdict]
+            why = (f"final return minus the paper's schedule's ({short_schedule(reference)}, "
+                   f'{fmt_ci(ref_ci, 0)}), paired by seed: ' + '; '.join(diffs)
+                   + f' (margin +-{margin:.0f}, n = {len(ref)} seeds)')
+            claims.append(('schedule', f'| DEXR is not sensitive to p ({setting}, beta {beta:g}):'
+                                       " every schedule's final return within 10% of the "
+                                       f"paper's | Fig. 10 | {why} | {verdict}: {said} |"))
+        lines.append('')
+    return '\n'.join(lines), claims
+
+
+def schedule_figure(study, runs, path):
+    """Fig. 10: DEXR's final score per schedule of p (mean, 95% bootstrap interval over
+    seeds), a panel per setting, one colour per beta; Exp at each beta as a level line."""
+    group = _by([r for r in study if r.algorithm == 'dexr' and _plain(r)], 'task')
+    if not group:
+        return None
+    exp = _by([r for r in runs if r.algorithm == 'exp' and _plain(r)], 'task', 'beta')
+    plt = pyplot()
+    settings = sorted(group.items())
+    fig, axes = plt.subplots(1, len(settings), figsize=(5.2 * len(settings), 3.8),
+                             squeeze=False)
+    for ax, ((setting,), rs) in zip(axes[0], settings):
+        reference = paper_schedule(rs[0])
+        schedules = sorted({r.truncation for r in rs}, key=lambda s: (s != reference, s))
+        betas = sorted({r.beta for r in rs})
+        width = 0.8 / len(betas)
+        for bi, beta in enumerate(betas):
+            cis = np.array([bootstrap_ci([r.final_score() for r in rs
+                                          if r.beta == beta and r.truncation == s])
+                            for s in schedules])
+            xs = np.arange(len(schedules)) + bi * width
+            ax.errorbar(xs, cis[:, 0], yerr=[cis[:, 0] - cis[:, 1], cis[:, 2] - cis[:, 0]],
+                        fmt='o', capsize=3, color=f'C{bi}', label=f'dexr, beta {beta:g}')
+            if exp.get((setting, beta)):
+                m, lo, hi = bootstrap_ci([r.final_score() for r in exp[setting, beta]])
+                ax.axhline(m, ls='--', lw=1, color=f'C{bi}', label=f'exp, beta {beta:g}')
+                ax.axhspan(lo, hi, color=f'C{bi}', alpha=0.1, lw=0)
+        ax.set_xticks(np.arange(len(schedules)) + width * (len(betas) - 1) / 2)
+        ax.set_xticklabels([short_schedule(s) + ('\n(paper)' if s == reference else '')
+                            for s in schedules], fontsize=7)
+        task, rest = setting.split(', ', 1)
+        ax.set(title=f'{task}\n{rest}', xlabel='p (initial -> final)',
+               ylabel='final success rate' if is_maze(task) else 'final return')
+        ax.title.set_fontsize(9)
+        ax.grid(alpha=0.3, axis='y')
+        ax.legend(fontsize=7)
+    fig.suptitle('Final score against the truncation schedule (mean, 95% bootstrap interval '
+                 'over seeds)')
+    return save_figure(fig, path)
