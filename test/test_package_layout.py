@@ -57,6 +57,48 @@ def imports_of(module):
 GRAPH = {m: imports_of(m) for m in MODULES}
 
 
+def test_every_import_of_the_package_names_a_module_that_exists():
+    """An import inside a function runs only when called: one left behind by a move (runners'
+    `from .bags import` after bags went to records/) passed every other test here."""
+    missing = []
+    for module, path in MODULES.items():
+        package = module if path.name == '__init__.py' else module.rsplit('.', 1)[0]
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and (node.level or (node.module or '')
+                                                     .startswith('dexr_ros')):
+                base = package.split('.')[:len(package.split('.')) - node.level + 1] \
+                    if node.level else []
+                target = '.'.join(base + ([node.module] if node.module else []))
+                if target not in MODULES:
+                    missing.append(f'{module}:{node.lineno} from {target}')
+                    continue
+                for alias in node.names:   # a submodule or a name the module defines
+                    sub = f'{target}.{alias.name}'
+                    if sub not in MODULES and not _defines(MODULES[target], alias.name):
+                        missing.append(f'{module}:{node.lineno} {alias.name} from {target}')
+    assert not missing, 'imports of names that do not exist:\n' + '\n'.join(missing)
+
+
+def _defines(path, name):
+    tree = ast.parse(path.read_text())
+    for node in tree.body:
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)) and \
+                node.name == name:
+            return True
+        if isinstance(node, (ast.Assign, ast.AnnAssign)):
+            targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+            for t in targets:
+                if any(isinstance(n, ast.Name) and n.id == name for n in ast.walk(t)):
+                    return True
+        if isinstance(node, (ast.Import, ast.ImportFrom)):
+            if any((a.asname or a.name).split('.')[0] == name for a in node.names):
+                return True
+        if isinstance(node, (ast.Try, ast.If)):
+            if name in ast.unparse(node):
+                return True
+    return False
+
+
 def test_the_package_has_the_layout_the_docs_draw():
     top = sorted(m for m in MODULES if m.count('.') == 1 and m.split('.')[1] not in LAYERS)
     assert top == ['dexr_ros.bringup', 'dexr_ros.ctl', 'dexr_ros.deploy', 'dexr_ros.experiments',

@@ -212,7 +212,7 @@ class PopulationTrainer:
                 device=device)
         rows = []
         if replay_from is not None:
-            from .bags import transitions
+            from ..records.bags import transitions
             rows, refused = transitions(replay_from, obs_dim, act_dim, replay_check)
             (say or print)(f'{replay_from}: {len(rows)} transitions into the replay buffer'
                            + (f'; refused {refused}' if refused else '')
