@@ -240,6 +240,10 @@ def test_links_with_carrier_reads_sysfs(tmp_path):
             (tmp_path / name / 'carrier').write_text(carrier + '\n')
     assert links_with_carrier(tmp_path) == {'eth0'}
     assert links_with_carrier(tmp_path / 'absent') == set()
+    # What a restart waits for: the run's links that are there and do not carry (one that is
+    # gone for good holds nothing).
+    from dexr_ros.nodes.network import links_down
+    assert links_down({'eth0', 'veth1', 'wlan0', 'gone0'}, tmp_path) == {'veth1', 'wlan0'}
 
 
 def test_a_restart_waits_until_the_runs_links_carry_again(tmp_path, capsys, monkeypatch):
@@ -253,7 +257,7 @@ def test_a_restart_waits_until_the_runs_links_carry_again(tmp_path, capsys, monk
     def links():                     # eth0 down for the first 5 polls, then back
         carrying['polls'] += 1
         return {'eth0'} if carrying['polls'] > 5 else set()
-    monkeypatch.setattr(bringup, 'links_with_carrier', links)
+    monkeypatch.setattr(bringup, 'links_down', lambda wanted: wanted - links())
     monkeypatch.setattr(bringup, 'POLL_SECONDS', 0.01)
     monitor = types.SimpleNamespace(take_pending=lambda: None, status=None, restarts=0,
                                     episodes=0, last_eval=None)

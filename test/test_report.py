@@ -439,11 +439,11 @@ def test_a_study_of_p_answers_fig_10_with_three_verdicts_and_is_told_apart():
                         truncation=sch) for sch in (paper, flat) for s in range(5)]
     exp = [_run('Hopper', 'exp', 1.0, s, [100, 200]) for s in range(5)]
     same = study(lambda s: 0)
-    assert rc.varies_schedule(same) and not rc.varies_schedule(same[:5] + exp)
+    assert rc.schedule_study(same + exp) == same and rc.schedule_study(same[:5] + exp) == []
     text, [(key, row)] = rc.schedule_sensitivity(same, exp)
     assert key == 'schedule' and row.endswith('| yes: every difference lies inside the margin |')
-    assert "paper's schedule's (0.01 -> 0.001, 310 [" in row and '0.1: 0 [0, 0]' in row
-    assert '| 1 | 0.01 -> 0.001 | 5 | 310.0 [' in text
+    assert "paper's schedule's (0.01 -> 0.001 over 10k, 310 [" in row and '0.1: 0 [0, 0]' in row
+    assert '| 1 | 0.01 -> 0.001 over 10k | 5 | 310.0 [' in text
     assert '| 1 | exp (no switch) | 5 | 200.0 [200.0, 200.0] |' in text
     _, [(_, far)] = rc.schedule_sensitivity(study(lambda s: 100), exp)
     assert far.endswith('| no: a difference lies beyond the margin |')

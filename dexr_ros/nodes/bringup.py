@@ -29,7 +29,7 @@ from ..core.config import (ON_POLICY, PRECISIONS, TRUNCATION_FIELDS, EipoConfig,
 from ..core.options import (BY_PATH, add_replay_flags, add_run_flags, flags_given, node_options,
                             node_params)
 from .exits import NO_RESTART, WRITE_FAILED
-from .network import links_with_carrier
+from .network import links_down, links_with_carrier
 
 NODE_MODULES = {'learner': 'dexr_ros.nodes.learner', 'sim': 'dexr_ros.nodes.sim',
                 'policy': 'dexr_ros.nodes.policy', 'robot': 'dexr_ros.nodes.robot'}
@@ -510,7 +510,7 @@ def supervise(children, monitor, steps, progress, stop, respawn=0, links=frozens
                 if child.restarts >= respawn or child.proc.returncode in NO_RESTART \
                         or (monitor.status and monitor.status.done):
                     return 'died', child
-                down = sorted(links - links_with_carrier()) if links else []
+                down = sorted(links_down(links)) if links else []
                 if down:
                     if not child.held:
                         print(f'[bringup] {child.name} died with code {child.proc.returncode}; '
@@ -550,6 +550,18 @@ def supervise(children, monitor, steps, progress, stop, respawn=0, links=frozens
     finally:
         if bar is not None:
             bar.close()
+
+
+def report_write_failed(child, out):
+    """The one line of a node that could not write its run files: its own error line (the
+    file and why) where its log holds it, else the disk's free space."""
+    error = next((line.removeprefix('error: ').split('; the node stopped')[0]
+                  for line in reversed(child.tail(40).splitlines())
+                  if line.startswith('error:')),
+                 f'its log could not be written either, {free_kib(out)} KiB free')
+    print(f'[bringup] {child.name} {NO_RESTART[WRITE_FAILED]}: {error}; the run stopped, its '
+          f'last checkpoint kept: free space, then bringup --resume {out}', file=sys.stderr,
+          flush=True)
 
 
 def free_kib(path):
@@ -640,20 +652,18 @@ def main(argv=None):
     finally:
         if sys.exc_info()[0] is not None:
             stop_children(children)   # an error of the bringup's own: stop, then report it
-    if reason == 'died':
-        code = dead.proc.returncode
-        if code == WRITE_FAILED:      # one line: what failed (the node's own), what to do
-            error = next((line.removeprefix('error: ').split('; the node stopped')[0]
-                          for line in reversed(dead.tail(40).splitlines())
-                          if line.startswith('error:')),
-                         f'its log could not be written either, {free_kib(out)} KiB free')
-            print(f'[bringup] {dead.name} {NO_RESTART[code]}: {error}; the run stopped, its last '
-                  f'checkpoint kept: free space, then bringup --resume {out}',
-                  file=sys.stderr, flush=True)
-        else:
-            print(f'[bringup] {dead.name} exited with code {code}; stopping the others. '
-                  f'Last lines of {dead.log_path}:\n{dead.tail()}', file=sys.stderr, flush=True)
+    if reason == 'died' and dead.proc.returncode != WRITE_FAILED:
+        print(f'[bringup] {dead.name} exited with code {dead.proc.returncode}; stopping the '
+              f'others. Last lines of {dead.log_path}:\n{dead.tail()}', file=sys.stderr,
+              flush=True)
     stop_children(children)   # further stop signals are absorbed by the handler meanwhile
+    # A full disk, during the run or at the stop (the learner's last checkpoint, the bag's
+    # end): one line, what failed and what to do.
+    full = [c for c in ([dead] if reason == 'died' else []) + children
+            if c.proc.returncode == WRITE_FAILED]
+    if full:
+        report_write_failed(full[0], out)
+        return 1
     if reason == 'died':
         return 1
     print(f'[bringup] {reason}: all nodes stopped; checkpoint and metrics in {out}', flush=True)

@@ -27,7 +27,7 @@ from ..core.serialization import pack
 from ..core.tasks import EXTERNAL_REWARD_BOUND, make_task, task_info, value_bounds
 from ..records.bags import transitions
 from ..records.host import cpu_description, precision_warning, resolve_precision
-from ..records.runio import RunDirectory, WriteFailed, load_arrays, load_checkpoint
+from ..records.runio import RunDirectory, load_arrays, load_checkpoint
 from . import qos
 from .auth import SignedPublisher, bag_tag_check, checked, node_signer
 from .diagnostics import Diagnostics
@@ -445,12 +445,13 @@ class LearnerNode(Node):
         self.status_pub.publish(msg)
 
     def close(self):
-        if not self.done:
-            try:
-                self.save_checkpoint()   # Ctrl-C: keep what was learned
-            except WriteFailed as e:     # the disk that stopped the node: the last one stays
-                self.get_logger().error(str(e))
-        self.run.close()
+        """Ctrl-C: keep what was learned. On a full disk the WriteFailed goes up (run_node
+        says it in one line and exits WRITE_FAILED); the last checkpoint stays."""
+        try:
+            if not self.done:
+                self.save_checkpoint()
+        finally:
+            self.run.close()
 
 
 def main(args=None):

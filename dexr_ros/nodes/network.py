@@ -10,6 +10,13 @@ from pathlib import Path
 SYS_NET = Path('/sys/class/net')
 
 
+def links_down(links, root=SYS_NET):
+    """Those of `links` that exist and have no carrier now (one that is gone for good, a
+    container's veth, an unplugged USB adapter, holds nothing: there is nothing to wait for)."""
+    present = {dev.name for dev in root.iterdir()} if root.is_dir() else set()
+    return (set(links) & present) - links_with_carrier(root)
+
+
 def links_with_carrier(root=SYS_NET):
     """Names of the interfaces other than loopback whose link is up now (carrier 1)."""
     if not root.is_dir():

@@ -83,14 +83,17 @@ def run_node(factory, args=None, spin=spin_until_stopped):
     except OSError as e:
         code = _write_failed(e)
     finally:
-        if node is not None:
-            try:
-                node.close()          # (its last checkpoint, the bag's end: they may not fit)
-                if rclpy.ok(context=node.context):
-                    flush(node)
-            except OSError as e:
-                code = code or _write_failed(e)
-            finally:
-                node.destroy_node()
-        rclpy.try_shutdown()
+        try:
+            if node is not None:
+                try:
+                    node.close()      # (its last checkpoint, the bag's end: they may not fit)
+                    if rclpy.ok(context=node.context):
+                        flush(node)
+                except OSError as e:
+                    failed = _write_failed(e)     # (any other OSError goes up, a bug)
+                    code = code or failed
+                finally:
+                    node.destroy_node()
+        finally:
+            rclpy.try_shutdown()
     return code

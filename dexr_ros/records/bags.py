@@ -105,8 +105,8 @@ class BagWriter:
             self.channels[topic] = self.writer.register_channel(
                 topic, 'cdr', schema, {'offered_qos_profiles': yaml.safe_dump([qos])})
             self.counts[topic] = 0
-        try:          # the header and schemas on disk now: a bag cut short still names them
-            self.stream.flush()
+        try:          # the file's magic and header on disk now (its schemas and channels go
+            self.stream.flush()       # into the first chunk): a bag cut short is an MCAP
         except OSError as e:
             raise WriteFailed(f'cannot write {self.dir / self.file}: {e.strerror or e}') from e
         self.start_ns = self.end_ns = None
@@ -117,6 +117,8 @@ class BagWriter:
     def write(self, topic, data, log_time_ns):
         """One message; WriteFailed (one line) where the disk refuses it. What is on disk stays
         readable up to its last complete chunk (read_messages salvages a bag without its end)."""
+        if self.failed:
+            raise WriteFailed(f'{self.dir / self.file} ended at a write the disk refused')
         try:
             self.writer.add_message(self.channels[topic], log_time_ns, bytes(data), log_time_ns)
         except OSError as e:

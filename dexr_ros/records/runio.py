@@ -133,10 +133,19 @@ class RunDirectory:
             self.logs[name] = CsvLog(self.path / f'{name}.csv', append=self.resume)
         self.logs[name].write(row)
         if self.tb is not None:
-            for key, value in row.items():
-                if isinstance(value, (int, float, bool)) and key != 'env_steps' \
-                        and math.isfinite(float(value)):
-                    self.tb.add_scalar(f'{name}/{key}', float(value), step)
+            scalars = [(f'{name}/{key}', float(value)) for key, value in row.items()
+                       if isinstance(value, (int, float, bool)) and key != 'env_steps'
+                       and math.isfinite(float(value))]
+            self._tensorboard(lambda: [self.tb.add_scalar(k, v, step) for k, v in scalars])
+
+    def _tensorboard(self, call):
+        """TensorBoard's writer thread reports a full disk on the next call, as a plain
+        OSError: WriteFailed, as from every other run file (its event file stops there)."""
+        try:
+            call()
+        except OSError as e:
+            self.tb = None
+            raise WriteFailed(f'cannot write {self.path / "tb"}: {e.strerror or e}') from e
 
     def save_checkpoint(self, state, name='checkpoint.pt'):
         write_atomically(self.path / name, lambda tmp: torch.save(state, tmp))
@@ -181,7 +190,7 @@ class RunDirectory:
         for log in self.logs.values():
             log.close()
         if self.tb is not None:
-            self.tb.close()
+            self._tensorboard(self.tb.close)
 
 
 def load_arrays(path):

@@ -436,19 +436,25 @@ def precision_comparison(runs):
 
 
 # --- Fig. 10: sensitivity to the truncation schedule ------------------------------------------
-def varies_schedule(runs):
-    """True for a grid that varies DEXR's truncation schedule within a cell (a study of p):
-    its runs answer Fig. 10 and are never pooled into the other questions' cells."""
+def schedule_study(runs):
+    """The runs of a study of p: dexr cells that differ only in their truncation schedule
+    (the same setting, beta and seed under more than one). They answer Fig. 10 and are never
+    pooled into the other questions' cells; every other run of the grid is."""
     seen = defaultdict(set)
     for r in runs:
-        seen[_setting(r), r.algorithm, r.beta, r.seed].add(r.truncation)
-    return any(len(s) > 1 for s in seen.values())
+        if r.algorithm == 'dexr':
+            seen[_setting(r), r.beta, r.seed, r.intrinsic, r.suffix].add(r.truncation)
+    return [r for r in runs if r.algorithm == 'dexr'
+            and len(seen[_setting(r), r.beta, r.seed, r.intrinsic, r.suffix]) > 1]
 
 
 def short_schedule(schedule):
-    """'0.1' for a constant p, '0.1 -> 0.001' for a falling one."""
-    p, p_final = schedule[0], schedule[1]
-    return f'{p:g}' if p_final == p or not schedule[2] else f'{p:g} -> {p_final:g}'
+    """'0.1' for a constant p, '0.1 -> 0.001 over 29k' for one falling over 29k env steps."""
+    p, p_final, steps = schedule[0], schedule[1], schedule[2]
+    if p_final == p or not steps:
+        return f'{p:g}'
+    return f'{p:g} -> {p_final:g} over {steps / 1000:g}k' if len(schedule) == 3 else \
+        f'{p:g} -> {p_final:g}, x{steps:g} per episode'
 
 
 def paper_schedule(run):
@@ -480,7 +486,8 @@ def schedule_sensitivity(study, runs):
                   for s in schedules}
             ref = at.get(reference) or []
             ref_ci = bootstrap_ci([r.final_score() for r in ref])
-            margin = margin_for(ref_ci, group[0].is_maze)
+            maze = group[0].is_maze
+            margin, digits = margin_for(ref_ci, maze), 2 if maze else 0
             verdicts, diffs = [], []
             for s, rs in at.items():
                 if not rs:
@@ -490,8 +497,8 @@ def schedule_sensitivity(study, runs):
                 diff = '-'
                 if s != reference and ref:
                     d = paired_difference(rs, ref, lambda r: r.final_score())
-                    verdicts.append(equivalence(d, margin, 0).split(':')[0])
-                    diffs.append(f'{short_schedule(s)}: {fmt_ci(d, 0)}')
+                    verdicts.append(equivalence(d, margin, digits).split(':')[0])
+                    diffs.append(f'{short_schedule(s)}: {fmt_ci(d, digits)}')
                     diff = fmt_ci(d)
                 lines.append(f'| {beta:g} | {short_schedule(s)} | {len(rs)} | '
                              f'{fmt_ci(bootstrap_ci([r.final_score() for r in rs]))} | '
@@ -508,12 +515,14 @@ def schedule_sensitivity(study, runs):
             said = {'yes': 'every difference lies inside the margin',
                     'no': 'a difference lies beyond the margin',
                     'not shown': 'a difference reaches beyond the margin'}[verdict]
-            why = (f"final return minus the paper's schedule's ({short_schedule(reference)}, "
-                   f'{fmt_ci(ref_ci, 0)}), paired by seed: ' + '; '.join(diffs)
-                   + f' (margin +-{margin:.0f}, n = {len(ref)} seeds)')
+            score = 'success rate' if maze else 'return'
+            why = (f"final {score} minus the paper's schedule's ({short_schedule(reference)}, "
+                   f'{fmt_ci(ref_ci, digits)}), paired by seed: ' + '; '.join(diffs)
+                   + f' (margin +-{margin:.{digits}f}, n = {len(ref)} seeds)')
+            within = f'{SUCCESS_MARGIN:g}' if maze else f'{RELATIVE_MARGIN:.0%}'
             claims.append(('schedule', f'| DEXR is not sensitive to p ({setting}, beta {beta:g}):'
-                                       " every schedule's final return within 10% of the "
-                                       f"paper's | Fig. 10 | {why} | {verdict}: {said} |"))
+                                       f" every schedule's final {score} within {within} of "
+                                       f"the paper's | Fig. 10 | {why} | {verdict}: {said} |"))
         lines.append('')
     return '\n'.join(lines), claims
 
