@@ -440,12 +440,20 @@ def test_a_study_of_p_answers_fig_10_with_three_verdicts_and_is_told_apart():
     exp = [_run('Hopper', 'exp', 1.0, s, [100, 200]) for s in range(5)]
     same = study(lambda s: 0)
     assert rc.schedule_study(same + exp) == same and rc.schedule_study(same[:5] + exp) == []
-    text, [(key, row)] = rc.schedule_sensitivity(same, exp)
-    assert key == 'schedule' and row.endswith('| yes: every difference lies inside the margin |')
+    text, rows = rc.schedule_sensitivity(same, exp)
+    rows = dict(rows)
+    assert set(rows) == {'schedule', 'schedule_exp'}
+    row = rows['schedule']
+    assert row.endswith('| yes: every difference lies inside the margin |')
+    assert rows['schedule_exp'].endswith("| yes: every schedule's interval lies above Exp's |")
+    _, level = rc.schedule_sensitivity(same, [
+        _run('Hopper', 'exp', 1.0, s, [100, 300 + 5 * s]) for s in range(5)])
+    assert dict(level)['schedule_exp'].endswith("| not shown: a schedule's interval overlaps "
+                                                "Exp's |")
     assert "paper's schedule's (0.01 -> 0.001 over 10k, 310 [" in row and '0.1: 0 [0, 0]' in row
     assert '| 1 | 0.01 -> 0.001 over 10k | 5 | 310.0 [' in text
     assert '| 1 | exp (no switch) | 5 | 200.0 [200.0, 200.0] |' in text
-    _, [(_, far)] = rc.schedule_sensitivity(study(lambda s: 100), exp)
+    far = dict(rc.schedule_sensitivity(study(lambda s: 100), exp)[1])['schedule']
     assert far.endswith('| no: a difference lies beyond the margin |')
-    _, [(_, noisy)] = rc.schedule_sensitivity(study(lambda s: (-1) ** s * 80), exp)
+    noisy = dict(rc.schedule_sensitivity(study(lambda s: (-1) ** s * 80), exp)[1])['schedule']
     assert noisy.endswith('| not shown: a difference reaches beyond the margin |')

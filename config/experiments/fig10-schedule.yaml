@@ -5,7 +5,8 @@
 # steps, HalfCheetah 10k); the fifth, 0.01 -> 0.001, is the paper's own (A.5), run here again
 # because the kept evidence-beta cells predate Disagreement's s' target. Exp's cells in
 # evidence-beta are the reference without a switch.
-# 100 runs, 3M env steps: ~4 core-hours on a 2-core AMD EPYC host (not run yet).
+# 100 runs, 3M env steps: 4780 s (1 h 20 min) on a 2-core AMD EPYC host, 2 workers, 6 population
+# jobs (2026-12-22; the host ran tests beside it); the results page has its section.
 #   python -m dexr_ros.experiments run config/experiments/fig10-schedule.yaml --out runs/fig10-schedule
 seeds: [0, 1, 2, 3, 4]
 budget: {locomotion: 30000}

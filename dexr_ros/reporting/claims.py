@@ -506,9 +506,23 @@ def schedule_sensitivity(study, runs):
                              f'{diff} |')
             exp_rs = exp.get((setting, beta), [])
             if exp_rs:
-                lines.append(f'| {beta:g} | exp (no switch) | {len(exp_rs)} | '
-                             f'{fmt_ci(bootstrap_ci([r.final_score() for r in exp_rs]))} | '
+                exp_ci = bootstrap_ci([r.final_score() for r in exp_rs])
+                lines.append(f'| {beta:g} | exp (no switch) | {len(exp_rs)} | {fmt_ci(exp_ci)} | '
                              f'{fmt_ci(bootstrap_ci([r.mean_score() for r in exp_rs]))} | - | - |')
+                # The figure's other reading: whatever p, DEXR above Exp (each schedule's
+                # interval beyond Exp's).
+                finals = {s: bootstrap_ci([r.final_score() for r in rs])
+                          for s, rs in at.items() if rs}
+                verdict = _combine([_verdict(ci, exp_ci) for ci in finals.values()])
+                said = {'yes': "every schedule's interval lies above Exp's",
+                        'no': "a schedule's interval lies below Exp's",
+                        'not shown': "a schedule's interval overlaps Exp's"}[verdict]
+                why = (f'final: exp {fmt_ci(exp_ci, digits)} (n = {len(exp_rs)}); dexr '
+                       + '; '.join(f'{short_schedule(s)} {fmt_ci(ci, digits)}'
+                                   for s, ci in finals.items()) + f' (n = {len(ref)} seeds)')
+                claims.append(('schedule_exp', f'| DEXR returns more than Exp under every '
+                                               f'schedule of p ({setting}, beta {beta:g}) | '
+                                               f'Fig. 10 | {why} | {verdict}: {said} |'))
             if not verdicts:
                 continue
             verdict = _combine(verdicts)

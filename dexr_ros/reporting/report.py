@@ -166,6 +166,7 @@ CLAIMS = [
     ('the ROS graph learns like the in-process runner (dexr, beta 1, 3 seeds)', '-', 'ros'),
     ("DEXR is not sensitive to the truncation probability p (within 10% of the paper's "
      'schedule)', 'Fig. 10', 'schedule'),
+    ('DEXR returns more than Exp under every schedule of p', 'Fig. 10', 'schedule_exp'),
 ]
 
 
