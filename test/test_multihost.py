@@ -10,6 +10,7 @@ import pytest
 import yaml
 
 from dexr_ros.records.runio import load_checkpoint
+from test_faults import pid_of
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -97,15 +98,9 @@ def test_actors_on_another_host_feed_the_learner_over_the_veth(two_hosts, tmp_pa
     _, (ns_b, dev_b, _) = two_hosts
     learner, actors, out_a, out_b = _split_run(two_hosts, tmp_path, steps=300, actors=2)
     try:
-        learner.wait(timeout=240)
-        actors.wait(timeout=60)
+        _finish(learner, actors)
     finally:
-        for p in (learner, actors):
-            if p.poll() is None:
-                p.kill()
-    out_learner, out_actors = learner.stdout.read(), actors.stdout.read()
-    assert learner.returncode == 0, out_learner[-3000:]
-    assert actors.returncode == 0, out_actors[-3000:]
+        _kill(learner, actors)
     ckpt = load_checkpoint(out_a / 'checkpoint.pt')
     assert ckpt['env_steps'] == 300 and ckpt['learner']['updates'] == 200
     assert not (out_a / 'logs' / 'sim.log').exists()          # no actor ran on host a
@@ -125,6 +120,35 @@ def _logged_steps(run_dir):
     return int(float(rows[-1].split(',')[0])) if rows else 0
 
 
+def _wait_for_steps(run_dir, steps, learner, actors):
+    deadline = time.monotonic() + 180
+    while _logged_steps(run_dir) < steps:
+        assert learner.poll() is None and actors.poll() is None, learner.stdout.read()
+        assert time.monotonic() < deadline, f'the run did not reach step {steps}'
+        time.sleep(0.2)
+
+
+def _heal(ns, dev):
+    _ip('link', 'set', dev, 'up', ns=ns)
+    _ip('route', 'add', '224.0.0.0/4', 'dev', dev, ns=ns, check=False)   # gone with the link
+
+
+def _finish(learner, actors):
+    """Both hosts' bringups to their end: their outputs, each having exited 0."""
+    learner.wait(timeout=240)
+    actors.wait(timeout=60)
+    out_learner, out_actors = learner.stdout.read(), actors.stdout.read()
+    assert learner.returncode == 0, out_learner[-3000:]
+    assert actors.returncode == 0, out_actors[-3000:]
+    return out_learner, out_actors
+
+
+def _kill(*procs):
+    for p in procs:
+        if p.poll() is None:
+            p.kill()
+
+
 def test_a_partition_between_the_hosts_holds_the_actors_and_the_run_finishes_exactly(
         two_hosts, tmp_path, ros_domain_id):
     """Issue 42: the link between the hosts taken down for 30 s mid-run. The actors wait
@@ -135,26 +159,15 @@ def test_a_partition_between_the_hosts_holds_the_actors_and_the_run_finishes_exa
     _, (ns_b, dev_b, _) = two_hosts
     learner, actors, out_a, out_b = _split_run(two_hosts, tmp_path, steps=600, actors=1)
     try:
-        deadline = time.monotonic() + 180
-        while _logged_steps(out_a) < 200:                 # mid-run: learning has started
-            assert learner.poll() is None and actors.poll() is None, learner.stdout.read()
-            assert time.monotonic() < deadline, 'the run did not reach step 200'
-            time.sleep(0.2)
+        _wait_for_steps(out_a, 200, learner, actors)      # mid-run: learning has started
         _ip('link', 'set', dev_b, 'down', ns=ns_b)
         cut_at = _logged_steps(out_a)
         time.sleep(30)                                    # the partition itself
         held = _logged_steps(out_a)
-        _ip('link', 'set', dev_b, 'up', ns=ns_b)
-        _ip('route', 'add', '224.0.0.0/4', 'dev', dev_b, ns=ns_b, check=False)
-        learner.wait(timeout=240)
-        actors.wait(timeout=60)
+        _heal(ns_b, dev_b)
+        out_learner, out_actors = _finish(learner, actors)
     finally:
-        for p in (learner, actors):
-            if p.poll() is None:
-                p.kill()
-    out_learner, out_actors = learner.stdout.read(), actors.stdout.read()
-    assert learner.returncode == 0, out_learner[-3000:]
-    assert actors.returncode == 0, out_actors[-3000:]
+        _kill(learner, actors)
     # No progress without the actors (at most the log rows already in flight), then all of it.
     assert held - cut_at <= 50, (cut_at, held)
     ckpt = load_checkpoint(out_a / 'checkpoint.pt')
@@ -171,19 +184,6 @@ def test_a_partition_between_the_hosts_holds_the_actors_and_the_run_finishes_exa
     assert 'no transition from actor 0 for' in log and 'actor 0 is back after' in log, log[-2000:]
 
 
-def _learner_pid(ns):
-    """The learner node's process in namespace `ns` (the bringup's child, not the bringup)."""
-    out = subprocess.run(['ip', 'netns', 'pids', ns], capture_output=True, text=True).stdout
-    for pid in out.split():
-        try:
-            cmd = open(f'/proc/{pid}/cmdline', 'rb').read().split(b'\0')
-        except OSError:
-            continue
-        if b'dexr_ros.nodes.learner' in cmd:
-            return int(pid)
-    return None
-
-
 def test_a_learner_killed_during_a_partition_is_respawned_and_the_actors_take_its_weights(
         two_hosts, tmp_path, ros_domain_id):
     """Issue 42: the link down, the learner killed (-9) while it is. The bringup holds its
@@ -191,35 +191,25 @@ def test_a_learner_killed_during_a_partition_is_respawned_and_the_actors_take_it
     used the link: without the hold the run hung for good), then starts it from its last
     checkpoint; the actors take its weights (versions past the old ones) and the run finishes."""
     import signal
-    (ns_a, _, _), (ns_b, dev_b, _) = two_hosts
+    _, (ns_b, dev_b, _) = two_hosts
     learner, actors, out_a, out_b = _split_run(two_hosts, tmp_path, steps=600, actors=1,
                                                checkpoint_every=100)
     try:
-        deadline = time.monotonic() + 180
-        while _logged_steps(out_a) < 250:
-            assert learner.poll() is None and actors.poll() is None, learner.stdout.read()
-            assert time.monotonic() < deadline, 'the run did not reach step 250'
-            time.sleep(0.2)
+        _wait_for_steps(out_a, 250, learner, actors)
         _ip('link', 'set', dev_b, 'down', ns=ns_b)
         before = load_checkpoint(out_a / 'checkpoint.pt')['counters']['version']
-        pid = _learner_pid(ns_a)
+        pid = pid_of('dexr_ros.nodes.learner', out_a)
         assert pid
         os.kill(pid, signal.SIGKILL)
         deadline = time.monotonic() + 10          # held while the link is down
         while time.monotonic() < deadline:
-            assert _learner_pid(ns_a) in (None, pid), 'restarted during the partition'
+            assert pid_of('dexr_ros.nodes.learner', out_a) in (None, pid), \
+                'restarted during the partition'
             time.sleep(0.2)
-        _ip('link', 'set', dev_b, 'up', ns=ns_b)
-        _ip('route', 'add', '224.0.0.0/4', 'dev', dev_b, ns=ns_b, check=False)
-        learner.wait(timeout=240)
-        actors.wait(timeout=60)
+        _heal(ns_b, dev_b)
+        out_learner, _ = _finish(learner, actors)
     finally:
-        for p in (learner, actors):
-            if p.poll() is None:
-                p.kill()
-    out_learner, out_actors = learner.stdout.read(), actors.stdout.read()
-    assert learner.returncode == 0, out_learner[-3000:]
-    assert actors.returncode == 0, out_actors[-3000:]
+        _kill(learner, actors)
     assert 'its restart waits for' in out_learner and 'restart 1 of' in out_learner, \
         out_learner[-3000:]
     ckpt = load_checkpoint(out_a / 'checkpoint.pt')

@@ -13,7 +13,7 @@ import numpy as np
 
 from ..core.config import is_maze
 from .plotting import COLORS, pyplot, save_figure
-from .runs import coverage_of
+from .runs import coverage_of, short_schedule
 from .stats import bootstrap_ci, fmt_ci
 
 BETA_ALGORITHMS = ('dexr', 'exp', 'derl')
@@ -448,15 +448,6 @@ def schedule_study(runs):
             and len(seen[_setting(r), r.beta, r.seed, r.intrinsic, r.suffix]) > 1]
 
 
-def short_schedule(schedule):
-    """'0.1' for a constant p, '0.1 -> 0.001 over 29k' for one falling over 29k env steps."""
-    p, p_final, steps = schedule[0], schedule[1], schedule[2]
-    if p_final == p or not steps:
-        return f'{p:g}'
-    return f'{p:g} -> {p_final:g} over {steps / 1000:g}k' if len(schedule) == 3 else \
-        f'{p:g} -> {p_final:g}, x{steps:g} per episode'
-
-
 def paper_schedule(run):
     """A.5's schedule of the run's task over its budget, as the runs record a schedule."""
     from ..core.config import paper_truncation
@@ -485,7 +476,9 @@ def schedule_sensitivity(study, runs):
             at = {s: [r for r in group if r.beta == beta and r.truncation == s]
                   for s in schedules}
             ref = at.get(reference) or []
-            ref_ci = bootstrap_ci([r.final_score() for r in ref])
+            finals = {s: bootstrap_ci([r.final_score() for r in rs]) for s, rs in at.items()
+                      if rs}
+            ref_ci = finals[reference] if ref else bootstrap_ci([])
             maze = group[0].is_maze
             margin, digits = margin_for(ref_ci, maze), 2 if maze else 0
             verdicts, diffs = [], []
@@ -501,7 +494,7 @@ def schedule_sensitivity(study, runs):
                     diffs.append(f'{short_schedule(s)}: {fmt_ci(d, digits)}')
                     diff = fmt_ci(d)
                 lines.append(f'| {beta:g} | {short_schedule(s)} | {len(rs)} | '
-                             f'{fmt_ci(bootstrap_ci([r.final_score() for r in rs]))} | '
+                             f'{fmt_ci(finals[s])} | '
                              f'{fmt_ci(bootstrap_ci([r.mean_score() for r in rs]))} | {share} | '
                              f'{diff} |')
             exp_rs = exp.get((setting, beta), [])
@@ -511,8 +504,6 @@ def schedule_sensitivity(study, runs):
                              f'{fmt_ci(bootstrap_ci([r.mean_score() for r in exp_rs]))} | - | - |')
                 # The figure's other reading: whatever p, DEXR above Exp (each schedule's
                 # interval beyond Exp's).
-                finals = {s: bootstrap_ci([r.final_score() for r in rs])
-                          for s, rs in at.items() if rs}
                 verdict = _combine([_verdict(ci, exp_ci) for ci in finals.values()])
                 said = {'yes': "every schedule's interval lies above Exp's",
                         'no': "a schedule's interval lies below Exp's",

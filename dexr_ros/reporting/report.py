@@ -20,10 +20,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .claims import (VERDICTS, equivalence, margin_for, paired_difference, schedule_study,
-                     short_schedule)
+from .claims import VERDICTS, equivalence, margin_for, paired_difference, schedule_study
 from .plotting import COLORS, pyplot, save_figure
-from .runs import coverage_of, load_runs
+from .runs import coverage_of, load_runs, short_schedule
 from .stats import bootstrap_ci, fmt_ci
 
 # A run's record beside the page: what the page reads as it is, the long logs gzipped (the

@@ -116,6 +116,15 @@ def schedule_label(schedule):
     return 'p={:g}/{:g} over {:g} steps'.format(*schedule)
 
 
+def short_schedule(schedule):
+    """'0.1' for a constant p, '0.1 -> 0.001 over 29k' for one falling over 29k env steps."""
+    p, p_final, steps = schedule[0], schedule[1], schedule[2]
+    if p_final == p or not steps:
+        return f'{p:g}'
+    return f'{p:g} -> {p_final:g} over {steps / 1000:g}k' if len(schedule) == 3 else \
+        f'{p:g} -> {p_final:g}, x{steps:g} per episode'
+
+
 def load_runs(root):
     """Every finished run under root (a directory with summary.json and config.yaml)."""
     runs = []
