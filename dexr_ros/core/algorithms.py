@@ -1,7 +1,7 @@
 """Which agents each algorithm has, which reward each learns from, and the learner step."""
 import torch
 
-from .config import validated_beta
+from .config import ActorLossConfig, validated_beta
 from .intrinsic import make_intrinsic
 from .spec import spec_of
 from .td3 import TD3Agent
@@ -19,7 +19,9 @@ class Learner:
         self.cfg = cfg
         self.spec = spec_of(cfg.algorithm)
         self.beta = float(cfg.beta)
-        self.agents = {name: TD3Agent(obs_dim, act_dim, max_action, cfg.td3)
+        plain = ActorLossConfig()
+        self.agents = {name: TD3Agent(obs_dim, act_dim, max_action, cfg.td3,
+                                      cfg.actor if cfg.actor.agents in ('all', name) else plain)
                        for name in self.spec.agents}
         self.intrinsic = (make_intrinsic(obs_dim, act_dim, cfg.intrinsic)
                           if self.spec.uses_intrinsic else None)

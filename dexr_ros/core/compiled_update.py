@@ -19,6 +19,7 @@ precision, as LowPrecisionCopy.push_grads does in impl fast.
 import torch
 from torch.func import functional_call, grad
 
+from .actor_loss import actions
 from .optim import adam_inputs, adam_step_, polyak_
 from .stacked import stacked_forward
 
@@ -138,12 +139,12 @@ class CompiledUpdate:
         obs_per_agent = lrn.per_agent(obs)
 
         def loss(params):
-            a = lrn.max_action * torch.tanh(stacked_forward(lrn.actor, params, obs_per_agent,
-                                                            dtype=dtype))
+            u = stacked_forward(lrn.actor, params, obs_per_agent, dtype=dtype)   # pre-tanh
+            a = actions(u, lrn.max_action, lrn.cfg.actor, lrn.remedy_on)
             xq = torch.cat([obs_per_agent, a], dim=-1)
             q1 = stacked_forward(lrn.critic, critic, xq, members=slice(0, 2 * k * n, 2),
                                  dtype=dtype)
-            losses = -q1.view(k, n, b).mean(dim=2)
+            losses = lrn.actor_losses(q1.view(k, n, b), u.view(k, n, b, -1))
             return losses.sum(), losses.detach()
 
         grads, losses = grad(loss, has_aux=True)(actor)

@@ -17,6 +17,12 @@ PRECISIONS = ('fp32', 'bf16')
 # are checked against.
 IMPLS = ('fast', 'compiled', 'reference')
 EIPO_SWITCH_RULES = ('raw', 'normalised')   # EipoConfig.switch_rule
+# The TD3 actor's update (ActorLossConfig, issue 46): the Q term as the paper's TD3 has it, or
+# divided by its detached batch mean |Q|; tanh's own gradient at the bounds, or inverting
+# gradients; the actors a remedy applies to.
+ACTOR_Q_TERMS = ('plain', 'normalised')
+ACTOR_BOUNDS = ('tanh', 'inverting')
+ACTOR_REMEDY_AGENTS = ('all', 'int')
 
 
 # A.5: (initial, final) truncation probability of each task.
@@ -121,6 +127,52 @@ class IntrinsicConfig:
 
 
 @dataclass(frozen=True)
+class ActorLossConfig:
+    """Remedies for a deterministic tanh actor that saturates under a large bonus (issue 46,
+    docs/maze-diagnosis.md); the defaults are TD3's own update, the paper's (A.1), bit for bit."""
+
+    # lambda x batch mean of sum_j u_j^2 over the pre-tanh outputs u (rlkit's TD3/DDPG
+    # policy_pre_activation_weight): pulls a saturated unit back where tanh's slope cannot.
+    preact_penalty: float = 0.0
+    # 'normalised': -Q / mean|Q| (detached), TD3+BC's lambda (Fujimoto & Gu 2021) without BC:
+    # the actor's step no longer depends on the reward's scale, so one penalty fits any beta.
+    q_term: str = 'plain'
+    # 'inverting': Hausknecht & Stone 2016's inverting gradients at the action bounds, in
+    # tanh's place on the backward pass (tanh's slope at a bound would zero them too).
+    bounds: str = 'tanh'
+    agents: str = 'all'                    # 'int': the remedy on the int actor only
+
+    @property
+    def active(self):
+        return self.preact_penalty > 0.0 or self.q_term != 'plain' or self.bounds != 'tanh'
+
+    @property
+    def label(self):
+        """Short name of the remedies ('' for TD3's own update): qnorm-pen0.1-invgrad-on-int."""
+        if not self.active:
+            return ''
+        parts = (['qnorm'] if self.q_term == 'normalised' else []) + \
+            ([f'pen{self.preact_penalty:g}'] if self.preact_penalty > 0 else []) + \
+            (['invgrad'] if self.bounds == 'inverting' else []) + \
+            ([f'on-{self.agents}'] if self.agents != 'all' else [])
+        return '-'.join(parts)
+
+    def validate(self, algorithm=None):
+        penalty = float(self.preact_penalty)
+        if not (0.0 <= penalty < float('inf')):
+            raise ValueError(f'actor preact_penalty must be a finite number >= 0, got {penalty}')
+        for name, allowed in (('q_term', ACTOR_Q_TERMS), ('bounds', ACTOR_BOUNDS),
+                              ('agents', ACTOR_REMEDY_AGENTS)):
+            if getattr(self, name) not in allowed:
+                raise ValueError(f'unknown actor {name} {getattr(self, name)!r}; choose from '
+                                 f'{allowed}')
+        if self.active and self.agents == 'int' and algorithm == 'td3':
+            raise ValueError('td3 has no int actor: a remedy on the int actor only would change '
+                             'nothing (use agents all)')
+        return self
+
+
+@dataclass(frozen=True)
 class TruncationConfig:
     """DEXR's switch from ext to int (Algorithm 1 lines 4-9; A.1, A.5)."""
 
@@ -197,6 +249,7 @@ class AgentConfig:
     int_reward_scale: float = 1.0
     impl: str = 'fast'                     # one of IMPLS
     td3: TD3Config = field(default_factory=TD3Config)
+    actor: ActorLossConfig = field(default_factory=ActorLossConfig)
     intrinsic: IntrinsicConfig = field(default_factory=IntrinsicConfig)
     eipo: EipoConfig = field(default_factory=EipoConfig)
 
@@ -204,6 +257,7 @@ class AgentConfig:
         if self.algorithm not in ALGORITHMS:
             raise ValueError(f'unknown algorithm {self.algorithm!r}; choose from {ALGORITHMS}')
         self.intrinsic.validate()
+        self.actor.validate(self.algorithm)
         if self.impl not in IMPLS:
             raise ValueError(f'unknown learner impl {self.impl!r}; choose from {IMPLS}')
         validated_beta(self.beta)
@@ -303,6 +357,7 @@ def from_dict(cls, data):
 
 __all__ = ['is_maze', 'validated_beta', 'paper_truncation', 'paper_start_steps',
            'PAPER_TRUNCATION', 'TRUNCATION_FIELDS', 'ALGORITHMS', 'INTRINSIC_MODELS', 'IMPLS',
-           'PRECISIONS', 'EIPO_SWITCH_RULES', 'INTRINSIC_TARGETS', 'ON_POLICY', 'OFF_POLICY', 'TD3Config',
+           'PRECISIONS', 'EIPO_SWITCH_RULES', 'ACTOR_Q_TERMS', 'ACTOR_BOUNDS',
+           'ACTOR_REMEDY_AGENTS', 'ActorLossConfig', 'INTRINSIC_TARGETS', 'ON_POLICY', 'OFF_POLICY', 'TD3Config',
            'IntrinsicConfig', 'TruncationConfig', 'EipoConfig', 'AgentConfig', 'RunConfig',
            'to_dict', 'from_dict', 'replace']

@@ -8,8 +8,8 @@ flag for it and the nodes no parameter); everything else is a flag of both comma
 """
 from dataclasses import dataclass, fields, is_dataclass, replace
 
-from .config import (ALGORITHMS, EIPO_SWITCH_RULES, IMPLS, INTRINSIC_MODELS, INTRINSIC_TARGETS,
-                     RunConfig)
+from .config import (ACTOR_BOUNDS, ACTOR_Q_TERMS, ACTOR_REMEDY_AGENTS, ALGORITHMS,
+                     EIPO_SWITCH_RULES, IMPLS, INTRINSIC_MODELS, INTRINSIC_TARGETS, RunConfig)
 
 
 @dataclass(frozen=True)
@@ -76,6 +76,18 @@ OPTIONS = (
     Option('agent.td3.batch_size', 'replay batch size (A.4.1)', name='batch_size', low=1),
     Option('agent.td3.expl_noise', 'Gaussian collection noise x max_action (TD3)',
            name='expl_noise', node='policy', low=0.0, high=10.0),
+    Option('agent.actor.preact_penalty', "actor remedy (issue 46): + lambda x mean_B sum_j "
+           "u_j^2 on the actor's pre-tanh outputs (rlkit's policy_pre_activation_weight; 0: "
+           "the paper's TD3)", name='actor_preact_penalty', low=0.0, high=1e6),
+    Option('agent.actor.q_term', "actor remedy: the actor's Q term as TD3's (plain) or divided "
+           "by its detached batch mean |Q| (normalised: TD3+BC's, scale-free)",
+           name='actor_q_term', choices=ACTOR_Q_TERMS),
+    Option('agent.actor.bounds', "actor remedy: tanh's own gradient at the action bounds "
+           "(tanh) or inverting gradients there (Hausknecht & Stone 2016)",
+           name='actor_bounds', choices=ACTOR_BOUNDS),
+    Option('agent.actor.agents', 'the actors the remedies apply to: every TD3 actor of the '
+           'run (all) or the int actor only', name='actor_remedy_on',
+           choices=ACTOR_REMEDY_AGENTS),
     Option('agent.intrinsic.model', 'intrinsic reward model', name='intrinsic',
            choices=INTRINSIC_MODELS),
     Option('agent.intrinsic.hidden', "intrinsic model's widths (A.4.1: 256 256)",

@@ -16,6 +16,7 @@ import shutil
 
 import torch
 
+from .actor_loss import actions, actor_losses, remedy_slots
 from .spec import spec_of
 from .config import PRECISIONS, validated_beta
 from .intrinsic import make_intrinsic
@@ -31,7 +32,7 @@ def check_same_shape(cfgs):
     first = cfgs[0]
     for i, c in enumerate(cfgs):
         c.validate()
-        for name in ('algorithm', 'impl', 'td3', 'intrinsic'):
+        for name in ('algorithm', 'impl', 'td3', 'actor', 'intrinsic'):
             if getattr(c, name) != getattr(first, name):
                 raise ValueError(f'population members must share their shape: member {i} has '
                                  f'{name}={getattr(c, name)!r}, member 0 has '
@@ -136,6 +137,8 @@ class PopulationLearner:
         if self.intrinsic is not None and self.device.type != 'cpu':
             self.intrinsic.prepare(None, precision)   # optimizer over the moved parameters
         self.noise_generators = noise_generators
+        # The actor slots the update's remedies apply to (None: all; issue 46).
+        self.remedy_on = remedy_slots(self.names, k, self.cfg.actor, self.device)
         self.low = None
         # impl compiled casts the masters inside its graphs: no bf16 copies to keep.
         if precision == 'bf16' and self.cfg.impl != 'compiled':
@@ -221,14 +224,15 @@ class PopulationLearner:
 
         if actor_step:
             # Delayed policy updates: each actor ascends its own agent's Q1.
-            a = self._policy('actor', batch.obs)
+            u = self.net('actor')(self.per_agent(batch.obs))              # pre-tanh
+            a = actions(u, self.max_action, self.cfg.actor, self.remedy_on)
             xq = torch.cat([self.per_agent(batch.obs), a], dim=-1)
             # Q1's weights detached (a view of them): the gradient reaches the actions only,
             # without the weight gradients TD3 computes for the critic here and throws away.
             q1 = self.net('critic')(xq, members=slice(0, 2 * k * n, 2), detach=True)
-            actor_losses = -q1.view(k, n, b).mean(dim=2)
+            losses = self.actor_losses(q1.view(k, n, b), u.view(k, n, b, -1))
             self.actor_opt.zero_grad(set_to_none=True)
-            actor_losses.sum().backward()
+            losses.sum().backward()
             if self.low is not None:
                 self.low['actor'].push_grads()
             self.actor_opt.step()
@@ -238,10 +242,16 @@ class PopulationLearner:
                     self.low[name].refresh()
             self.after_actor_step()
             for i, name in enumerate(self.names):
-                metrics[f'{name}/actor_loss'] = actor_losses[:, i].detach()
+                metrics[f'{name}/actor_loss'] = losses[:, i].detach()
 
         self._train_intrinsic(batch, metrics)
         return metrics
+
+    def actor_losses(self, q1, u):
+        """[K, n] each actor's loss from its Q1 [K, n, B] and pre-tanh outputs [K, n, B, act]
+        (TD3's -mean Q1, with the run's remedies: core/actor_loss.py)."""
+        on = None if self.remedy_on is None else self.remedy_on.view(self.members, self.n)
+        return actor_losses(q1, u, self.cfg.actor, on)
 
     def _rewards(self, batch, metrics):
         """[K, n, B] each agent's reward (the intrinsic reward's mean into metrics)."""

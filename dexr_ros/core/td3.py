@@ -9,6 +9,8 @@ import copy
 import torch
 import torch.nn.functional as F
 
+from .actor_loss import actions, actor_losses
+from .config import ActorLossConfig
 from .networks import Actor, TwinCritic
 
 
@@ -18,8 +20,9 @@ def polyak_update(params, target_params, tau):
 
 
 class TD3Agent:
-    def __init__(self, obs_dim, act_dim, max_action, cfg):
+    def __init__(self, obs_dim, act_dim, max_action, cfg, actor_loss=ActorLossConfig()):
         self.cfg = cfg
+        self.actor_loss = actor_loss          # remedies of its actor's update (issue 46)
         self.actor = Actor(obs_dim, act_dim, cfg.hidden, max_action)
         self.critic = TwinCritic(obs_dim, act_dim, cfg.hidden)
         self.actor_target = copy.deepcopy(self.actor)
@@ -63,7 +66,9 @@ class TD3Agent:
 
         # Delayed policy updates.
         if self.updates % cfg.policy_delay == 0:
-            actor_loss = -self.critic.q1_only(batch.obs, self.actor(batch.obs)).mean()
+            u = self.actor.net(batch.obs)                   # pre-tanh: what saturates
+            a = actions(u, self.max_action, self.actor_loss)
+            actor_loss = actor_losses(self.critic.q1_only(batch.obs, a), u, self.actor_loss)
             self.actor_opt.zero_grad(set_to_none=True)
             actor_loss.backward()
             self.actor_opt.step()

@@ -59,6 +59,13 @@ class RunSpec:
     precision: str = 'fp32'       # matmul precision of the TD3 family's learner (fp32, bf16)
     eipo_switch: str = 'raw'      # EIPO's stage-switch rule (EipoConfig.switch_rule)
     intrinsic_target: str = 'next_obs'   # what the forward models predict (IntrinsicConfig)
+    # The actors' update (ActorLossConfig, issue 46): ((field, value), ...) away from TD3's.
+    actor: tuple = ()
+
+    @property
+    def actor_loss(self):
+        from ..core.config import ActorLossConfig
+        return ActorLossConfig(**dict(self.actor))
 
     @property
     def variant(self):
@@ -71,6 +78,8 @@ class RunSpec:
         if self.truncation is not None and self.algorithm == 'dexr':
             p, p_final, decay_steps = self.truncation
             name += f'-p{p:g}-f{p_final:g}-d{decay_steps:g}'
+        if self.actor:
+            name += '-' + self.actor_loss.label
         if self.precision != 'fp32':
             name += f'-{self.precision}'
         if self.algorithm == 'eipo' and self.eipo_switch != 'raw':
@@ -79,6 +88,18 @@ class RunSpec:
 
     def directory(self, root):
         return Path(root) / self.task / self.variant / f's{self.seed}'
+
+
+def _actor_remedy(value, alg):
+    """A grid cell's `actor` entry (a mapping of ActorLossConfig's fields) as RunSpec.actor."""
+    from ..core.config import ActorLossConfig, from_dict
+    if not isinstance(value, dict):
+        raise ValueError(f"a grid cell's actor entry is a mapping of {ActorLossConfig.__name__}"
+                         f' fields (preact_penalty, q_term, bounds, agents), got {value!r}')
+    cfg = from_dict(ActorLossConfig, value).validate(alg)
+    plain = ActorLossConfig()
+    return tuple((k, getattr(cfg, k)) for k in sorted(value) if getattr(cfg, k) !=
+                 getattr(plain, k)) if cfg.active else ()
 
 
 def _truncation_triple(t):
@@ -115,17 +136,18 @@ def expand_grid(grid):
     for cell in grid.get('cells', []):
         unknown = set(cell) - {'tasks', 'algorithms', 'intrinsic', 'beta', 'truncation',
                                'via_ros', 'seeds', 'precision', 'eipo_switch',
-                               'intrinsic_target'}
+                               'intrinsic_target', 'actor'}
         if unknown:
             raise ValueError(f'unknown keys in a grid cell: {sorted(unknown)}')
         truncs = [_truncation_triple(t) for t in cell.get('truncation', [])] or [None]
         precisions = _as_list(cell.get('precision'), [grid.get('precision', 'fp32')])
         switches = _as_list(cell.get('eipo_switch'), ['raw'])
-        for task, alg, model, beta, trunc, precision, switch, target, seed in itertools.product(
+        remedies = _as_list(cell.get('actor'), [{}])
+        for task, alg, model, beta, trunc, precision, switch, target, remedy, seed in itertools.product(
                 _as_list(cell.get('tasks'), []), _as_list(cell.get('algorithms'), ['dexr']),
                 _as_list(cell.get('intrinsic'), ['disagreement']),
                 _as_list(cell.get('beta'), [1.0]), truncs, precisions, switches,
-                _as_list(cell.get('intrinsic_target'), targets),
+                _as_list(cell.get('intrinsic_target'), targets), remedies,
                 _as_list(cell.get('seeds'), seeds)):
             if target not in INTRINSIC_TARGETS:
                 raise ValueError(f'unknown intrinsic_target {target!r} in a grid; choose from '
@@ -154,7 +176,8 @@ def expand_grid(grid):
                            trunc if alg == 'dexr' else None, **extra,
                            via_ros=bool(cell.get('via_ros', False)), precision=precision,
                            eipo_switch=switch if alg == 'eipo' else 'raw',
-                           intrinsic_target=target)
+                           intrinsic_target=target,
+                           actor=() if alg in ('eipo', 'sb3_td3') else _actor_remedy(remedy, alg))
             if spec not in seen:
                 seen.add(spec)
                 specs.append(spec)
@@ -202,6 +225,7 @@ def _run_config(spec):
                      eval_episodes=spec.eval_episodes, threads=1, truncation=trunc,
                      agent=AgentConfig(algorithm=spec.algorithm, beta=spec.beta,
                                        impl=spec.impl, td3=TD3Config(hidden=spec.hidden),
+                                       actor=spec.actor_loss,
                                        eipo=EipoConfig(switch_rule=spec.eipo_switch),
                                        intrinsic=IntrinsicConfig(
                                            model=spec.intrinsic, hidden=spec.intrinsic_hidden,
@@ -213,7 +237,8 @@ def _finish(spec, out, summary):
                     'intrinsic': spec.intrinsic, 'beta': spec.beta, 'seed': spec.seed,
                     'variant': spec.variant, 'truncation': spec.truncation,
                     'via_ros': spec.via_ros, 'precision': spec.precision,
-                    'intrinsic_target': spec.intrinsic_target, 'cpu': cpu_description()})
+                    'intrinsic_target': spec.intrinsic_target, 'actor': dict(spec.actor),
+                    'cpu': cpu_description()})
     tmp = out / 'summary.json.tmp'
     tmp.write_text(json.dumps(summary, indent=1))
     os.replace(tmp, out / 'summary.json')   # written last: its presence means "finished"
@@ -364,7 +389,7 @@ def shape_of(spec):
     return (spec.task, spec.algorithm, spec.intrinsic, spec.hidden, spec.intrinsic_hidden,
             spec.steps,
             spec.start_steps, spec.eval_every, spec.eval_episodes, spec.impl, spec.precision,
-            spec.intrinsic_target)
+            spec.intrinsic_target, spec.actor)
 
 
 def pack_jobs(specs, population=1):
