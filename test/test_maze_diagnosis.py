@@ -44,8 +44,23 @@ def test_the_summary_keeps_runs_of_another_int_reward_scale_apart():
             for s in (0, 1) for c in (1.0, 0.01)]
     lines = summary_table(rows).splitlines()[2:]
     assert len(lines) == 2
-    by_scale = {line.split(' | ')[4]: line.split(' | ')[8] for line in lines}
+    by_scale = {line.split(' | ')[4]: line.split(' | ')[9] for line in lines}
     assert by_scale == {'1': '0.10 [0.10, 0.10]', '0.01': '0.90 [0.90, 0.90]'}
+
+
+def test_the_summary_keeps_runs_of_another_actor_update_apart_and_finds_new_late_cells():
+    from dexr_ros.reporting.maze_diagnosis import late_new_cells, summary_table
+    row = {'algorithm': 'dexr', 'intrinsic': 'disagreement', 'target': 'next_obs',
+           'beta': 10000.0, 'hidden': [64, 64], 'steps': 100, 'coverage': 0.5,
+           'goal_rewards': 0, 'phases': {}, 'int_reward_scale': 1.0}
+    rows = [{**row, 'seed': s, 'actor': a} for s in (0, 1) for a in ('', 'qnorm-pen0.01')]
+    lines = summary_table(rows).splitlines()[2:]
+    assert sorted(line.split(' | ')[5] for line in lines) == ['-', 'qnorm-pen0.01']
+    # Two free quarter cells early, the same two late plus a third: 1 new cell of 352.
+    xy = np.array([[-2.4, 2.4], [-2.1, 2.4], [-2.4, 2.4], [-1.6, 2.4]])
+    late = np.array([False, False, True, True])
+    assert late_new_cells(xy, late, TASK) == pytest.approx(1 / (22 * 16))
+    assert late_new_cells(xy[:3], late[:3], TASK) == 0.0
 
 
 def test_the_diagnosis_page_holds_the_table_of_its_kept_data():

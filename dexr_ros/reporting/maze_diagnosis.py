@@ -47,17 +47,36 @@ def wall_distance(xy, task):
     return best
 
 
-def coverage(xy, task, bins=4):
-    """Share of the free maze's quarter cells that xy visits (as runs.coverage_of)."""
+def _cells(xy, task, bins=4):
+    """Each point's quarter cell (row, col), and the free cells' mask."""
     grid, rows, cols = maze_geometry(task)
-    if len(xy) == 0:
-        return 0.0
     ix = np.clip(((xy[:, 0] + cols / 2) * bins).astype(int), 0, cols * bins - 1)
     iy = np.clip(((rows / 2 - xy[:, 1]) * bins).astype(int), 0, rows * bins - 1)
     free = np.kron(np.array([[c != 1 for c in row] for row in grid]), np.ones((bins, bins)))
-    seen = np.zeros_like(free, bool)
+    return iy, ix, free.astype(bool)
+
+
+def coverage(xy, task, bins=4):
+    """Share of the free maze's quarter cells that xy visits (as runs.coverage_of)."""
+    if len(xy) == 0:
+        return 0.0
+    iy, ix, free = _cells(xy, task, bins)
+    seen = np.zeros_like(free)
     seen[iy, ix] = True
-    return float((seen & free.astype(bool)).sum() / free.sum())
+    return float((seen & free).sum() / free.sum())
+
+
+def late_new_cells(xy, late, task):
+    """Share of the free quarter cells first reached in the late part (the frontier still
+    moving at the end): a frozen explorer reaches none."""
+    if not late.any():
+        return float('nan')
+    iy, ix, free = _cells(xy, task)
+    early = np.zeros_like(free)
+    early[iy[~late], ix[~late]] = True
+    seen = early.copy()
+    seen[iy[late], ix[late]] = True
+    return float(((seen & ~early) & free).sum() / free.sum())
 
 
 def episode_ends(replay):
@@ -138,11 +157,13 @@ def diagnose(run_dir):
            'beta': float(cfg.agent.beta), 'seed': cfg.seed, 'steps': n,
            'int_reward_scale': float(cfg.agent.int_reward_scale),
            'hidden': list(cfg.agent.td3.hidden), 'goal_rewards': int((reward > 0).sum()),
+           'actor': cfg.agent.actor.label,
            'coverage': coverage(obs[:, :2], task), 'phases': {}}
     names = lrn.names
     for label, code in _phases(cfg.agent.algorithm).items():
         sel = after_warmup & (np.ones(n, bool) if code is None else phase == code)
         row = {'steps': int(sel.sum()), 'coverage': coverage(obs[sel, :2], task),
+               'late_new_cells': late_new_cells(obs[sel, :2], late[sel], task),
                'at_bound': float(at_bound[sel].mean()) if sel.any() else float('nan'),
                'near_wall': float(near_wall[sel].mean()) if sel.any() else float('nan'),
                # when the bang-bang sets in: the share at the bounds per TIME_WINDOW steps
@@ -183,6 +204,10 @@ def diagnose(run_dir):
                        actor_tanh_slope=float(np.median(1 - np.tanh(np.abs(pre).min(1)) ** 2)),
                        actor_saturated=float((np.abs(pre) > 3).any(1).mean()),
                        actor_preactivation=float(np.median(np.abs(pre).max(1))),
+                       # How much the deterministic action changes from state to state
+                       # (mean over dimensions of its std over late states, x max_action):
+                       # 0 for one constant action, 1 for bang-bang split evenly by state.
+                       actor_spread=float(np.tanh(pre).std(0).mean()),
                        q_action_gradient=_q_action_gradient(lrn, agent, obs[late_sel],
                                                             act[late_sel]))
         out['phases'][label] = row
@@ -277,6 +302,10 @@ SUMMARY_COLUMNS = (
      .get('actor_one_direction', np.nan), 2),
     ('explorer tanh slope (median)', lambda r: r['phases'].get('int', r['phases'].get(
         'all', {})).get('actor_tanh_slope', np.nan), 4),
+    ('explorer action spread', lambda r: r['phases'].get('int', r['phases'].get(
+        'all', {})).get('actor_spread', np.nan), 2),
+    ('explorer late new cells', lambda r: r['phases'].get('int', r['phases'].get(
+        'all', {})).get('late_new_cells', np.nan), 3),
     ('corr(b, speed)', lambda r: r.get('intrinsic_speed_corr', np.nan), 2),
     ('b near walls / away', lambda r: r.get('intrinsic_near_wall', np.nan)
      / r.get('intrinsic_away', np.nan), 2),
@@ -296,15 +325,16 @@ def summary_table(rows):
     groups = {}
     for r in rows:
         key = (r['algorithm'], r['intrinsic'] or '-', r['target'] or '-', r['beta'],
-               r.get('int_reward_scale', 1.0), tuple(r['hidden']), r['steps'])
+               r.get('int_reward_scale', 1.0), r.get('actor') or '-', tuple(r['hidden']),
+               r['steps'])
         groups.setdefault(key, []).append(r)
-    head = ['algorithm', 'intrinsic', 'target', 'beta', 'int reward scale', 'nets', 'steps',
-            'seeds',
+    head = ['algorithm', 'intrinsic', 'target', 'beta', 'int reward scale', 'actor update',
+            'nets', 'steps', 'seeds',
             *(c[0] for c in SUMMARY_COLUMNS)]
     lines = ['| ' + ' | '.join(head) + ' |', '|' + '---|' * len(head)]
-    for (alg, model, target, beta, scale, hidden, steps), rs in sorted(groups.items()):
-        cells = [alg, model, target, f'{beta:g}', f'{scale:g}', 'x'.join(map(str, hidden)),
-                 str(steps),
+    for (alg, model, target, beta, scale, actor, hidden, steps), rs in sorted(groups.items()):
+        cells = [alg, model, target, f'{beta:g}', f'{scale:g}', actor,
+                 'x'.join(map(str, hidden)), str(steps),
                  ' '.join(str(r['seed']) for r in sorted(rs, key=lambda r: r['seed']))]
         for _, get, digits in SUMMARY_COLUMNS:
             vals = [float(get(r)) for r in rs]
@@ -320,6 +350,7 @@ def config_label(r):
     scale = r.get('int_reward_scale', 1.0)
     return (f"{r['algorithm']} {r['intrinsic']} beta {r['beta']:g}"
             + (f" (int x{scale:g})" if scale != 1 else '')
+            + (f" {r['actor']}" if r.get('actor') else '')
             + (' delta' if r['target'] == 'delta' else ''))
 
 
