@@ -316,3 +316,37 @@ def test_a_via_ros_cell_trains_through_the_graph(tmp_path, ros_domain_id):
     assert evals == [150, 300]
     assert len(load_arrays(out / 'replay.npz')['reward']) == 300
     assert [r.via_ros for r in load_runs(root)] == [True]
+
+
+def test_a_grid_keeps_its_finished_runs_and_resumes_from_the_kept_files_alone(tmp_path, capsys,
+                                                                              monkeypatch):
+    """A `kept:` folder (what git holds of a campaign): each finished job's small files go
+    there, and on a machine that lost the run directories the same command reruns nothing.
+    A remedy cell (issue 46) trains with its actor update and is named by it."""
+    monkeypatch.chdir(tmp_path)
+    grid = {**TINY, 'population': 2, 'kept': 'kept/remedy', 'cells': [
+        {'tasks': ['PointMaze-MediumUMaze'], 'algorithms': ['dexr'], 'beta': [100],
+         'actor': [{}, {'q_term': 'normalised', 'preact_penalty': 0.01}]}]}
+    path = tmp_path / 'g.yaml'
+    path.write_text(yaml.safe_dump(grid))
+    _, failures = experiments.run_grid(path, tmp_path / 'runs', workers=1)
+    assert not failures
+    specs = experiments.expand_grid(grid)
+    assert sorted(s.variant for s in specs) == ['dexr-disagreement-b100',
+                                                'dexr-disagreement-b100-qnorm-pen0.01']
+    for s in specs:
+        kept = s.directory(tmp_path / 'kept' / 'remedy')
+        assert {'summary.json', 'config.yaml', 'evaluations.csv'} <= {p.name for p in
+                                                                     kept.iterdir()}
+        assert not (kept / 'checkpoint.pt').exists()
+    remedied = yaml.safe_load((specs[1].directory(tmp_path / 'runs') / 'config.yaml')
+                              .read_text())['agent']['actor']
+    assert remedied['q_term'] == 'normalised' and remedied['preact_penalty'] == 0.01
+    runs = load_runs(tmp_path / 'kept' / 'remedy')
+    assert sorted(r.label for r in runs) == ['dexr (disagreement)',
+                                             'dexr (disagreement) [qnorm-pen0.01]']
+    import shutil
+    shutil.rmtree(tmp_path / 'runs')          # the machine went away; git kept the rest
+    capsys.readouterr()
+    experiments.run_grid(path, tmp_path / 'runs', workers=1)
+    assert '2 finished, 0 to run' in capsys.readouterr().out

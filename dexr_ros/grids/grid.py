@@ -409,8 +409,23 @@ def pack_jobs(specs, population=1):
     return jobs
 
 
-def is_finished(spec, root):
-    return (spec.directory(root) / 'summary.json').is_file()
+def is_finished(spec, root, kept=None):
+    """A run that wrote summary.json in the root, or whose kept files (the grid's `kept:`
+    folder, committed with the results page) hold one: a grid resumes from what the
+    repository holds on a machine that has lost its run directories."""
+    return (spec.directory(root) / 'summary.json').is_file() or \
+        (kept is not None and (spec.directory(kept) / 'summary.json').is_file())
+
+
+def keep_finished(specs, root, kept):
+    """Copy the small files of these finished runs into the kept folder (report.keep_data:
+    CSVs, config, summary, host; logs gzipped), for git."""
+    from ..reporting.report import keep_data
+    from ..reporting.runs import load_runs
+    runs = [r for s in specs if (s.directory(root) / 'summary.json').is_file()
+            for r in load_runs(s.directory(root))]
+    keep_data(root, runs, None, kept)
+    return len(runs)
 
 
 def _load_grid(grid_path, root=None):
@@ -432,7 +447,8 @@ def grid_status(grid_path, root=None):
     from ..records.runio import progress_of, time_left
     grid, root, specs = _load_grid(grid_path, root)
     jobs = pack_jobs(specs, int(grid.get('population', 1)))
-    finished = sum(is_finished(s, root) for s in specs)
+    kept = grid.get('kept')
+    finished = sum(is_finished(s, root, kept) for s in specs)
     lines = [f'{root}: {len(specs)} runs in {len(jobs)} job(s), {finished} finished']
     for job in jobs:
         head = job[0]
@@ -440,7 +456,7 @@ def grid_status(grid_path, root=None):
             f'{head.task} {head.algorithm}'
             + (f' ({head.intrinsic})' if head.algorithm not in NO_INTRINSIC else '')
             + (f' {head.precision}' if head.precision != 'fp32' else '') + f' x{len(job)}')
-        todo = [s for s in job if not is_finished(s, root)]
+        todo = [s for s in job if not is_finished(s, root, kept)]
         if not todo:
             lines.append(f'  {name}: finished')
             continue
@@ -472,7 +488,8 @@ def run_grid(grid_path, root=None, workers=None, extend_from=None, ray_address=N
     """Run (or resume) a grid: on a local process pool of `workers`, or with `ray_address` on
     a Ray cluster (grids/ray_grid.py). Returns (root, failures)."""
     grid, root, specs = _load_grid(grid_path, root)
-    todo = [s for s in specs if not is_finished(s, root)]
+    kept = grid.get('kept')
+    todo = [s for s in specs if not is_finished(s, root, kept)]
     # Largest jobs first, so that a population does not start last and run alone.
     jobs = sorted(pack_jobs(todo, int(grid.get('population', 1))), key=len, reverse=True)
     if ray_address and workers:
@@ -497,6 +514,9 @@ def run_grid(grid_path, root=None, workers=None, extend_from=None, ray_address=N
                 print(f'[experiments] FAILED {spec.task} {spec.variant} s{spec.seed}: {error}',
                       file=sys.stderr, flush=True)
             return
+        if kept:
+            keep_finished(job, root, kept)
+            print(f'[experiments] kept {len(job)} finished run(s) in {kept}', flush=True)
         for spec, res in zip(job, results):
             done += 1
             final = res.get('final_eval', {})

@@ -47,15 +47,15 @@ def cells(runs, study=()):
     return dict(sorted(out.items()))
 
 
-def keep_data(root, runs, data_dir):
+def keep_data(root, runs, data_dir, kept=None):
     """Copy each run's small CSVs next to the page (no checkpoints, no TensorBoard), its
-    long logs gzipped; a maze run's coverage numbers go in coverage.json (its visits.npz stays
-    behind)."""
+    long logs gzipped, into data_dir/<root's name> (or `kept`); a maze run's coverage numbers
+    go in coverage.json (its visits.npz stays behind)."""
     import gzip
     import json
     root = Path(root)
     for r in runs:
-        dest = data_dir / root.name / r.path.relative_to(root)
+        dest = Path(kept or data_dir / root.name) / r.path.relative_to(root)
         dest.mkdir(parents=True, exist_ok=True)
         for name in KEPT:
             if (r.path / name).is_file():

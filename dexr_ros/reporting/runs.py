@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from ..core.config import is_maze
+from ..core.config import ActorLossConfig, from_dict, is_maze
 from ..records.runio import recorded_cpu
 
 
@@ -31,6 +31,7 @@ class Run:
     start_steps: int = 0
     eipo_switch: str = 'raw'        # EIPO's stage-switch rule (EipoConfig.switch_rule)
     cpu: str = ''                   # the host it ran on (summary.json; '' where not recorded)
+    actor: str = ''                 # the actors' remedies (ActorLossConfig.label; '': TD3's)
 
     def int_share(self):
         """DEXR: the share of the learning phase's env steps (after the random warm-up) that
@@ -53,7 +54,8 @@ class Run:
         """How the run was trained, when not the default: ' bf16', ' via ROS'."""
         return (f' {self.precision}' if self.precision != 'fp32' else '') + \
             (' via ROS' if self.via_ros else '') + \
-            (f' ({self.eipo_switch} switch)' if self.eipo_switch != 'raw' else '')
+            (f' ({self.eipo_switch} switch)' if self.eipo_switch != 'raw' else '') + \
+            (f' [{self.actor}]' if self.actor else '')
 
     @property
     def label(self):
@@ -146,6 +148,7 @@ def load_runs(root):
                         start_steps=int(cfg.get('start_steps', 0)),
                         eipo_switch=str(agent.get('eipo', {}).get('switch_rule', 'raw')),
                         cpu=str(meta.get('cpu', '') or recorded_cpu(path)),
+                        actor=from_dict(ActorLossConfig, agent.get('actor') or {}).label,
                         evals=dedup_last(read_csv(path / 'evaluations.csv')),
                         train=read_csv(path / 'train.csv')))
     return runs
