@@ -28,12 +28,13 @@ from ..core.tasks import EXTERNAL_REWARD_BOUND, make_task, task_info, value_boun
 from ..records.bags import transitions
 from ..records.host import cpu_description, precision_warning, resolve_precision
 from ..records.runio import RunDirectory, load_arrays, load_checkpoint
+from ..records.runtime import RuntimeLog
 from . import qos
 from .auth import SignedPublisher, bag_tag_check, checked, node_signer
 from .diagnostics import Diagnostics
 from .messages import Rejected, RejectCounter, check_transition, weights_fields
 from .params import (accept, bool_param, coerce_yaml_numbers, declare_options, float_param,
-                     int_param, refuse, str_param)
+                     int_param, refuse, str_param, tell_values)
 from .spin import run_node
 
 
@@ -116,6 +117,11 @@ class LearnerNode(Node):
                                                 'precision': precision},
                                 resume=resume)
         self.run_id = uuid.uuid4().hex[:12]
+        # beta set at runtime, kept at once with its env step (records/runtime.py).
+        self.runtime = RuntimeLog(run_dir, self.get_fully_qualified_name())
+        self.telling_values = False
+        if not resume:
+            self.runtime.clear()
 
         self.processed = {}           # actor_id -> last actor_steps processed
         self.received = 0             # accepted transitions, all actors
@@ -135,6 +141,8 @@ class LearnerNode(Node):
         self.episodes = 0
         if resume and (Path(run_dir) / 'checkpoint.pt').is_file():
             self.restore(Path(run_dir))
+        if resume:
+            self.restore_runtime_values()
 
         self.weights_pub = SignedPublisher(
             self.create_publisher(PolicyWeights, 'policy_weights', qos.WEIGHTS), self.signer)
@@ -246,8 +254,21 @@ class LearnerNode(Node):
         for p in params:
             if p.name == 'beta':
                 self.learner.set_beta(p.value)
+                if self.telling_values:
+                    continue
+                self.runtime.record({'beta': self.learner.beta}, self.received)
                 self.get_logger().info(f'beta now {self.learner.beta:g} '
                                        f'(from update {self.learner.updates})')
+
+    def restore_runtime_values(self):
+        """A restarted learner trains with the beta in force when it stopped: the last one
+        set at runtime (kept at once), else its checkpoint's; its parameter then says so."""
+        beta = self.runtime.latest().get('beta', self.learner.beta)
+        refused = tell_values(self, {'beta': float(beta)})
+        if refused:
+            self.get_logger().warning(f'runtime values not restored: {"; ".join(refused)}')
+        elif beta != self.cfg.agent.beta:
+            self.get_logger().info(f'beta {beta:g}, as set at runtime before the restart')
 
     # --- data in --------------------------------------------------------------------------
     def on_transition(self, msg):

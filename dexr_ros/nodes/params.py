@@ -92,6 +92,19 @@ def accept():
     return SetParametersResult(successful=True)
 
 
+def tell_values(node, values):
+    """Set declared parameters to the values the node already uses (restored after a respawn
+    or --resume), so that `ros2 param get` tells them; node.telling_values is True meanwhile,
+    for its post-set callback to change and record nothing. Returns the refused ones' reasons."""
+    from rclpy.parameter import Parameter
+    node.telling_values = True
+    try:
+        results = node.set_parameters([Parameter(k, value=v) for k, v in values.items()])
+    finally:
+        node.telling_values = False
+    return [f'{k}: {r.reason}' for k, r in zip(values, results) if not r.successful]
+
+
 def bool_param(node, name, default, description, read_only=True):
     desc = ParameterDescriptor(type=ParameterType.PARAMETER_BOOL, description=description,
                                read_only=read_only)

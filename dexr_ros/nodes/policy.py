@@ -23,12 +23,13 @@ from ..core.serialization import WeightsError, from_manifest, unpack_into
 from ..core.options import node_options
 from ..core.tasks import task_spaces
 from ..core.truncation import TruncationSchedule
+from ..records.runtime import RuntimeLog
 from . import qos
 from .auth import SignedPublisher, checked, node_signer
 from .diagnostics import Diagnostics
 from .messages import Rejected, RejectCounter, check_observation, to_f32
 from .params import (accept, bool_param, coerce_yaml_numbers, declare_options, int_list_param,
-                     int_param, refuse, str_param, task_param)
+                     int_param, refuse, str_param, task_param, tell_values)
 from .spin import run_node
 
 ACTOR_SEED_STRIDE = 7919     # actor i's streams: seed + 7919 i (a prime: no two actors share)
@@ -167,6 +168,10 @@ class PolicyNode(ActorNodeBase):
         self.state_file = str_param(self, 'state_file', '', 'JSON file of the schedule and '
                                     'the actions taken, read at start, written on close')
         self.resume = bool_param(self, 'resume', False, 'continue the schedule from state_file')
+        # Runtime changes of the schedule, recorded with their env step beside the state file.
+        self.runtime = RuntimeLog(os.path.dirname(self.state_file) or '.',
+                                  self.get_fully_qualified_name()) if self.state_file else None
+        self.telling_values = False
         self.add_on_set_parameters_callback(self.validate_params)
         self.add_post_set_parameters_callback(self.apply_params)
 
@@ -177,6 +182,12 @@ class PolicyNode(ActorNodeBase):
                                    self.max_action, expl_noise, start_steps,
                                    seed=self.seed + ACTOR_SEED_STRIDE * self.actor_id)
         self._load_state()
+        if self.resume:
+            # The schedule as it was (its state is kept at every change): the parameters too.
+            cfg = self.policy.schedule.cfg
+            refused = tell_values(self, {f: getattr(cfg, f) for f in TRUNCATION_FIELDS})
+            if refused:
+                self.get_logger().warning(f'schedule parameters not restored: {refused}')
         # The current p (decayed since it was last set) is here, not in the parameter.
         self.start_topics(lambda: {
             'actor id': self.actor_id, 'weights version': self.version,
@@ -207,8 +218,12 @@ class PolicyNode(ActorNodeBase):
 
     def apply_params(self, params):
         values = {p.name: p.value for p in params if p.name in TRUNCATION_FIELDS}
-        if values:
+        if values and not self.telling_values:
             self.policy.schedule.set(**values)
+            # Kept at once: a policy killed right after the change restarts with it.
+            self.save_state()
+            if self.runtime is not None:
+                self.runtime.record(values, self.run_steps())
             s = self.policy.schedule
             self.get_logger().info(
                 f'truncation schedule now p={s.p:g} at run step {s.step}, floor '
