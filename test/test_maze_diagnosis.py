@@ -78,3 +78,35 @@ def test_the_diagnosis_page_holds_the_table_of_its_kept_data():
         assert table == summary_table(json.loads((repo / source).read_text())), source
     for figure in re.findall(r'\((results/maze-diagnosis/[^)]+\.png)\)', page):
         assert (repo / 'docs' / figure).is_file(), figure
+
+
+def _study_row(actor, seed, coverage, saturated, one_direction):
+    return {'algorithm': 'dexr', 'beta': 10000.0, 'actor': actor, 'seed': seed,
+            'coverage': coverage, 'goal_rewards': 0,
+            'phases': {'int': {'actor_saturated': saturated,
+                               'actor_one_direction': one_direction, 'actor_spread': 0.5}}}
+
+
+def test_the_remedy_rule_passes_only_what_it_says_and_picks_by_its_order():
+    from dexr_ros.reporting.remedy_study import judge, verdict_table
+    rows = []
+    for s in range(3):
+        rows += [_study_row('', s, 0.30 + 0.01 * s, 1.0, 1.0),
+                 # covers more but still frozen: fails on saturation
+                 _study_row('pen0.1', s, 0.80, 0.9, 0.3),
+                 # unfrozen but its coverage interval overlaps today's: fails
+                 _study_row('invgrad', s, 0.31 + 0.01 * s, 0.1, 0.3),
+                 # both pass, intervals overlap; the one on every actor wins though lower
+                 _study_row('qnorm-pen0.01', s, 0.70 + 0.02 * s, 0.2, 0.4),
+                 _study_row('qnorm-pen0.01-on-int', s, 0.72 + 0.02 * s, 0.2, 0.4)]
+    out, winner = judge(rows)
+    passes = {label: ok for label, _, ok in out}
+    assert passes == {'': False, 'pen0.1': False, 'invgrad': False, 'qnorm-pen0.01': True,
+                      'qnorm-pen0.01-on-int': True}
+    assert winner == 'qnorm-pen0.01'
+    assert 'Winner by the rule: **qnorm-pen0.01**' in verdict_table(rows)
+    # Far apart, the higher coverage wins even if on int only.
+    rows = [r for r in rows if r['actor'] != 'qnorm-pen0.01-on-int'] + [
+        _study_row('invgrad-on-int', s, 0.95, 0.1, 0.2) for s in range(3)]
+    assert judge(rows)[1] == 'invgrad-on-int'
+    assert judge([r for r in rows if r['actor'] in ('', 'pen0.1')])[1] is None

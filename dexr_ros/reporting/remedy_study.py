@@ -1,0 +1,103 @@
+"""The remedy study's rule (issue 46, docs/maze-diagnosis.md "The remedy study"), applied to a
+kept diagnosis JSON: which remedies pass at beta 10000, and the winner.
+
+    python -m dexr_ros.reporting.remedy_study docs/results/data/maze-diagnosis/remedy-study.json
+
+The rule was written before the runs; this module only computes it:
+1. a remedy passes when its explorer's late actor is saturated in at most half of the late
+   states and points one way in at most half (seed means), and its coverage's 95% interval
+   lies wholly above that of TD3's own update at the same beta;
+2. the winner has the highest mean coverage among those passing; remedies whose intervals
+   overlap the best one's are ordered by: on every actor before int only, then fewer parts.
+"""
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+from .stats import bootstrap_ci, fmt_ci
+
+LIMIT = 0.5                # saturated, one direction: at most this share of late states
+STUDY_BETA = 10000.0
+
+
+def _explorer(row):
+    return row['phases'].get('int', row['phases'].get('all', {}))
+
+
+def remedy_cells(rows, beta=STUDY_BETA):
+    """{actor label ('' for TD3's own update): [rows]} of dexr at `beta`."""
+    cells = {}
+    for r in rows:
+        if r['algorithm'] == 'dexr' and r['beta'] == beta:
+            cells.setdefault(r.get('actor') or '', []).append(r)
+    return cells
+
+
+def judge(rows, beta=STUDY_BETA):
+    """[(label, numbers, passes)] in the order of the rule's table, and the winner's label
+    (None when nothing passes)."""
+    cells = remedy_cells(rows, beta)
+    if '' not in cells:
+        raise ValueError(f"no run of TD3's own update at beta {beta:g} to compare with")
+    stats = {}
+    for label, rs in cells.items():
+        cov = [r['coverage'] for r in rs]
+        stats[label] = {
+            'seeds': sorted(r['seed'] for r in rs),
+            'coverage': bootstrap_ci(cov),
+            'saturated': float(np.mean([_explorer(r).get('actor_saturated', np.nan)
+                                        for r in rs])),
+            'one_direction': float(np.mean([_explorer(r).get('actor_one_direction', np.nan)
+                                            for r in rs])),
+            'spread': float(np.mean([_explorer(r).get('actor_spread', np.nan) for r in rs])),
+            'goal_rewards': int(sum(r['goal_rewards'] for r in rs)),
+        }
+    base_high = stats['']['coverage'][2]
+    out = []
+    for label, s in sorted(stats.items(), key=lambda kv: (kv[0] != '', kv[0])):
+        passes = bool(label) and s['saturated'] <= LIMIT and s['one_direction'] <= LIMIT \
+            and s['coverage'][1] > base_high
+        out.append((label, s, passes))
+    passing = [(label, s) for label, s, ok in out if ok]
+    if not passing:
+        return out, None
+    best = max(passing, key=lambda ls: ls[1]['coverage'][0])
+    close = [(label, s) for label, s in passing if s['coverage'][2] >= best[1]['coverage'][1]]
+    winner = min(close, key=lambda ls: ('on-int' in ls[0], ls[0].count('-') + 1,
+                                        -ls[1]['coverage'][0]))
+    return out, winner[0]
+
+
+def verdict_table(rows, beta=STUDY_BETA):
+    """Markdown: the rule's numbers per remedy and whether it passes; the winner last."""
+    out, winner = judge(rows, beta)
+    lines = ['| actor update | seeds | coverage | explorer saturated | explorer one direction | '
+             'explorer action spread | goal rewards (all seeds) | passes |',
+             '|---|---|---|---|---|---|---|---|']
+    for label, s, passes in out:
+        name = label or "TD3's own (the paper's)"
+        lines.append(f"| {name} | "
+                     f"{' '.join(map(str, s['seeds']))} | {fmt_ci(s['coverage'], 2)} | "
+                     f"{s['saturated']:.2f} | {s['one_direction']:.2f} | {s['spread']:.2f} | "
+                     f"{s['goal_rewards']} | "
+                     f"{'-' if not label else ('yes' if passes else 'no')} |")
+    lines.append('')
+    lines.append(f'Winner by the rule: **{winner}**.' if winner else
+                 'Winner by the rule: none passes.')
+    return '\n'.join(lines) + '\n'
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(prog='python -m dexr_ros.reporting.remedy_study',
+                                description=__doc__.split('\n\n')[0])
+    p.add_argument('diagnosis', help='a diagnosis.json of the remedy study (maze_diagnosis)')
+    p.add_argument('--beta', type=float, default=STUDY_BETA)
+    args = p.parse_args(argv)
+    print(verdict_table(json.loads(Path(args.diagnosis).read_text()), args.beta), end='')
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
