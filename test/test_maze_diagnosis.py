@@ -63,22 +63,30 @@ def test_the_summary_keeps_runs_of_another_actor_update_apart_and_finds_new_late
     assert late_new_cells(xy[:3], late[:3], TASK) == 0.0
 
 
-def test_the_diagnosis_page_holds_the_table_of_its_kept_data():
-    """docs/maze-diagnosis.md's table is what maze_diagnosis computes from the kept
-    diagnosis JSON, so a re-run that changes a number changes the page (issue 39, 41)."""
-    import json
-    import re
-    from pathlib import Path
-    from dexr_ros.reporting.maze_diagnosis import summary_table
-    repo = Path(__file__).resolve().parents[1]
-    page = (repo / 'docs' / 'maze-diagnosis.md').read_text()
-    blocks = re.findall(r'<!-- table: (\S+) -->\n(.*?)<!-- end table -->', page, re.S)
-    assert blocks
-    for source, table in blocks:
-        assert table == summary_table(json.loads((repo / source).read_text())), source
-    for figure in re.findall(r'\((results/maze-diagnosis/[^)]+\.png)\)', page):
-        assert (repo / 'docs' / figure).is_file(), figure
+def test_the_diagnosis_page_is_its_source_filled_from_the_kept_data_and_types_no_number():
+    """docs/maze-diagnosis.md is docs/results/maze-diagnosis.src.md with its tables, verdicts
+    and references filled from the kept diagnosis JSON, so a re-run that changes a number
+    changes the page (issues 39, 41, 46); and the source's prose types no result by hand."""
+    from dexr_ros.reporting.diagnosis_page import PAGE, SOURCE, render
+    from dexr_ros.reporting.prose import typed_numbers
+    source = SOURCE.read_text()
+    assert typed_numbers(source) == []
+    assert PAGE.read_text() == render(source), \
+        'stale: run python -m dexr_ros.reporting.diagnosis_page'
 
+
+def test_the_scan_catches_each_kind_of_hand_typed_result_and_spares_names_and_settings():
+    from dexr_ros.reporting.prose import typed_numbers
+    typed = ('coverage 0.83 here', 'pays 4-12x less', 'in 95% of its steps', 'a gap of -3.8',
+             'from 0.83-0.88', 'ranges 4-12 wide', 'at 3.8 [1.1, 5.7]', 'dQ/da 70x lower')
+    for line in typed:
+        assert typed_numbers(line), line
+    spared = ('beta 10000, (64, 64) networks, 25k steps, seeds 0 1 2 (A.4.1, Fig. 4b)',
+              'a 95% bootstrap interval', 'set `--actor-preact-penalty 0.01`',
+              '{{diag diagnosis-64 td3 coverage}} on 2026-12-22', '![fig](results/a-0.5.png)',
+              '<!-- table: x.json -->\n| 0.5 |\n<!-- end table -->')
+    for line in spared:
+        assert typed_numbers(line) == [], line
 
 def _study_row(actor, seed, coverage, saturated, one_direction):
     return {'algorithm': 'dexr', 'beta': 10000.0, 'actor': actor, 'seed': seed,

@@ -23,13 +23,14 @@ from ..core.replay import PHASE_EXT, PHASE_INT
 from ..records.runio import load_arrays, load_trained
 from .figures import draw_walls
 from .plotting import pyplot, save_figure
-from .runs import maze_geometry
+from .runs import dedup_last, maze_geometry, read_csv
 
 WALL_BAND = 0.15          # the ball (radius 0.1) within 0.05 of touching
 BOUND = 0.99              # an action at its bound (x max_action)
 HORIZON_LEFT = 500        # gamma^500 = 0.007: a return cut by the episode's end is near exact
 LATE_SHARE = 0.2          # "late": the last 20% of the stored data, near the final policy
 TIME_WINDOW = 1000        # steps per point of the at-bounds curve over the run
+SATURATION = 3.0          # |pre-activation| past which tanh's slope is below 1%
 
 
 def wall_distance(xy, task):
@@ -130,6 +131,12 @@ def _intrinsic(lrn, obs, action, nxt, chunk=8192):
     return np.concatenate(out)
 
 
+def _final_success(run_dir):
+    evals = dedup_last(read_csv(Path(run_dir) / 'evaluations.csv'))
+    rate = evals.get('success_rate')
+    return float(rate[-1]) if rate is not None and len(rate) else float('nan')
+
+
 def _phases(algorithm):
     return {'ext': PHASE_EXT, 'int': PHASE_INT} if algorithm == 'dexr' else {'all': None}
 
@@ -158,7 +165,9 @@ def diagnose(run_dir):
            'int_reward_scale': float(cfg.agent.int_reward_scale),
            'hidden': list(cfg.agent.td3.hidden), 'goal_rewards': int((reward > 0).sum()),
            'actor': cfg.agent.actor.label,
-           'coverage': coverage(obs[:, :2], task), 'phases': {}}
+           'coverage': coverage(obs[:, :2], task), 'phases': {},
+           # ext's (the evaluated actor's) success at the last evaluation: did it exploit?
+           'final_success': _final_success(run_dir)}
     names = lrn.names
     for label, code in _phases(cfg.agent.algorithm).items():
         sel = after_warmup & (np.ones(n, bool) if code is None else phase == code)
@@ -192,7 +201,7 @@ def diagnose(run_dir):
             with torch.no_grad():
                 pre = lrn.actors()[names[agent]].net(torch.as_tensor(obs[late_sel])).numpy()
             # The deterministic action at the bound in some dimension, and how deep into
-            # tanh's flat part (|pre-activation| > 3: gradient below 1%) the actor sits.
+            # tanh's flat part (|pre-activation| > SATURATION: gradient below 1%) the actor sits.
             signs = np.sign(pre).astype(int)
             _, counts = np.unique(signs, axis=0, return_counts=True)
             row.update(actor_at_bound=float((np.abs(np.tanh(pre)) > BOUND).any(1).mean()),
@@ -202,7 +211,7 @@ def diagnose(run_dir):
                        # tanh's slope at the median state's smallest |pre-activation|: how
                        # much of dQ/da still reaches the actor's weights.
                        actor_tanh_slope=float(np.median(1 - np.tanh(np.abs(pre).min(1)) ** 2)),
-                       actor_saturated=float((np.abs(pre) > 3).any(1).mean()),
+                       actor_saturated=float((np.abs(pre) > SATURATION).any(1).mean()),
                        actor_preactivation=float(np.median(np.abs(pre).max(1))),
                        # How much the deterministic action changes from state to state
                        # (mean over dimensions of its std over late states, x max_action):
@@ -282,6 +291,8 @@ def intrinsic_map(arrays, info, path):
 SUMMARY_COLUMNS = (
     ('coverage', lambda r: r['coverage'], 2),
     ('goal rewards', lambda r: r['goal_rewards'], 0),
+    ('final success', lambda r: r.get('final_success', np.nan), 2),
+    ('ext coverage', lambda r: r['phases'].get('ext', {}).get('coverage', np.nan), 2),
     ('explorer coverage', lambda r: r['phases'].get('int', r['phases'].get('all', {}))
      .get('coverage', np.nan), 2),
     ('explorer at bounds', lambda r: r['phases'].get('int', r['phases'].get('all', {}))
