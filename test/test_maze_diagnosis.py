@@ -118,3 +118,20 @@ def test_the_remedy_rule_passes_only_what_it_says_and_picks_by_its_order():
         _study_row('invgrad-on-int', s, 0.95, 0.1, 0.2) for s in range(3)]
     assert judge(rows)[1] == 'invgrad-on-int'
     assert judge([r for r in rows if r['actor'] in ('', 'pen0.1')])[1] is None
+
+
+def test_a_measure_separates_frozen_from_moving_runs_only_where_their_ranges_are_apart():
+    from dexr_ros.reporting.remedy_study import separation_table
+    def row(actor, seed, spread, saturated):
+        r = _study_row(actor, seed, 0.5, saturated, 0.5)
+        r.update(intrinsic='disagreement', target='next_obs', int_reward_scale=1.0)
+        r['phases']['int'].update(actor_spread=spread, actor_tanh_slope=0.0, late_new_cells=0,
+                                  at_bound=0.5, near_wall=0.5)
+        return r
+    rows = [row('', s, 0.0, 1.0) for s in range(3)] + \
+        [row('pen1', s, 0.3 + 0.1 * s, 1.0 - s) for s in range(3)]
+    table = {line.split(' | ')[0].lstrip('| '): line.rstrip(' |').rsplit('| ', 1)[-1]
+             for line in separation_table(rows).splitlines()[2:]}
+    assert table['explorer action spread'] == 'yes'
+    assert table['explorer actor saturated'] == 'no'      # moving runs reach 1.00 too
+    assert table['explorer tanh slope (median)'] == 'no'  # the same everywhere

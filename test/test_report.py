@@ -3,6 +3,7 @@ import csv
 import json
 
 import numpy as np
+import pytest
 import yaml
 
 from dexr_ros.reporting import report, stats
@@ -408,17 +409,22 @@ def test_the_whole_results_page_and_every_figure_redraw_from_the_kept_data(tmp_p
             f'docs/results/{name} is stale'
 
 
-def test_the_notes_quote_results_only_through_references():
-    """docs/results/notes.md types no result by hand: an interval or a share in its prose
-    would go stale when a cell is re-run; references are filled by the report (issue 41)."""
-    import re
+RESULTS_SOURCES = ('docs/results/notes.md', 'docs/results/maze-diagnosis.src.md')
+
+
+@pytest.mark.parametrize('source', RESULTS_SOURCES)
+def test_every_results_source_quotes_results_only_through_references(source):
+    """No result typed by hand in the prose of a results page's source (decimals, shares,
+    ratios, ranges, intervals; reporting/prose.py says what counts): it would go stale when a
+    cell is re-run; references are filled from the kept data (issues 41, 46, 47). Settings are
+    in code spans."""
     from pathlib import Path
-    notes = (Path(__file__).resolve().parents[1] / 'docs' / 'results' / 'notes.md').read_text()
-    prose = report.REFERENCE.sub('', notes)
-    assert not re.findall(r'-?\d[\d.]* \[-?\d', prose), 'an interval typed by hand'
-    assert not re.findall(r'\d%', prose), 'a share typed by hand'
-    # A reference to a cell the data does not hold is refused, not printed as is.
-    import pytest
+    from dexr_ros.reporting.prose import typed_numbers
+    text = (Path(__file__).resolve().parents[1] / source).read_text()
+    assert typed_numbers(text) == [], f'{source}: results typed by hand'
+
+
+def test_a_reference_to_a_cell_the_data_does_not_hold_is_refused_not_printed_as_is():
     with pytest.raises(ValueError, match='no root given holds cell g/t/c'):
         report.fill_references('{{final g/t/c}}', {})
     with pytest.raises(ValueError, match='does not know'):

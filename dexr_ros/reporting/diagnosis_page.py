@@ -45,9 +45,9 @@ CONSTANTS = {'WALL_BAND': maze_diagnosis.WALL_BAND, 'BOUND': maze_diagnosis.BOUN
              'HORIZON_LEFT': maze_diagnosis.HORIZON_LEFT, 'RULE_LIMIT': remedy_study.LIMIT,
              'SATURATION': maze_diagnosis.SATURATION}
 # The source's own comments (how to edit it) stay out of the page; the blocks' markers stay.
-EDITOR_COMMENT = re.compile(r'<!--(?! (?:table|verdicts): | end (?:table|verdicts) -->).*?-->\n?',
-                            re.S)
-BLOCK = re.compile(r'<!-- (table|verdicts): (\S+) -->\n.*?<!-- end \1 -->', re.S)
+KINDS = 'table|verdicts|separation'
+EDITOR_COMMENT = re.compile(rf'<!--(?! (?:{KINDS}): | end (?:{KINDS}) -->).*?-->\n?', re.S)
+BLOCK = re.compile(rf'<!-- ({KINDS}): (\S+) -->\n.*?<!-- end \1 -->', re.S)
 DIAG = re.compile(r'\{\{(diag|diag-ci|diag-seeds)\s+(\S+)\s+(\S+)\s+(\S+)\}\}')
 CONST = re.compile(r'\{\{const\s+(\w+)\}\}')
 
@@ -102,8 +102,8 @@ def _diag(kind, stem, config, column, cache):
 
 def _block(kind, stem, cache):
     rows = _rows(stem, cache)
-    body = maze_diagnosis.summary_table(rows) if kind == 'table' else \
-        remedy_study.verdict_table(rows)
+    body = {'table': maze_diagnosis.summary_table, 'verdicts': remedy_study.verdict_table,
+            'separation': remedy_study.separation_table}[kind](rows)
     return f'<!-- {kind}: {stem} -->\n{body}<!-- end {kind} -->'
 
 

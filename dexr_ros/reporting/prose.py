@@ -9,7 +9,8 @@ Fig. 4b, A.4.1, 2026-12-22. A threshold the code uses is quoted through a refere
 """
 import re
 
-_GENERATED = re.compile(r'<!-- (table|verdicts): \S+ -->\n.*?<!-- end \1 -->', re.S)
+_GENERATED = re.compile(r'<!-- (table|verdicts|separation): \S+ -->\n.*?<!-- end \1 -->',
+                        re.S)
 _REFERENCE = re.compile(r'\{\{[^{}]*\}\}')
 _CODE_BLOCK = re.compile(r'```.*?```', re.S)
 _CODE = re.compile(r'`[^`\n]*`')
@@ -17,7 +18,7 @@ _COMMENT = re.compile(r'<!--.*?-->', re.S)
 _LINK_TARGET = re.compile(r'\]\([^)]*\)')
 _DATE = re.compile(r'\b\d{4}-\d{2}-\d{2}\b')
 _LEVEL = re.compile(r'\b95% (?:bootstrap )?(?:confidence )?interval')   # the intervals' level
-_SECTION = re.compile(r'\b(?:[A-Z]\.\d+(?:\.\d+)*|(?:Fig|Eq|Sec|Table)\.? ?\d+[a-z]?)\b')
+_SECTION = re.compile(r'\b(?:[A-Z]\.\d+(?:\.\d+)*|(?:Fig|Eq|Sec|Section|Table|Theorem|Lemma|Algorithm)\.? ?\d+(?:\.\d+)*[a-z]?)\b')
 HAND = re.compile(
     r'(?<![\w.])-?\d+\.\d+(?![\w.])'          # a decimal
     r'|\b\d+(?:\.\d+)?\s?%'                     # a share

@@ -89,6 +89,41 @@ def verdict_table(rows, beta=STUDY_BETA):
     return '\n'.join(lines) + '\n'
 
 
+# What separates an explorer that froze from one that moves (issue 46): the per-run range of
+# each candidate measure in the cells that froze (TD3's own update at beta 10000, and qnorm
+# alone, which does not change it) against the cells that move (every other cell: dexr at
+# beta 1, which the issue names as moving, and each remedy); a measure separates them where
+# the two ranges do not meet.
+FROZEN = ('dexr-disagreement-b10000', 'dexr-disagreement-b10000-qnorm')
+CANDIDATES = ('saturated', 'one_direction', 'slope', 'spread', 'late_new_cells', 'at_bounds',
+              'near_wall')
+
+
+def separation_table(rows, frozen=FROZEN):
+    """Markdown: per candidate measure, its range over the runs of the frozen cells and of
+    the moving ones, and whether the ranges are apart."""
+    from .diagnosis_page import COLUMN_IDS, _column, config_key
+    groups = {'frozen': [r for r in rows if config_key(r) in frozen],
+              'moving': [r for r in rows if config_key(r) not in frozen]}
+    if not all(groups.values()):
+        raise ValueError(f'separation needs runs of both kinds; frozen cells: {frozen}')
+    lines = [f"| measure | frozen: {len(groups['frozen'])} runs | moving: "
+             f"{len(groups['moving'])} runs | separates them? |", '|---|---|---|---|']
+    for column in CANDIDATES:
+        name, get, digits = _column(column)
+        ranges = {}
+        for kind, rs in groups.items():
+            values = [float(get(r)) for r in rs]
+            # compared as shown: ranges that meet at the table's precision are not apart
+            values = [round(v, digits) for v in values if np.isfinite(v)]
+            ranges[kind] = (min(values), max(values))
+        (flo, fhi), (mlo, mhi) = ranges['frozen'], ranges['moving']
+        apart = fhi < mlo or mhi < flo
+        lines.append(f'| {name} | {flo:.{digits}f} to {fhi:.{digits}f} | {mlo:.{digits}f} to '
+                     f"{mhi:.{digits}f} | {'yes' if apart else 'no'} |")
+    return '\n'.join(lines) + '\n'
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(prog='python -m dexr_ros.reporting.remedy_study',
                                 description=__doc__.split('\n\n')[0])
