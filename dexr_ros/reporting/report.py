@@ -229,6 +229,11 @@ def page(sections, claim_rows, roots, note):
             'Without the run directories, the same command with `docs/results/data/<grid>` in '
             'place of each `runs/<grid>` redraws the page from those kept CSVs. '
             'Intervals: 95% percentile bootstrap over seeds (10,000 resamples).', '']
+    from .paper_claims import claims_table
+    head += ['## The paper\'s claims, one by one', '',
+             'Each status comes from the verdict rows below (the "decided by" column names them, '
+             "at each task's largest budget); none is kept by hand.", '',
+             claims_table(claim_rows), '']
     if note:
         head += [note.strip(), '']
     said = [row.rstrip(' |').rsplit('| ', 1)[-1].split(':')[0] for row in rows]

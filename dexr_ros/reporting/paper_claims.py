@@ -1,0 +1,133 @@
+"""The page against the paper, claim by claim (issue 47 item 1): one row per claim of the paper
+that this project tests, its status decided by the verdict rows (never kept by hand), and the
+rows that decide it.
+
+A claim's deciding rows are the verdict rows of its key (claims.py) whose setting matches it,
+at the largest budget each task ran (the closest to the paper's). Status: "reproduced" where
+every deciding row says yes; "not reproduced" where every one says no; "not reproduced in k of
+n settings" where some say no; "not shown at these seeds" otherwise; "not run" (with why and
+what it costs) where no row tests it.
+"""
+import re
+from dataclasses import dataclass
+
+MAZES = ('PointMaze-MediumUMaze', 'PointMaze-LargeUMaze', 'PointMaze-MediumMaze',
+         'PointMaze-LargeMaze')
+_SETTING = re.compile(r'\(([^()]*(?:\([^()]*\)[^()]*)*)\)')
+_BUDGET = re.compile(r'(\d+)k steps')
+_BETA = re.compile(r'\bbeta (\d+(?:\.\d+)?)\b')
+
+
+@dataclass(frozen=True)
+class PaperClaim:
+    claim: str
+    paper: str
+    keys: tuple = ()              # verdict row keys (claims.py) that test it
+    task: str = None              # only rows of this task (None: any)
+    beta: str = None              # only rows at this beta (None: any)
+    not_run: str = ''             # why no row tests it, and what it would cost
+
+
+def _maze_claims():
+    out = []
+    for maze in MAZES:
+        short = maze.split('-', 1)[1]
+        for beta in ('1', '10000'):
+            out.append(PaperClaim(f'DEXR solves {short} more often than td3, Exp and DeRL at '
+                                  f'beta {beta}', 'Fig. 3', ('maze',), maze, beta,
+                                  _MAZE_NOT_RUN.get(maze, '')))
+    return out
+
+
+_MAZE_NOT_RUN = {
+    'PointMaze-MediumMaze': 'never run here: a 150k grid of its 35 runs costs about 4 hours of '
+                            'a 2-core host at (64, 64)',
+    'PointMaze-LargeMaze': 'never run here: a 150k grid of its 35 runs costs about 4 hours of '
+                           'a 2-core host at (64, 64)',
+}
+
+PAPER_CLAIMS = (
+    *_maze_claims(),
+    PaperClaim('DEXR covers more of the maze with its collected data', 'Fig. 4a',
+               ('coverage',)),
+    PaperClaim("ext's exploitation trajectories reach the goal where DeRL's and Exp's do not",
+               'Fig. 4b', not_run="no verdict row yet: needs ext's rollouts from the 150k maze "
+               'campaign (docs/maze-diagnosis.md: at 25k ext stays near the start)'),
+    PaperClaim("DEXR keeps its return as beta grows (its own drop within a margin)",
+               'Fig. 5, 8', ('beta_own',)),
+    PaperClaim('DEXR loses less return than Exp and DeRL as beta grows', 'Fig. 5, 8',
+               ('beta',)),
+    PaperClaim('DEXR is favourable or comparable to the better of Exp and TD3', 'Sec. 6.2',
+               ('favourable',)),
+    PaperClaim('DEXR estimates its Q accurately where DeRL over-estimates', 'Fig. 9',
+               ('q_error',)),
+    PaperClaim("DEXR's Bellman error stays below DeRL's", 'Fig. 9', ('bellman',)),
+    PaperClaim('DEXR is not sensitive to the truncation probability p', 'Fig. 10',
+               ('schedule',)),
+    PaperClaim('td3 fails on Large-Maze', 'A.2.1',
+               not_run='Large-Maze never ran here (see the Fig. 3 rows); a td3 row for it '
+               'follows the layout\'s grid'),
+    PaperClaim('Exp is unstable at small beta and fails at large beta', 'Sec. 6.1',
+               not_run='no verdict row tests it yet: the beta grids hold Exp at beta 1 to 1000, '
+               'a row comparing its seeds\' spread and its return across beta is not written'),
+    PaperClaim('DEXR-LSVI-UCB finds a near-optimal policy, as LSVI-UCB does', 'App. B',
+               not_run='not a verdict row: docs/lsvi.md reports its run '
+               '(python -m dexr_ros.lsvi_compare, about 2 minutes)'),
+)
+
+
+def verdict_of(row):
+    return row.rstrip(' |').rsplit('| ', 1)[-1].split(':')[0].strip()
+
+
+def setting_of(row):
+    """(task, budget in k steps, beta or None, the setting's text) of a verdict row."""
+    claim = row.strip('| ').split(' | ')[0]
+    found = _SETTING.findall(claim)
+    text = found[-1] if found else ''
+    task = text.split(',')[0].strip() if text else ''
+    budget = _BUDGET.search(text)
+    beta = _BETA.search(text)
+    return task, int(budget.group(1)) if budget else 0, beta.group(1) if beta else None, text
+
+
+def deciding_rows(claim, keyed_rows):
+    """The verdict rows that decide a claim: its keys and setting, at each task's largest
+    budget."""
+    rows = []
+    for key, row in keyed_rows:
+        if key not in claim.keys:
+            continue
+        task, budget, beta, _ = setting_of(row)
+        if claim.task and task != claim.task or claim.beta and beta != claim.beta:
+            continue
+        rows.append((task, budget, row))
+    largest = {}
+    for task, budget, _ in rows:
+        largest[task] = max(largest.get(task, 0), budget)
+    return [row for task, budget, row in rows if budget == largest[task]]
+
+
+def status(rows, not_run=''):
+    if not rows:
+        return f'not run: {not_run}' if not_run else 'not run: no verdict row tests it'
+    said = [verdict_of(r) for r in rows]
+    yes, no = said.count('yes'), said.count('no')
+    if yes == len(said):
+        return 'reproduced'
+    if no == len(said):
+        return 'not reproduced'
+    if no:
+        return f'not reproduced in {no} of {len(said)} settings'
+    return 'not shown at these seeds' + (f' ({yes} of {len(said)} settings yes)' if yes else '')
+
+
+def claims_table(keyed_rows):
+    """Markdown: one row per paper claim, with its status and the rows that decide it."""
+    lines = ['| the paper says | where | here | decided by |', '|---|---|---|---|']
+    for claim in PAPER_CLAIMS:
+        rows = deciding_rows(claim, keyed_rows)
+        decided = '; '.join(f'{setting_of(r)[3]}: {verdict_of(r)}' for r in rows) or '-'
+        lines.append(f'| {claim.claim} | {claim.paper} | {status(rows, claim.not_run)} | '
+                     f'{decided} |')
+    return '\n'.join(lines) + '\n'
