@@ -120,8 +120,6 @@ def test_beta_robustness_claim_holds_only_when_exp_loses_and_dexr_does_not():
     assert derl_row.endswith("| no: derl's drop is lower, the intervals apart |")
     _, [_, _, (_, mean_row), _] = rc.beta_robustness(_beta_grid({'dexr': 0, 'exp': 1, 'derl': 1}))
     assert '| not shown: the intervals overlap (derl, exp) |' in mean_row
-    q_text, [(key, q_row)] = rc.q_overestimation(_beta_grid({'dexr': 0, 'exp': 80, 'derl': 0}))
-    assert key == 'q' and '| yes: its interval' in q_row    # dexr's gap 12, exp's 72 on average
 
 
 def test_eipo_on_locomotion_is_a_claim_beside_dexrs_mean_over_betas():

@@ -313,44 +313,6 @@ def maze_results(runs):
     return '\n'.join(lines), claims
 
 
-# --- step 4: Q over-estimation (Fig. 9) --------------------------------------------------------
-def q_overestimation(runs):
-    """(markdown, claim rows): Q(s0, pi(s0)) minus the observed discounted return of the same
-    evaluation episode, averaged over evaluations, per seed; then over betas."""
-    runs = [r for r in runs if r.algorithm in BETA_ALGORITHMS and _plain(r)
-            and 'q_estimate' in r.evals and not r.is_maze]
-    lines, claims = [], []
-    for (task,), group in sorted(_by(runs, 'task').items()):
-        betas = sorted({r.beta for r in group})
-        lines += [f'### {task}: Q over-estimation, Q(s0, pi(s0)) - observed discounted return',
-                  '', '| algorithm | ' + ' | '.join(f'beta {b:g}' for b in betas)
-                  + ' | mean over betas |', '|---|' + '---|' * (len(betas) + 1)]
-        pooled = {}
-        for alg in BETA_ALGORITHMS:
-            rs = [r for r in group if r.algorithm == alg]
-            if not rs:
-                continue
-            gap = _paired(rs, betas, lambda r: float(np.nanmean(
-                r.evals['q_estimate'] - r.evals['discounted_return'])))
-            if not gap:
-                continue
-            g = np.array(list(gap.values()))
-            pooled[alg] = bootstrap_ci(g.mean(1))
-            lines.append(f'| {alg} | ' + ' | '.join(fmt_ci(bootstrap_ci(g[:, j]), 0)
-                                                    for j in range(len(betas)))
-                         + f' | {fmt_ci(pooled[alg], 0)} |')
-        lines.append('')
-        if 'dexr' in pooled and 'exp' in pooled:
-            # Less over-estimation: a smaller gap (Q of DEXR's ext critic vs Exp's critic, whose
-            # target includes beta times the intrinsic reward).
-            verdict = _explained(pooled['dexr'], {'exp': pooled['exp']},
-                                 higher_is_better=False, what="'s mean gap")
-            claims.append(('q', f'| DEXR over-estimates Q less than Exp ({task}) | Fig. 9 | '
-                                f'mean gap over betas: dexr {fmt_ci(pooled["dexr"], 0)}, exp '
-                                f'{fmt_ci(pooled["exp"], 0)} | {verdict} |'))
-    return '\n'.join(lines), claims
-
-
 def _twins(runs, cell, keys):
     """The plain in-process fp32 runs of `cell`'s setting (`keys`), seeds, budget and networks:
     another grid's cell of the task at other widths is no twin (the bf16 check's (256, 256)

@@ -22,6 +22,7 @@ import numpy as np
 
 from .claims import VERDICTS, equivalence, margin_for, paired_difference, schedule_study
 from .plotting import COLORS, pyplot, save_figure
+from .q_accuracy import q_accuracy, q_figure
 from .runs import coverage_of, load_runs, short_schedule
 from .stats import bootstrap_ci, fmt_ci
 
@@ -161,7 +162,12 @@ CLAIMS = [
      'Fig. 3', 'maze'),
     ('DEXR covers more of the maze with its collected data', 'Fig. 4a', 'coverage'),
     ('DEXR returns more than EIPO on locomotion (Hopper, SparseHopper)', 'Fig. 8', 'eipo'),
-    ('DEXR over-estimates Q less than Exp', 'Fig. 9', 'q'),
+    ("DEXR's Q error, abs(Q(s0, pi(s0)) - G), is smaller than DeRL's", 'Fig. 9 (left)',
+     'q_size'),
+    ('DeRL over-estimates its Q', 'Fig. 9 (left)', 'q_derl_over'),
+    ('DEXR estimates its Q accurately (its signed error within 10% of the scale)',
+     'Fig. 9 (left)', 'q_dexr_accurate'),
+    ("DeRL's Bellman error is higher than DEXR's", 'Fig. 9 (right)', 'bellman'),
     ('the ROS graph learns like the in-process runner (dexr, beta 1, 3 seeds)', '-', 'ros'),
     ("DEXR is not sensitive to the truncation probability p (within 10% of the paper's "
      'schedule)', 'Fig. 10', 'schedule'),
@@ -286,7 +292,7 @@ def main(argv=None):
     # of one task at different budgets.
     for title, analysis in (('Robustness to beta (evidence step 2)', rc.beta_robustness),
                             ('Sparse navigation (evidence step 3)', rc.maze_results),
-                            ('Q over-estimation (evidence step 4)', rc.q_overestimation),
+                            ('Q error and Bellman error (Fig. 9, evidence step 4)', q_accuracy),
                             ('The ROS graph beside the in-process runner (evidence step 5)',
                              rc.ros_twin),
                             ('bf16 beside fp32 (issue 11)', rc.precision_comparison)):
@@ -298,6 +304,9 @@ def main(argv=None):
     fig = rc.beta_figure(everything, out / 'beta_robustness.png')
     if fig is not None and any(key == 'beta' for key, _ in claims):
         sections.append(f'![final score against beta]({fig.relative_to(out)})\n')
+    fig = q_figure(everything, out / 'q_accuracy.png')
+    if fig is not None:
+        sections.append(f'![Fig. 9: Q error and Bellman error]({fig.relative_to(out)})\n')
     if studies:
         text, rows = rc.schedule_sensitivity(studies, everything)
         fig = rc.schedule_figure(studies, everything, out / 'schedule_sensitivity.png')
