@@ -73,3 +73,83 @@ def test_fig9_rows_say_no_where_the_data_go_the_other_way():
     maze = [_run('PointMaze-MediumUMaze', a, 1.0, s, [0, 1], q=1.0, g=0.5)
             for a in ('dexr', 'derl') for s in range(3)]
     assert qa.q_accuracy(maze) == ('', [])
+
+
+def _betas(finals, task='Hopper', betas=(1.0, 1000.0)):
+    """finals[alg](beta, seed) -> final score, 5 seeds; td3 too where finals has it."""
+    runs = [_run(task, alg, beta, s, [0, f(beta, s)]) for alg, f in finals.items()
+            if alg != 'td3' for beta in betas for s in range(5)]
+    if 'td3' in finals:
+        runs += [_run(task, 'td3', 0.0, s, [0, finals['td3'](0.0, s)]) for s in range(5)]
+    return runs
+
+
+def test_dexr_keeps_its_return_only_where_its_own_drop_lies_within_the_margin():
+    from dexr_ros.reporting.robustness import robustness
+    # The best cell: td3 at 1000 + 2 on average -> margin +-100. DEXR loses 20 +- 2: kept.
+    flat = {'dexr': lambda b, s: 500 - 20 * (b > 1) + s, 'exp': lambda b, s: 500 - 300 * (b > 1)
+            + s, 'td3': lambda b, s: 1000 + s}
+    text, rows = robustness(_betas(flat))
+    assert 'margin +-100 = 10% of 1002, the best mean final return of any cell of the setting ' \
+        '(td3, n = 5)' in text
+    assert '| dexr | 5 | 502 [' in text and '| 20 [20, 20] |' in text
+    keeps = dict(rows)['beta_keeps']
+    assert keeps.endswith("| yes: DEXR's drop 20 [20, 20] lies at or below +100 |")
+    assert 'margin +-100 = 10% of 1002' in keeps
+    less = [r for k, r in rows if k == 'beta_less']
+    assert len(less) == 1 and less[0].endswith('| yes: its interval lies beyond every other |')
+    # DEXR loses 300, Exp 20: its own drop lies beyond the margin, and it loses more.
+    lossy = dict(flat, dexr=flat['exp'], exp=flat['dexr'])
+    rows = robustness(_betas(lossy))[1]
+    assert dict(rows)['beta_keeps'].endswith("| no: DEXR's drop 300 [300, 300] lies above +100 |")
+    assert dict(rows)['beta_less'].endswith("| no: exp's drop is lower, the intervals apart |")
+    # Seeds spread past the margin: neither.
+    noisy = dict(flat, dexr=lambda b, s: 500 - (b > 1) * 150 * (s - 2))
+    assert '| not shown: DEXR\'s drop 0 [' in dict(robustness(_betas(noisy))[1])['beta_keeps']
+
+
+def test_the_margin_comes_from_the_settings_best_cell_never_from_a_reference_near_zero():
+    from dexr_ros.reporting import scales
+    # Every cell near 0 but one: the margin is a share of the best, not of a near-zero mean.
+    runs = _betas({'dexr': lambda b, s: 0.5 + s * 0.1, 'exp': lambda b, s: 200.0 + s})
+    margin = scales.margin_for(runs, runs[0])
+    assert round(margin.value, 6) == 20.2 and '10% of 202' in str(margin)
+    assert 'exp, beta 1' in str(margin)
+    # No positive cell at all: no margin (the rows say "not shown"), never +-0.
+    down = _betas({'dexr': lambda b, s: -10.0 - s})
+    assert np.isnan(scales.margin_for(down, down[0]).value)
+    from dexr_ros.reporting.robustness import robustness
+    assert '| not shown: no scores or no margin |' in dict(robustness(down)[1])['beta_keeps']
+    # A maze's margin is absolute; a success that starts at 0 has nothing to keep.
+    maze = _betas({'dexr': lambda b, s: 0.0}, task='PointMaze-MediumUMaze',
+                  betas=(1.0, 10000.0))
+    assert scales.margin_for(maze, maze[0]).value == scales.SUCCESS_MARGIN
+    row = dict(robustness(maze)[1])['beta_keeps']
+    assert '| Fig. 3 |' in row and '| not shown: nothing to keep' in row
+    solved = _betas({'dexr': lambda b, s: 1.0 if b == 1 else 0.0}, task='PointMaze-MediumUMaze',
+                    betas=(1.0, 10000.0))
+    assert dict(robustness(solved)[1])['beta_keeps'].endswith(
+        "| no: DEXR's drop 1.00 [1.00, 1.00] lies above +0.20 |")
+
+
+def test_favourable_or_comparable_to_the_better_of_exp_and_td3():
+    from dexr_ros.reporting.robustness import robustness
+    base = {'exp': lambda b, s: 400 + s, 'td3': lambda b, s: 1000 + s}
+
+    def row(dexr):
+        return dict(robustness(_betas(dict(base, dexr=dexr)))[1])['td3_or_exp']
+    # td3 is the better (1002); DEXR 950: 52 below it, inside the margin of 100.
+    near = row(lambda b, s: 950 + s)
+    assert 'the better by mean: td3' in near and 'dexr - td3 (seeds resampled per cell) -50 [' \
+        in near and '(Hopper, 10k steps, (64, 64) nets, beta 1)' in near
+    # (unpaired: each cell's seeds resampled on their own, so the interval has a width)
+    assert '| yes: dexr - td3 -50 [-52, -48] lies at or above -100 |' in near
+    assert row(lambda b, s: 500 + s).endswith('| no: dexr - td3 -500 [-502, -498] lies below '
+                                              '-100 |')
+    assert '| not shown: dexr - td3' in row(lambda b, s: 900 + 100 * (s - 2))
+    # Exp the better: DEXR is measured against Exp at the same beta.
+    exp_better = dict(robustness(_betas({'dexr': lambda b, s: 1500 + s, 'exp': lambda b, s:
+                                         1400 + s, 'td3': lambda b, s: 1000 + s}))[1])
+    assert 'the better by mean: exp (beta 1)' in exp_better['td3_or_exp']
+    assert exp_better['td3_or_exp'].endswith('| yes: dexr - exp 100 [98, 102] lies at or above '
+                                             '-150 |')

@@ -94,31 +94,25 @@ def _beta_grid(drop):
     return runs
 
 
-def test_beta_robustness_claim_holds_only_when_exp_loses_and_dexr_does_not():
+def test_beta_robustness_table_and_the_mean_over_betas_claims():
+    """The drop rows (DEXR's own drop, DEXR loses less) are reporting/robustness.py's:
+    test_claims_issue47.py."""
     from dexr_ros.reporting import claims as rc
     text, claims = rc.beta_robustness(_beta_grid({'dexr': 0, 'exp': 80, 'derl': 40}))
     assert 'Hopper, 10k steps, (256, 256) nets: robustness to beta' in text
     # dexr: mean over betas 310, no spread; exp: 310 - 120 = 190 on average, drop 240.
     assert '| dexr | 5 | 310.0 [' in text and '| exp | 5 | 190.0 [' in text
     assert '| 240.0 [240.0, 240.0] |' in text
-    [(key, row), (_, derl_row), (mean_key, mean_row), (evals_key, evals_row)] = claims
-    assert key == 'beta' and row.endswith('| yes: Exp loses return and DEXR loses less |')
-    assert derl_row.endswith('| yes: DeRL loses return and DEXR loses less |')
+    [(mean_key, mean_row), (evals_key, evals_row)] = claims
     # Averaged over betas dexr (310) is above exp (190) and derl (250), intervals apart.
     assert mean_key == 'beta_mean' and 'dexr 310 [' in mean_row and 'derl 250 [' in mean_row
     assert mean_row.endswith('| yes: its interval lies beyond every other |')
     assert evals_key == 'beta_mean_evals' and '(Hopper, 10k steps, (256, 256) nets, mean over ' \
         'evaluations) |' in evals_row and 'mean over evaluations averaged over betas' in evals_row
-    _, [(_, row), _, (_, mean_row), _] = rc.beta_robustness(_beta_grid({'dexr': 80, 'exp': 0,
-                                                                      'derl': 0}))
-    assert row.endswith("| no: exp's drop is lower, the intervals apart |")
+    _, [(_, mean_row), _] = rc.beta_robustness(_beta_grid({'dexr': 80, 'exp': 0, 'derl': 0}))
     assert mean_row.startswith('| DEXR returns more than derl and exp over the range')
     assert mean_row.endswith("| no: derl and exp's mean is higher, the intervals apart |")
-    _, [(_, row), (_, derl_row), (_, mean_row), _] = rc.beta_robustness(
-        _beta_grid({'dexr': 90, 'exp': 80, 'derl': 40}))
-    assert row.endswith("| no: exp's drop is lower, the intervals apart |")
-    assert derl_row.endswith("| no: derl's drop is lower, the intervals apart |")
-    _, [_, _, (_, mean_row), _] = rc.beta_robustness(_beta_grid({'dexr': 0, 'exp': 1, 'derl': 1}))
+    _, [(_, mean_row), _] = rc.beta_robustness(_beta_grid({'dexr': 0, 'exp': 1, 'derl': 1}))
     assert '| not shown: the intervals overlap (derl, exp) |' in mean_row
 
 
@@ -156,10 +150,12 @@ def test_cells_of_other_network_sizes_are_never_pooled():
     text, claims = rc.beta_robustness(runs + small)
     assert 'Hopper, 10k steps, (64, 64) nets: robustness' in text
     assert 'Hopper, 10k steps, (256, 256) nets: robustness' in text
-    exp_rows = [row for key, row in claims if key == 'beta' and 'where Exp loses' in row]
+    from dexr_ros.reporting.robustness import robustness
+    exp_rows = [row for key, row in robustness(runs + small)[1]
+                if key == 'beta_less' and 'than Exp' in row]
     [big] = [r for r in exp_rows if '(Hopper, 10k steps, (256, 256) nets)' in r]
     [little] = [r for r in exp_rows if '(Hopper, 10k steps, (64, 64) nets)' in r]
-    assert big.endswith('| yes: Exp loses return and DEXR loses less |')
+    assert big.endswith('| yes: its interval lies beyond every other |')
     assert little.endswith("| no: exp's drop is lower, the intervals apart |")
 
 

@@ -166,28 +166,6 @@ def beta_robustness(runs):
                          f'{fmt_ci(bootstrap_ci(f.max(1) - f.min(1)))} | '
                          f'{fmt_ci(drops[alg])} |')
         lines.append('')
-        if 'dexr' in drops and 'exp' in drops:
-            # DEXR keeps its return where Exp loses it: Exp's drop is above 0 and DEXR's
-            # drop is smaller than Exp's.
-            for other, name in (('exp', 'Exp'), ('derl', 'DeRL')):
-                if other not in drops:
-                    continue
-                # "DEXR loses less than Exp" is shown by the intervals either way; "where Exp
-                # loses it" needs Exp's drop above 0 for a yes.
-                verdict = _explained(drops['dexr'], {other: drops[other]},
-                                     higher_is_better=False, what="'s drop")
-                if verdict.startswith('yes'):
-                    verdict = (f'yes: {name} loses return and DEXR loses less'
-                               if drops[other][1] > 0 else
-                               f"not shown: DEXR loses less, but {name}'s drop interval "
-                               'includes 0')
-                elif not verdict.startswith('no') and drops[other][2] <= 0:
-                    verdict = f"not shown: {name}'s drop interval lies at or below 0"
-                why = (f'drop in final return from beta {betas[0]:g} to {betas[-1]:g}: dexr '
-                       f'{fmt_ci(drops["dexr"], 0)}, {other} {fmt_ci(drops[other], 0)} '
-                       f'(n = {seeds["dexr"]}, {seeds[other]} seeds)')
-                claims.append(('beta', f'| DEXR keeps its return as beta grows where {name} '
-                                       f'loses it ({task}) | Fig. 5, 8 | {why} | {verdict} |'))
         # The figures' other reading: across the betas, DEXR's curve lies above the rest, by
         # its final return and by its mean over evaluations (the area under the curve).
         for key, measure, cis in (('beta_mean', 'final return', means),

@@ -23,6 +23,7 @@ import numpy as np
 from .claims import VERDICTS, equivalence, margin_for, paired_difference, schedule_study
 from .plotting import COLORS, pyplot, save_figure
 from .q_accuracy import q_accuracy, q_figure
+from .robustness import robustness
 from .runs import coverage_of, load_runs, short_schedule
 from .stats import bootstrap_ci, fmt_ci
 
@@ -156,8 +157,12 @@ def td3_sanity_claim(groups):
 # without runs is reported as not run, never dropped.
 CLAIMS = [
     ('our td3 matches stable-baselines3 TD3 (same hyperparameters, Hopper)', 'A.1', 'td3'),
-    ('DEXR keeps its return as beta grows where Exp and DeRL lose it (Hopper, SparseHopper)',
-     'Fig. 5, 8', 'beta'),
+    ("DEXR keeps its return as beta grows: its own drop from the smallest to the largest beta "
+     "at most the setting's margin", 'Fig. 5, 8; Sec. 5.1', 'beta_keeps'),
+    ('DEXR loses less return than Exp and DeRL as beta grows', 'Fig. 5, 8; Sec. 5.1',
+     'beta_less'),
+    ('DEXR is favourable or comparable to the better of Exp and TD3 (locomotion, smallest beta)',
+     'Sec. 5.1, Fig. 5a', 'td3_or_exp'),
     ('DEXR solves the sparse mazes more often than td3, exp and derl (Medium/Large-UMaze)',
      'Fig. 3', 'maze'),
     ('DEXR covers more of the maze with its collected data', 'Fig. 4a', 'coverage'),
@@ -291,6 +296,8 @@ def main(argv=None):
     # The questions across grids (EIPO's cells are a grid of their own), never pooling runs
     # of one task at different budgets.
     for title, analysis in (('Robustness to beta (evidence step 2)', rc.beta_robustness),
+                            ("DEXR's own drop with beta, and the better of Exp and TD3 "
+                             '(Fig. 3, 5, 8; Sec. 5.1)', robustness),
                             ('Sparse navigation (evidence step 3)', rc.maze_results),
                             ('Q error and Bellman error (Fig. 9, evidence step 4)', q_accuracy),
                             ('The ROS graph beside the in-process runner (evidence step 5)',
@@ -302,7 +309,7 @@ def main(argv=None):
                             f'over seeds.\n\n{text}')
             claims += rows
     fig = rc.beta_figure(everything, out / 'beta_robustness.png')
-    if fig is not None and any(key == 'beta' for key, _ in claims):
+    if fig is not None and any(key == 'beta_mean' for key, _ in claims):
         sections.append(f'![final score against beta]({fig.relative_to(out)})\n')
     fig = q_figure(everything, out / 'q_accuracy.png')
     if fig is not None:
