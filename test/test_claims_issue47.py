@@ -153,3 +153,22 @@ def test_favourable_or_comparable_to_the_better_of_exp_and_td3():
     assert 'the better by mean: exp (beta 1)' in exp_better['td3_or_exp']
     assert exp_better['td3_or_exp'].endswith('| yes: dexr - exp 100 [98, 102] lies at or above '
                                              '-150 |')
+
+
+def test_equivalence_rows_take_the_settings_margin_and_state_it():
+    """bf16 against an fp32 twin that scores near 0: the margin is 10% of the setting's best
+    cell (exp at 500), not 10% of the twin's ~2, and the row says so."""
+    from dataclasses import replace
+    from dexr_ros.reporting import claims as rc
+    fp32 = [_run('Hopper', 'dexr', 1.0, s, [0, 1 + s]) for s in range(3)]
+    bf16 = [replace(r, precision='bf16', evals={**r.evals, 'mean_return': r.evals['mean_return']
+                                                 + 10}) for r in fp32]
+    other = [_run('Hopper', 'exp', 1.0, s, [0, 500]) for s in range(3)]
+    _, [(_, row)] = rc.precision_comparison(fp32 + bf16 + other)
+    assert 'margin +-50.0 = 10% of 500.0, the best mean final return of any cell of the ' \
+        'setting (exp, beta 1, n = 3)' in row
+    assert row.endswith('| yes: final, the difference 10.0 [10.0, 10.0] lies inside +-50.0; over '
+                        'evaluations, the difference 10.0 [10.0, 10.0] lies inside +-50.0 |')
+    # Without the other cell the best is the fp32 twin itself (2): 10 apart is beyond +-0.2.
+    _, [(_, row)] = rc.precision_comparison(fp32 + bf16)
+    assert '| no: final, the difference 10.0 [10.0, 10.0] lies beyond +-0.2;' in row

@@ -221,7 +221,7 @@ def test_bf16_beside_fp32_claim_and_bf16_runs_stay_out_of_the_other_claims():
             for s in range(3)]
     _, [(_, row)] = rc.precision_comparison(steady + late)
     assert '| no: final, the difference 5.0 [5.0, 5.0] lies inside +-31.0; over evaluations, ' \
-        'the difference -72.5 [-72.5, -72.5] lies beyond +-30.5 |' in row
+        'the difference -72.5 [-72.5, -72.5] lies beyond +-31.0 |' in row
     # Without an fp32 twin (other seeds) there is nothing to compare.
     assert rc.precision_comparison([_run('Hopper', 'dexr', 1.0, 7, [1, 2], precision='bf16')]
                                    + fp32) == ('', [])

@@ -5,7 +5,9 @@ one rule both ways (issue 41): "yes" where the intervals separate in the claimed
 "no" where they separate the other way, "not shown" otherwise. A claim of equivalence (the ROS
 graph against the in-process runner, bf16 against fp32, our TD3 against SB3's) is "yes" where
 the interval of the difference lies inside a stated margin, "no" where it lies outside it, and
-"not shown" otherwise. Each row says which numbers decided it.
+"not shown" otherwise. Each row says which numbers decided it. Every margin is on the
+setting's own scale (reporting/scales.py, issue 47): a share of the best mean final return any
+cell of the setting reached, or an absolute success margin on a maze; the row states it.
 """
 from collections import defaultdict
 
@@ -14,6 +16,7 @@ import numpy as np
 from ..core.config import is_maze
 from .plotting import COLORS, pyplot, save_figure
 from .runs import coverage_of, short_schedule
+from .scales import margin_for, setting as setting_of
 from .stats import bootstrap_ci, fmt_ci
 
 BETA_ALGORITHMS = ('dexr', 'exp', 'derl')
@@ -58,10 +61,6 @@ def _paired(runs, betas, score):
 
 
 VERDICTS = ('yes', 'no', 'not shown')
-# Equivalence margins: a success rate within 0.2 (one seed in five), a return within 10% of the
-# reference cell's mean (its magnitude).
-SUCCESS_MARGIN = 0.2
-RELATIVE_MARGIN = 0.1
 
 
 def _verdict(ours, other, higher_is_better=True):
@@ -108,19 +107,12 @@ def paired_difference(ours, reference, score):
     return bootstrap_ci([a[s] - b[s] for s in sorted(set(a) & set(b))])
 
 
-def margin_for(reference_ci, is_maze):
-    """The equivalence margin of a comparison against `reference_ci` (see SUCCESS_MARGIN)."""
-    if is_maze:
-        return SUCCESS_MARGIN
-    return RELATIVE_MARGIN * abs(reference_ci[0]) if np.isfinite(reference_ci[0]) else np.nan
-
-
 def equivalence(diff, margin, digits=1):
     """'yes' / 'no' / 'not shown' for "the same within +-margin", from the difference's interval,
     with the numbers that decided it."""
     m, lo, hi = diff
     if not (np.isfinite(m) and np.isfinite(margin)):
-        return 'not shown: no scores'
+        return 'not shown: no scores or no margin'
     said = f'the difference {fmt_ci(diff, digits)}'
     bound = f'+-{margin:.{digits}f}'
     if -margin <= lo and hi <= margin:
@@ -323,15 +315,15 @@ def ros_twin(runs):
                   f'| in-process | {len(twin)} | {fmt_ci(i, 2)} | {fmt_ci(im, 2)} | '
                   f'{fmt_ci(ic, 2)} |', '']
         digits = 2 if rs[0].is_maze else 1
-        margin = margin_for(i, rs[0].is_maze)
-        verdict = equivalence(paired_difference(rs, twin, lambda r: r.final_score()), margin,
-                              digits)
+        margin = margin_for(runs, rs[0], digits)
+        verdict = equivalence(paired_difference(rs, twin, lambda r: r.final_score()),
+                              margin.value, digits)
         cover = (f'; coverage: graph {fmt_ci(gc, 2)}, in-process {fmt_ci(ic, 2)}'
                  if np.isfinite(gc[0]) and np.isfinite(ic[0]) else '')
         claims.append(('ros', f'| the ROS graph learns like the in-process runner ({task}, '
                               f'{alg}, beta {beta:g}) | - | final: graph {fmt_ci(g, 2)}, '
                               f'in-process {fmt_ci(i, 2)} (n={len(rs)}){cover}; graph - '
-                              f'in-process within +-{margin:.{digits}f} | {verdict} |'))
+                              f'in-process, paired by seed, within the {margin} | {verdict} |'))
     return '\n'.join(lines), claims
 
 
@@ -358,11 +350,12 @@ def precision_comparison(runs):
                   f'{fmt_ci(full_mean, digits)} |',
                   f'| {prec} | {len(rs)} | {fmt_ci(low_final, digits)} | '
                   f'{fmt_ci(low_mean, digits)} |', '']
-        # Equivalence on both measures: the final score and the mean over evaluations.
-        final, over = (equivalence(paired_difference(rs, twin, score),
-                                   margin_for(ref, rs[0].is_maze), digits).split(': ', 1)
-                       for score, ref in ((lambda r: r.final_score(), full_final),
-                                          (lambda r: r.mean_score(), full_mean)))
+        # Equivalence on both measures, the final score and the mean over evaluations, within
+        # the one margin of the setting.
+        margin = margin_for(runs, rs[0], digits)
+        final, over = (equivalence(paired_difference(rs, twin, score), margin.value,
+                                   digits).split(': ', 1)
+                       for score in (lambda r: r.final_score(), lambda r: r.mean_score()))
         verdict = (f'{_combine([final[0], over[0]])}: final, {final[1]}; over evaluations, '
                    f'{over[1]}')
         claims.append(('precision', f'| {prec} learns as well as fp32 ({task}, {name}) | - '
@@ -371,7 +364,7 @@ def precision_comparison(runs):
                                     f'{fmt_ci(full_final, digits)}; over evaluations {prec} '
                                     f'{fmt_ci(low_mean, digits)}, fp32 '
                                     f'{fmt_ci(full_mean, digits)} '
-                                    f'(n={len(rs)}, {len(twin)}) | {verdict} |'))
+                                    f'(n={len(rs)}, {len(twin)}); {margin} | {verdict} |'))
     return '\n'.join(lines), claims
 
 
@@ -420,7 +413,11 @@ def schedule_sensitivity(study, runs):
                       if rs}
             ref_ci = finals[reference] if ref else bootstrap_ci([])
             maze = group[0].is_maze
-            margin, digits = margin_for(ref_ci, maze), 2 if maze else 0
+            digits = 2 if maze else 0
+            # The setting's scale from the grids' cells (the same margin as every other row of
+            # the setting), from the study's own where no grid has the setting.
+            main = [r for r in runs if _plain(r) and setting_of(r) == setting]
+            margin = margin_for(main or study, group[0], digits)
             verdicts, diffs = [], []
             for s, rs in at.items():
                 if not rs:
@@ -430,7 +427,7 @@ def schedule_sensitivity(study, runs):
                 diff = '-'
                 if s != reference and ref:
                     d = paired_difference(rs, ref, lambda r: r.final_score())
-                    verdicts.append(equivalence(d, margin, digits).split(':')[0])
+                    verdicts.append(equivalence(d, margin.value, digits).split(':')[0])
                     diffs.append(f'{short_schedule(s)}: {fmt_ci(d, digits)}')
                     diff = fmt_ci(d)
                 lines.append(f'| {beta:g} | {short_schedule(s)} | {len(rs)} | '
@@ -463,10 +460,9 @@ def schedule_sensitivity(study, runs):
             score = 'success rate' if maze else 'return'
             why = (f"final {score} minus the paper's schedule's ({short_schedule(reference)}, "
                    f'{fmt_ci(ref_ci, digits)}), paired by seed: ' + '; '.join(diffs)
-                   + f' (margin +-{margin:.{digits}f}, n = {len(ref)} seeds)')
-            within = f'{SUCCESS_MARGIN:g}' if maze else f'{RELATIVE_MARGIN:.0%}'
+                   + f' (n = {len(ref)} seeds; {margin})')
             claims.append(('schedule', f'| DEXR is not sensitive to p ({setting}, beta {beta:g}):'
-                                       f" every schedule's final {score} within {within} of "
+                                       f" every schedule's final {score} within the margin of "
                                        f"the paper's | Fig. 10 | {why} | {verdict}: {said} |"))
         lines.append('')
     return '\n'.join(lines), claims

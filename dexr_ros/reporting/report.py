@@ -20,11 +20,12 @@ from pathlib import Path
 
 import numpy as np
 
-from .claims import VERDICTS, equivalence, margin_for, paired_difference, schedule_study
+from .claims import VERDICTS, equivalence, paired_difference, schedule_study
 from .plotting import COLORS, pyplot, save_figure
 from .q_accuracy import q_accuracy, q_figure
 from .robustness import robustness
 from .runs import coverage_of, load_runs, short_schedule
+from .scales import margin_for
 from .stats import bootstrap_ci, fmt_ci
 
 # A run's record beside the page: what the page reads as it is, the long logs gzipped (the
@@ -143,13 +144,14 @@ def td3_sanity_claim(groups):
     for task in sorted(set(ours) & set(peer)):
         m, _, _ = bootstrap_ci([r.final_score() for r in ours[task]])
         theirs = bootstrap_ci([r.final_score() for r in peer[task]])
-        margin = margin_for(theirs, False)
+        # The setting's margin (reporting/scales.py), from the cells of this grid.
+        margin = margin_for([r for rs in groups.values() for r in rs], ours[task][0])
         verdict = equivalence(paired_difference(ours[task], peer[task],
-                                                 lambda r: r.final_score()), margin, 0)
+                                                 lambda r: r.final_score()), margin.value, 0)
         rows.append(f'| our td3 matches stable-baselines3 TD3 on {task} (same hyperparameters) '
                     f'| - (A.1: TD3 as the backbone) | ours {m:.0f}, SB3 {fmt_ci(theirs, 0)} '
-                    f'(n={len(ours[task])}, {len(peer[task])}); ours - SB3 within 10% of '
-                    f"SB3's mean | {verdict} |")
+                    f'(n={len(ours[task])}, {len(peer[task])}); ours - SB3, paired by seed, '
+                    f'within the {margin} | {verdict} |')
     return rows
 
 
@@ -174,8 +176,8 @@ CLAIMS = [
      'Fig. 9 (left)', 'q_dexr_accurate'),
     ("DeRL's Bellman error is higher than DEXR's", 'Fig. 9 (right)', 'bellman'),
     ('the ROS graph learns like the in-process runner (dexr, beta 1, 3 seeds)', '-', 'ros'),
-    ("DEXR is not sensitive to the truncation probability p (within 10% of the paper's "
-     'schedule)', 'Fig. 10', 'schedule'),
+    ("DEXR is not sensitive to the truncation probability p (every schedule within the "
+     "setting's margin of the paper's schedule)", 'Fig. 10', 'schedule'),
     ('DEXR returns more than Exp under every schedule of p', 'Fig. 10', 'schedule_exp'),
 ]
 
