@@ -172,3 +172,26 @@ def test_equivalence_rows_take_the_settings_margin_and_state_it():
     # Without the other cell the best is the fp32 twin itself (2): 10 apart is beyond +-0.2.
     _, [(_, row)] = rc.precision_comparison(fp32 + bf16)
     assert '| no: final, the difference 10.0 [10.0, 10.0] lies beyond +-0.2;' in row
+
+
+def test_the_settings_table_sets_each_grids_budget_and_widths_beside_the_papers(tmp_path):
+    import yaml
+    from dataclasses import replace
+    from dexr_ros.reporting.settings import settings_table
+    runs = []
+    for alg, hidden in (('dexr', (64, 64)), ('td3', (64, 64)), ('eipo', (64, 64))):
+        for s in range(2):
+            r = replace(_run('Hopper', alg, 1.0, s, [0, 1, 2]), hidden=hidden,
+                        path=tmp_path / alg / str(s))
+            r.path.mkdir(parents=True)
+            (r.path / 'config.yaml').write_text(yaml.safe_dump(
+                {'agent': {'intrinsic': {'hidden': [32, 32]}}}))
+            runs.append(r)
+    text = settings_table([('g', runs)])
+    assert 'does not state its training budgets in the text' in text
+    assert '| g | Hopper | dexr, td3 | 2 | 15k | (64, 64) | (256, 256) (A.4.1; narrower) | ' \
+        '(32, 32) | not stated |' in text
+    assert '| g | Hopper | eipo | 2 | 15k | (64, 64) | (64, 64) (A.4.2; as the paper) |' in text
+    # TD3 alone has no intrinsic model to show.
+    assert '| (256, 256) (A.4.1; narrower) | - | not stated |' in settings_table(
+        [('g', [r for r in runs if r.algorithm == 'td3'])])
