@@ -5,7 +5,9 @@ one rule both ways (issue 41): "yes" where the intervals separate in the claimed
 "no" where they separate the other way, "not shown" otherwise. A claim of equivalence (the ROS
 graph against the in-process runner, bf16 against fp32, our TD3 against SB3's) is "yes" where
 the interval of the difference lies inside a stated margin, "no" where it lies outside it, and
-"not shown" otherwise. Each row says which numbers decided it.
+"not shown" otherwise. Each row says which numbers decided it. Every margin is on the
+setting's own scale (reporting/scales.py, issue 47): a share of the best mean final return any
+cell of the setting reached, or an absolute success margin on a maze; the row states it.
 """
 from collections import defaultdict
 
@@ -14,6 +16,7 @@ import numpy as np
 from ..core.config import is_maze
 from .plotting import COLORS, pyplot, save_figure
 from .runs import coverage_of, short_schedule
+from .scales import margin_for, setting as setting_of
 from .stats import bootstrap_ci, fmt_ci
 
 BETA_ALGORITHMS = ('dexr', 'exp', 'derl')
@@ -58,10 +61,6 @@ def _paired(runs, betas, score):
 
 
 VERDICTS = ('yes', 'no', 'not shown')
-# Equivalence margins: a success rate within 0.2 (one seed in five), a return within 10% of the
-# reference cell's mean (its magnitude).
-SUCCESS_MARGIN = 0.2
-RELATIVE_MARGIN = 0.1
 
 
 def _verdict(ours, other, higher_is_better=True):
@@ -108,19 +107,12 @@ def paired_difference(ours, reference, score):
     return bootstrap_ci([a[s] - b[s] for s in sorted(set(a) & set(b))])
 
 
-def margin_for(reference_ci, is_maze):
-    """The equivalence margin of a comparison against `reference_ci` (see SUCCESS_MARGIN)."""
-    if is_maze:
-        return SUCCESS_MARGIN
-    return RELATIVE_MARGIN * abs(reference_ci[0]) if np.isfinite(reference_ci[0]) else np.nan
-
-
 def equivalence(diff, margin, digits=1):
     """'yes' / 'no' / 'not shown' for "the same within +-margin", from the difference's interval,
     with the numbers that decided it."""
     m, lo, hi = diff
     if not (np.isfinite(m) and np.isfinite(margin)):
-        return 'not shown: no scores'
+        return 'not shown: no scores or no margin'
     said = f'the difference {fmt_ci(diff, digits)}'
     bound = f'+-{margin:.{digits}f}'
     if -margin <= lo and hi <= margin:
@@ -166,28 +158,6 @@ def beta_robustness(runs):
                          f'{fmt_ci(bootstrap_ci(f.max(1) - f.min(1)))} | '
                          f'{fmt_ci(drops[alg])} |')
         lines.append('')
-        if 'dexr' in drops and 'exp' in drops:
-            # DEXR keeps its return where Exp loses it: Exp's drop is above 0 and DEXR's
-            # drop is smaller than Exp's.
-            for other, name in (('exp', 'Exp'), ('derl', 'DeRL')):
-                if other not in drops:
-                    continue
-                # "DEXR loses less than Exp" is shown by the intervals either way; "where Exp
-                # loses it" needs Exp's drop above 0 for a yes.
-                verdict = _explained(drops['dexr'], {other: drops[other]},
-                                     higher_is_better=False, what="'s drop")
-                if verdict.startswith('yes'):
-                    verdict = (f'yes: {name} loses return and DEXR loses less'
-                               if drops[other][1] > 0 else
-                               f"not shown: DEXR loses less, but {name}'s drop interval "
-                               'includes 0')
-                elif not verdict.startswith('no') and drops[other][2] <= 0:
-                    verdict = f"not shown: {name}'s drop interval lies at or below 0"
-                why = (f'drop in final return from beta {betas[0]:g} to {betas[-1]:g}: dexr '
-                       f'{fmt_ci(drops["dexr"], 0)}, {other} {fmt_ci(drops[other], 0)} '
-                       f'(n = {seeds["dexr"]}, {seeds[other]} seeds)')
-                claims.append(('beta', f'| DEXR keeps its return as beta grows where {name} '
-                                       f'loses it ({task}) | Fig. 5, 8 | {why} | {verdict} |'))
         # The figures' other reading: across the betas, DEXR's curve lies above the rest, by
         # its final return and by its mean over evaluations (the area under the curve).
         for key, measure, cis in (('beta_mean', 'final return', means),
@@ -313,44 +283,6 @@ def maze_results(runs):
     return '\n'.join(lines), claims
 
 
-# --- step 4: Q over-estimation (Fig. 9) --------------------------------------------------------
-def q_overestimation(runs):
-    """(markdown, claim rows): Q(s0, pi(s0)) minus the observed discounted return of the same
-    evaluation episode, averaged over evaluations, per seed; then over betas."""
-    runs = [r for r in runs if r.algorithm in BETA_ALGORITHMS and _plain(r)
-            and 'q_estimate' in r.evals and not r.is_maze]
-    lines, claims = [], []
-    for (task,), group in sorted(_by(runs, 'task').items()):
-        betas = sorted({r.beta for r in group})
-        lines += [f'### {task}: Q over-estimation, Q(s0, pi(s0)) - observed discounted return',
-                  '', '| algorithm | ' + ' | '.join(f'beta {b:g}' for b in betas)
-                  + ' | mean over betas |', '|---|' + '---|' * (len(betas) + 1)]
-        pooled = {}
-        for alg in BETA_ALGORITHMS:
-            rs = [r for r in group if r.algorithm == alg]
-            if not rs:
-                continue
-            gap = _paired(rs, betas, lambda r: float(np.nanmean(
-                r.evals['q_estimate'] - r.evals['discounted_return'])))
-            if not gap:
-                continue
-            g = np.array(list(gap.values()))
-            pooled[alg] = bootstrap_ci(g.mean(1))
-            lines.append(f'| {alg} | ' + ' | '.join(fmt_ci(bootstrap_ci(g[:, j]), 0)
-                                                    for j in range(len(betas)))
-                         + f' | {fmt_ci(pooled[alg], 0)} |')
-        lines.append('')
-        if 'dexr' in pooled and 'exp' in pooled:
-            # Less over-estimation: a smaller gap (Q of DEXR's ext critic vs Exp's critic, whose
-            # target includes beta times the intrinsic reward).
-            verdict = _explained(pooled['dexr'], {'exp': pooled['exp']},
-                                 higher_is_better=False, what="'s mean gap")
-            claims.append(('q', f'| DEXR over-estimates Q less than Exp ({task}) | Fig. 9 | '
-                                f'mean gap over betas: dexr {fmt_ci(pooled["dexr"], 0)}, exp '
-                                f'{fmt_ci(pooled["exp"], 0)} | {verdict} |'))
-    return '\n'.join(lines), claims
-
-
 def _twins(runs, cell, keys):
     """The plain in-process fp32 runs of `cell`'s setting (`keys`), seeds, budget and networks:
     another grid's cell of the task at other widths is no twin (the bf16 check's (256, 256)
@@ -383,15 +315,15 @@ def ros_twin(runs):
                   f'| in-process | {len(twin)} | {fmt_ci(i, 2)} | {fmt_ci(im, 2)} | '
                   f'{fmt_ci(ic, 2)} |', '']
         digits = 2 if rs[0].is_maze else 1
-        margin = margin_for(i, rs[0].is_maze)
-        verdict = equivalence(paired_difference(rs, twin, lambda r: r.final_score()), margin,
-                              digits)
+        margin = margin_for(runs, rs[0], digits)
+        verdict = equivalence(paired_difference(rs, twin, lambda r: r.final_score()),
+                              margin.value, digits)
         cover = (f'; coverage: graph {fmt_ci(gc, 2)}, in-process {fmt_ci(ic, 2)}'
                  if np.isfinite(gc[0]) and np.isfinite(ic[0]) else '')
         claims.append(('ros', f'| the ROS graph learns like the in-process runner ({task}, '
                               f'{alg}, beta {beta:g}) | - | final: graph {fmt_ci(g, 2)}, '
                               f'in-process {fmt_ci(i, 2)} (n={len(rs)}){cover}; graph - '
-                              f'in-process within +-{margin:.{digits}f} | {verdict} |'))
+                              f'in-process, paired by seed, within the {margin} | {verdict} |'))
     return '\n'.join(lines), claims
 
 
@@ -418,11 +350,12 @@ def precision_comparison(runs):
                   f'{fmt_ci(full_mean, digits)} |',
                   f'| {prec} | {len(rs)} | {fmt_ci(low_final, digits)} | '
                   f'{fmt_ci(low_mean, digits)} |', '']
-        # Equivalence on both measures: the final score and the mean over evaluations.
-        final, over = (equivalence(paired_difference(rs, twin, score),
-                                   margin_for(ref, rs[0].is_maze), digits).split(': ', 1)
-                       for score, ref in ((lambda r: r.final_score(), full_final),
-                                          (lambda r: r.mean_score(), full_mean)))
+        # Equivalence on both measures, the final score and the mean over evaluations, within
+        # the one margin of the setting.
+        margin = margin_for(runs, rs[0], digits)
+        final, over = (equivalence(paired_difference(rs, twin, score), margin.value,
+                                   digits).split(': ', 1)
+                       for score in (lambda r: r.final_score(), lambda r: r.mean_score()))
         verdict = (f'{_combine([final[0], over[0]])}: final, {final[1]}; over evaluations, '
                    f'{over[1]}')
         claims.append(('precision', f'| {prec} learns as well as fp32 ({task}, {name}) | - '
@@ -431,7 +364,7 @@ def precision_comparison(runs):
                                     f'{fmt_ci(full_final, digits)}; over evaluations {prec} '
                                     f'{fmt_ci(low_mean, digits)}, fp32 '
                                     f'{fmt_ci(full_mean, digits)} '
-                                    f'(n={len(rs)}, {len(twin)}) | {verdict} |'))
+                                    f'(n={len(rs)}, {len(twin)}); {margin} | {verdict} |'))
     return '\n'.join(lines), claims
 
 
@@ -480,7 +413,11 @@ def schedule_sensitivity(study, runs):
                       if rs}
             ref_ci = finals[reference] if ref else bootstrap_ci([])
             maze = group[0].is_maze
-            margin, digits = margin_for(ref_ci, maze), 2 if maze else 0
+            digits = 2 if maze else 0
+            # The setting's scale from the grids' cells (the same margin as every other row of
+            # the setting), from the study's own where no grid has the setting.
+            main = [r for r in runs if _plain(r) and setting_of(r) == setting]
+            margin = margin_for(main or study, group[0], digits)
             verdicts, diffs = [], []
             for s, rs in at.items():
                 if not rs:
@@ -490,7 +427,7 @@ def schedule_sensitivity(study, runs):
                 diff = '-'
                 if s != reference and ref:
                     d = paired_difference(rs, ref, lambda r: r.final_score())
-                    verdicts.append(equivalence(d, margin, digits).split(':')[0])
+                    verdicts.append(equivalence(d, margin.value, digits).split(':')[0])
                     diffs.append(f'{short_schedule(s)}: {fmt_ci(d, digits)}')
                     diff = fmt_ci(d)
                 lines.append(f'| {beta:g} | {short_schedule(s)} | {len(rs)} | '
@@ -523,10 +460,9 @@ def schedule_sensitivity(study, runs):
             score = 'success rate' if maze else 'return'
             why = (f"final {score} minus the paper's schedule's ({short_schedule(reference)}, "
                    f'{fmt_ci(ref_ci, digits)}), paired by seed: ' + '; '.join(diffs)
-                   + f' (margin +-{margin:.{digits}f}, n = {len(ref)} seeds)')
-            within = f'{SUCCESS_MARGIN:g}' if maze else f'{RELATIVE_MARGIN:.0%}'
+                   + f' (n = {len(ref)} seeds; {margin})')
             claims.append(('schedule', f'| DEXR is not sensitive to p ({setting}, beta {beta:g}):'
-                                       f" every schedule's final {score} within {within} of "
+                                       f" every schedule's final {score} within the margin of "
                                        f"the paper's | Fig. 10 | {why} | {verdict}: {said} |"))
         lines.append('')
     return '\n'.join(lines), claims

@@ -20,9 +20,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .claims import VERDICTS, equivalence, margin_for, paired_difference, schedule_study
+from .claims import VERDICTS, equivalence, paired_difference, schedule_study
 from .plotting import COLORS, pyplot, save_figure
+from .q_accuracy import q_accuracy, q_figure
+from .robustness import robustness
 from .runs import coverage_of, load_runs, short_schedule
+from .scales import margin_for
+from .settings import settings_table
 from .stats import bootstrap_ci, fmt_ci
 
 # A run's record beside the page: what the page reads as it is, the long logs gzipped (the
@@ -141,13 +145,14 @@ def td3_sanity_claim(groups):
     for task in sorted(set(ours) & set(peer)):
         m, _, _ = bootstrap_ci([r.final_score() for r in ours[task]])
         theirs = bootstrap_ci([r.final_score() for r in peer[task]])
-        margin = margin_for(theirs, False)
+        # The setting's margin (reporting/scales.py), from the cells of this grid.
+        margin = margin_for([r for rs in groups.values() for r in rs], ours[task][0])
         verdict = equivalence(paired_difference(ours[task], peer[task],
-                                                 lambda r: r.final_score()), margin, 0)
+                                                 lambda r: r.final_score()), margin.value, 0)
         rows.append(f'| our td3 matches stable-baselines3 TD3 on {task} (same hyperparameters) '
                     f'| - (A.1: TD3 as the backbone) | ours {m:.0f}, SB3 {fmt_ci(theirs, 0)} '
-                    f'(n={len(ours[task])}, {len(peer[task])}); ours - SB3 within 10% of '
-                    f"SB3's mean | {verdict} |")
+                    f'(n={len(ours[task])}, {len(peer[task])}); ours - SB3, paired by seed, '
+                    f'within the {margin} | {verdict} |')
     return rows
 
 
@@ -155,16 +160,25 @@ def td3_sanity_claim(groups):
 # without runs is reported as not run, never dropped.
 CLAIMS = [
     ('our td3 matches stable-baselines3 TD3 (same hyperparameters, Hopper)', 'A.1', 'td3'),
-    ('DEXR keeps its return as beta grows where Exp and DeRL lose it (Hopper, SparseHopper)',
-     'Fig. 5, 8', 'beta'),
+    ("DEXR keeps its return as beta grows: its own drop from the smallest to the largest beta "
+     "at most the setting's margin", 'Fig. 5, 8; Sec. 5.1', 'beta_keeps'),
+    ('DEXR loses less return than Exp and DeRL as beta grows', 'Fig. 5, 8; Sec. 5.1',
+     'beta_less'),
+    ('DEXR is favourable or comparable to the better of Exp and TD3 (locomotion, smallest beta)',
+     'Sec. 5.1, Fig. 5a', 'td3_or_exp'),
     ('DEXR solves the sparse mazes more often than td3, exp and derl (Medium/Large-UMaze)',
      'Fig. 3', 'maze'),
     ('DEXR covers more of the maze with its collected data', 'Fig. 4a', 'coverage'),
     ('DEXR returns more than EIPO on locomotion (Hopper, SparseHopper)', 'Fig. 8', 'eipo'),
-    ('DEXR over-estimates Q less than Exp', 'Fig. 9', 'q'),
+    ("DEXR's Q error, abs(Q(s0, pi(s0)) - G), is smaller than DeRL's", 'Fig. 9 (left)',
+     'q_size'),
+    ('DeRL over-estimates its Q', 'Fig. 9 (left)', 'q_derl_over'),
+    ('DEXR estimates its Q accurately (its signed error within 10% of the scale)',
+     'Fig. 9 (left)', 'q_dexr_accurate'),
+    ("DeRL's Bellman error is higher than DEXR's", 'Fig. 9 (right)', 'bellman'),
     ('the ROS graph learns like the in-process runner (dexr, beta 1, 3 seeds)', '-', 'ros'),
-    ("DEXR is not sensitive to the truncation probability p (within 10% of the paper's "
-     'schedule)', 'Fig. 10', 'schedule'),
+    ("DEXR is not sensitive to the truncation probability p (every schedule within the "
+     "setting's margin of the paper's schedule)", 'Fig. 10', 'schedule'),
     ('DEXR returns more than Exp under every schedule of p', 'Fig. 10', 'schedule_exp'),
 ]
 
@@ -261,7 +275,7 @@ def main(argv=None):
     from . import claims as rc
     out = Path(args.docs) / 'results'
     data = out / 'data'
-    sections, claims, everything, studies = [], [], [], []
+    sections, claims, everything, studies, grids = [], [], [], [], []
     by_cell = defaultdict(list)
     for root in map(Path, args.roots):
         runs = load_runs(root)
@@ -285,13 +299,16 @@ def main(argv=None):
                         f'![{root.name}]({fig.relative_to(out)})\n')
         claims += [('td3', row) for row in td3_sanity_claim(groups)]
         studies += [r for r in runs if r.path in study]
+        grids.append((root.name, runs))
         everything += [r for r in runs if r.path not in study]
         print(f'[report] {root}: {len(runs)} runs in {len(groups)} cells; wrote {fig}')
     # The questions across grids (EIPO's cells are a grid of their own), never pooling runs
     # of one task at different budgets.
     for title, analysis in (('Robustness to beta (evidence step 2)', rc.beta_robustness),
+                            ("DEXR's own drop with beta, and the better of Exp and TD3 "
+                             '(Fig. 3, 5, 8; Sec. 5.1)', robustness),
                             ('Sparse navigation (evidence step 3)', rc.maze_results),
-                            ('Q over-estimation (evidence step 4)', rc.q_overestimation),
+                            ('Q error and Bellman error (Fig. 9, evidence step 4)', q_accuracy),
                             ('The ROS graph beside the in-process runner (evidence step 5)',
                              rc.ros_twin),
                             ('bf16 beside fp32 (issue 11)', rc.precision_comparison)):
@@ -301,8 +318,11 @@ def main(argv=None):
                             f'over seeds.\n\n{text}')
             claims += rows
     fig = rc.beta_figure(everything, out / 'beta_robustness.png')
-    if fig is not None and any(key == 'beta' for key, _ in claims):
+    if fig is not None and any(key == 'beta_mean' for key, _ in claims):
         sections.append(f'![final score against beta]({fig.relative_to(out)})\n')
+    fig = q_figure(everything, out / 'q_accuracy.png')
+    if fig is not None:
+        sections.append(f'![Fig. 9: Q error and Bellman error]({fig.relative_to(out)})\n')
     if studies:
         text, rows = rc.schedule_sensitivity(studies, everything)
         fig = rc.schedule_figure(studies, everything, out / 'schedule_sensitivity.png')
@@ -312,6 +332,7 @@ def main(argv=None):
         if fig is not None:
             sections.append(f'![final score against the schedule]({fig.relative_to(out)})\n')
         claims += rows
+    sections.insert(0, settings_table(grids))      # first: how far each grid is from the paper
     tables = ['# Evidence tables (generated by `python -m dexr_ros.report`)', '', *sections]
     if claims:
         tables += ['## Claims these runs answer', '',
