@@ -1,0 +1,41 @@
+"""The per-claim table at the top of the results page (issue 47 item 1): each paper claim's
+status comes from the verdict rows that decide it, at each task's largest budget."""
+from dexr_ros.reporting.paper_claims import PaperClaim, claims_table, deciding_rows, status
+
+
+def row(task, budget, verdict, beta=None):
+    beta = f', beta {beta}' if beta else ''
+    return (f'| DEXR does it ({task}, {budget}k steps, (64, 64) nets{beta}) | Fig. 3 | 0.5 | '
+            f'{verdict}: because |')
+
+
+def test_a_claim_is_decided_by_its_rows_at_each_tasks_largest_budget():
+    claim = PaperClaim('DEXR solves it', 'Fig. 3', ('maze',), 'PointMaze-MediumUMaze', '1')
+    rows = [('maze', row('PointMaze-MediumUMaze', 50, 'no', 1)),
+            ('maze', row('PointMaze-MediumUMaze', 150, 'yes', 1)),
+            ('maze', row('PointMaze-MediumUMaze', 150, 'no', 10000)),     # another beta
+            ('maze', row('PointMaze-LargeUMaze', 150, 'no', 1)),          # another layout
+            ('coverage', row('PointMaze-MediumUMaze', 150, 'no', 1))]     # another key
+    decided = deciding_rows(claim, rows)
+    assert decided == [rows[1][1]]
+    assert status(decided) == 'reproduced'
+
+
+def test_the_status_says_only_what_the_rows_say():
+    yes, no, unknown = (row('Hopper', 30, v) for v in ('yes', 'no', 'not shown'))
+    assert status([yes, yes]) == 'reproduced'
+    assert status([no, no]) == 'not reproduced'
+    assert status([yes, no, unknown]) == 'not reproduced in 1 of 3 settings'
+    assert status([yes, unknown]) == 'not shown at these seeds (1 of 2 settings yes)'
+    assert status([], 'never run here') == 'not run: never run here'
+
+
+def test_every_paper_claim_gets_a_row_and_the_page_has_none_by_hand():
+    from dexr_ros.reporting.paper_claims import PAPER_CLAIMS
+    table = claims_table([('maze', row('PointMaze-MediumUMaze', 150, 'no', 10000))])
+    lines = table.splitlines()[2:]
+    assert len(lines) == len(PAPER_CLAIMS)
+    medium = [line for line in lines if 'MediumUMaze more often' in line and 'beta 10000' in
+              line.split(' | ')[0]]
+    assert medium and '| not reproduced |' in medium[0]
+    assert all(' not run: ' in line or ' | - |' not in line for line in lines)
