@@ -9,14 +9,16 @@ learner:
     beta: 1.0                    # A.4.3: PointMaze beta in {1, 10000}
     # hidden: the TD3 family's [256, 256] (A.4.1) when not set; eipo's [64, 64] (A.4.2)
     batch_size: 256              # A.4.1 (the TD3 family)
-    steps: 50000
+    steps: 50000                 # the main job's budget (RunConfig's default: 100000)
     seed: 0
     # start_steps: TD3's own per task when not set (A.1): 1000 here, 10000 on HalfCheetah/Ant
     eval_every: 5000
     eval_episodes: 5
     log_every: 1000
     weights_every: 10
-    threads: 2                   # the learner does the arithmetic; sim and policy are light
+    # RunConfig's default is 0 (torch's own); the main job's learner takes both cores' worth:
+    # it does the arithmetic, sim and policy are light
+    threads: 2
 policy:
   ros__parameters:
     # truncation_p, truncation_p_final, truncation_decay_start, truncation_decay_steps: the

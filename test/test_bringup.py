@@ -149,13 +149,14 @@ def test_a_user_task_decays_p_toward_one_over_its_own_time_limit():
     from dexr_ros.nodes.bringup import build_parser, resolve_params
 
     def policy_params(task):
-        params, _ = resolve_params(build_parser().parse_args(['--task', task]))
+        params, _, _ = resolve_params(build_parser().parse_args(['--task', task]))
         return params['policy']
     # A.1: p decays toward 1/H; Pendulum's TimeLimit is 200 steps, Hopper keeps A.5's 0.001
     assert policy_params('gym:Pendulum-v1')['truncation_p_final'] == pytest.approx(1 / 200)
     assert policy_params('Hopper')['truncation_p_final'] == pytest.approx(0.001)
-    # an unknown task sets no schedule here: the learner node names it and refuses
-    assert 'truncation_p_final' not in policy_params('gym:NoSuchEnv-v0')
+    # an unknown task is refused before any node starts, in one line naming it (as train does)
+    with pytest.raises(SystemExit, match="task 'gym:NoSuchEnv-v0'"):
+        policy_params('gym:NoSuchEnv-v0')
 
 
 def test_the_progress_rate_follows_the_last_seconds_of_updates():

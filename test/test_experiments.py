@@ -38,7 +38,7 @@ def test_grid_expansion_counts_td3_once_and_names_variants():
     [official] = experiments.expand_grid({'seeds': [0], 'cells': [
         {'tasks': ['Hopper'], 'algorithms': ['eipo'], 'eipo_switch': ['normalised']}]})
     assert official.variant == 'eipo-disagreement-b1-normalised-switch'
-    assert experiments._run_config(official).agent.eipo.switch_rule == 'normalised'
+    assert experiments.run_config(official).agent.eipo.switch_rule == 'normalised'
     # The per-episode decay factor of old grid files is not a number of steps: refused.
     with pytest.raises(ValueError, match=r'decay_steps \(whole env steps\)'):
         experiments.expand_grid({'cells': [{'tasks': ['Hopper'], 'algorithms': ['dexr'],
@@ -148,7 +148,7 @@ def test_an_interrupted_population_job_resumes_from_its_checkpoint(tmp_path, cap
     path.write_text(yaml.safe_dump(grid))
     specs = experiments.expand_grid(grid)
     outs = [s.directory(root) for s in specs]
-    cut = PopulationTrainer([experiments._run_config(s) for s in specs], outs, progress=False)
+    cut = PopulationTrainer([experiments.run_config(s) for s in specs], outs, progress=False)
     assert cut.train(stop_after=150) is None              # killed after its checkpoint at 150
     capfd.readouterr()
     _, failures = experiments.run_grid(path, root, workers=1)

@@ -65,7 +65,7 @@ def test_each_train_flag_sets_the_field_it_names():
 def test_each_bringup_flag_reaches_the_node_parameter_of_its_field(tmp_path):
     options = [o for o in GRAPH_OPTIONS if o.path != 'agent.algorithm']
     args = bringup.build_parser().parse_args(argv_of(options) + ['--out', str(tmp_path)])
-    params, _ = bringup.resolve_params(args)
+    params, _, _ = bringup.resolve_params(args)
     for o in options:
         value = other_value(o)
         assert params[o.node][o.param] == (list(value) if isinstance(value, tuple) else value), \
@@ -80,7 +80,7 @@ def test_a_run_config_file_gives_each_node_its_fields_and_flags_override_it(tmp_
     path.write_text(yaml.safe_dump({**to_dict(cfg), 'precision': 'fp32', 'population': 1}))
     args = bringup.build_parser().parse_args(['--config', str(path), '--seed', '9',
                                               '--out', str(tmp_path / 'r')])
-    params, _ = bringup.resolve_params(args)
+    params, _, _ = bringup.resolve_params(args)
     expected = node_params(cfg, 'learner')
     expected['seed'] = 9
     assert {k: params['learner'][k] for k in expected} == expected

@@ -13,9 +13,11 @@ and a budget; every combination runs once per seed in its own run directory
 that finished wrote summary.json and is never redone, so an interrupted grid resumes where it
 stopped (a job re-runs only its unfinished members): a population job whose members all hold
 checkpoints of that same job continues from them; any other unfinished run starts afresh.
+`config:` (RunConfig fields, or the path of a run's config.yaml) is what every cell builds on;
+a cell's entries and the grid's settings go on top of it, resolved as `train --config` resolves
+its file and flags (grids/cells.py).
 """
 import argparse
-import itertools
 import json
 import os
 import shutil
@@ -23,165 +25,17 @@ import signal
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from pathlib import Path
 
 import yaml
 
-from ..core.config import (ALGORITHMS, EIPO_SWITCH_RULES, INTRINSIC_TARGETS, PRECISIONS,
-                           RunConfig, is_maze, paper_start_steps, to_dict)
+from ..core.config import RunConfig, to_dict
 from ..nodes.domains import claim_domain
 from ..records.host import cpu_description
-
-
-# Algorithms without an intrinsic reward; sb3_td3 is stable-baselines3's TD3, the peer of ours.
-NO_INTRINSIC = ('td3', 'sb3_td3')
-
-
-@dataclass(frozen=True)
-class RunSpec:
-    task: str
-    algorithm: str
-    intrinsic: str
-    beta: float
-    seed: int
-    steps: int
-    # (p, p_final, decay_steps): p falls from the end of the warm-up over decay_steps env
-    # steps (TruncationSchedule); None: the task's A.5 schedule over the budget.
-    truncation: tuple = None
-    start_steps: int = 1000       # the grid's, or TD3's own for the task (A.1)
-    eval_every: int = 5000
-    eval_episodes: int = 5
-    hidden: tuple = (256, 256)
-    intrinsic_hidden: tuple = (256, 256)
-    impl: str = 'fast'
-    via_ros: bool = False         # train through the ROS graph (bringup) instead of in-process
-    precision: str = 'fp32'       # matmul precision of the TD3 family's learner (fp32, bf16)
-    eipo_switch: str = 'raw'      # EIPO's stage-switch rule (EipoConfig.switch_rule)
-    intrinsic_target: str = 'next_obs'   # what the forward models predict (IntrinsicConfig)
-    # The actors' update (ActorLossConfig, issue 46): ((field, value), ...) away from TD3's.
-    actor: tuple = ()
-
-    @property
-    def actor_loss(self):
-        from ..core.config import ActorLossConfig
-        return ActorLossConfig(**dict(self.actor))
-
-    @property
-    def variant(self):
-        if self.algorithm in NO_INTRINSIC:
-            name = self.algorithm
-        else:
-            name = f'{self.algorithm}-{self.intrinsic}-b{self.beta:g}'
-            if self.intrinsic_target != 'next_obs' and self.intrinsic != 'icm':
-                name += f'-{self.intrinsic_target}'
-        if self.truncation is not None and self.algorithm == 'dexr':
-            p, p_final, decay_steps = self.truncation
-            name += f'-p{p:g}-f{p_final:g}-d{decay_steps:g}'
-        if self.actor:
-            name += '-' + self.actor_loss.label
-        if self.precision != 'fp32':
-            name += f'-{self.precision}'
-        if self.algorithm == 'eipo' and self.eipo_switch != 'raw':
-            name += f'-{self.eipo_switch}-switch'
-        return name + ('-ros' if self.via_ros else '')
-
-    def directory(self, root):
-        return Path(root) / self.task / self.variant / f's{self.seed}'
-
-
-def _actor_remedy(value, alg):
-    """A grid cell's `actor` entry (a mapping of ActorLossConfig's fields) as RunSpec.actor."""
-    from ..core.config import ActorLossConfig, from_dict
-    if not isinstance(value, dict):
-        raise ValueError(f"a grid cell's actor entry is a mapping of {ActorLossConfig.__name__}"
-                         f' fields (preact_penalty, q_term, bounds, agents), got {value!r}')
-    cfg = from_dict(ActorLossConfig, value).validate(alg)
-    plain = ActorLossConfig()
-    return tuple((k, getattr(cfg, k)) for k in sorted(value) if getattr(cfg, k) !=
-                 getattr(plain, k)) if cfg.active else ()
-
-
-def _truncation_triple(t):
-    """A grid's truncation schedule: [p, p_final, decay_steps] (p falls over decay_steps env
-    steps from the end of the warm-up; 0: constant)."""
-    if not isinstance(t, (list, tuple)) or len(t) != 3 or float(t[2]) != int(t[2]):
-        raise ValueError(f'a truncation schedule is [p, p_final, decay_steps (whole env '
-                         f'steps)], got {t!r}')
-    return float(t[0]), float(t[1]), int(t[2])
-
-
-def _as_list(value, default):
-    if value is None:
-        return list(default)
-    return list(value) if isinstance(value, (list, tuple)) else [value]
-
-
-def expand_grid(grid):
-    """Every RunSpec of a grid dict (the YAML file), td3 once regardless of beta/intrinsic."""
-    if not isinstance(grid, dict) or not isinstance(grid.get('cells', []), list) or \
-            not all(isinstance(c, dict) for c in grid.get('cells', [])):
-        raise ValueError('a grid file is a mapping whose `cells` is a list of mappings '
-                         '(see config/experiments/small.yaml)')
-    seeds = _as_list(grid.get('seeds'), [0])
-    budgets = grid.get('budget', {})
-    common = {k: grid[k] for k in ('start_steps', 'eval_every', 'eval_episodes', 'impl')
-              if k in grid}
-    targets = _as_list(grid.get('intrinsic_target'), ['next_obs'])
-    if 'hidden' in grid:
-        common['hidden'] = tuple(grid['hidden'])
-    if 'intrinsic_hidden' in grid:
-        common['intrinsic_hidden'] = tuple(grid['intrinsic_hidden'])
-    specs, seen = [], set()
-    for cell in grid.get('cells', []):
-        unknown = set(cell) - {'tasks', 'algorithms', 'intrinsic', 'beta', 'truncation',
-                               'via_ros', 'seeds', 'precision', 'eipo_switch',
-                               'intrinsic_target', 'actor'}
-        if unknown:
-            raise ValueError(f'unknown keys in a grid cell: {sorted(unknown)}')
-        truncs = [_truncation_triple(t) for t in cell.get('truncation', [])] or [None]
-        precisions = _as_list(cell.get('precision'), [grid.get('precision', 'fp32')])
-        switches = _as_list(cell.get('eipo_switch'), ['raw'])
-        remedies = _as_list(cell.get('actor'), [{}])
-        for task, alg, model, beta, trunc, precision, switch, target, remedy, seed in itertools.product(
-                _as_list(cell.get('tasks'), []), _as_list(cell.get('algorithms'), ['dexr']),
-                _as_list(cell.get('intrinsic'), ['disagreement']),
-                _as_list(cell.get('beta'), [1.0]), truncs, precisions, switches,
-                _as_list(cell.get('intrinsic_target'), targets), remedies,
-                _as_list(cell.get('seeds'), seeds)):
-            if target not in INTRINSIC_TARGETS:
-                raise ValueError(f'unknown intrinsic_target {target!r} in a grid; choose from '
-                                 f'{INTRINSIC_TARGETS}')
-            if switch not in EIPO_SWITCH_RULES:
-                raise ValueError(f'unknown eipo_switch {switch!r} in a grid cell; choose from '
-                                 f'{EIPO_SWITCH_RULES}')
-            if alg not in ALGORITHMS + NO_INTRINSIC:
-                raise ValueError(f'unknown algorithm {alg!r} in a grid cell; choose from '
-                                 f'{sorted(set(ALGORITHMS + NO_INTRINSIC))}')
-            if precision not in PRECISIONS:
-                raise ValueError(f'unknown precision {precision!r} in a grid cell; choose '
-                                 f'from {PRECISIONS}')
-            if precision != 'fp32' and alg in ('eipo', 'sb3_td3'):
-                raise ValueError(f'{alg} trains in fp32 only; precision {precision} is for '
-                                 'the TD3 family')
-            family = 'PointMaze' if is_maze(task) else 'locomotion'
-            steps = int(budgets.get(task, budgets.get(family, grid.get('steps', 100_000))))
-            if alg in NO_INTRINSIC:
-                model, beta, target = 'disagreement', 0.0, 'next_obs'
-            elif model == 'icm':
-                target = 'next_obs'    # ICM predicts its own features: no target to choose
-            extra = dict(common)
-            extra.setdefault('start_steps', paper_start_steps(task))
-            spec = RunSpec(task, alg, model, float(beta), int(seed), steps,
-                           trunc if alg == 'dexr' else None, **extra,
-                           via_ros=bool(cell.get('via_ros', False)), precision=precision,
-                           eipo_switch=switch if alg == 'eipo' else 'raw',
-                           intrinsic_target=target,
-                           actor=() if alg in ('eipo', 'sb3_td3') else _actor_remedy(remedy, alg))
-            if spec not in seen:
-                seen.add(spec)
-                specs.append(spec)
-    return specs
+# What a grid file means lives in cells.py; the names stay importable from here.
+from .cells import (NO_INTRINSIC, RunSpec, expand_grid, pack_jobs, run_config,  # noqa: F401
+                    shape_of, via_ros_config)
 
 
 def run_via_ros(spec, out):
@@ -190,8 +44,7 @@ def run_via_ros(spec, out):
     out.mkdir(parents=True, exist_ok=True)
     # The same RunConfig the in-process path trains (the bringup gives each node its part).
     config = out / 'bringup.yaml'
-    config.write_text(yaml.safe_dump({**to_dict(_run_config(spec)),
-                                      'precision': spec.precision}))
+    config.write_text(yaml.safe_dump(via_ros_config(spec)))
     # Its own ROS domain, held while the cell runs, discovery on this machine only: parallel
     # cells (and test suites, benchmarks) never meet.
     start = time.monotonic()
@@ -208,28 +61,6 @@ def run_via_ros(spec, out):
     final = {k: float(v[-1]) for k, v in evals.items()} if evals else {}
     return {'env_steps': spec.steps, 'wall_seconds': time.monotonic() - start,
             'final_eval': final}
-
-
-def _run_config(spec):
-    from ..core.config import (AgentConfig, EipoConfig, IntrinsicConfig, RunConfig, TD3Config,
-                              TruncationConfig)
-    from ..core.tasks import paper_truncation, task_info
-    if spec.truncation is None:
-        trunc = paper_truncation(spec.task, spec.steps, spec.start_steps,
-                                 task_info(spec.task).horizon)
-    else:
-        p, p_final, decay_steps = spec.truncation
-        trunc = TruncationConfig(float(p), float(p_final), spec.start_steps, int(decay_steps))
-    return RunConfig(task=spec.task, steps=spec.steps, seed=spec.seed,
-                     start_steps=spec.start_steps, eval_every=spec.eval_every,
-                     eval_episodes=spec.eval_episodes, threads=1, truncation=trunc,
-                     agent=AgentConfig(algorithm=spec.algorithm, beta=spec.beta,
-                                       impl=spec.impl, td3=TD3Config(hidden=spec.hidden),
-                                       actor=spec.actor_loss,
-                                       eipo=EipoConfig(switch_rule=spec.eipo_switch),
-                                       intrinsic=IntrinsicConfig(
-                                           model=spec.intrinsic, hidden=spec.intrinsic_hidden,
-                                           target=spec.intrinsic_target)))
 
 
 def _finish(spec, out, summary):
@@ -285,14 +116,14 @@ def _run_job(specs, root, extend_from=None):
     if specs[0].algorithm == 'eipo':
         from ..runners.onpolicy import EipoTrainer
         spec = specs[0]
-        summary = EipoTrainer(_run_config(spec), outs[0], progress=False).train()
+        summary = EipoTrainer(run_config(spec), outs[0], progress=False).train()
         return [_finish(spec, outs[0], summary)]
     if specs[0].algorithm == 'sb3_td3':
         from .peer_td3 import train_sb3_td3
         spec = specs[0]
-        cfg = _run_config(replace(spec, algorithm='td3'))
+        cfg = run_config(replace(spec, algorithm='td3'))
         return [_finish(spec, outs[0], train_sb3_td3(cfg, outs[0]))]
-    trainer = PopulationTrainer([_run_config(s) for s in specs], outs, progress=False,
+    trainer = PopulationTrainer([run_config(s) for s in specs], outs, progress=False,
                                 precision=specs[0].precision, say=_say)
     return [_finish(s, out, summary) for s, out, summary in zip(specs, outs, trainer.train())]
 
@@ -354,7 +185,7 @@ def _extended(specs, outs, old_root):
             'population', [])) for c in ckpts]
         wanted = sorted(o.resolve() for o in olds)
         for spec, c, members in zip(specs, ckpts, old_members):
-            new = to_dict(_run_config(spec))
+            new = to_dict(run_config(spec))
             old = dict(c['config'], steps=new['steps'])
             if members != wanted:
                 reason = 'its runs trained in another population there'
@@ -381,32 +212,6 @@ def _extended(specs, outs, old_root):
     _say(f'continuing {len(outs)} run(s) of {specs[0].task} {specs[0].algorithm} from '
          f'{old_root} at step {trainer.t} to {specs[0].steps}')
     return trainer
-
-
-def shape_of(spec):
-    """What members of one population job must share (they may differ in seed, beta and
-    truncation schedule)."""
-    return (spec.task, spec.algorithm, spec.intrinsic, spec.hidden, spec.intrinsic_hidden,
-            spec.steps,
-            spec.start_steps, spec.eval_every, spec.eval_episodes, spec.impl, spec.precision,
-            spec.intrinsic_target, spec.actor)
-
-
-def pack_jobs(specs, population=1):
-    """Group runs of one shape into population jobs of at most `population` members;
-    via_ros runs and the reference learner stay jobs of one."""
-    if population < 1:
-        raise ValueError(f'population must be >= 1, got {population}')
-    jobs, groups = [], {}
-    for spec in specs:
-        if spec.via_ros or spec.impl == 'reference' or spec.algorithm in ('sb3_td3', 'eipo') \
-                or population == 1:
-            jobs.append((spec,))
-        else:
-            groups.setdefault(shape_of(spec), []).append(spec)
-    for group in groups.values():
-        jobs.extend(tuple(group[i:i + population]) for i in range(0, len(group), population))
-    return jobs
 
 
 def is_finished(spec, root, kept=None):

@@ -24,15 +24,13 @@ from pathlib import Path
 
 import yaml
 
-from ..core.config import (ON_POLICY, PRECISIONS, TRUNCATION_FIELDS, EipoConfig, RunConfig,
-                          from_dict, paper_start_steps, paper_truncation)
-from ..core.options import (BY_PATH, add_replay_flags, add_run_flags, flags_given, node_options,
-                            node_params)
+from ..core.config import ON_POLICY, PRECISIONS
+from ..core.options import add_replay_flags, add_run_flags
 from .exits import NO_RESTART, WRITE_FAILED
+from .graph_params import NODES, ConfigError, resolve_graph
 from .network import links_down, links_with_carrier
 
-NODE_MODULES = {'learner': 'dexr_ros.nodes.learner', 'sim': 'dexr_ros.nodes.sim',
-                'policy': 'dexr_ros.nodes.policy', 'robot': 'dexr_ros.nodes.robot'}
+NODE_MODULES = {name: f'dexr_ros.nodes.{name}' for name in NODES}
 # Remaps that join every actor pair to the one learner, whatever the namespace.
 GLOBAL_TOPICS = {'sim': ('transition', 'episode', 'learner_status'),
                  'policy': ('policy_weights',)}
@@ -116,7 +114,8 @@ def recorded_topics(actors, role='all', first_actor=0, weights=False):
 
 
 def resolve_params(args):
-    """Per-node parameter dicts from the config file and the command line."""
+    """(per-node parameter dicts, run directory, RunConfig) of the config file and the
+    command line, by the one resolver (nodes/graph_params.py, core/resolve.py)."""
     if args.resume:
         run = Path(args.resume)
         if not (run / 'checkpoint.pt').is_file():
@@ -126,129 +125,25 @@ def resolve_params(args):
             args.config = str(run / 'params' / 'resolved.yaml')
         if not args.key_dir and (run / 'keys').is_dir():
             args.key_dir = str(run / 'keys')
-    path = Path(args.config) if args.config else default_config_path()
-    try:
-        raw = yaml.safe_load(path.read_text()) or {}
-    except (OSError, yaml.YAMLError) as e:
-        raise SystemExit(f'error: cannot read config {path}: {e}')
-    if not isinstance(raw, dict):
-        raise SystemExit(f'error: {path} does not hold a mapping')
-    if raw and not set(raw) & set(NODE_MODULES):
-        raw = params_of_run_config(raw, path)
-    params = {}
-    for name in NODE_MODULES:
-        section = raw.get(name, {}) or {}
-        params[name] = dict(section.get('ros__parameters', {}) or {})
-    unknown = sorted(set(raw) - set(NODE_MODULES))
-    if unknown:
-        raise SystemExit(f'error: {path}: unknown node sections {unknown}; '
-                         f'expected {sorted(NODE_MODULES)}')
-    for option_path, value in flags_given(args, graph=True).items():
-        option = BY_PATH[option_path]
-        params[option.node][option.param] = value
-    for key in ('precision', 'replay_from', 'replay_key_dir'):
-        if getattr(args, key) is not None:
-            params['learner'][key] = getattr(args, key)
-    learner = params['learner']
     if args.actors < 1:
         raise SystemExit('error: --actors must be >= 1')
-    learner.setdefault('task', 'PointMaze-MediumUMaze')
-    learner.setdefault('algorithm', 'dexr')
-    learner.setdefault('seed', 0)
-    learner.setdefault('steps', 50000)
-    if learner['algorithm'] in ON_POLICY:
-        _on_policy_params(params)
-    else:
-        _off_policy_params(args, params)
+    path = Path(args.config) if args.config else default_config_path()
+    try:
+        cfg, params = resolve_graph(path, args)
+    except ConfigError as e:
+        raise SystemExit(f'error: {e}')
+    learner = params['learner']
+    for key in ('precision', 'replay_from', 'replay_key_dir'):
+        if getattr(args, key) is not None:
+            learner[key] = getattr(args, key)
     learner['actors'] = args.actors       # transitions from any other actor id are refused
     if args.resume:
         learner['resume'] = True
-    # What the actors must agree on with the learner comes from the learner's section.
-    for name in ('sim', 'policy'):
-        params[name]['task'] = learner['task']
-        params[name]['seed'] = learner['seed']
-    params['policy']['algorithm'] = learner['algorithm']
-    # The learner records the policy's run options in config.yaml (it does not act on them).
-    learner.update({o.param: params['policy'][o.param] for o in node_options('policy')
-                    if o.param in params['policy']})
-    if 'hidden' in learner:
-        params['policy']['hidden'] = learner['hidden']
-    out = Path(args.out or f"runs/ros-{learner['task']}-{learner['algorithm']}-s{learner['seed']}")
+        if cfg.agent.algorithm not in ON_POLICY:
+            params['policy']['resume'] = True
+    out = Path(args.out or f'runs/ros-{cfg.task}-{cfg.agent.algorithm}-s{cfg.seed}')
     learner['run_dir'] = str(out)
-    return params, out
-
-
-RUN_RECORD_KEYS = ('precision', 'device', 'population')   # beside RunConfig in config.yaml
-
-
-def params_of_run_config(raw, path):
-    """A RunConfig YAML (train's --config, a run's config.yaml) as the nodes' sections: every
-    field the graph has, given to the node that owns it (core/options.py)."""
-    record = {k: raw.pop(k) for k in (*RUN_RECORD_KEYS, 'weights_every') if k in raw}
-    try:
-        cfg = from_dict(RunConfig, raw).validate()
-    except (TypeError, ValueError) as e:
-        raise SystemExit(f'error: {path}: {e}')
-    sections = {name: {'ros__parameters': node_params(cfg, name)}
-                for name in ('learner', 'policy')}
-    learner = sections['learner']['ros__parameters']
-    if cfg.agent.algorithm in ON_POLICY:
-        # The on-policy learner node's widths and rollout are eipo's; the TD3 family's warm-up,
-        # batch, noise and schedule are not its options (_on_policy_params says so otherwise).
-        learner.update(hidden=list(cfg.agent.eipo.hidden), rollout_steps=cfg.agent.eipo.num_steps)
-        for key in ('start_steps', 'batch_size'):
-            learner.pop(key)
-        sections['policy'] = {}
-    for key in ('precision', 'weights_every'):
-        if key in record:
-            learner[key] = record[key]
-    if record.get('device', 'cpu') != 'cpu':
-        print(f"[bringup] note: {path} trained on {record['device']}; the learner node trains "
-              'on the CPU', file=sys.stderr)
-    return sections
-
-
-def _user_task_horizon(task):
-    """A user's task (gym:, module:): its own time limit, which A.1's floor 1/H needs (the
-    paper's tasks have A.5's schedule and need none). The one place the bringup builds an env
-    (and, for module:, runs the user's code), as train does for the same reason."""
-    if ':' not in task:
-        return None
-    from ..core.tasks import task_info    # builds the env once: only for a user's task
-    return task_info(task).horizon
-
-
-def _off_policy_params(args, params):
-    """The TD3 family: the defaults the paper fixes per task, TD3's warm-up (A.1) and A.5's
-    truncation schedule decaying over the budget (core/config.py says how)."""
-    learner, policy = params['learner'], params['policy']
-    learner.setdefault('start_steps', paper_start_steps(learner['task']))
-    try:
-        trunc = paper_truncation(learner['task'], learner['steps'], learner['start_steps'],
-                                 _user_task_horizon(learner['task']))
-    except ValueError:
-        trunc = None     # an unknown task: the learner node names it and refuses
-    if trunc is not None:
-        for name in TRUNCATION_FIELDS:
-            policy.setdefault(name, getattr(trunc, name))
-    if args.resume:
-        policy['resume'] = True
-    # The warm-up is counted over all actors; each policy takes its share (unless set).
-    policy.setdefault('start_steps', int(math.ceil(learner['start_steps'] / args.actors)))
-
-
-def _on_policy_params(params):
-    """EIPO: an on-policy learner node. What only the TD3 family has (warm-up, replay batch,
-    collection noise, truncation schedule) is dropped with one line saying so."""
-    learner, policy = params['learner'], params['policy']
-    dropped = [f'learner.{k}' for k in ('start_steps', 'batch_size', 'weights_every')
-               if learner.pop(k, None) is not None]
-    dropped += [f'policy.{k}' for k in (*TRUNCATION_FIELDS, 'start_steps', 'expl_noise')
-                if policy.pop(k, None) is not None]
-    if dropped:
-        print(f'[bringup] note: eipo has no warm-up, replay batch, collection noise or '
-              f'truncation schedule; ignoring {", ".join(dropped)}', file=sys.stderr)
-    policy['rollout_steps'] = learner.setdefault('rollout_steps', EipoConfig().num_steps)
+    return params, out, cfg
 
 
 PR_SET_PDEATHSIG = 1
@@ -592,7 +487,7 @@ def stop_children(children):
 
 def main(argv=None):
     args = build_parser().parse_args(argv)
-    params, out = resolve_params(args)
+    params, out, _ = resolve_params(args)
     (out / 'params').mkdir(parents=True, exist_ok=True)
     with open(out / 'params' / 'resolved.yaml', 'w') as f:
         yaml.safe_dump({k: {'ros__parameters': v} for k, v in copy.deepcopy(params).items()},

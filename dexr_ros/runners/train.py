@@ -24,10 +24,10 @@ from ..core.config import ON_POLICY, PRECISIONS, RunConfig, from_dict, replace, 
 from ..core.evaluation import eval_seed, evaluate_members
 from ..core.population import PopulationLearner, network_bytes_estimate
 from ..core.replay import PHASE_INT, PopulationReplay, buffer_bytes, replay_capacity
-from ..core.tasks import (env_state, make_task, paper_start_steps, paper_truncation,
-                         set_env_state, task_info)
+from ..core.tasks import env_state, make_task, set_env_state, task_info
 from ..core.truncation import TruncationSchedule
-from ..core.options import add_replay_flags, add_run_flags, flags_given, set_path
+from ..core.options import add_replay_flags, add_run_flags, flags_given
+from ..core.resolve import resolve_run, split_record
 from ..records.host import cpu_description, precision_warning, resolve_precision
 from ..records.runio import RunDirectory, WriteFailed, load_arrays, load_checkpoint, time_left
 
@@ -60,9 +60,6 @@ def run_streams(seed, device='cpu'):
 # Members may differ in these (and in agent.beta); everything else is the population's shape.
 MEMBER_FIELDS = ('seed', 'truncation')
 CLOCK_AFTER_UPDATES = 10     # training_steps_per_second leaves out the first updates
-# What a run directory's config.yaml records beside the RunConfig fields (config_from_args
-# reads them back, so `train --config <run>/config.yaml` trains that run again).
-RUN_RECORD_KEYS = ('precision', 'device', 'population')
 
 
 def _current_resume_state(r):
@@ -230,7 +227,7 @@ class PopulationTrainer:
                                        self.cfg.agent.td3.expl_noise, self.cfg.start_steps,
                                        [s['switch'] for s in streams],
                                        [s['explore'] for s in streams])
-        extra = dict(zip(RUN_RECORD_KEYS, (precision, device, self.k)))
+        extra = {'precision': precision, 'device': device, 'population': self.k}
         self.runs = [RunDirectory(out, {**to_dict(c), **extra}, tensorboard=tensorboard,
                                   resume=resume)
                      for c, out in zip(cfgs, out_dirs)]
@@ -576,17 +573,14 @@ def build_parser():
 
 
 def config_from_args(args):
-    """The run's config: RunConfig defaults < the --config file < flags. Where neither the file
-    nor a flag sets them, the truncation schedule is the task's A.5 one (decaying over the
-    budget) and the warm-up TD3's own for the task (A.1)."""
-    cfg, given = RunConfig(), {}
+    """The run's config, by the one resolver (core/resolve.py): RunConfig defaults < the
+    --config file < flags, the task's A.1 warm-up and A.5 schedule where neither sets them.
+    A run directory's config.yaml also says how it trained (precision, device): taken unless
+    a flag says otherwise."""
+    values = {}
     if args.config:
         with open(args.config) as f:
-            given = yaml.safe_load(f) or {}
-        if not isinstance(given, dict):
-            raise ValueError(f'{args.config} does not hold a mapping of RunConfig fields')
-        # A run directory's config.yaml: what the run was trained with, beyond RunConfig.
-        record = {k: given.pop(k) for k in RUN_RECORD_KEYS if k in given}
+            values, record = split_record(yaml.safe_load(f) or {}, args.config)
         for k in ('precision', 'device'):
             if getattr(args, k) is None and k in record:
                 setattr(args, k, str(record[k]))
@@ -594,21 +588,7 @@ def config_from_args(args):
             print(f'note: {args.config} trained as one of {record["population"]} members of '
                   'a population; this single run matches it to float rounding, not bit for '
                   'bit', file=sys.stderr)
-        cfg = from_dict(RunConfig, given)
-    flags = flags_given(args)
-    for path, value in flags.items():
-        if not path.startswith('truncation.'):
-            cfg = set_path(cfg, path, value)
-    task_info(cfg.task)  # refuses an unknown task id with the list of known ones
-    if 'start_steps' not in flags and 'start_steps' not in given:
-        cfg = replace(cfg, start_steps=paper_start_steps(cfg.task))
-    if args.paper_truncation or 'truncation' not in given:
-        cfg = replace(cfg, truncation=paper_truncation(cfg.task, cfg.steps, cfg.start_steps,
-                                                       task_info(cfg.task).horizon))
-    for path, value in flags.items():
-        if path.startswith('truncation.'):
-            cfg = set_path(cfg, path, value)
-    return cfg.validate()
+    return resolve_run(values, flags_given(args), paper_schedule=args.paper_truncation)
 
 
 def population_from_args(args, cfg):
