@@ -106,7 +106,13 @@ class PopulationReplay:
             for name in ('obs', 'action', 'reward', 'next_obs', 'not_done', 'phase'):
                 getattr(self, name)[k, :n] = state[name]
         self.size = n
-        self.ptr = (int(states[0]['ptr']) if ptr is None else int(ptr)) % self.capacity
+        if ptr is None:
+            ptr = int(states[0]['ptr'])
+            if ptr == 0 and n < self.capacity:
+                # A smaller buffer that filled exactly wrapped to 0 (a run continued to a
+                # larger budget, by another trainer too): go on after what it holds.
+                ptr = n
+        self.ptr = int(ptr) % self.capacity
 
     def sampler_state(self, k):
         return self.rngs[k].bit_generator.state

@@ -146,7 +146,7 @@ def _resumable(specs, outs):
         return None
     try:
         members = [load_checkpoint(o / 'checkpoint.pt')['resume']['population'] for o in outs]
-    except (OSError, KeyError, RuntimeError):
+    except (OSError, KeyError, RuntimeError, ValueError):    # (a format it cannot read)
         return None
     if any(sorted(m) != sorted(str(o) for o in outs) for m in members):
         return None

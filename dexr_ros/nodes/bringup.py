@@ -25,7 +25,7 @@ from pathlib import Path
 import yaml
 
 from ..core.config import ON_POLICY, PRECISIONS
-from ..core.options import add_replay_flags, add_run_flags
+from ..core.options import add_replay_flags, add_run_flags, get_path
 from .exits import NO_RESTART, WRITE_FAILED
 from .graph_params import NODES, ConfigError, resolve_graph
 from .network import links_down, links_with_carrier
@@ -121,8 +121,13 @@ def resolve_params(args):
         if not (run / 'checkpoint.pt').is_file():
             raise SystemExit(f'error: nothing to resume in {run}: it has no checkpoint.pt')
         args.out = str(run)
-        if not args.config and (run / 'params' / 'resolved.yaml').is_file():
-            args.config = str(run / 'params' / 'resolved.yaml')
+        # The run's own configuration: a graph run's node parameters, else the RunConfig an
+        # in-process run recorded (flags still go on top: --steps takes it further).
+        if not args.config:
+            for own in (run / 'params' / 'resolved.yaml', run / 'config.yaml'):
+                if own.is_file():
+                    args.config = str(own)
+                    break
         if not args.key_dir and (run / 'keys').is_dir():
             args.key_dir = str(run / 'keys')
     if args.actors < 1:
@@ -143,7 +148,28 @@ def resolve_params(args):
             params['policy']['resume'] = True
     out = Path(args.out or f'runs/ros-{cfg.task}-{cfg.agent.algorithm}-s{cfg.seed}')
     learner['run_dir'] = str(out)
+    if args.resume:
+        check_resumable(out, cfg)
     return params, out, cfg
+
+
+def check_resumable(run, cfg):
+    """Refuse, in one line and before anything is written, a checkpoint the learner could not
+    continue under `cfg` (a format this code does not read, another task or network shape)."""
+    from ..core.config import RunConfig, from_dict
+    from ..records.runio import load_checkpoint
+    try:
+        trained = from_dict(RunConfig, load_checkpoint(run / 'checkpoint.pt')['config'])
+    except ValueError as e:
+        raise SystemExit(f'error: {e}')
+    shape = ('task', 'agent.algorithm', 'agent.intrinsic.model', 'agent.td3.hidden',
+             'agent.intrinsic.hidden', 'agent.eipo.hidden')
+    differ = [p for p in shape if get_path(trained, p) != get_path(cfg, p)]
+    if differ:
+        raise SystemExit(f'error: {run} trained ' + ', '.join(
+            f'{p} {get_path(trained, p)!r}' for p in differ) + ', not ' + ', '.join(
+            f'{get_path(cfg, p)!r}' for p in differ) + ': resume it with its own '
+            'configuration (leave out --config and those flags)')
 
 
 PR_SET_PDEATHSIG = 1
@@ -466,6 +492,18 @@ def free_kib(path):
         return '?'
 
 
+def take_back(out, found):
+    """A resumed run whose learner never started: remove what this start added to its
+    directory (params/, logs/, ...; their last lines were printed), so that it is as found."""
+    added = sorted(set(os.listdir(out)) - found)
+    for name in added:
+        path = out / name
+        shutil.rmtree(path) if path.is_dir() and not path.is_symlink() else path.unlink()
+    if added:
+        print(f'[bringup] the run did not start: removed what this start added to {out} '
+              f'({", ".join(added)})', file=sys.stderr, flush=True)
+
+
 def discovery_env(mode):
     """ROS 2's own discovery variables: localhost-only unless asked (ROS_STATIC_PEERS, if set,
     passes through to every child)."""
@@ -488,6 +526,8 @@ def stop_children(children):
 def main(argv=None):
     args = build_parser().parse_args(argv)
     params, out, _ = resolve_params(args)
+    # A resumed run's directory as it was found: a start that fails takes back what it added.
+    found = set(os.listdir(out)) if args.resume else None
     (out / 'params').mkdir(parents=True, exist_ok=True)
     with open(out / 'params' / 'resolved.yaml', 'w') as f:
         yaml.safe_dump({k: {'ros__parameters': v} for k, v in copy.deepcopy(params).items()},
@@ -560,6 +600,8 @@ def main(argv=None):
         report_write_failed(full[0], out)
         return 1
     if reason == 'died':
+        if found is not None and monitor.status is None:
+            take_back(out, found)
         return 1
     print(f'[bringup] {reason}: all nodes stopped; checkpoint and metrics in {out}', flush=True)
     return STOP_SIGNALS.get(stop['signal'], 0)

@@ -18,10 +18,10 @@ from dexr_msgs.msg import EpisodeSummary, EvaluationResult, LearnerStatus, Polic
 from rclpy.node import Node
 
 from ..core.algorithms import make_learner
-from ..core.config import (OFF_POLICY, ON_POLICY, PRECISIONS, TD3Config, is_maze, replace,
-                           to_dict, validated_beta)
+from ..core.config import (OFF_POLICY, ON_POLICY, PRECISIONS, RunConfig, TD3Config, from_dict,
+                           is_maze, replace, to_dict, validated_beta)
 from ..core.evaluation import eval_seed, evaluate
-from ..core.options import config_from_params, node_options
+from ..core.options import config_from_params, get_path, node_options
 from ..core.replay import ReplayBuffer, replay_capacity
 from ..core.serialization import pack
 from ..core.tasks import EXTERNAL_REWARD_BOUND, make_task, task_info, value_bounds
@@ -112,6 +112,10 @@ class LearnerNode(Node):
         self.reject = RejectCounter(self.get_logger())
         self.signer = node_signer(self, 'learner')      # before build_core: a bag's tags
         self.build_core(precision)
+        ckpt = None
+        if resume and (Path(run_dir) / 'checkpoint.pt').is_file():
+            # Before any run file is touched: a checkpoint of another shape is refused here.
+            ckpt = self.resumable_checkpoint(Path(run_dir))
         self.run = RunDirectory(Path(run_dir), {**to_dict(self.cfg),
                                                 'weights_every': self.weights_every,
                                                 'precision': precision},
@@ -139,8 +143,8 @@ class LearnerNode(Node):
         self.updates_per_second = 0.0
         self.unchecked_gap = set()    # actors whose first step after a resume may jump
         self.episodes = 0
-        if resume and (Path(run_dir) / 'checkpoint.pt').is_file():
-            self.restore(Path(run_dir))
+        if ckpt is not None:
+            self.restore(Path(run_dir), ckpt)
         if resume:
             self.restore_runtime_values()
 
@@ -402,16 +406,35 @@ class LearnerNode(Node):
                 'actor_ids': list(self.processed),
                 'actor_steps': list(self.processed.values())}
 
-    def restore(self, run_dir):
-        """Continue a run from its last checkpoint (a restart after a crash)."""
-        ckpt = load_checkpoint(run_dir / 'checkpoint.pt')
-        self.learner.load_state_dict(ckpt['learner'])
+    def resumable_checkpoint(self, run_dir):
+        """The run's checkpoint (the learner node's own, or an in-process run's: records/runio
+        reads every format), its learner state loaded here; one line if it is not this run's."""
+        path = run_dir / 'checkpoint.pt'
+        ckpt = load_checkpoint(path)
+        trained, ours = from_dict(RunConfig, ckpt['config']), self.cfg
+        for what in ('task', 'agent.algorithm', 'agent.intrinsic.model'):
+            if get_path(trained, what) != get_path(ours, what):
+                raise ValueError(f'{path} trained {what} {get_path(trained, what)!r}, this '
+                                 f'learner is given {get_path(ours, what)!r}: resume a run '
+                                 'with its own configuration (bringup --resume takes it)')
+        try:
+            self.learner.load_state_dict(ckpt['learner'])
+        except (RuntimeError, KeyError, ValueError) as e:
+            raise ValueError(f'{path} holds networks of another shape than this learner\'s '
+                             f'({str(e).splitlines()[0][:200]}): resume a run with its own '
+                             'configuration (bringup --resume takes it)') from None
+        return ckpt
+
+    def restore(self, run_dir, ckpt):
+        """Continue a run from its checkpoint, its learner state already loaded (a restart
+        after a crash, or a run another trainer started)."""
         c = ckpt['counters']
         self.received, self.lost, self.duplicates = c['received'], c['lost'], c['duplicates']
         self.episodes = c.get('episodes', 0)
         # Versions keep rising, past every one published after this checkpoint (far fewer
         # than the gap): the actors take the restarted learner's weights as newer at once.
-        self.version, self.run_id = c['version'] + RESTART_VERSION_GAP, ckpt['run_id']
+        self.version = c['version'] + RESTART_VERSION_GAP
+        self.run_id = ckpt.get('run_id', self.run_id)
         self.processed = dict(zip(c['actor_ids'], c['actor_steps']))
         if self.buffer is not None and (run_dir / 'replay.npz').is_file():
             self.buffer.load_state_dict(load_arrays(run_dir / 'replay.npz'))

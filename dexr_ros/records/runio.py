@@ -148,6 +148,8 @@ class RunDirectory:
             raise WriteFailed(f'cannot write {self.path / "tb"}: {e.strerror or e}') from e
 
     def save_checkpoint(self, state, name='checkpoint.pt'):
+        """Every checkpoint of every trainer goes through here, stamped with its format."""
+        state = {**state, 'format': CHECKPOINT_FORMAT}
         write_atomically(self.path / name, lambda tmp: torch.save(state, tmp))
 
     def flush(self):
@@ -200,9 +202,53 @@ def load_arrays(path):
         return {k: data[k] for k in data.files}
 
 
+# The checkpoint's format. 1: every layout written before the field existed (the in-process
+# runner's, EIPO's and the learner node's, told apart by what they hold); 2: the same fields,
+# stamped. A reader takes the formats it knows, each as today's (upgraded_checkpoint).
+CHECKPOINT_FORMAT = 2
+READABLE_FORMATS = (1, 2)
+
+
+class CheckpointError(ValueError):
+    """A checkpoint this code cannot continue or read: one line naming its format and what to
+    do."""
+
+
 def load_checkpoint(path):
-    """Our own checkpoints only (a local file we wrote); weights_only refuses arbitrary code."""
-    return torch.load(path, map_location='cpu', weights_only=True)
+    """A run's checkpoint in today's layout, whoever wrote it (the in-process runner, EIPO, the
+    learner node). Our own files only (a local file we wrote); weights_only refuses arbitrary
+    code. A format this code does not know is refused (CheckpointError)."""
+    ckpt = torch.load(path, map_location='cpu', weights_only=True)
+    version = ckpt.get('format', 1) if isinstance(ckpt, dict) else None
+    if version not in READABLE_FORMATS:
+        raise CheckpointError(
+            f'{path}: checkpoint format {version}, which this dexr_ros does not read (it reads '
+            f'formats {READABLE_FORMATS[0]}-{READABLE_FORMATS[-1]}): continue the run with the '
+            'dexr_ros that wrote it, or train it again')
+    if 'learner' not in ckpt or 'config' not in ckpt:
+        raise CheckpointError(f'{path}: checkpoint format {version} without a learner state '
+                              'or config: not a run checkpoint of dexr_ros; train it again')
+    return upgraded_checkpoint(ckpt)
+
+
+def upgraded_checkpoint(ckpt):
+    """Today's layout of a readable checkpoint. `counters` (what the learner node continues
+    from) for the runners' checkpoints too: their env steps and episodes, no actor heard yet;
+    `graph`: True where the learner node wrote it (no exact in-process resume state)."""
+    ckpt = dict(ckpt)
+    ckpt['graph'] = 'counters' in ckpt and 'resume' not in ckpt
+    ckpt.setdefault('counters', {
+        'received': int(ckpt.get('env_steps', 0)), 'lost': 0, 'duplicates': 0,
+        'episodes': int(ckpt.get('episodes', 0)), 'version': 0, 'actor_ids': [],
+        'actor_steps': []})
+    if 'resume' in ckpt and 'rngs' in ckpt['resume']:
+        # An earlier layout: the generators in one "rngs" dict, the warm-up count beside them.
+        r = ckpt['resume']
+        rngs = r['rngs']
+        ckpt['resume'] = {**r, 'sampler': rngs['sampler'],
+                          'selector': {**r['selector'], 'rng': rngs['switch']},
+                          'explore': {'steps': r['explore_steps'], 'rng': rngs['explore']}}
+    return ckpt
 
 
 def load_trained(run_dir, purpose='load'):

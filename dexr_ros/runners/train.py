@@ -32,14 +32,17 @@ from ..records.host import cpu_description, precision_warning, resolve_precision
 from ..records.runio import RunDirectory, WriteFailed, load_arrays, load_checkpoint, time_left
 
 
+def _run_record(out_dir):
+    try:
+        return yaml.safe_load((Path(out_dir) / 'config.yaml').read_text()) or {}
+    except OSError:
+        return {}
+
+
 def _trained_device(ckpt, out_dir):
     if 'device' in ckpt:
         return str(ckpt['device'])
-    try:
-        record = yaml.safe_load((Path(out_dir) / 'config.yaml').read_text()) or {}
-    except OSError:
-        record = {}
-    return str(record.get('device', 'cpu'))
+    return str(_run_record(out_dir).get('device', 'cpu'))
 
 
 def run_streams(seed, device='cpu'):
@@ -60,16 +63,6 @@ def run_streams(seed, device='cpu'):
 # Members may differ in these (and in agent.beta); everything else is the population's shape.
 MEMBER_FIELDS = ('seed', 'truncation')
 CLOCK_AFTER_UPDATES = 10     # training_steps_per_second leaves out the first updates
-
-
-def _current_resume_state(r):
-    """A checkpoint's resume state in today's layout (earlier ones kept the generators in one
-    'rngs' dict and the warm-up count beside them)."""
-    if 'rngs' not in r:
-        return r
-    rngs = r['rngs']
-    return {**r, 'sampler': rngs['sampler'], 'selector': {**r['selector'], 'rng': rngs['switch']},
-            'explore': {'steps': r['explore_steps'], 'rng': rngs['explore']}}
 
 
 def check_population(cfgs):
@@ -128,12 +121,14 @@ def population_checkpoints(out_dirs):
         if not path.is_file():
             raise ValueError(f'nothing to resume in {d}: it has no checkpoint.pt')
         ckpt = load_checkpoint(path)
-        if 'resume' not in ckpt:
+        if 'resume' not in ckpt and not ckpt['graph']:
             raise ValueError(f'{d}: its checkpoint has no resume state (the reference '
                              'learner, or an env that cannot be snapshot mid-episode: '
                              'only MuJoCo tasks can)')
         return ckpt
     ckpts = [read(d) for d in out_dirs]
+    if ckpts[0]['graph']:
+        return list(out_dirs), ckpts           # a graph run: one run, one learner
     members = ckpts[0]['resume']['population']
     if len(out_dirs) == 1 and len(members) > 1:
         return members, [read(d) for d in members]
@@ -299,6 +294,9 @@ class PopulationTrainer:
         the start where nothing else depends on the budget (the caller checks that)."""
         out_dirs, ckpts = population_checkpoints(out_dirs)
         cfgs = [from_dict(RunConfig, c['config']) for c in ckpts]
+        if ckpts[0]['graph']:
+            return cls.continue_graph_run(out_dirs[0], ckpts[0], cfgs[0], progress,
+                                          tensorboard, say, steps)
         if steps is not None:
             check_longer_budget(out_dirs, ckpts, cfgs, steps)
             cfgs = [replace(c, steps=int(steps)) for c in cfgs]
@@ -313,10 +311,34 @@ class PopulationTrainer:
         # longer budget) goes on writing after what it holds.
         self.buffer.load_member_states(
             replays, ptr=None if steps is None else len(replays[0]['reward']))
-        states = [_current_resume_state(c['resume']) for c in ckpts]
+        states = [c['resume'] for c in ckpts]
         for k, (ckpt, state) in enumerate(zip(ckpts, states)):
             self.load_member_state(k, ckpt, state)
         self.load_episodes_in_flight(states)
+        return self
+
+    @classmethod
+    def continue_graph_run(cls, out_dir, ckpt, cfg, progress=True, tensorboard=True, say=None,
+                           steps=None):
+        """A run the ROS graph trained (its learner node's checkpoint), continued in-process:
+        its learner, replay, env steps and episodes go on; the episode in flight, the
+        generators and the actors' state were the nodes' and start afresh here."""
+        t = int(ckpt['counters']['received'])
+        if steps is not None:
+            if steps < t:
+                raise ValueError(f'{out_dir} is at step {t}; it cannot continue to {steps}')
+            cfg = replace(cfg, steps=int(steps))
+        if cfg.agent.algorithm in ON_POLICY or cfg.agent.impl == 'reference':
+            raise ValueError(f'{out_dir}: only the fast or compiled learner of a graph run '
+                             'continues in-process')
+        record = _run_record(out_dir)
+        self = cls([cfg], [out_dir], progress, tensorboard, record.get('precision', 'fp32'),
+                   'cpu', say=say, resume=True)
+        self.learner.load_member_states([ckpt['learner']])
+        if (Path(out_dir) / 'replay.npz').is_file():
+            self.buffer.load_member_states([load_arrays(Path(out_dir) / 'replay.npz')])
+        self.t, self.episodes[0] = t, int(ckpt['counters']['episodes'])
+        self.acting.explore[0].steps = t        # the graph's warm-up is behind it
         return self
 
     def load_member_state(self, k, ckpt, state):

@@ -1,0 +1,91 @@
+"""A run continues under the other trainer (issue 48 item 2): an in-process `train` run under
+`bringup --resume` (with the run's own configuration, not the default one), a graph run under
+`train --resume`; a refused resume leaves the run directory as it found it, and a checkpoint
+of a format this code does not read is refused in one line."""
+import csv
+import os
+import subprocess
+import sys
+
+import pytest
+import torch
+
+from dexr_ros.records.runio import CheckpointError, load_checkpoint
+
+SMALL = ['--hidden', '8', '8', '--intrinsic-hidden', '8', '8', '--batch-size', '32',
+         '--start-steps', '100', '--eval-every', '150', '--eval-episodes', '1',
+         '--log-every', '50', '--threads', '1', '--precision', 'fp32']
+
+
+def last_row(path):
+    with open(path, newline='') as f:
+        return list(csv.DictReader(f))[-1]
+
+
+def bringup(*argv):
+    return subprocess.run([sys.executable, '-m', 'dexr_ros.bringup', '--no-progress', *argv],
+                          capture_output=True, text=True, timeout=300)
+
+
+def train(*argv):
+    from dexr_ros.train import main
+    return main([*argv, '--no-progress'])
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_a_train_run_continues_under_bringup_resume(tmp_path, ros_domain_id):
+    run = tmp_path / 'run'
+    assert train('--task', 'Hopper', '--steps', '300', *SMALL, '--out', str(run)) == 0
+    proc = bringup('--resume', str(run), '--steps', '500')
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    ckpt = load_checkpoint(run / 'checkpoint.pt')
+    # Its own configuration (Hopper, (8, 8)), its 300 steps and 200 updates went on: 200 more
+    # steps, one update each.
+    assert ckpt['config']['task'] == 'Hopper' and ckpt['config']['agent']['td3']['hidden'] == [8, 8]
+    assert ckpt['counters']['received'] == 500 and ckpt['learner']['updates'] == 400
+    row = last_row(run / 'evaluations.csv')
+    assert (int(row['env_steps']), int(row['updates'])) == (500, 400)
+    assert 'size mismatch' not in proc.stderr
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_a_graph_run_continues_under_train_resume(tmp_path, ros_domain_id):
+    run = tmp_path / 'run'
+    proc = bringup('--task', 'Hopper', '--steps', '300', *SMALL, '--out', str(run))
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    episodes = load_checkpoint(run / 'checkpoint.pt')['counters']['episodes']
+    assert train('--resume', str(run), '--steps', '500') == 0
+    ckpt = load_checkpoint(run / 'checkpoint.pt')
+    assert ckpt['env_steps'] == 500 and ckpt['learner']['updates'] == 400
+    assert ckpt['episodes'] > episodes                   # its episodes counted on
+    row = last_row(run / 'evaluations.csv')
+    assert (int(row['env_steps']), int(row['updates'])) == (500, 400)
+
+
+def test_a_resume_of_another_shape_is_refused_before_anything_is_written(tmp_path):
+    run = tmp_path / 'run'
+    assert train('--task', 'Hopper', '--steps', '120', *SMALL, '--out', str(run)) == 0
+    found = sorted(os.listdir(run))
+    proc = bringup('--resume', str(run), '--hidden', '16', '16')
+    assert proc.returncode != 0
+    assert "agent.td3.hidden (8, 8)" in proc.stderr and len(proc.stderr.splitlines()) == 1
+    assert sorted(os.listdir(run)) == found
+
+
+def test_a_checkpoint_of_an_unknown_format_is_refused_in_one_line(tmp_path, capsys):
+    run = tmp_path / 'run'
+    assert train('--task', 'Hopper', '--steps', '120', *SMALL, '--out', str(run)) == 0
+    ckpt = torch.load(run / 'checkpoint.pt', weights_only=True)
+    torch.save({**ckpt, 'format': 99}, run / 'checkpoint.pt')
+    with pytest.raises(CheckpointError, match='checkpoint format 99'):
+        load_checkpoint(run / 'checkpoint.pt')
+    capsys.readouterr()
+    assert train('--resume', str(run)) == 2
+    err = capsys.readouterr().err.strip()
+    assert 'checkpoint format 99' in err and 'reads formats 1-2' in err
+    assert len(err.splitlines()) == 1
+    proc = bringup('--resume', str(run))
+    assert proc.returncode != 0 and 'checkpoint format 99' in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1
