@@ -17,7 +17,7 @@ ENTRY_POINTS = {
     'ctl': 'dexr_ros.ctl:main',
     'export': 'dexr_ros.export:main',
     'deploy': 'dexr_ros.deploy:main',
-    'robot': 'dexr_ros.nodes.robot:main',
+    'robot': 'dexr_ros.standin.robot:main',
     'report': 'dexr_ros.report:main',
     'render': 'dexr_ros.render:main',
     'lsvi_compare': 'dexr_ros.lsvi_compare:main',

@@ -1,10 +1,10 @@
 """python -m dexr_ros.ctl: parameters and status of a running graph without ros2cli.
 
-A command of the package; the code is in dexr_ros/nodes/ctl.py.
+A command of the package; the code is in dexr_ros/client/ctl.py.
 """
 import sys
 
-from .nodes.ctl import main
+from .client.ctl import main
 
 if __name__ == '__main__':
     sys.exit(main())

@@ -11,7 +11,7 @@ from dexr_msgs.msg import Action, EpisodeSummary, LearnerStatus, Observation, Tr
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from dexr_ros.nodes.auth import AuthError, Keyring   # the page's reference signer
+from dexr_ros.security.auth import AuthError, Keyring   # the page's reference signer
 
 STEP = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 TRANSITIONS = QoSProfile(depth=256, reliability=ReliabilityPolicy.RELIABLE)

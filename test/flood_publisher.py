@@ -13,7 +13,7 @@ from dexr_msgs.msg import (Action, EpisodeSummary, LearnerStatus, Observation, P
                            Transition)
 
 from dexr_ros.nodes import qos
-from dexr_ros.nodes.auth import Keyring
+from dexr_ros.security.auth import Keyring
 from dexr_ros.nodes.messages import to_f32
 
 TOPICS = (('observation', Observation, qos.STEP), ('action', Action, qos.STEP),

@@ -19,7 +19,7 @@ def make_graph(context, executor, run_dir, horizon=40, learner_extra=None, polic
     Signed by default, as a run is (issue 43: a test graph then hears no other run's
     messages): keys of its own beside run_dir, or those in `key_dir`. key_dir=None runs it
     unsigned, for a test of the checks that stand behind the signatures."""
-    from dexr_ros.nodes.auth import create_run_keys, write_actor_keys
+    from dexr_ros.security.auth import create_run_keys, write_actor_keys
     from dexr_ros.nodes.learner import LearnerNode
     from dexr_ros.nodes.policy import PolicyNode
     from dexr_ros.nodes.sim import SimNode

@@ -140,7 +140,7 @@ def test_the_learner_node_warm_starts_from_a_bag(tmp_path, ros_context):
 
 @pytest.mark.ros
 def test_a_keyed_learner_takes_only_the_rows_its_runs_actors_tagged(tmp_path, ros_context):
-    from dexr_ros.nodes.auth import Keyring, create_run_keys, write_actor_keys
+    from dexr_ros.security.auth import Keyring, create_run_keys, write_actor_keys
     from dexr_ros.nodes.learner import LearnerNode
     from graph_helpers import overrides
     ours = write_actor_keys(create_run_keys(tmp_path / 'keys'), [0])
@@ -175,7 +175,7 @@ def test_a_keyed_learner_takes_only_the_rows_its_runs_actors_tagged(tmp_path, ro
 
 def test_train_replay_from_with_the_recording_runs_keys_takes_only_its_actors_rows(tmp_path,
                                                                                     capsys):
-    from dexr_ros.nodes.auth import Keyring, create_run_keys, write_actor_keys
+    from dexr_ros.security.auth import Keyring, create_run_keys, write_actor_keys
     from dexr_ros.train import main as train_main
     ours = write_actor_keys(create_run_keys(tmp_path / 'keys'), [0])
     other = write_actor_keys(create_run_keys(tmp_path / 'other'), [0])

@@ -146,7 +146,7 @@ def test_a_gymnasium_env_trains_through_the_graph(tmp_path, ros_domain_id):
 
 
 def test_a_user_task_decays_p_toward_one_over_its_own_time_limit():
-    from dexr_ros.nodes.bringup import build_parser, resolve_params
+    from dexr_ros.supervisor.bringup import build_parser, resolve_params
 
     def policy_params(task):
         params, _, _ = resolve_params(build_parser().parse_args(['--task', task]))
@@ -160,7 +160,7 @@ def test_a_user_task_decays_p_toward_one_over_its_own_time_limit():
 
 
 def test_the_progress_rate_follows_the_last_seconds_of_updates():
-    from dexr_ros.nodes.bringup import WindowRate
+    from dexr_ros.supervisor.watch import WindowRate
     rate = WindowRate(window=10.0)
     assert rate.add(0.0, 0) == 0.0
     assert rate.add(5.0, 20) == pytest.approx(4.0)      # before the learner's first log window
@@ -170,7 +170,7 @@ def test_the_progress_rate_follows_the_last_seconds_of_updates():
 
 
 def test_the_progress_rate_starts_over_when_a_restarted_learner_counts_from_its_checkpoint():
-    from dexr_ros.nodes.bringup import WindowRate
+    from dexr_ros.supervisor.watch import WindowRate
     rate = WindowRate(window=10.0)
     rate.add(0.0, 0)
     rate.add(5.0, 500)
@@ -185,7 +185,8 @@ def test_the_respawn_limit_restarts_a_dying_node_that_many_times_then_gives_up(t
     refused its parameters (code 2) is not restarted at all."""
     import os
     import types
-    from dexr_ros.nodes.bringup import Child, supervise
+    from dexr_ros.supervisor.children import Child
+    from dexr_ros.supervisor.watch import supervise
     monitor = types.SimpleNamespace(take_pending=lambda: None, status=None, restarts=0,
                                     episodes=0, last_eval=None)
     stop = {'signal': None}
@@ -234,7 +235,7 @@ def test_a_train_runs_config_yaml_starts_a_graph_run_with_the_same_settings(tmp_
 
 
 def test_links_with_carrier_reads_sysfs(tmp_path):
-    from dexr_ros.nodes.network import links_with_carrier
+    from dexr_ros.supervisor.network import links_with_carrier
     for name, carrier in (('lo', '1'), ('eth0', '1'), ('veth1', '0'), ('wlan0', None)):
         (tmp_path / name).mkdir()
         if carrier is not None:              # (an interface set down has no readable carrier)
@@ -243,29 +244,30 @@ def test_links_with_carrier_reads_sysfs(tmp_path):
     assert links_with_carrier(tmp_path / 'absent') == set()
     # What a restart waits for: the run's links that are there and do not carry (one that is
     # gone for good holds nothing).
-    from dexr_ros.nodes.network import links_down
+    from dexr_ros.supervisor.network import links_down
     assert links_down({'eth0', 'veth1', 'wlan0', 'gone0'}, tmp_path) == {'veth1', 'wlan0'}
 
 
 def test_a_restart_waits_until_the_runs_links_carry_again(tmp_path, capsys, monkeypatch):
     """A node that died while a link of the run is down is started again only once the link
-    carries (nodes/network.py: started before, it would never use that link)."""
+    carries (supervisor/network.py: started before, it would never use that link)."""
     import os
     import types
-    from dexr_ros.nodes import bringup
+    from dexr_ros.supervisor import watch
+    from dexr_ros.supervisor.children import Child
     carrying = {'polls': 0}
 
     def links():                     # eth0 down for the first 5 polls, then back
         carrying['polls'] += 1
         return {'eth0'} if carrying['polls'] > 5 else set()
-    monkeypatch.setattr(bringup, 'links_down', lambda wanted: wanted - links())
-    monkeypatch.setattr(bringup, 'POLL_SECONDS', 0.01)
+    monkeypatch.setattr(watch, 'links_down', lambda wanted: wanted - links())
+    monkeypatch.setattr(watch, 'POLL_SECONDS', 0.01)
     monitor = types.SimpleNamespace(take_pending=lambda: None, status=None, restarts=0,
                                     episodes=0, last_eval=None)
-    learner = bringup.Child('learner', [sys.executable, '-c', 'import sys; sys.exit(5)'],
-                            tmp_path / 'learner.log', dict(os.environ))
-    reason, dead = bringup.supervise([learner], monitor, 100, False, {'signal': None},
-                                     respawn=1, links=frozenset({'eth0'}))
+    learner = Child('learner', [sys.executable, '-c', 'import sys; sys.exit(5)'],
+                    tmp_path / 'learner.log', dict(os.environ))
+    reason, dead = watch.supervise([learner], monitor, 100, False, {'signal': None},
+                                   respawn=1, links=frozenset({'eth0'}))
     assert (reason, dead, learner.restarts) == ('died', learner, 1)
     assert carrying['polls'] == 6            # held through every poll while eth0 was down
     err = capsys.readouterr().err

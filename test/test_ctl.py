@@ -4,7 +4,7 @@ import sys
 
 import pytest
 
-from dexr_ros.nodes.ctl import parse_value
+from dexr_ros.client.ctl import parse_value
 from graph_helpers import close_nodes, make_graph
 
 pytestmark = pytest.mark.ros

@@ -71,7 +71,7 @@ def test_the_deploy_node_imports_no_torch():
 
 def _nodes(ros_context, executor, policy_dir, seed, **deploy_params):
     from dexr_ros.nodes.deploy import DeployNode
-    from dexr_ros.nodes.robot import RobotNode
+    from dexr_ros.standin.robot import RobotNode
     from graph_helpers import overrides
     robot = RobotNode(context=ros_context, parameter_overrides=overrides(
         {'task': 'Hopper', 'seed': seed, 'lockstep': True, 'resend_period': 0.2}))

@@ -7,6 +7,7 @@ import yaml
 
 from dexr_ros.reporting import figures
 from dexr_ros.reporting.runs import load_runs
+from dexr_ros.grids import cells
 from dexr_ros.grids import grid as experiments
 
 pytestmark = pytest.mark.slow
@@ -84,16 +85,16 @@ def test_runs_of_one_shape_pack_into_population_jobs():
     flat = [s for job in jobs for s in job]
     assert len(flat) == len(specs) and set(flat) == set(specs)       # every run, once
     assert max(len(job) for job in jobs) <= 3
-    four = [experiments.RunSpec('Hopper', 'exp', 'icm', 1.0, seed, 300) for seed in range(4)]
+    four = [cells.RunSpec('Hopper', 'exp', 'icm', 1.0, seed, 300) for seed in range(4)]
     assert [len(j) for j in experiments.pack_jobs(four, 3)] == [3, 1]     # capped at K
     for job in jobs:
-        assert len({experiments.shape_of(s) for s in job}) == 1         # one shape per job
+        assert len({cells.shape_of(s) for s in job}) == 1         # one shape per job
     # dexr on PointMaze: beta 1 and 100 share a shape -> one job of two members.
     maze_dexr = [j for j in jobs if j[0].task == 'PointMaze-MediumUMaze'
                  and j[0].algorithm == 'dexr']
     assert [len(j) for j in maze_dexr] == [2]
     assert all(len(j) == 1 for j in experiments.pack_jobs(specs, 1))
-    ros = experiments.RunSpec('Hopper', 'dexr', 'disagreement', 1.0, 0, 300, via_ros=True)
+    ros = cells.RunSpec('Hopper', 'dexr', 'disagreement', 1.0, 0, 300, via_ros=True)
     assert experiments.pack_jobs([ros, ros], 4) == [(ros,), (ros,)]
     with pytest.raises(ValueError, match='population must be >= 1'):
         experiments.pack_jobs(specs, 0)

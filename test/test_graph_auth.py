@@ -11,7 +11,7 @@ from dexr_msgs.msg import (Action, EpisodeSummary, EvaluationResult, LearnerStat
 
 from dexr_ros.core.serialization import pack
 from dexr_ros.nodes import qos
-from dexr_ros.nodes.auth import (AuthError, Keyring, create_run_keys, load_key,
+from dexr_ros.security.auth import (AuthError, Keyring, create_run_keys, load_key,
                                  write_actor_keys)
 from dexr_ros.nodes.messages import to_f32, weights_fields
 from graph_helpers import graph_with_forger

@@ -11,7 +11,7 @@ import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.serialization import serialize_message
 
-from dexr_ros.nodes.auth import create_run_keys, write_actor_keys
+from dexr_ros.security.auth import create_run_keys, write_actor_keys
 from dexr_ros.nodes.messages import RejectCounter
 from graph_helpers import graph_with_forger
 

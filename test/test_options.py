@@ -7,7 +7,7 @@ import yaml
 from dexr_ros.core.config import RunConfig, from_dict, to_dict
 from dexr_ros.core.options import (BY_PATH, GRAPH_OPTIONS, OPTIONS, get_path, leaf_paths,
                                    node_params)
-from dexr_ros.nodes import bringup
+from dexr_ros.supervisor import bringup
 from dexr_ros.runners import train
 
 

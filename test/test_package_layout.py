@@ -9,13 +9,16 @@ import dexr_ros
 ROOT = Path(dexr_ros.__file__).parent
 # Lower imports higher never, and folders of one layer never import each other: core is the
 # algorithms, theory the linear-MDP track, records what a run writes (run directories, host
-# facts, bags), runners train in-process, deployment exports a trained policy, reporting reads
-# runs into figures and the evidence page, video renders a policy, nodes are the ROS graph,
-# benchmarks measure, grids run experiments, and the top level holds only the commands
-# (python -m dexr_ros.<command>).
-LAYERS = {'core': 0, 'theory': 1, 'records': 1, 'runners': 2, 'deployment': 2, 'reporting': 2,
-          'video': 2, 'nodes': 3, 'benchmarks': 4, 'grids': 4}
-TOP = 5
+# facts, bags), security the run's keys and signatures, runners train in-process, deployment
+# exports a trained policy, reporting reads runs into figures and the evidence page, video
+# renders a policy, nodes are the ROS graph's rclpy nodes and their helpers, supervisor the
+# bringup that starts and watches them, client the ctl client of a running graph, standin the
+# MuJoCo stand-in robot, benchmarks measure, grids run experiments, and the top level holds
+# only the commands (python -m dexr_ros.<command>).
+LAYERS = {'core': 0, 'theory': 1, 'records': 1, 'security': 1, 'runners': 2, 'deployment': 2,
+          'reporting': 2, 'video': 2, 'nodes': 3, 'supervisor': 4, 'client': 4, 'standin': 4,
+          'benchmarks': 5, 'grids': 5}
+TOP = 6
 
 
 def module_name(path):
@@ -172,7 +175,7 @@ def test_the_checker_sees_a_cycle_and_a_wrong_arrow(monkeypatch):
 def test_the_bringup_finds_its_default_config_from_where_it_now_lives():
     """The move to nodes/ once left `python -m dexr_ros.bringup` (the README's main command)
     looking for dexr_ros/config/default.yaml."""
-    from dexr_ros.nodes.bringup import default_config_path
+    from dexr_ros.supervisor.bringup import default_config_path
     path = default_config_path()
     assert path.is_file() and path == ROOT.parent / 'config' / 'default.yaml'
 

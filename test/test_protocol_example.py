@@ -4,7 +4,7 @@ from pathlib import Path
 
 import pytest
 
-from dexr_ros.nodes.auth import create_run_keys, write_actor_keys
+from dexr_ros.security.auth import create_run_keys, write_actor_keys
 from example_sim_node import ExampleSim
 from graph_helpers import close_nodes, overrides
 

@@ -6,8 +6,8 @@ import yaml
 from dexr_ros.core.config import RunConfig, to_dict
 from dexr_ros.core.options import BY_PATH, GRAPH_OPTIONS, get_path, leaf_paths, set_path
 from dexr_ros.grids import cells
-from dexr_ros.nodes import bringup
-from dexr_ros.nodes.graph_params import config_of_sections
+from dexr_ros.supervisor import bringup
+from dexr_ros.supervisor.params import config_of_sections
 from dexr_ros.runners import train
 
 from test_options import other_value

@@ -6,7 +6,7 @@ from std_msgs.msg import Float64
 
 from dexr_msgs.msg import EpisodeSummary
 from dexr_ros.nodes import qos
-from dexr_ros.nodes.auth import create_run_keys, write_actor_keys
+from dexr_ros.security.auth import create_run_keys, write_actor_keys
 from graph_helpers import close_nodes, overrides
 
 pytestmark = pytest.mark.ros
@@ -17,7 +17,7 @@ def test_the_learner_trains_through_joint_states_and_commands(ros_context, execu
     import rclpy
     from dexr_ros.nodes.learner import LearnerNode
     from dexr_ros.nodes.policy import PolicyNode
-    from dexr_ros.nodes.robot import RobotNode
+    from dexr_ros.standin.robot import RobotNode
     from dexr_ros.nodes.robot_adapter import RobotAdapterNode
     keys = str(write_actor_keys(create_run_keys(tmp_path / 'keys'), [0]))
     common = {'task': 'Hopper', 'seed': 0, 'key_dir': keys}
@@ -62,7 +62,7 @@ def test_a_step_the_robot_never_answers_is_abandoned_and_the_robot_reset(ros_con
     its episode, resets the robot and goes on."""
     import rclpy
     from dexr_ros.nodes.policy import PolicyNode
-    from dexr_ros.nodes.robot import RobotNode
+    from dexr_ros.standin.robot import RobotNode
     from dexr_ros.nodes.robot_adapter import ABANDON_AFTER, RobotAdapterNode
     common = {'task': 'Hopper', 'seed': 0}
     policy = PolicyNode(context=ros_context, parameter_overrides=overrides({

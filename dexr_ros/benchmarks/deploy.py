@@ -28,7 +28,7 @@ def measure(policy_dir, rate, seconds, lockstep):
     from std_msgs.msg import Float64MultiArray
 
     from ..nodes.deploy import DeployNode
-    robot = subprocess.Popen([sys.executable, '-m', 'dexr_ros.nodes.robot', '--ros-args',
+    robot = subprocess.Popen([sys.executable, '-m', 'dexr_ros.standin.robot', '--ros-args',
                               '-p', 'task:=Hopper', '-p', f'lockstep:={str(lockstep).lower()}'],
                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     rclpy.init()

@@ -246,7 +246,7 @@ def message_costs(hidden, repeats=2000):
     from dexr_msgs.msg import LearnerStatus, PolicyWeights, Transition
     from rclpy.serialization import deserialize_message, serialize_message
 
-    from ..nodes.auth import Keyring, create_run_keys, write_actor_keys
+    from ..security.auth import Keyring, create_run_keys, write_actor_keys
     from ..nodes.messages import check_transition, to_f32, weights_fields
     with tempfile.TemporaryDirectory() as tmp:
         keys = create_run_keys(Path(tmp) / 'keys')
@@ -313,8 +313,8 @@ def monitor_cpu(seconds=8.0, rate=100.0):
     statuses seen)}."""
     import resource
 
-    from ..nodes.auth import Keyring
-    from ..nodes.bringup import POLL_SECONDS, Monitor
+    from ..security.auth import Keyring
+    from ..supervisor.watch import POLL_SECONDS, Monitor
 
     def cpu():
         r = resource.getrusage(resource.RUSAGE_SELF)

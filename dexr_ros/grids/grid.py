@@ -33,9 +33,7 @@ import yaml
 from ..core.config import RunConfig, to_dict
 from ..nodes.domains import claim_domain
 from ..records.host import cpu_description
-# What a grid file means lives in cells.py; the names stay importable from here.
-from .cells import (NO_INTRINSIC, RunSpec, expand_grid, pack_jobs, run_config,  # noqa: F401
-                    shape_of, via_ros_config)
+from .cells import NO_INTRINSIC, expand_grid, pack_jobs, run_config, via_ros_config
 
 
 def run_via_ros(spec, out):

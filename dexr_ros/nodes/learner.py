@@ -30,7 +30,8 @@ from ..records.host import cpu_description, precision_warning, resolve_precision
 from ..records.runio import RunDirectory, load_arrays, load_checkpoint
 from ..records.runtime import RuntimeLog
 from . import qos
-from .auth import SignedPublisher, bag_tag_check, checked, node_signer
+from ..security.auth import bag_tag_check
+from .signing import SignedPublisher, checked, node_signer
 from .diagnostics import Diagnostics
 from .messages import Rejected, RejectCounter, check_transition, weights_fields
 from .params import (accept, bool_param, coerce_yaml_numbers, declare_options, float_param,

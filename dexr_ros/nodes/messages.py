@@ -4,10 +4,11 @@ Float arrays cross without per-element Python copies: array('f').frombytes on se
 np.frombuffer on receipt (DESIGN.md: ~1 ms and ~15 us for 1M floats, against 75 ms for a list).
 Every check raises Rejected with a reason the node logs (throttled) and counts.
 """
-import re
 from array import array
 
 import numpy as np
+
+from ..security.auth import refusal_kind
 
 PHASES = (0, 1)
 
@@ -95,7 +96,6 @@ class RejectCounter:
     values they carry.
     """
     MAX_KINDS = 32
-    _NUMBER = re.compile(r'(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?')
 
     def __init__(self, logger, period=5.0):
         self.logger = logger
@@ -105,7 +105,7 @@ class RejectCounter:
         self.logged = {}
 
     def kind_of(self, what, reason):
-        kind = f'{what}: {self._NUMBER.sub("N", str(reason))[:80]}'
+        kind = refusal_kind(what, reason)
         if kind not in self.counts and len(self.counts) >= self.MAX_KINDS:
             kind = f'{what}: other'
         return kind

@@ -25,7 +25,7 @@ from ..core.tasks import task_spaces
 from ..core.truncation import TruncationSchedule
 from ..records.runtime import RuntimeLog
 from . import qos
-from .auth import SignedPublisher, checked, node_signer
+from .signing import SignedPublisher, checked, node_signer
 from .diagnostics import Diagnostics
 from .messages import Rejected, RejectCounter, check_observation, to_f32
 from .params import (accept, bool_param, coerce_yaml_numbers, declare_options, int_list_param,

@@ -2,7 +2,7 @@
 
 A second way to train (docs/deploy.md, "Training through standard topics"): where the sim node
 steps an env itself, this node drives a robot that answers each command with one joint state
-(lockstep: the MuJoCo stand-in, nodes/robot.py, or a driver doing the same; a robot streaming
+(lockstep: the MuJoCo stand-in, standin/robot.py, or a driver doing the same; a robot streaming
 states at its own rate would need a timed step, not built) through `joint_states`
 (sensor_msgs/JointState) and `commands`
 (std_msgs/Float64MultiArray, one value per actuated joint: the deploy node's units), and resets

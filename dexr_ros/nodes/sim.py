@@ -17,7 +17,7 @@ from rclpy.node import Node
 
 from ..core.tasks import make_task, task_info
 from . import qos
-from .auth import SignedPublisher, checked, node_signer
+from .signing import SignedPublisher, checked, node_signer
 from .diagnostics import Diagnostics
 from .messages import Rejected, RejectCounter, check_action, to_f32
 from .params import task_param, bool_param, float_param, int_param

@@ -658,9 +658,7 @@ def _train(trainer):
     return trainer.train()
 
 
-def main(argv=None, tag_check=None):
-    """tag_check(key_dir): a bag's check_tag under that run's keys (the graph's keys live
-    in nodes/, a layer above this one: the train command passes it in)."""
+def main(argv=None):
     args = build_parser().parse_args(argv)
     if args.resume:
         return resume_main(args)
@@ -670,10 +668,9 @@ def main(argv=None, tag_check=None):
             if not args.replay_from:
                 raise ValueError('--replay-key-dir names the keys of a --replay-from bag; '
                                  'give the bag too')
-            if tag_check is None:
-                raise ValueError('--replay-key-dir: tags are checked by the train command, '
-                                 'python -m dexr_ros.train')
-            replay_check = tag_check(args.replay_key_dir)
+            # Each row's tag against its actor's key, as the learner node checks the topic's.
+            from ..security.auth import bag_tag_check
+            replay_check = bag_tag_check(args.replay_key_dir)
         cfg = config_from_args(args)
         args.device = args.device or 'cpu'
         args.precision = args.precision or 'auto'           # issue 31, goal 3

@@ -11,29 +11,22 @@ rest and exits 1. It imports neither the core's models nor the nodes' internals:
 the message types (to watch progress) and the core's plain config tables (per-task defaults).
 """
 import argparse
-import collections
 import copy
-import math
 import os
 import shutil
 import signal
-import subprocess
 import sys
-import time
 from pathlib import Path
 
 import yaml
 
 from ..core.config import ON_POLICY, PRECISIONS
 from ..core.options import add_replay_flags, add_run_flags, get_path
-from .exits import NO_RESTART, WRITE_FAILED
-from .graph_params import NODES, ConfigError, resolve_graph
-from .network import links_down, links_with_carrier
-
-NODE_MODULES = {name: f'dexr_ros.nodes.{name}' for name in NODES}
-# Remaps that join every actor pair to the one learner, whatever the namespace.
-GLOBAL_TOPICS = {'sim': ('transition', 'episode', 'learner_status'),
-                 'policy': ('policy_weights',)}
+from ..nodes.exits import NO_RESTART, WRITE_FAILED
+from .children import STOP_SIGNALS, start_children, stop_children
+from .network import links_with_carrier
+from .params import ConfigError, resolve_graph
+from .watch import Monitor, supervise
 
 
 def default_config_path():
@@ -115,7 +108,7 @@ def recorded_topics(actors, role='all', first_actor=0, weights=False):
 
 def resolve_params(args):
     """(per-node parameter dicts, run directory, RunConfig) of the config file and the
-    command line, by the one resolver (nodes/graph_params.py, core/resolve.py)."""
+    command line, by the one resolver (supervisor/params.py, core/resolve.py)."""
     if args.resume:
         run = Path(args.resume)
         if not (run / 'checkpoint.pt').is_file():
@@ -172,208 +165,6 @@ def check_resumable(run, cfg):
             'configuration (leave out --config and those flags)')
 
 
-PR_SET_PDEATHSIG = 1
-STOP_SIGNALS = {signal.SIGINT: 0, signal.SIGTERM: 0, signal.SIGHUP: 128 + signal.SIGHUP}
-
-
-def _die_with_parent(parent_pid):
-    """preexec_fn: the child gets SIGINT (a clean stop: the learner writes its checkpoint)
-    when the bringup dies, even by SIGKILL, so no node is ever left training on its own."""
-    def preexec():
-        try:
-            import ctypes
-            ctypes.CDLL('libc.so.6', use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGINT)
-        except (OSError, AttributeError):
-            pass                      # not Linux: the bringup's own stop still applies
-        if os.getppid() != parent_pid:
-            os._exit(1)               # the bringup died before prctl took effect
-    return preexec
-
-
-class Child:
-    def __init__(self, name, cmd, log_path, env):
-        self.name, self.cmd, self.env = name, cmd, env
-        self.log_path = log_path
-        self.restarts = 0
-        self.held = False        # dead, its restart waiting for a link to come back
-        self.log = open(log_path, 'w')
-        self._start()
-
-    def _start(self):
-        # Own session: the terminal's Ctrl-C reaches the bringup only, which stops children
-        # in order (actors before the learner).
-        self.proc = subprocess.Popen(self.cmd, stdout=self.log, stderr=subprocess.STDOUT,
-                                     env=self.env, start_new_session=True,
-                                     preexec_fn=_die_with_parent(os.getpid()))
-
-    def restart(self, extra_args=()):
-        """Start the same node again (its log goes on in the same file)."""
-        self.restarts += 1
-        self.log.write(f'\n[bringup] restart {self.restarts}\n')
-        self.log.flush()
-        self.cmd = self.cmd + [a for a in extra_args if a not in self.cmd]
-        self._start()
-
-    def alive(self):
-        return self.proc.poll() is None
-
-    def interrupt(self):
-        if self.alive():
-            self.proc.send_signal(signal.SIGINT)
-
-    def wait(self, timeout):
-        try:
-            self.proc.wait(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            self.proc.kill()
-            self.proc.wait(timeout=10)
-        self.log.close()
-
-    def tail(self, lines=15):
-        try:
-            return ''.join(open(self.log_path).readlines()[-lines:])
-        except OSError:
-            return ''
-
-
-def write_params_file(path, params):
-    # '/**' matches the node whatever its namespace.
-    with open(path, 'w') as f:
-        yaml.safe_dump({'/**': {'ros__parameters': params}}, f, sort_keys=False)
-
-
-def start_children(params, out, actors, role='all', first_actor=0, record=None, world='sim'):
-    """record: (bag directory, topics) to start a recorder first, or None. world 'robot': a
-    stand-in robot and the robot adapter per actor, in the sim's place."""
-    (out / 'params').mkdir(parents=True, exist_ok=True)
-    (out / 'logs').mkdir(parents=True, exist_ok=True)
-    env = dict(os.environ, PYTHONUNBUFFERED='1')
-    children = []
-    if record is not None:
-        bag, topics = record
-        pfile = out / 'params' / 'recorder.yaml'
-        write_params_file(pfile, {'bag_dir': str(bag), 'topics': topics})
-        children.append(Child('recorder', [sys.executable, '-m', 'dexr_ros.nodes.recorder',
-                                           '--ros-args', '--params-file', str(pfile)],
-                              out / 'logs' / 'recorder.log', env))
-        # Subscribed before anyone publishes, so the bag's counts are the learner's.
-        deadline = time.monotonic() + 60
-        while not (Path(bag) / 'metadata.yaml').is_file() and time.monotonic() < deadline:
-            if not children[0].alive():
-                raise SystemExit(f'error: the recorder exited; see {out / "logs"}/recorder.log')
-            time.sleep(0.1)
-        time.sleep(1.0)       # DDS discovery of its subscriptions
-
-    def launch(kind, label, node_params, namespace):
-        pfile = out / 'params' / f'{label}.yaml'
-        write_params_file(pfile, node_params)
-        module = NODE_MODULES[kind]
-        if kind in ('learner', 'policy') and node_params.get('algorithm') in ON_POLICY:
-            module = f'dexr_ros.nodes.onpolicy_{kind}'
-        if kind == 'sim' and world == 'robot':
-            module = 'dexr_ros.nodes.robot_adapter'
-        cmd = [sys.executable, '-m', module, '--ros-args', '--params-file',
-               str(pfile)]
-        if namespace:
-            cmd += ['-r', f'__ns:={namespace}']
-        for topic in GLOBAL_TOPICS.get(kind, ()):
-            cmd += ['-r', f'{topic}:=/{topic}']
-        children.append(Child(label, cmd, out / 'logs' / f'{label}.log', env))
-
-    if role in ('all', 'learner'):
-        launch('learner', 'learner', params['learner'], None)
-    if role == 'learner':
-        return children
-    # Actors on other hosts may exist too: a host of --role actors always namespaces its own.
-    named = actors > 1 or role == 'actors'
-    for i in range(first_actor, first_actor + actors):
-        ns = f'/actor_{i}' if named else None
-        suffix = f'_{i}' if named else ''
-        if world == 'robot':      # resets only when the adapter asks: episodes are its own
-            launch('robot', 'robot' + suffix, {
-                **params['robot'], 'task': params['sim']['task'],
-                'seed': params['sim']['seed'] + 1000 * i, 'lockstep': True,
-                'episodes': 'external'}, ns)
-        for kind in ('sim', 'policy'):
-            node_params = dict(params[kind], actor_id=i)
-            if kind == 'policy':   # its schedule's decay survives restarts and --resume
-                node_params.setdefault('state_file', str(out / f'policy{suffix}_state.json'))
-            launch(kind, kind + suffix, node_params, ns)
-    return children
-
-
-class Monitor:
-    """A small rclpy node that watches learner status, evaluations and episodes."""
-
-    def __init__(self, signer):
-        import rclpy
-        from dexr_msgs.msg import EpisodeSummary, EvaluationResult, LearnerStatus
-
-        from .auth import AuthError
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-        from rclpy.signals import SignalHandlerOptions
-        # The bringup handles SIGINT/SIGTERM/SIGHUP itself (supervise): rclpy's handlers
-        # would shut the context down under it and leave the children running.
-        rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-        self.rclpy = rclpy
-        self.node = rclpy.create_node('bringup')
-        # One executor for the node's life (rclpy.spin_once adds and removes the node per call).
-        self.executor = SingleThreadedExecutor()
-        self.executor.add_node(self.node)
-        self.handled = 0   # callbacks run (refused messages included): take_pending's progress
-        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        events = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
-        self.status = None
-        self.last_eval = None
-        self.episodes = 0
-        self.refused = 0
-        self.restarts = 0
-
-        def verified(callback):
-            # A forged status could say "done" and end the run: only the learner's count.
-            def on_message(msg):
-                self.handled += 1
-                try:
-                    signer.check(msg)
-                except AuthError:
-                    self.refused += 1
-                    return
-                callback(msg)
-            return on_message
-        self.node.create_subscription(LearnerStatus, '/learner_status',
-                                      verified(self._on_status), latched)
-        self.node.create_subscription(EvaluationResult, '/evaluation', verified(self._on_eval),
-                                      events)
-        self.node.create_subscription(EpisodeSummary, '/episode', verified(self._on_episode),
-                                      events)
-
-    def _on_status(self, msg):
-        self.status = msg
-
-    def _on_eval(self, msg):
-        self.last_eval = msg
-
-    def _on_episode(self, msg):
-        self.episodes += 1
-
-    def take_pending(self, limit=200):
-        """Run the callbacks of what has arrived since the last call, without waiting. The
-        monitor polls (POLL_SECONDS) instead of waking for every status the learner sends
-        (one per transition): the status is latched at depth 1, so a poll sees the newest."""
-        for _ in range(limit):
-            before = self.handled
-            self.executor.spin_once(timeout_sec=0)
-            if self.handled == before:
-                return
-
-    def close(self):
-        self.executor.shutdown()
-        self.node.destroy_node()
-        self.rclpy.try_shutdown()
-
-
 def catch_stop_signals():
     """SIGINT, SIGTERM and SIGHUP all ask for a clean stop; returns the state they set."""
     stop = {'signal': None}
@@ -388,89 +179,6 @@ def catch_stop_signals():
 
 # The bringup's wake-up period. It woke for every LearnerStatus (one per transition) and
 # redrew its progress bar each time: ~10% of a core at 90 steps/s, taken from the learner.
-POLL_SECONDS = 0.25
-
-
-class WindowRate:
-    """A count's rate over the last `window` seconds of polls. The learner's own
-    updates_per_second changes only every log_every updates: the progress line read 0 for the
-    first minutes of a loaded run."""
-
-    def __init__(self, window=10.0):
-        self.window, self.marks = window, collections.deque()
-
-    def add(self, t, count):
-        if self.marks and count < self.marks[-1][1]:
-            self.marks.clear()        # a learner restarted from its checkpoint counts from it
-        self.marks.append((t, count))
-        while len(self.marks) > 2 and t - self.marks[1][0] >= self.window:
-            self.marks.popleft()
-        t0, c0 = self.marks[0]
-        return (count - c0) / (t - t0) if t > t0 else 0.0
-
-
-def supervise(children, monitor, steps, progress, stop, respawn=0, links=frozenset()):
-    """Run until done, a stop signal, or a child's death past `respawn` restarts of it.
-    A dead sim or policy is started again; a dead learner is started again from its last
-    checkpoint (resume:=true), each once the network `links` the run started on carry again
-    (nodes/network.py: a node started while one is down would never use it). Returns
-    (reason, dead child)."""
-    bar = None
-    if progress:
-        from tqdm import tqdm
-        bar = tqdm(total=steps or None, unit='step', dynamic_ncols=True, file=sys.stderr)
-    last_print, rate = 0.0, WindowRate()
-    try:
-        while True:
-            time.sleep(POLL_SECONDS)
-            monitor.take_pending()
-            for child in children:
-                if child.alive():
-                    continue
-                # Refused parameters, a full disk: starting it again cannot help.
-                if child.restarts >= respawn or child.proc.returncode in NO_RESTART \
-                        or (monitor.status and monitor.status.done):
-                    return 'died', child
-                down = sorted(links_down(links)) if links else []
-                if down:
-                    if not child.held:
-                        print(f'[bringup] {child.name} died with code {child.proc.returncode}; '
-                              f'its restart waits for {", ".join(down)} to carry again (a node '
-                              'started while a link is down would never use it)',
-                              file=sys.stderr, flush=True)
-                        child.held = True
-                    continue
-                child.held = False
-                print(f'[bringup] {child.name} died with code {child.proc.returncode}; '
-                      f'restart {child.restarts + 1} of {respawn}. Last lines of '
-                      f'{child.log_path}:\n{child.tail(8)}', file=sys.stderr, flush=True)
-                # The learner from its checkpoint, a policy with its decayed schedule.
-                child.restart(['-p', 'resume:=true'] if child.name.startswith(('learner',
-                                                                               'policy')) else ())
-                monitor.restarts += 1
-            if stop['signal'] is not None:
-                return f'stopped by {signal.Signals(stop["signal"]).name}', None
-            s = monitor.status
-            if s is None:
-                continue
-            post = {'episodes': monitor.episodes, 'updates': s.updates,
-                    'upd/s': f'{rate.add(time.monotonic(), s.updates):.1f}'}
-            if monitor.last_eval is not None:
-                post['eval_return'] = f'{monitor.last_eval.mean_return:.2f}'
-                if not math.isnan(monitor.last_eval.success_rate):
-                    post['eval_success'] = f'{monitor.last_eval.success_rate:.2f}'
-            if bar is not None:
-                bar.n = s.trained_steps
-                bar.set_postfix(post, refresh=True)
-            elif time.monotonic() - last_print > 10:
-                last_print = time.monotonic()
-                print(f'[bringup] steps {s.trained_steps}/{steps} ' + ' '.join(
-                    f'{k}={v}' for k, v in post.items()), flush=True)
-            if s.done:
-                return 'done', None
-    finally:
-        if bar is not None:
-            bar.close()
 
 
 def report_write_failed(child, out):
@@ -510,19 +218,6 @@ def discovery_env(mode):
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'SUBNET' if mode == 'subnet' else 'LOCALHOST'
 
 
-def stop_children(children):
-    """The actors, then the learner (its checkpoint), then the recorder, which takes in what
-    they sent last before it closes the bag."""
-    actors = [c for c in children if c.name not in ('learner', 'recorder')]
-    learner = [c for c in children if c.name == 'learner']
-    recorder = [c for c in children if c.name == 'recorder']
-    for group, timeout in ((actors, 15), (learner, 60), (recorder, 15)):
-        for c in group:
-            c.interrupt()
-        for c in group:
-            c.wait(timeout)
-
-
 def main(argv=None):
     args = build_parser().parse_args(argv)
     params, out, _ = resolve_params(args)
@@ -549,7 +244,7 @@ def main(argv=None):
     stop = catch_stop_signals()   # before any child exists: no signal can orphan one
     # The run's keys: files in a 0700 directory, named in each node's parameters (no key ever
     # goes into a params file or onto a topic; docs/protocol.md says who holds which).
-    from .auth import AuthError, Keyring, create_run_keys, write_actor_keys
+    from ..security.auth import AuthError, Keyring, create_run_keys, write_actor_keys
     ids = range(args.first_actor, args.first_actor + args.actors)
     try:
         if args.role == 'actors':

@@ -23,9 +23,9 @@ from std_msgs.msg import Float64, Float64MultiArray, UInt64
 
 from ..core.tasks import make_task
 from ..deployment.sidecar import COMMAND_UNITS, action_of_command
-from .params import bool_param, coerce_yaml_numbers, float_param, int_param, str_param, \
+from ..nodes.params import bool_param, coerce_yaml_numbers, float_param, int_param, str_param, \
     task_param
-from .spin import run_node
+from ..nodes.spin import run_node
 
 
 class RobotNode(Node):

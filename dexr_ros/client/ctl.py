@@ -121,7 +121,7 @@ class Ctl:
         from diagnostic_msgs.msg import DiagnosticArray
         from dexr_msgs.msg import LearnerStatus
 
-        from . import qos
+        from ..nodes import qos
         seen, diags = [], {}
         self.node.create_subscription(LearnerStatus, '/learner_status', seen.append,
                                       qos.STATUS)

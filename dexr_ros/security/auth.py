@@ -24,6 +24,7 @@ directory neither signs nor checks (and says so once, at start).
 import hashlib
 import hmac
 import os
+import re
 import secrets
 import stat
 import struct
@@ -292,47 +293,16 @@ class Keyring:
             self.guard.check(msg)
 
 
-def node_signer(node, role, actor_ids=()):
-    """A node's Keyring from its `key_dir` parameter ('' = unauthenticated)."""
-    from .params import str_param
-    path = str_param(node, 'key_dir', '', "this run's key directory (<run dir>/keys: see "
-                     'docs/protocol.md); empty: no authentication')
-    if not path:
-        node.get_logger().warning('no key_dir: messages are neither signed nor checked, so '
-                                  'anyone on this ROS domain can inject them')
-        return Keyring()
-    try:
-        return Keyring.from_dir(path, role, actor_ids)
-    except AuthError as e:
-        raise ValueError(str(e)) from None
+_NUMBER = re.compile(r'(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?')
 
 
-class SignedPublisher:
-    """A publisher whose every message is signed first."""
-
-    def __init__(self, publisher, signer):
-        self.publisher, self.signer = publisher, signer
-
-    def publish(self, msg):
-        self.publisher.publish(self.signer.sign(msg))
-
-    def get_subscription_count(self):
-        return self.publisher.get_subscription_count()
+def refusal_kind(what, reason):
+    """What was refused and why, its numbers taken out and cut at 80 characters ('tag: no
+    key for actor N'): the kinds a count is kept of stay few, whatever a message carries."""
+    return f'{what}: {_NUMBER.sub("N", str(reason))[:80]}'
 
 
-def checked(signer, reject, what, callback):
-    """A subscription callback that refuses (and counts) messages without a valid tag, and
-    replays."""
-    def on_message(msg):
-        try:
-            signer.check(msg)
-        except AuthError as e:
-            return reject(what, str(e))
-        return callback(msg)
-    return on_message
-
-
-def bag_tag_check(key_dir, kind_of, signer=None):
+def bag_tag_check(key_dir, kind_of=refusal_kind, signer=None):
     """check(cdr bytes) for records/bags.transitions: a recorded Transition's tag against its
     actor's key, derived from the recording run's actors.key in key_dir (or `signer`'s, a
     learner's own keyring). Raises ValueError with kind_of('tag', reason): the caller keeps
