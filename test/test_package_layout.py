@@ -219,3 +219,15 @@ def test_no_module_reads_another_ones_private_names():
     # The check sees both kinds.
     assert sorted(private_uses('lrn._per_agent(x)\nfrom .a import _b\nself._c\n')) == [
         'import _b', 'lrn._per_agent']
+
+
+# Modules above the size of one job, each with its reason (issue 48 item 4: no module over
+# about 450 lines; a larger one holds more than its name says).
+LONG_MODULES = {'reporting/claims.py': 'its split is its owner\'s, under way'}
+
+
+def test_no_module_holds_more_than_one_job():
+    long = {str(p.relative_to(ROOT)): n for p in ROOT.rglob('*.py')
+            for n in (len(p.read_text().splitlines()),) if n > 460}
+    assert set(long) <= set(LONG_MODULES), {k: v for k, v in long.items()
+                                             if k not in LONG_MODULES}

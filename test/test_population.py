@@ -253,7 +253,7 @@ def test_a_run_resumed_mid_window_logs_the_rate_of_the_steps_it_took(tmp_path, m
     # A clock that runs at exactly 100 env steps/s: every window must log about 100. The
     # window after a resume mid-window holds fewer than log_every steps (it logged 224).
     import types
-    import dexr_ros.runners.train as train_module
+    import dexr_ros.runners.population as train_module   # where the training loop keeps time
     cfgs = [replace(c, task='Hopper', steps=260, eval_every=100, log_every=65)
             for c in members('exp', 'disagreement')[:2]]
     cut = [tmp_path / f'cut{k}' for k in range(2)]

@@ -108,7 +108,7 @@ def _learning_config(task, steps, start_steps, hidden, seed, log_every):
 def in_process_learning_rate(cfg, out):
     """The runner's windowed env steps/s (one update each) over its learning phase, and the
     number of windows."""
-    from ..runners.train import Trainer
+    from ..runners.population import Trainer
     Trainer(cfg, out, progress=False, tensorboard=False).train()
     # train.csv has rows for learning windows only, each log_every steps of its own time.
     return _windowed_mean(out / 'train.csv', 'steps_per_second', 0)

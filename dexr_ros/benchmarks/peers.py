@@ -20,7 +20,7 @@ from ..core.algorithms import make_learner
 from ..core.config import PRECISIONS, AgentConfig, IntrinsicConfig, RunConfig
 from ..core.stacked import ONE_OUTPUT_MODES, bf16_matmul_mode, one_output as one_output_mode
 from ..core.tasks import make_task
-from ..runners.train import Trainer
+from ..runners.population import Trainer
 from ..records.host import cpu_description
 from .learner import filled_buffer, interleaved
 

@@ -19,7 +19,7 @@ import torch
 
 from ..core.config import AgentConfig, IntrinsicConfig, RunConfig, TD3Config
 from ..core.stacked import ONE_OUTPUT_MODES, bf16_matmul_mode, one_output
-from ..runners.train import CLOCK_AFTER_UPDATES, PopulationTrainer
+from ..runners.population import CLOCK_AFTER_UPDATES, PopulationTrainer
 from ..records.host import cpu_description
 
 WARMUP = 500   # random-action steps before learning, per member

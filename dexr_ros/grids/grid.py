@@ -8,7 +8,7 @@ A grid file lists cells (tasks x algorithms x intrinsic models x beta x truncati
 and a budget; every combination runs once per seed in its own run directory
 <root>/<task>/<variant>/s<seed>. With `population: K` in the grid file, runs of one shape
 (task, algorithm, intrinsic, sizes, budget) train K at a time as one population job
-(dexr_ros.train.PopulationTrainer); `precision: bf16` (the grid's, or a cell's list, e.g.
+(runners/population.py PopulationTrainer); `precision: bf16` (the grid's, or a cell's list, e.g.
 [fp32, bf16] side by side) runs their matmuls in bf16. A run
 that finished wrote summary.json and is never redone, so an interrupted grid resumes where it
 stopped (a job re-runs only its unfinished members): a population job whose members all hold
@@ -93,7 +93,7 @@ def run_job(specs, root, extend_from=None):
 
 
 def _run_job(specs, root, extend_from=None):
-    from ..runners.train import PopulationTrainer
+    from ..runners.population import PopulationTrainer
     outs = [s.directory(root) for s in specs]
     resumable, note = _resumable(specs, outs), {}
     if resumable is not None:        # a retried or re-run job: where its checkpoints left it
@@ -139,7 +139,7 @@ def _resumable(specs, outs):
     """The job's population, continued from its checkpoints, if every member has one from
     this same job (an interrupted grid goes on where it stopped); else None."""
     from ..records.runio import load_checkpoint
-    from ..runners.train import PopulationTrainer
+    from ..runners.population import PopulationTrainer
     if not _in_process_population(specs[0]):
         return None
     try:
@@ -170,7 +170,7 @@ def _extended(specs, outs, old_root):
     old_root (copied into the new root), where that equals training them to the new
     budget from the start; else None, with the reason in the log."""
     from ..records.runio import load_checkpoint
-    from ..runners.train import PopulationTrainer
+    from ..runners.population import PopulationTrainer
     olds = [s.directory(old_root) for s in specs]
     reason = None
     if not _in_process_population(specs[0]):

@@ -18,31 +18,29 @@ from dexr_msgs.msg import EpisodeSummary, EvaluationResult, LearnerStatus, Polic
 from rclpy.node import Node
 
 from ..core.algorithms import make_learner
-from ..core.config import (OFF_POLICY, ON_POLICY, PRECISIONS, RunConfig, TD3Config, from_dict,
-                           is_maze, replace, to_dict, validated_beta)
+from ..core.config import (OFF_POLICY, ON_POLICY, PRECISIONS, TD3Config, is_maze, replace,
+                           to_dict, validated_beta)
 from ..core.evaluation import eval_seed, evaluate
-from ..core.options import config_from_params, get_path, node_options
+from ..core.options import config_from_params, node_options
 from ..core.replay import ReplayBuffer, replay_capacity
 from ..core.serialization import pack
 from ..core.tasks import EXTERNAL_REWARD_BOUND, make_task, task_info, value_bounds
 from ..records.bags import transitions
 from ..records.host import cpu_description, precision_warning, resolve_precision
-from ..records.runio import RunDirectory, load_arrays, load_checkpoint
+from ..records.runio import RunDirectory
 from ..records.runtime import RuntimeLog
 from . import qos
 from ..security.auth import bag_tag_check
 from .signing import SignedPublisher, checked, node_signer
 from .diagnostics import Diagnostics
+from .learner_checkpoints import LearnerCheckpoints
 from .messages import Rejected, RejectCounter, check_transition, weights_fields
 from .params import (accept, bool_param, coerce_yaml_numbers, declare_options, float_param,
                      int_param, refuse, str_param, tell_values)
 from .spin import run_node
 
 
-RESTART_VERSION_GAP = 2 ** 20
-
-
-class LearnerNode(Node):
+class LearnerNode(LearnerCheckpoints, Node):
     """The TD3 family's learner; nodes/onpolicy_learner.py overrides the hooks for EIPO."""
     ALGORITHMS = OFF_POLICY
     DEFAULT_HIDDEN = TD3Config().hidden
@@ -392,63 +390,6 @@ class LearnerNode(Node):
             msg.stamp = self.get_clock().now().to_msg()
             self.eval_pub.publish(msg)
         self.save_checkpoint()
-
-    def save_checkpoint(self):
-        # The replay first: a checkpoint never names more data than is on disk.
-        if self.buffer is not None:
-            self.run.save_arrays('replay.npz', self.buffer.state_dict())
-        self.run.save_checkpoint({'env_steps': self.received, 'learner': self.learner.state_dict(),
-                                  'config': to_dict(self.cfg), 'run_id': self.run_id,
-                                  'counters': self.counters()})
-
-    def counters(self):
-        return {'received': self.received, 'lost': self.lost, 'episodes': self.episodes,
-                'duplicates': self.duplicates, 'version': self.version,
-                'actor_ids': list(self.processed),
-                'actor_steps': list(self.processed.values())}
-
-    def resumable_checkpoint(self, run_dir):
-        """The run's checkpoint (the learner node's own, or an in-process run's: records/runio
-        reads every format), its learner state loaded here; one line if it is not this run's."""
-        path = run_dir / 'checkpoint.pt'
-        ckpt = load_checkpoint(path)
-        trained, ours = from_dict(RunConfig, ckpt['config']), self.cfg
-        for what in ('task', 'agent.algorithm', 'agent.intrinsic.model'):
-            if get_path(trained, what) != get_path(ours, what):
-                raise ValueError(f'{path} trained {what} {get_path(trained, what)!r}, this '
-                                 f'learner is given {get_path(ours, what)!r}: resume a run '
-                                 'with its own configuration (bringup --resume takes it)')
-        try:
-            self.learner.load_state_dict(ckpt['learner'])
-        except (RuntimeError, KeyError, ValueError) as e:
-            raise ValueError(f'{path} holds networks of another shape than this learner\'s '
-                             f'({str(e).splitlines()[0][:200]}): resume a run with its own '
-                             'configuration (bringup --resume takes it)') from None
-        return ckpt
-
-    def restore(self, run_dir, ckpt):
-        """Continue a run from its checkpoint, its learner state already loaded (a restart
-        after a crash, or a run another trainer started)."""
-        c = ckpt['counters']
-        self.received, self.lost, self.duplicates = c['received'], c['lost'], c['duplicates']
-        self.episodes = c.get('episodes', 0)
-        # Versions keep rising, past every one published after this checkpoint (far fewer
-        # than the gap): the actors take the restarted learner's weights as newer at once.
-        self.version = c['version'] + RESTART_VERSION_GAP
-        self.run_id = ckpt.get('run_id', self.run_id)
-        self.processed = dict(zip(c['actor_ids'], c['actor_steps']))
-        if self.buffer is not None and (run_dir / 'replay.npz').is_file():
-            self.buffer.load_state_dict(load_arrays(run_dir / 'replay.npz'))
-        # The actors went on while this learner was down: their next step is a known gap.
-        self.unchecked_gap = set(self.processed)
-        self.rate_mark = (time.monotonic(), self.learner.updates)
-        self.restore_extra(c)
-        held = f', {len(self.buffer)} in replay' if self.buffer is not None else ''
-        self.get_logger().info(f'resumed run {self.run_id} at {self.received} transitions, '
-                               f'{self.learner.updates} updates{held}')
-
-    def restore_extra(self, counters):
-        pass
 
     def finish(self):
         """The budget is spent: final evaluation and checkpoint, then no more updates."""
