@@ -89,3 +89,22 @@ def test_a_checkpoint_of_an_unknown_format_is_refused_in_one_line(tmp_path, caps
     proc = bringup('--resume', str(run))
     assert proc.returncode != 0 and 'checkpoint format 99' in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_a_resume_whose_learner_cannot_start_leaves_the_run_as_it_found_it(tmp_path,
+                                                                          ros_domain_id):
+    """The learner refuses an unreadable replay (one line, no respawn), and the bringup takes
+    back what the start added (params/, logs/, keys/): a second try meets the same directory."""
+    run = tmp_path / 'run'
+    assert train('--task', 'Hopper', '--steps', '120', *SMALL, '--out', str(run)) == 0
+    (run / 'replay.npz').write_bytes(b'not an npz')
+    found = {p.name: p.read_bytes() for p in run.iterdir() if p.is_file()}
+    found_dirs = sorted(p.name for p in run.iterdir() if p.is_dir())
+    proc = bringup('--resume', str(run))
+    assert proc.returncode == 1
+    assert 'replay.npz cannot be read back' in proc.stderr
+    assert 'restart 1 of' not in proc.stderr                 # refused, not respawned
+    assert {p.name: p.read_bytes() for p in run.iterdir() if p.is_file()} == found
+    assert sorted(p.name for p in run.iterdir() if p.is_dir()) == found_dirs

@@ -31,7 +31,8 @@ class LearnerCheckpoints:
 
     def resumable_checkpoint(self, run_dir):
         """The run's checkpoint (the learner node's own, or an in-process run's: records/runio
-        reads every format), its learner state loaded here; one line if it is not this run's."""
+        reads every format), its learner state and replay loaded here, before any run file is
+        touched; one line (ValueError: no respawn) if it is not this run's or cannot be read."""
         path = run_dir / 'checkpoint.pt'
         ckpt = load_checkpoint(path)
         trained, ours = from_dict(RunConfig, ckpt['config']), self.cfg
@@ -46,6 +47,13 @@ class LearnerCheckpoints:
             raise ValueError(f'{path} holds networks of another shape than this learner\'s '
                              f'({str(e).splitlines()[0][:200]}): resume a run with its own '
                              'configuration (bringup --resume takes it)') from None
+        replay = run_dir / 'replay.npz'
+        if self.buffer is not None and replay.is_file():
+            try:
+                self.buffer.load_state_dict(load_arrays(replay))
+            except Exception as e:  # noqa: BLE001 - numpy's, zipfile's: the file is unusable
+                raise ValueError(f'{replay} cannot be read back ({type(e).__name__}: '
+                                 f'{str(e)[:200]}): the run cannot continue from it') from None
         return ckpt
 
     def restore(self, run_dir, ckpt):
@@ -59,8 +67,6 @@ class LearnerCheckpoints:
         self.version = c['version'] + RESTART_VERSION_GAP
         self.run_id = ckpt.get('run_id', self.run_id)
         self.processed = dict(zip(c['actor_ids'], c['actor_steps']))
-        if self.buffer is not None and (run_dir / 'replay.npz').is_file():
-            self.buffer.load_state_dict(load_arrays(run_dir / 'replay.npz'))
         # The actors went on while this learner was down: their next step is a known gap.
         self.unchecked_gap = set(self.processed)
         self.rate_mark = (time.monotonic(), self.learner.updates)
