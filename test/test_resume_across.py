@@ -108,3 +108,23 @@ def test_a_resume_whose_learner_cannot_start_leaves_the_run_as_it_found_it(tmp_p
     assert 'restart 1 of' not in proc.stderr                 # refused, not respawned
     assert {p.name: p.read_bytes() for p in run.iterdir() if p.is_file()} == found
     assert sorted(p.name for p in run.iterdir() if p.is_dir()) == found_dirs
+
+
+def test_the_resume_check_compares_the_networks_of_the_runs_algorithm(tmp_path):
+    """An eipo graph run records its widths in td3.hidden too (the on-policy learner node's
+    `hidden`): its resume compares eipo's widths only, and a TD3-family run its own."""
+    from dexr_ros.core.config import RunConfig, replace, to_dict
+    from dexr_ros.core.options import set_path
+    from dexr_ros.supervisor.bringup import check_resumable
+    eipo = set_path(set_path(replace(RunConfig(), task='Hopper'), 'agent.algorithm', 'eipo'),
+                    'agent.eipo.hidden', (16, 16))
+    recorded = set_path(eipo, 'agent.td3.hidden', (16, 16))
+    torch.save({'format': 2, 'learner': {}, 'config': to_dict(recorded)},
+               tmp_path / 'checkpoint.pt')
+    check_resumable(tmp_path, eipo)                           # the same run: no refusal
+    with pytest.raises(SystemExit, match=r'agent.eipo.hidden \(16, 16\)'):
+        check_resumable(tmp_path, set_path(eipo, 'agent.eipo.hidden', (8, 8)))
+    dexr = replace(RunConfig(), task='Hopper')
+    torch.save({'format': 2, 'learner': {}, 'config': to_dict(dexr)}, tmp_path / 'checkpoint.pt')
+    with pytest.raises(SystemExit, match=r'agent.td3.hidden \(256, 256\)'):
+        check_resumable(tmp_path, set_path(dexr, 'agent.td3.hidden', (8, 8)))

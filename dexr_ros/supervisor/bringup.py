@@ -155,8 +155,11 @@ def check_resumable(run, cfg):
         trained = from_dict(RunConfig, load_checkpoint(run / 'checkpoint.pt')['config'])
     except ValueError as e:
         raise SystemExit(f'error: {e}')
-    shape = ('task', 'agent.algorithm', 'agent.intrinsic.model', 'agent.td3.hidden',
-             'agent.intrinsic.hidden', 'agent.eipo.hidden')
+    # The networks' sizes of the run's algorithm (the on-policy learner node records its
+    # widths in td3.hidden too: only eipo's own are compared for eipo).
+    shape = ('task', 'agent.algorithm') + (
+        ('agent.eipo.hidden',) if cfg.agent.algorithm in ON_POLICY else
+        ('agent.intrinsic.model', 'agent.td3.hidden', 'agent.intrinsic.hidden'))
     differ = [p for p in shape if get_path(trained, p) != get_path(cfg, p)]
     if differ:
         raise SystemExit(f'error: {run} trained ' + ', '.join(
