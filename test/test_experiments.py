@@ -7,6 +7,7 @@ import yaml
 
 from dexr_ros.reporting import figures
 from dexr_ros.reporting.runs import load_runs
+from dexr_ros.grids import cells
 from dexr_ros.grids import grid as experiments
 
 pytestmark = pytest.mark.slow
@@ -38,7 +39,7 @@ def test_grid_expansion_counts_td3_once_and_names_variants():
     [official] = experiments.expand_grid({'seeds': [0], 'cells': [
         {'tasks': ['Hopper'], 'algorithms': ['eipo'], 'eipo_switch': ['normalised']}]})
     assert official.variant == 'eipo-disagreement-b1-normalised-switch'
-    assert experiments._run_config(official).agent.eipo.switch_rule == 'normalised'
+    assert experiments.run_config(official).agent.eipo.switch_rule == 'normalised'
     # The per-episode decay factor of old grid files is not a number of steps: refused.
     with pytest.raises(ValueError, match=r'decay_steps \(whole env steps\)'):
         experiments.expand_grid({'cells': [{'tasks': ['Hopper'], 'algorithms': ['dexr'],
@@ -84,16 +85,16 @@ def test_runs_of_one_shape_pack_into_population_jobs():
     flat = [s for job in jobs for s in job]
     assert len(flat) == len(specs) and set(flat) == set(specs)       # every run, once
     assert max(len(job) for job in jobs) <= 3
-    four = [experiments.RunSpec('Hopper', 'exp', 'icm', 1.0, seed, 300) for seed in range(4)]
+    four = [cells.RunSpec('Hopper', 'exp', 'icm', 1.0, seed, 300) for seed in range(4)]
     assert [len(j) for j in experiments.pack_jobs(four, 3)] == [3, 1]     # capped at K
     for job in jobs:
-        assert len({experiments.shape_of(s) for s in job}) == 1         # one shape per job
+        assert len({cells.shape_of(s) for s in job}) == 1         # one shape per job
     # dexr on PointMaze: beta 1 and 100 share a shape -> one job of two members.
     maze_dexr = [j for j in jobs if j[0].task == 'PointMaze-MediumUMaze'
                  and j[0].algorithm == 'dexr']
     assert [len(j) for j in maze_dexr] == [2]
     assert all(len(j) == 1 for j in experiments.pack_jobs(specs, 1))
-    ros = experiments.RunSpec('Hopper', 'dexr', 'disagreement', 1.0, 0, 300, via_ros=True)
+    ros = cells.RunSpec('Hopper', 'dexr', 'disagreement', 1.0, 0, 300, via_ros=True)
     assert experiments.pack_jobs([ros, ros], 4) == [(ros,), (ros,)]
     with pytest.raises(ValueError, match='population must be >= 1'):
         experiments.pack_jobs(specs, 0)
@@ -148,7 +149,7 @@ def test_an_interrupted_population_job_resumes_from_its_checkpoint(tmp_path, cap
     path.write_text(yaml.safe_dump(grid))
     specs = experiments.expand_grid(grid)
     outs = [s.directory(root) for s in specs]
-    cut = PopulationTrainer([experiments._run_config(s) for s in specs], outs, progress=False)
+    cut = PopulationTrainer([experiments.run_config(s) for s in specs], outs, progress=False)
     assert cut.train(stop_after=150) is None              # killed after its checkpoint at 150
     capfd.readouterr()
     _, failures = experiments.run_grid(path, root, workers=1)

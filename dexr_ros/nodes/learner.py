@@ -27,21 +27,20 @@ from ..core.serialization import pack
 from ..core.tasks import EXTERNAL_REWARD_BOUND, make_task, task_info, value_bounds
 from ..records.bags import transitions
 from ..records.host import cpu_description, precision_warning, resolve_precision
-from ..records.runio import RunDirectory, load_arrays, load_checkpoint
+from ..records.runio import RunDirectory
 from ..records.runtime import RuntimeLog
 from . import qos
-from .auth import SignedPublisher, bag_tag_check, checked, node_signer
+from ..security.auth import bag_tag_check
+from .signing import SignedPublisher, checked, node_signer
 from .diagnostics import Diagnostics
+from .learner_checkpoints import LearnerCheckpoints
 from .messages import Rejected, RejectCounter, check_transition, weights_fields
 from .params import (accept, bool_param, coerce_yaml_numbers, declare_options, float_param,
                      int_param, refuse, str_param, tell_values)
 from .spin import run_node
 
 
-RESTART_VERSION_GAP = 2 ** 20
-
-
-class LearnerNode(Node):
+class LearnerNode(LearnerCheckpoints, Node):
     """The TD3 family's learner; nodes/onpolicy_learner.py overrides the hooks for EIPO."""
     ALGORITHMS = OFF_POLICY
     DEFAULT_HIDDEN = TD3Config().hidden
@@ -112,6 +111,10 @@ class LearnerNode(Node):
         self.reject = RejectCounter(self.get_logger())
         self.signer = node_signer(self, 'learner')      # before build_core: a bag's tags
         self.build_core(precision)
+        ckpt = None
+        if resume and (Path(run_dir) / 'checkpoint.pt').is_file():
+            # Before any run file is touched: a checkpoint of another shape is refused here.
+            ckpt = self.resumable_checkpoint(Path(run_dir))
         self.run = RunDirectory(Path(run_dir), {**to_dict(self.cfg),
                                                 'weights_every': self.weights_every,
                                                 'precision': precision},
@@ -139,8 +142,8 @@ class LearnerNode(Node):
         self.updates_per_second = 0.0
         self.unchecked_gap = set()    # actors whose first step after a resume may jump
         self.episodes = 0
-        if resume and (Path(run_dir) / 'checkpoint.pt').is_file():
-            self.restore(Path(run_dir))
+        if ckpt is not None:
+            self.restore(Path(run_dir), ckpt)
         if resume:
             self.restore_runtime_values()
 
@@ -387,44 +390,6 @@ class LearnerNode(Node):
             msg.stamp = self.get_clock().now().to_msg()
             self.eval_pub.publish(msg)
         self.save_checkpoint()
-
-    def save_checkpoint(self):
-        # The replay first: a checkpoint never names more data than is on disk.
-        if self.buffer is not None:
-            self.run.save_arrays('replay.npz', self.buffer.state_dict())
-        self.run.save_checkpoint({'env_steps': self.received, 'learner': self.learner.state_dict(),
-                                  'config': to_dict(self.cfg), 'run_id': self.run_id,
-                                  'counters': self.counters()})
-
-    def counters(self):
-        return {'received': self.received, 'lost': self.lost, 'episodes': self.episodes,
-                'duplicates': self.duplicates, 'version': self.version,
-                'actor_ids': list(self.processed),
-                'actor_steps': list(self.processed.values())}
-
-    def restore(self, run_dir):
-        """Continue a run from its last checkpoint (a restart after a crash)."""
-        ckpt = load_checkpoint(run_dir / 'checkpoint.pt')
-        self.learner.load_state_dict(ckpt['learner'])
-        c = ckpt['counters']
-        self.received, self.lost, self.duplicates = c['received'], c['lost'], c['duplicates']
-        self.episodes = c.get('episodes', 0)
-        # Versions keep rising, past every one published after this checkpoint (far fewer
-        # than the gap): the actors take the restarted learner's weights as newer at once.
-        self.version, self.run_id = c['version'] + RESTART_VERSION_GAP, ckpt['run_id']
-        self.processed = dict(zip(c['actor_ids'], c['actor_steps']))
-        if self.buffer is not None and (run_dir / 'replay.npz').is_file():
-            self.buffer.load_state_dict(load_arrays(run_dir / 'replay.npz'))
-        # The actors went on while this learner was down: their next step is a known gap.
-        self.unchecked_gap = set(self.processed)
-        self.rate_mark = (time.monotonic(), self.learner.updates)
-        self.restore_extra(c)
-        held = f', {len(self.buffer)} in replay' if self.buffer is not None else ''
-        self.get_logger().info(f'resumed run {self.run_id} at {self.received} transitions, '
-                               f'{self.learner.updates} updates{held}')
-
-    def restore_extra(self, counters):
-        pass
 
     def finish(self):
         """The budget is spent: final evaluation and checkpoint, then no more updates."""
