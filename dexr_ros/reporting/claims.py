@@ -52,7 +52,7 @@ def _by(runs, *keys):
     return out
 
 
-def _paired(runs, betas, score):
+def paired_by_seed(runs, betas, score):
     """{seed: [score at each beta]} for the seeds that have every beta."""
     table = defaultdict(dict)
     for r in runs:
@@ -78,7 +78,7 @@ def _verdict(ours, other, higher_is_better=True):
     return 'not shown'
 
 
-def _explained(ours, others, higher_is_better=True, what='mean'):
+def explained(ours, others, higher_is_better=True, what='mean'):
     """The combined verdict against several cells, with the names that decided it."""
     v = {name: _verdict(ours, o, higher_is_better) for name, o in sorted(others.items())}
     verdict = _combine(list(v.values()))
@@ -143,8 +143,8 @@ def beta_robustness(runs):
         drops, seeds, means, eval_means = {}, {}, {}, {}
         for alg in BETA_ALGORITHMS:
             rs = [r for r in group if r.algorithm == alg]
-            final = _paired(rs, betas, lambda r: r.final_score())
-            mean = _paired(rs, betas, lambda r: r.mean_score())
+            final = paired_by_seed(rs, betas, lambda r: r.final_score())
+            mean = paired_by_seed(rs, betas, lambda r: r.mean_score())
             if not final:
                 continue
             f = np.array(list(final.values()))
@@ -168,7 +168,7 @@ def beta_robustness(runs):
             why = (f'{measure} averaged over betas {", ".join(f"{b:g}" for b in betas)}: dexr '
                    f'{fmt_ci(cis["dexr"], 0)} vs ' + ', '.join(
                        f'{alg} {fmt_ci(ci, 0)}' for alg, ci in sorted(others.items())))
-            verdict = _explained(cis['dexr'], others, what="'s mean")
+            verdict = explained(cis['dexr'], others, what="'s mean")
             by = '' if key == 'beta_mean' else ', mean over evaluations'
             claims.append((key, f'| DEXR returns more than {" and ".join(sorted(others))} over '
                                 f'the range of betas ({task}{by}) | Fig. 5, 8 | {why} | '
@@ -183,7 +183,7 @@ def beta_robustness(runs):
                     'switch)')
             why = (f'final return: dexr averaged over betas {fmt_ci(means["dexr"], 0)} vs {name} '
                    f'{fmt_ci(ci, 0)} (n = {seeds["dexr"]}, {len(rs)} seeds)')
-            verdict = _explained(means['dexr'], {name: ci}, what="'s mean")
+            verdict = explained(means['dexr'], {name: ci}, what="'s mean")
             claims.append(('eipo', f'| DEXR returns more than EIPO ({task}, {rule} switch) | '
                                    f'Fig. 8 | {why} | {verdict} |'))
     return '\n'.join(lines), claims
@@ -271,7 +271,7 @@ def maze_results(runs):
                           and np.isfinite(v[key][0])}     # e.g. no coverage recorded
                 if not others or not np.isfinite(ours[0]):
                     continue
-                verdict = _explained(ours, others, what="'s mean")
+                verdict = explained(ours, others, what="'s mean")
                 why = f'dexr {fmt_ci(ours, 2)} vs ' + ', '.join(
                     f'{a} {fmt_ci(o, 2)}' for a, o in sorted(others.items()))
                 names = sorted(others)      # the cells this task has, not the ones it lacks

@@ -22,24 +22,13 @@ from pathlib import Path
 import numpy as np
 
 from . import maze_diagnosis, remedy_study
+from .diagnosis_columns import column, config_key
 from .stats import bootstrap_ci, fmt_ci
 
 REPO = Path(__file__).resolve().parents[2]
 SOURCE = REPO / 'docs' / 'results' / 'maze-diagnosis.src.md'
 PAGE = REPO / 'docs' / 'maze-diagnosis.md'
 DATA = REPO / 'docs' / 'results' / 'data' / 'maze-diagnosis'
-COLUMN_IDS = {
-    'coverage': 'coverage', 'goal_rewards': 'goal rewards', 'success': 'final success',
-    'ext_coverage': 'ext coverage',
-    'explorer_coverage': 'explorer coverage', 'at_bounds': 'explorer at bounds',
-    'near_wall': 'explorer near a wall', 'saturated': 'explorer actor saturated',
-    'preact': 'explorer max pre-tanh (median)', 'dqda': 'explorer dQ/da (median)',
-    'ext_preact': 'ext max pre-tanh (median)', 'ext_dqda': 'ext dQ/da (median)',
-    'one_direction': 'explorer one direction', 'slope': 'explorer tanh slope (median)',
-    'spread': 'explorer action spread', 'late_new_cells': 'explorer late new cells',
-    'corr_speed': 'corr(b, speed)', 'wall_ratio': 'b near walls / away',
-    'q_ratio': 'int Q / realised', 'ext_q': 'ext Q', 'twin_bias': 'ext twin bias',
-}
 CONSTANTS = {'WALL_BAND': maze_diagnosis.WALL_BAND, 'BOUND': maze_diagnosis.BOUND,
              'LATE_SHARE': maze_diagnosis.LATE_SHARE, 'TIME_WINDOW': maze_diagnosis.TIME_WINDOW,
              'HORIZON_LEFT': maze_diagnosis.HORIZON_LEFT, 'RULE_LIMIT': remedy_study.LIMIT,
@@ -52,21 +41,6 @@ DIAG = re.compile(r'\{\{(diag|diag-ci|diag-seeds)\s+(\S+)\s+(\S+)\s+(\S+)\}\}')
 CONST = re.compile(r'\{\{const\s+(\w+)\}\}')
 
 
-def config_key(r):
-    """How a page names a configuration of the diagnosis."""
-    if r['algorithm'] == 'td3':
-        key = 'td3'
-    else:
-        key = f"{r['algorithm']}-{r['intrinsic']}-b{r['beta']:g}"
-        if r.get('target') == 'delta':
-            key += '-delta'
-    if r.get('int_reward_scale', 1.0) != 1.0:
-        key += f"-x{r['int_reward_scale']:g}"
-    if r.get('actor'):
-        key += f"-{r['actor']}"
-    return key
-
-
 def _rows(stem, cache):
     if stem not in cache:
         path = DATA / f'{stem}.json'
@@ -76,23 +50,14 @@ def _rows(stem, cache):
     return cache[stem]
 
 
-def _column(column):
-    try:
-        name = COLUMN_IDS[column]
-    except KeyError:
-        raise ValueError(f'unknown diagnosis column {column!r}; choose from '
-                         f'{sorted(COLUMN_IDS)}') from None
-    return next(c for c in maze_diagnosis.SUMMARY_COLUMNS if c[0] == name)
-
-
-def _diag(kind, stem, config, column, cache):
+def _diag(kind, stem, config, column_id, cache):
     rows = [r for r in _rows(stem, cache) if config_key(r) == config]
     if not rows:
         known = sorted({config_key(r) for r in _rows(stem, cache)})
         raise ValueError(f'{stem} has no configuration {config!r}; it has {known}')
     if kind == 'diag-seeds':
         return ' '.join(str(r['seed']) for r in sorted(rows, key=lambda r: r['seed']))
-    _, get, digits = _column(column)
+    _, get, digits = column(column_id)
     values = [v for v in (float(get(r)) for r in rows) if np.isfinite(v)]
     if not values:
         return '-'

@@ -19,7 +19,7 @@ from collections import defaultdict
 
 import numpy as np
 
-from .claims import _explained, _paired
+from .claims import explained, paired_by_seed
 from .plotting import COLORS, pyplot, save_figure
 from .scales import plain, setting
 from .stats import bootstrap_ci, fmt_ci
@@ -65,7 +65,7 @@ def bellman_error(run, scale):
 
 def _pooled(rs, betas, score):
     """Mean over betas per seed (seeds with every beta), bootstrapped over seeds: (ci, seeds)."""
-    table = _paired(rs, betas, score)
+    table = paired_by_seed(rs, betas, score)
     return bootstrap_ci([np.mean(v) for v in table.values()]), len(table)
 
 
@@ -136,7 +136,7 @@ def _rows(name, betas, scale, scale_cell, seeds, size, sign, bell, peak):
     exp = (f'; exp beside: {fmt_ci(size["exp"], 2)}' if seeds.get('exp') else '')
     rows = []
     # Fig. 9 left, by size: DEXR's error below DeRL's.
-    verdict = _explained(size['dexr'], {'derl': size['derl']}, higher_is_better=False,
+    verdict = explained(size['dexr'], {'derl': size['derl']}, higher_is_better=False,
                          what="'s error")
     rows.append(('q_size', f"| DEXR's Q error is smaller than DeRL's ({name}) | Fig. 9 (left) | "
                            f'abs(Q(s0, pi(s0)) - G) / S, {over}: dexr {fmt_ci(size["dexr"], 2)}, '
@@ -163,7 +163,7 @@ def _rows(name, betas, scale, scale_cell, seeds, size, sign, bell, peak):
                                     f'+-{ACCURACY_SHARE:g} of S) | {verdict} |'))
     # Fig. 9 right: DeRL's Bellman error above DEXR's, over training.
     if np.isfinite(bell['dexr'][0]) and np.isfinite(bell['derl'][0]):
-        verdict = _explained(bell['dexr'], {'derl': bell['derl']}, higher_is_better=False,
+        verdict = explained(bell['dexr'], {'derl': bell['derl']}, higher_is_better=False,
                              what="'s Bellman error")
         rows.append(('bellman', f"| DeRL's Bellman error is higher than DEXR's ({name}) | "
                                 f'Fig. 9 (right) | RMS Bellman error of the exploitation critic '

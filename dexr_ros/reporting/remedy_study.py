@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .diagnosis_columns import column, config_key
 from .stats import bootstrap_ci, fmt_ci
 
 LIMIT = 0.5                # saturated, one direction: at most this share of late states
@@ -102,15 +103,14 @@ CANDIDATES = ('saturated', 'one_direction', 'slope', 'spread', 'late_new_cells',
 def separation_table(rows, frozen=FROZEN):
     """Markdown: per candidate measure, its range over the runs of the frozen cells and of
     the moving ones, and whether the ranges are apart."""
-    from .diagnosis_page import COLUMN_IDS, _column, config_key
     groups = {'frozen': [r for r in rows if config_key(r) in frozen],
               'moving': [r for r in rows if config_key(r) not in frozen]}
     if not all(groups.values()):
         raise ValueError(f'separation needs runs of both kinds; frozen cells: {frozen}')
     lines = [f"| measure | frozen: {len(groups['frozen'])} runs | moving: "
              f"{len(groups['moving'])} runs | separates them? |", '|---|---|---|---|']
-    for column in CANDIDATES:
-        name, get, digits = _column(column)
+    for candidate in CANDIDATES:
+        name, get, digits = column(candidate)
         ranges = {}
         for kind, rs in groups.items():
             values = [float(get(r)) for r in rs]

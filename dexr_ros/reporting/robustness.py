@@ -20,7 +20,7 @@ from collections import defaultdict
 
 import numpy as np
 
-from .claims import _explained, _paired
+from .claims import explained, paired_by_seed
 from .scales import margin_for, plain, setting
 from .stats import bootstrap_ci, fmt_ci
 
@@ -92,7 +92,7 @@ def robustness(runs):
                   'drop (paired by seed) |', '|---|---|---|---|---|']
         drops, seeds = {}, {}
         for alg in ALGORITHMS:
-            pairs = _paired([r for r in group if r.algorithm == alg], [low, high],
+            pairs = paired_by_seed([r for r in group if r.algorithm == alg], [low, high],
                             lambda r: r.final_score())
             if not pairs:
                 continue
@@ -121,7 +121,7 @@ def robustness(runs):
         for other, title in (('exp', 'Exp'), ('derl', 'DeRL')):
             if other not in drops:
                 continue
-            verdict = _explained(drops['dexr'], {other: drops[other]}, higher_is_better=False,
+            verdict = explained(drops['dexr'], {other: drops[other]}, higher_is_better=False,
                                  what="'s drop")
             claims.append(('beta_less', f'| DEXR loses less {score} than {title} from {span} '
                                         f'({name}) | {figure} | drop in final '
