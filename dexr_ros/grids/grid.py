@@ -228,6 +228,8 @@ def keep_finished(specs, root, kept):
     runs = [r for s in specs if (s.directory(root) / 'summary.json').is_file()
             for r in load_runs(s.directory(root))]
     keep_data(root, runs, None, kept)
+    if (Path(root) / 'grid.yaml').is_file():     # the grid beside its data, as the report keeps it
+        shutil.copy2(Path(root) / 'grid.yaml', Path(kept) / 'grid.yaml')
     return len(runs)
 
 

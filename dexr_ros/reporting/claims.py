@@ -38,7 +38,7 @@ def budget(run):
     return int(steps.max()) if steps is not None and len(steps) else 0
 
 
-def _setting(run):
+def cell_setting(run):
     """'Hopper, 30k steps, (64, 64) nets': what the tables and claims name a cell by."""
     return f'{run.task}, {budget(run) // 1000}k steps, ({", ".join(map(str, run.hidden))}) nets'
 
@@ -48,7 +48,7 @@ def _by(runs, *keys):
     one task from different grids are never pooled."""
     out = defaultdict(list)
     for r in runs:
-        out[tuple(_setting(r) if k == 'task' else getattr(r, k) for k in keys)].append(r)
+        out[tuple(cell_setting(r) if k == 'task' else getattr(r, k) for k in keys)].append(r)
     return out
 
 
@@ -63,7 +63,7 @@ def paired_by_seed(runs, betas, score):
 VERDICTS = ('yes', 'no', 'not shown')
 
 
-def _verdict(ours, other, higher_is_better=True):
+def interval_verdict(ours, other, higher_is_better=True):
     """'yes' if our interval lies beyond the other's in the better direction, 'no' if it lies
     beyond it in the worse one, else 'not shown'."""
     (m, lo, hi), (om, olo, ohi) = ours, other
@@ -80,7 +80,7 @@ def _verdict(ours, other, higher_is_better=True):
 
 def explained(ours, others, higher_is_better=True, what='mean'):
     """The combined verdict against several cells, with the names that decided it."""
-    v = {name: _verdict(ours, o, higher_is_better) for name, o in sorted(others.items())}
+    v = {name: interval_verdict(ours, o, higher_is_better) for name, o in sorted(others.items())}
     verdict = _combine(list(v.values()))
     if verdict == 'yes':
         return 'yes: its interval lies beyond every other'
@@ -376,9 +376,9 @@ def schedule_study(runs):
     seen = defaultdict(set)
     for r in runs:
         if r.algorithm == 'dexr':
-            seen[_setting(r), r.beta, r.seed, r.intrinsic, r.suffix].add(r.truncation)
+            seen[cell_setting(r), r.beta, r.seed, r.intrinsic, r.suffix].add(r.truncation)
     return [r for r in runs if r.algorithm == 'dexr'
-            and len(seen[_setting(r), r.beta, r.seed, r.intrinsic, r.suffix]) > 1]
+            and len(seen[cell_setting(r), r.beta, r.seed, r.intrinsic, r.suffix]) > 1]
 
 
 def paper_schedule(run):
@@ -441,7 +441,7 @@ def schedule_sensitivity(study, runs):
                              f'{fmt_ci(bootstrap_ci([r.mean_score() for r in exp_rs]))} | - | - |')
                 # The figure's other reading: whatever p, DEXR above Exp (each schedule's
                 # interval beyond Exp's).
-                verdict = _combine([_verdict(ci, exp_ci) for ci in finals.values()])
+                verdict = _combine([interval_verdict(ci, exp_ci) for ci in finals.values()])
                 said = {'yes': "every schedule's interval lies above Exp's",
                         'no': "a schedule's interval lies below Exp's",
                         'not shown': "a schedule's interval overlaps Exp's"}[verdict]

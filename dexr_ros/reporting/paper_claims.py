@@ -123,12 +123,33 @@ def status(rows, not_run=''):
     return 'not shown at these seeds' + (f' ({yes} of {len(said)} settings yes)' if yes else '')
 
 
+def remedies(keyed_rows):
+    """The actor remedies (issue 46) that have verdict rows ('<remedy>:<key>')."""
+    return sorted({key.split(':', 1)[0] for key, _ in keyed_rows if ':' in key})
+
+
+def _decided(rows):
+    return '; '.join(f'{setting_of(r)[3]}: {verdict_of(r)}' for r in rows) or '-'
+
+
 def claims_table(keyed_rows):
-    """Markdown: one row per paper claim, with its status and the rows that decide it."""
-    lines = ['| the paper says | where | here | decided by |', '|---|---|---|---|']
+    """Markdown: one row per paper claim, with its status under the paper's update and the rows
+    that decide it; then, per actor remedy that ran, its status and rows (never pooled)."""
+    labels = remedies(keyed_rows)
+    head = ['the paper says', 'where', "here (the paper's update)", 'decided by']
+    for label in labels:
+        head += [f'with the actor remedy {label}', 'decided by']
+    lines = ['| ' + ' | '.join(head) + ' |', '|' + '---|' * len(head)]
     for claim in PAPER_CLAIMS:
         rows = deciding_rows(claim, keyed_rows)
-        decided = '; '.join(f'{setting_of(r)[3]}: {verdict_of(r)}' for r in rows) or '-'
-        lines.append(f'| {claim.claim} | {claim.paper} | {status(rows, claim.not_run)} | '
-                     f'{decided} |')
+        cells = [claim.claim, claim.paper, status(rows, claim.not_run), _decided(rows)]
+        for label in labels:
+            remedied = PaperClaim(claim.claim, claim.paper,
+                                  tuple(f'{label}:{k}' for k in claim.keys), claim.task,
+                                  claim.beta)
+            rows = deciding_rows(remedied, keyed_rows)
+            cells += [status(rows, 'the campaign with it has not reached this yet' if claim.keys
+                             else claim.not_run),
+                      _decided(rows)]
+        lines.append('| ' + ' | '.join(cells) + ' |')
     return '\n'.join(lines) + '\n'

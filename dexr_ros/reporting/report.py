@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .remedy_cost import by_actor_update, remedy_cost, remedy_row
 from .claims import VERDICTS, equivalence, paired_difference, schedule_study
 from .plotting import COLORS, pyplot, save_figure
 from .q_accuracy import q_accuracy, q_figure
@@ -312,11 +313,22 @@ def main(argv=None):
                             ('The ROS graph beside the in-process runner (evidence step 5)',
                              rc.ros_twin),
                             ('bf16 beside fp32 (issue 11)', rc.precision_comparison)):
-        text, rows = analysis(everything)
-        if text.strip():
-            sections.append(f'## {title}\n\nMean over seeds with a 95% bootstrap interval '
-                            f'over seeds.\n\n{text}')
-            claims += rows
+        # The paper's update and each actor remedy (issue 46) answer every question apart:
+        # their runs are never pooled, and a remedy's rows are keyed '<remedy>:<key>'.
+        for label, group in by_actor_update(everything):
+            text, rows = analysis(group)
+            if text.strip():
+                named = f'{title}, actor update {label}' if label else title
+                sections.append(f'## {named}\n\nMean over seeds with a 95% bootstrap interval '
+                                f'over seeds.\n\n{text}')
+                claims += [(f'{label}:{key}', remedy_row(row, label)) if label else (key, row)
+                           for key, row in rows]
+    text, rows = remedy_cost(everything)
+    if text.strip():
+        sections.append('## The actor remedy beside the paper\'s update (issue 46, rule 3)\n\n'
+                        f'Mean over seeds with a 95% bootstrap interval over seeds.\n\n{text}')
+        claims += rows
+    everything = [r for r in everything if not r.actor]    # the figures: the paper's update
     fig = rc.beta_figure(everything, out / 'beta_robustness.png')
     if fig is not None and any(key == 'beta_mean' for key, _ in claims):
         sections.append(f'![final score against beta]({fig.relative_to(out)})\n')
