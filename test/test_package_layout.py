@@ -223,7 +223,7 @@ def test_no_module_reads_another_ones_private_names():
 
 # Modules above the size of one job, each with its reason (issue 48 item 4: no module over
 # about 450 lines; a larger one holds more than its name says).
-LONG_MODULES = {'reporting/claims.py': 'its split is its owner\'s, under way'}
+LONG_MODULES = {}
 
 
 def test_no_module_holds_more_than_one_job():

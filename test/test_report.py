@@ -430,7 +430,7 @@ def test_a_study_of_p_answers_fig_10_with_three_verdicts_and_is_told_apart():
     other questions' cells); per beta, every schedule's final against the paper's own, paired
     by seed, inside the margin (yes), beyond it (no), or neither (not shown)."""
     from dataclasses import replace
-    from dexr_ros.reporting import claims as rc
+    from dexr_ros.reporting import schedule_claims as sc
     paper, flat = (0.01, 0.001, 10000), (0.1, 0.1, 0)      # (budget 10k, no warm-up here)
 
     def study(offset):
@@ -439,21 +439,21 @@ def test_a_study_of_p_answers_fig_10_with_three_verdicts_and_is_told_apart():
                         truncation=sch) for sch in (paper, flat) for s in range(5)]
     exp = [_run('Hopper', 'exp', 1.0, s, [100, 200]) for s in range(5)]
     same = study(lambda s: 0)
-    assert rc.schedule_study(same + exp) == same and rc.schedule_study(same[:5] + exp) == []
-    text, rows = rc.schedule_sensitivity(same, exp)
+    assert sc.schedule_study(same + exp) == same and sc.schedule_study(same[:5] + exp) == []
+    text, rows = sc.schedule_sensitivity(same, exp)
     rows = dict(rows)
     assert set(rows) == {'schedule', 'schedule_exp'}
     row = rows['schedule']
     assert row.endswith('| yes: every difference lies inside the margin |')
     assert rows['schedule_exp'].endswith("| yes: every schedule's interval lies above Exp's |")
-    _, level = rc.schedule_sensitivity(same, [
+    _, level = sc.schedule_sensitivity(same, [
         _run('Hopper', 'exp', 1.0, s, [100, 300 + 5 * s]) for s in range(5)])
     assert dict(level)['schedule_exp'].endswith("| not shown: a schedule's interval overlaps "
                                                 "Exp's |")
     assert "paper's schedule's (0.01 -> 0.001 over 10k, 310 [" in row and '0.1: 0 [0, 0]' in row
     assert '| 1 | 0.01 -> 0.001 over 10k | 5 | 310.0 [' in text
     assert '| 1 | exp (no switch) | 5 | 200.0 [200.0, 200.0] |' in text
-    far = dict(rc.schedule_sensitivity(study(lambda s: 100), exp)[1])['schedule']
+    far = dict(sc.schedule_sensitivity(study(lambda s: 100), exp)[1])['schedule']
     assert far.endswith('| no: a difference lies beyond the margin |')
-    noisy = dict(rc.schedule_sensitivity(study(lambda s: (-1) ** s * 80), exp)[1])['schedule']
+    noisy = dict(sc.schedule_sensitivity(study(lambda s: (-1) ** s * 80), exp)[1])['schedule']
     assert noisy.endswith('| not shown: a difference reaches beyond the margin |')

@@ -15,15 +15,15 @@ import numpy as np
 
 from ..core.config import is_maze
 from .plotting import COLORS, pyplot, save_figure
-from .runs import coverage_of, short_schedule
-from .scales import margin_for, setting as setting_of
+from .runs import coverage_of
+from .scales import margin_for
 from .stats import bootstrap_ci, fmt_ci
 
 BETA_ALGORITHMS = ('dexr', 'exp', 'derl')
 MAZE_ALGORITHMS = ('td3', 'dexr', 'exp', 'derl', 'eipo')
 
 
-def _plain(run):
+def is_plain_run(run):
     """In-process and fp32: the runs every question but steps 5 and bf16's is asked of."""
     return not run.via_ros and run.precision == 'fp32'
 
@@ -43,7 +43,7 @@ def cell_setting(run):
     return f'{run.task}, {budget(run) // 1000}k steps, ({", ".join(map(str, run.hidden))}) nets'
 
 
-def _by(runs, *keys):
+def grouped_by(runs, *keys):
     """Runs grouped by attributes; 'task' also splits by budget and network size, so runs of
     one task from different grids are never pooled."""
     out = defaultdict(list)
@@ -81,7 +81,7 @@ def interval_verdict(ours, other, higher_is_better=True):
 def explained(ours, others, higher_is_better=True, what='mean'):
     """The combined verdict against several cells, with the names that decided it."""
     v = {name: interval_verdict(ours, o, higher_is_better) for name, o in sorted(others.items())}
-    verdict = _combine(list(v.values()))
+    verdict = combine_verdicts(list(v.values()))
     if verdict == 'yes':
         return 'yes: its interval lies beyond every other'
     if verdict == 'no':
@@ -92,7 +92,7 @@ def explained(ours, others, higher_is_better=True, what='mean'):
             + ', '.join(n for n, x in v.items() if x == 'not shown') + ')')
 
 
-def _combine(verdicts):
+def combine_verdicts(verdicts):
     if verdicts and all(v == 'yes' for v in verdicts):
         return 'yes'
     if any(v == 'no' for v in verdicts):
@@ -127,12 +127,12 @@ def beta_robustness(runs):
     """(markdown, claim rows): per task and algorithm, the mean over betas of the final return
     and of the mean over evaluations, the spread across betas (max - min) and the drop from the
     smallest to the largest beta, each per seed and then bootstrapped over seeds."""
-    eipo = _by([r for r in runs if r.algorithm == 'eipo' and _plain(r) and not r.is_maze],
+    eipo = grouped_by([r for r in runs if r.algorithm == 'eipo' and is_plain_run(r) and not r.is_maze],
                'task', 'eipo_switch')
-    runs = [r for r in runs if r.algorithm in BETA_ALGORITHMS and _plain(r)
+    runs = [r for r in runs if r.algorithm in BETA_ALGORITHMS and is_plain_run(r)
             and not r.is_maze]
     lines, claims = [], []
-    for (task,), group in sorted(_by(runs, 'task').items()):
+    for (task,), group in sorted(grouped_by(runs, 'task').items()):
         betas = sorted({r.beta for r in group})
         if len(betas) < 2:
             continue
@@ -192,9 +192,9 @@ def beta_robustness(runs):
 def beta_figure(runs, path):
     """Final score against beta, mean and 95% bootstrap interval over seeds: one panel per
     task, budget and network size (runs of different grids are never pooled)."""
-    runs = [r for r in runs if _plain(r) and r.algorithm in BETA_ALGORITHMS + ('eipo', 'td3')]
-    settings = sorted(_by([r for r in runs if r.algorithm != 'td3'], 'task').items())
-    td3 = _by([r for r in runs if r.algorithm == 'td3'], 'task')
+    runs = [r for r in runs if is_plain_run(r) and r.algorithm in BETA_ALGORITHMS + ('eipo', 'td3')]
+    settings = sorted(grouped_by([r for r in runs if r.algorithm != 'td3'], 'task').items())
+    td3 = grouped_by([r for r in runs if r.algorithm == 'td3'], 'task')
     if not settings:
         return None
     plt = pyplot()
@@ -232,9 +232,9 @@ def beta_figure(runs, path):
 def maze_results(runs):
     """(markdown, claim rows): success of the exploitation actor, final and mean over
     evaluations, and the coverage and goal hits of the collected data (Fig. 4a)."""
-    runs = [r for r in runs if r.is_maze and _plain(r) and r.algorithm in MAZE_ALGORITHMS]
+    runs = [r for r in runs if r.is_maze and is_plain_run(r) and r.algorithm in MAZE_ALGORITHMS]
     lines, claims = [], []
-    for (task,), group in sorted(_by(runs, 'task').items()):
+    for (task,), group in sorted(grouped_by(runs, 'task').items()):
         lines += [f'### {task}: success rate and coverage', '',
                   '| algorithm | beta | seeds | final success | mean success over evaluations '
                   '| free maze visited by the collected data | collection episodes reaching '
@@ -288,7 +288,7 @@ def _twins(runs, cell, keys):
     another grid's cell of the task at other widths is no twin (the bf16 check's (256, 256)
     maze runs beside evidence-ros' (64, 64) ones)."""
     first, seeds = cell[0], {r.seed for r in cell}
-    return [r for r in runs if _plain(r) and r.seed in seeds and budget(r) == budget(first)
+    return [r for r in runs if is_plain_run(r) and r.seed in seeds and budget(r) == budget(first)
             and r.hidden == first.hidden
             and all(getattr(r, k) == getattr(first, k) for k in keys)]
 
@@ -299,7 +299,7 @@ def ros_twin(runs):
     in-process, on the same seeds."""
     lines, claims = [], []
     graph = [r for r in runs if r.via_ros and r.precision == 'fp32']
-    for (task, alg, beta), rs in sorted(_by(graph, 'task', 'algorithm', 'beta').items()):
+    for (task, alg, beta), rs in sorted(grouped_by(graph, 'task', 'algorithm', 'beta').items()):
         twin = _twins(runs, rs, ('task', 'algorithm', 'beta'))
         if not twin:
             continue
@@ -336,7 +336,7 @@ def precision_comparison(runs):
     lines, claims = [], []
     low = [r for r in runs if not r.via_ros and r.precision != 'fp32']
     for (task, alg, model, beta, prec), rs in sorted(
-            _by(low, 'task', 'algorithm', 'intrinsic', 'beta', 'precision').items()):
+            grouped_by(low, 'task', 'algorithm', 'intrinsic', 'beta', 'precision').items()):
         twin = _twins(runs, rs, ('task', 'algorithm', 'intrinsic', 'beta'))
         if not twin:
             continue
@@ -356,7 +356,7 @@ def precision_comparison(runs):
         final, over = (equivalence(paired_difference(rs, twin, score), margin.value,
                                    digits).split(': ', 1)
                        for score in (lambda r: r.final_score(), lambda r: r.mean_score()))
-        verdict = (f'{_combine([final[0], over[0]])}: final, {final[1]}; over evaluations, '
+        verdict = (f'{combine_verdicts([final[0], over[0]])}: final, {final[1]}; over evaluations, '
                    f'{over[1]}')
         claims.append(('precision', f'| {prec} learns as well as fp32 ({task}, {name}) | - '
                                     f'(issue 11: before {prec} may become a default) | final '
@@ -366,144 +366,3 @@ def precision_comparison(runs):
                                     f'{fmt_ci(full_mean, digits)} '
                                     f'(n={len(rs)}, {len(twin)}); {margin} | {verdict} |'))
     return '\n'.join(lines), claims
-
-
-# --- Fig. 10: sensitivity to the truncation schedule ------------------------------------------
-def schedule_study(runs):
-    """The runs of a study of p: dexr cells that differ only in their truncation schedule
-    (the same setting, beta and seed under more than one). They answer Fig. 10 and are never
-    pooled into the other questions' cells; every other run of the grid is."""
-    seen = defaultdict(set)
-    for r in runs:
-        if r.algorithm == 'dexr':
-            seen[cell_setting(r), r.beta, r.seed, r.intrinsic, r.suffix].add(r.truncation)
-    return [r for r in runs if r.algorithm == 'dexr'
-            and len(seen[cell_setting(r), r.beta, r.seed, r.intrinsic, r.suffix]) > 1]
-
-
-def paper_schedule(run):
-    """A.5's schedule of the run's task over its budget, as the runs record a schedule."""
-    from ..core.config import paper_truncation
-    t = paper_truncation(run.task, budget(run), run.start_steps)
-    return (t.truncation_p, t.truncation_p_final, t.truncation_decay_steps)
-
-
-def schedule_sensitivity(study, runs):
-    """(markdown, claim rows) of Fig. 10 from a study of p (`study`: dexr under several
-    schedules), with Exp's runs of the same setting and beta from `runs` beside it (Exp has
-    no switch). The claim, per setting and beta: every schedule's final return lies within the
-    equivalence margin of the paper's own schedule (A.5), by the paired difference per seed."""
-    exp = _by([r for r in runs if r.algorithm == 'exp' and _plain(r)], 'task', 'beta')
-    lines, claims = [], []
-    for (setting,), group in sorted(_by([r for r in study if r.algorithm == 'dexr'
-                                         and _plain(r)], 'task').items()):
-        reference = paper_schedule(group[0])
-        schedules = sorted({r.truncation for r in group}, key=lambda s: (s != reference, s))
-        lines += [f'### {setting}: DEXR under {len(schedules)} schedules of p', '',
-                  f"The paper's schedule (A.5) is {short_schedule(reference)}; a falling p "
-                  'falls from the end of the random warm-up to the end of the budget. Exp (no '
-                  'switch) at the same beta, from the grid that ran it, where there is one.', '',
-                  '| beta | schedule (p) | seeds | final | mean over evaluations | int acted | '
-                  "final - paper's schedule (paired) |", '|---|---|---|---|---|---|---|']
-        for beta in sorted({r.beta for r in group}):
-            at = {s: [r for r in group if r.beta == beta and r.truncation == s]
-                  for s in schedules}
-            ref = at.get(reference) or []
-            finals = {s: bootstrap_ci([r.final_score() for r in rs]) for s, rs in at.items()
-                      if rs}
-            ref_ci = finals[reference] if ref else bootstrap_ci([])
-            maze = group[0].is_maze
-            digits = 2 if maze else 0
-            # The setting's scale from the grids' cells (the same margin as every other row of
-            # the setting), from the study's own where no grid has the setting.
-            main = [r for r in runs if _plain(r) and setting_of(r) == setting]
-            margin = margin_for(main or study, group[0], digits)
-            verdicts, diffs = [], []
-            for s, rs in at.items():
-                if not rs:
-                    continue
-                shares = [r.int_share() for r in rs]
-                share = f'{np.nanmean(shares):.0%}' if np.isfinite(shares).any() else '-'
-                diff = '-'
-                if s != reference and ref:
-                    d = paired_difference(rs, ref, lambda r: r.final_score())
-                    verdicts.append(equivalence(d, margin.value, digits).split(':')[0])
-                    diffs.append(f'{short_schedule(s)}: {fmt_ci(d, digits)}')
-                    diff = fmt_ci(d)
-                lines.append(f'| {beta:g} | {short_schedule(s)} | {len(rs)} | '
-                             f'{fmt_ci(finals[s])} | '
-                             f'{fmt_ci(bootstrap_ci([r.mean_score() for r in rs]))} | {share} | '
-                             f'{diff} |')
-            exp_rs = exp.get((setting, beta), [])
-            if exp_rs:
-                exp_ci = bootstrap_ci([r.final_score() for r in exp_rs])
-                lines.append(f'| {beta:g} | exp (no switch) | {len(exp_rs)} | {fmt_ci(exp_ci)} | '
-                             f'{fmt_ci(bootstrap_ci([r.mean_score() for r in exp_rs]))} | - | - |')
-                # The figure's other reading: whatever p, DEXR above Exp (each schedule's
-                # interval beyond Exp's).
-                verdict = _combine([interval_verdict(ci, exp_ci) for ci in finals.values()])
-                said = {'yes': "every schedule's interval lies above Exp's",
-                        'no': "a schedule's interval lies below Exp's",
-                        'not shown': "a schedule's interval overlaps Exp's"}[verdict]
-                why = (f'final: exp {fmt_ci(exp_ci, digits)} (n = {len(exp_rs)}); dexr '
-                       + '; '.join(f'{short_schedule(s)} {fmt_ci(ci, digits)}'
-                                   for s, ci in finals.items()) + f' (n = {len(ref)} seeds)')
-                claims.append(('schedule_exp', f'| DEXR returns more than Exp under every '
-                                               f'schedule of p ({setting}, beta {beta:g}) | '
-                                               f'Fig. 10 | {why} | {verdict}: {said} |'))
-            if not verdicts:
-                continue
-            verdict = _combine(verdicts)
-            said = {'yes': 'every difference lies inside the margin',
-                    'no': 'a difference lies beyond the margin',
-                    'not shown': 'a difference reaches beyond the margin'}[verdict]
-            score = 'success rate' if maze else 'return'
-            why = (f"final {score} minus the paper's schedule's ({short_schedule(reference)}, "
-                   f'{fmt_ci(ref_ci, digits)}), paired by seed: ' + '; '.join(diffs)
-                   + f' (n = {len(ref)} seeds; {margin})')
-            claims.append(('schedule', f'| DEXR is not sensitive to p ({setting}, beta {beta:g}):'
-                                       f" every schedule's final {score} within the margin of "
-                                       f"the paper's | Fig. 10 | {why} | {verdict}: {said} |"))
-        lines.append('')
-    return '\n'.join(lines), claims
-
-
-def schedule_figure(study, runs, path):
-    """Fig. 10: DEXR's final score per schedule of p (mean, 95% bootstrap interval over
-    seeds), a panel per setting, one colour per beta; Exp at each beta as a level line."""
-    group = _by([r for r in study if r.algorithm == 'dexr' and _plain(r)], 'task')
-    if not group:
-        return None
-    exp = _by([r for r in runs if r.algorithm == 'exp' and _plain(r)], 'task', 'beta')
-    plt = pyplot()
-    settings = sorted(group.items())
-    fig, axes = plt.subplots(1, len(settings), figsize=(5.2 * len(settings), 3.8),
-                             squeeze=False)
-    for ax, ((setting,), rs) in zip(axes[0], settings):
-        reference = paper_schedule(rs[0])
-        schedules = sorted({r.truncation for r in rs}, key=lambda s: (s != reference, s))
-        betas = sorted({r.beta for r in rs})
-        width = 0.8 / len(betas)
-        for bi, beta in enumerate(betas):
-            cis = np.array([bootstrap_ci([r.final_score() for r in rs
-                                          if r.beta == beta and r.truncation == s])
-                            for s in schedules])
-            xs = np.arange(len(schedules)) + bi * width
-            ax.errorbar(xs, cis[:, 0], yerr=[cis[:, 0] - cis[:, 1], cis[:, 2] - cis[:, 0]],
-                        fmt='o', capsize=3, color=f'C{bi}', label=f'dexr, beta {beta:g}')
-            if exp.get((setting, beta)):
-                m, lo, hi = bootstrap_ci([r.final_score() for r in exp[setting, beta]])
-                ax.axhline(m, ls='--', lw=1, color=f'C{bi}', label=f'exp, beta {beta:g}')
-                ax.axhspan(lo, hi, color=f'C{bi}', alpha=0.1, lw=0)
-        ax.set_xticks(np.arange(len(schedules)) + width * (len(betas) - 1) / 2)
-        ax.set_xticklabels([short_schedule(s) + ('\n(paper)' if s == reference else '')
-                            for s in schedules], fontsize=7)
-        task, rest = setting.split(', ', 1)
-        ax.set(title=f'{task}\n{rest}', xlabel='p (initial -> final)',
-               ylabel='final success rate' if is_maze(task) else 'final return')
-        ax.title.set_fontsize(9)
-        ax.grid(alpha=0.3, axis='y')
-        ax.legend(fontsize=7)
-    fig.suptitle('Final score against the truncation schedule (mean, 95% bootstrap interval '
-                 'over seeds)')
-    return save_figure(fig, path)

@@ -21,7 +21,8 @@ from pathlib import Path
 import numpy as np
 
 from .remedy_cost import by_actor_update, remedy_cost, remedy_row
-from .claims import VERDICTS, equivalence, paired_difference, schedule_study
+from .claims import VERDICTS, equivalence, paired_difference
+from .schedule_claims import schedule_figure, schedule_study, schedule_sensitivity
 from .plotting import COLORS, pyplot, save_figure
 from .q_accuracy import q_accuracy, q_figure
 from .robustness import robustness
@@ -336,8 +337,8 @@ def main(argv=None):
     if fig is not None:
         sections.append(f'![Fig. 9: Q error and Bellman error]({fig.relative_to(out)})\n')
     if studies:
-        text, rows = rc.schedule_sensitivity(studies, everything)
-        fig = rc.schedule_figure(studies, everything, out / 'schedule_sensitivity.png')
+        text, rows = schedule_sensitivity(studies, everything)
+        fig = schedule_figure(studies, everything, out / 'schedule_sensitivity.png')
         if text.strip():
             sections.append('## Sensitivity to the truncation schedule (Fig. 10)\n\nMean over '
                             f'seeds with a 95% bootstrap interval over seeds.\n\n{text}')
