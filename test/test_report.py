@@ -403,7 +403,7 @@ def test_the_whole_results_page_and_every_figure_redraw_from_the_kept_data(tmp_p
             f'docs/results/{name} is stale'
 
 
-RESULTS_SOURCES = ('docs/results/notes.md', 'docs/results/maze-diagnosis.src.md')
+RESULTS_SOURCES = ('docs/results/notes.md', 'docs/results/maze-diagnosis.src.md', 'docs/lsvi.md')
 
 
 @pytest.mark.parametrize('source', RESULTS_SOURCES)
