@@ -354,7 +354,7 @@ def test_the_page_says_which_cpu_each_grid_ran_on(tmp_path):
     from dexr_ros.records.host import cpu_description
     report.main([str(root), '--out', str(tmp_path / 'docs')])
     page = (tmp_path / 'docs' / 'results' / 'tables.md').read_text()
-    assert f'{cpu_description()} (1 runs)' in page and 'not recorded (1 runs).' in page
+    assert f'{cpu_description()} (1 runs)' in page and 'no host record (the run predates them) (1 runs).' in page
     assert 'Xeon, 2 cores, AMX bf16 (1 runs)' in page
     # The kept data carries the run's own record, so a redraw from it says the same.
     kept = tmp_path / 'docs' / 'results' / 'data' / 'evidence-td3' / 'Hopper' / 'td3' / 's1'

@@ -80,12 +80,21 @@ def keep_data(root, runs, data_dir, kept=None):
                 {'share': cov[0], 'goal_hits': cov[1], 'episodes': cov[2]}))
 
 
+def _host_of(run):
+    """The CPU a run's records name; a run from before host records says so, and a CPU written
+    into an old summary afterwards is marked as such (issue 47)."""
+    if not run.cpu:
+        return 'no host record (the run predates them)'
+    return re.sub(r" \(added after the run: it ran on this session's host\)",
+                  ' (recorded after the run)', run.cpu)
+
+
 def hosts_line(runs):
     """Which CPU the runs ran on: a seed's run repeats bitwise on the same CPU model, and
     agrees only statistically on another (float reductions differ)."""
     count = defaultdict(int)
     for r in runs:
-        count[r.cpu or 'not recorded'] += 1
+        count[_host_of(r)] += 1
     return 'Ran on: ' + '; '.join(f'{cpu} ({n} runs)' for cpu, n in sorted(count.items())) + \
         '. Same CPU model: the same numbers bit for bit; another: statistically the same.'
 
