@@ -244,3 +244,23 @@ def test_bad_remedies_are_refused_with_a_reason_and_the_options_reach_the_learne
                               'actor_bounds': 'inverting', 'actor_remedy_on': 'int'})
     assert cfg.agent.actor == ActorLossConfig(0.1, 'normalised', 'inverting', 'int')
     assert cfg.agent.actor.label == 'qnorm-pen0.1-invgrad-on-int'
+
+
+def test_eipo_refuses_the_td3_remedies_and_a_label_counts_its_parts():
+    with pytest.raises(ValueError, match='PPO-based'):
+        AgentConfig(algorithm='eipo', actor=ActorLossConfig(preact_penalty=0.1)).validate()
+    from dexr_ros.reporting.remedy_study import _parts
+    label = ActorLossConfig(q_term='normalised', preact_penalty=1e-5).label
+    assert label == 'qnorm-pen1e-05' and _parts(label) == 2
+    assert _parts(ActorLossConfig(bounds='inverting', agents='int').label) == 1
+
+
+def test_a_fresh_run_directory_starts_with_no_runtime_changes(tmp_path):
+    from dexr_ros.records.runio import RunDirectory
+    from dexr_ros.records.runtime import RuntimeLog
+    log = RuntimeLog(tmp_path, '/learner')
+    log.record({'beta': 1000.0}, 42)
+    RunDirectory(tmp_path, {}, tensorboard=False, resume=True)
+    assert log.latest() == {'beta': 1000.0} and log.changes() == [(42, {'beta': 1000.0})]
+    RunDirectory(tmp_path, {}, tensorboard=False, resume=False)
+    assert log.latest() == {}

@@ -166,6 +166,9 @@ class ActorLossConfig:
             if getattr(self, name) not in allowed:
                 raise ValueError(f'unknown actor {name} {getattr(self, name)!r}; choose from '
                                  f'{allowed}')
+        if self.active and algorithm in ON_POLICY:
+            raise ValueError(f'{algorithm} is PPO-based and keeps its own update: the TD3 actor '
+                             'remedies do not apply to it')
         if self.active and self.agents == 'int' and algorithm == 'td3':
             raise ValueError('td3 has no int actor: a remedy on the int actor only would change '
                              'nothing (use agents all)')

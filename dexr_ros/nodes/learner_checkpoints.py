@@ -36,7 +36,7 @@ class LearnerCheckpoints:
         path = run_dir / 'checkpoint.pt'
         ckpt = load_checkpoint(path)
         trained, ours = from_dict(RunConfig, ckpt['config']), self.cfg
-        for what in ('task', 'agent.algorithm', 'agent.intrinsic.model'):
+        for what in ('task', 'agent.algorithm', 'agent.intrinsic.model', 'agent.actor'):
             if get_path(trained, what) != get_path(ours, what):
                 raise ValueError(f'{path} trained {what} {get_path(trained, what)!r}, this '
                                  f'learner is given {get_path(ours, what)!r}: resume a run '

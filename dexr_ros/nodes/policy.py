@@ -172,6 +172,8 @@ class PolicyNode(ActorNodeBase):
         self.runtime = RuntimeLog(os.path.dirname(self.state_file) or '.',
                                   self.get_fully_qualified_name()) if self.state_file else None
         self.telling_values = False
+        if self.runtime is not None and not self.resume:
+            self.runtime.clear()        # a fresh run (an actors-only host too)
         self.add_on_set_parameters_callback(self.validate_params)
         self.add_post_set_parameters_callback(self.apply_params)
 

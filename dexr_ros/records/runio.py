@@ -118,6 +118,8 @@ class RunDirectory:
         self.path = Path(path)
         self.path.mkdir(parents=True, exist_ok=True)
         self.resume = resume
+        if not resume:      # a fresh run: no earlier run's runtime changes (records/runtime.py)
+            (self.path / 'runtime.jsonl').unlink(missing_ok=True)
         with open(self.path / 'config.yaml', 'w') as f:
             yaml.safe_dump(config_dict, f, sort_keys=False)
         record_host(self.path, resume)

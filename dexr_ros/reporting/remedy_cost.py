@@ -3,7 +3,7 @@ the paper's update's, and rule 3 of the remedy study compares them cell by cell:
 lower the return (or the success) of the same cell under TD3's own update?"""
 from collections import defaultdict
 
-from .claims import cell_setting, interval_verdict, budget
+from .claims import budget, cell_setting, interval_verdict, is_plain_run
 from .stats import bootstrap_ci, fmt_ci
 
 
@@ -33,7 +33,7 @@ def remedy_cost(runs):
     'yes' where wholly above, else 'not shown'."""
     cells = defaultdict(lambda: defaultdict(list))
     for r in runs:
-        if budget(r):
+        if budget(r) and is_plain_run(r) and r.algorithm != 'eipo':
             cells[_cell(r)][r.actor].append(r)
     lines, rows = [], []
     for (setting, alg, model, beta), by in sorted(cells.items()):

@@ -12,6 +12,7 @@ The rule was written before the runs; this module only computes it:
 """
 import argparse
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -34,6 +35,11 @@ def remedy_cells(rows, beta=STUDY_BETA):
         if r['algorithm'] == 'dexr' and r['beta'] == beta:
             cells.setdefault(r.get('actor') or '', []).append(r)
     return cells
+
+
+def _parts(label):
+    """How many remedies a label combines (ActorLossConfig.label: qnorm, pen<λ>, invgrad)."""
+    return len(re.findall(r'(?:^|-)(?:qnorm|pen|invgrad)', label))
 
 
 def judge(rows, beta=STUDY_BETA):
@@ -66,7 +72,7 @@ def judge(rows, beta=STUDY_BETA):
         return out, None
     best = max(passing, key=lambda ls: ls[1]['coverage'][0])
     close = [(label, s) for label, s in passing if s['coverage'][2] >= best[1]['coverage'][1]]
-    winner = min(close, key=lambda ls: ('on-int' in ls[0], ls[0].count('-') + 1,
+    winner = min(close, key=lambda ls: ('on-int' in ls[0], _parts(ls[0]),
                                         -ls[1]['coverage'][0]))
     return out, winner[0]
 

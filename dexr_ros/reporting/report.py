@@ -157,7 +157,8 @@ def td3_sanity_claim(groups):
         m, _, _ = bootstrap_ci([r.final_score() for r in ours[task]])
         theirs = bootstrap_ci([r.final_score() for r in peer[task]])
         # The setting's margin (reporting/scales.py), from the cells of this grid.
-        margin = margin_for([r for rs in groups.values() for r in rs], ours[task][0])
+        margin = margin_for([r for rs in groups.values() for r in rs if not r.actor],
+                            ours[task][0])
         verdict = equivalence(paired_difference(ours[task], peer[task],
                                                  lambda r: r.final_score()), margin.value, 0)
         rows.append(f'| our td3 matches stable-baselines3 TD3 on {task} (same hyperparameters) '
@@ -238,9 +239,15 @@ def cell_name(root, run):
     return f'{Path(root).name}/{run.path.parent.relative_to(root).as_posix()}'
 
 
+def _is_remedy_key(key):
+    """A verdict row of an actor remedy's runs (issue 46), tallied apart from the paper's."""
+    return ':' in key or key == 'remedy_cost'
+
+
 def page(sections, claim_rows, roots, note):
     done = {key for key, _ in claim_rows}
-    rows = [row for _, row in claim_rows]
+    remedy_rows = [row for key, row in claim_rows if _is_remedy_key(key)]
+    rows = [row for key, row in claim_rows if not _is_remedy_key(key)]
     for claim, figure, key in CLAIMS:
         if key not in done:
             rows.append(f'| {claim} | {figure} | not run in these grids | not shown: '
@@ -269,6 +276,15 @@ def page(sections, claim_rows, roots, note):
              'they do not, at the seeds run.', '',
              '| claim | paper | our result (95% interval) | holds here? |',
              '|---|---|---|---|', *rows, '']
+    if remedy_rows:
+        said = [row.rstrip(' |').rsplit('| ', 1)[-1].split(':')[0] for row in remedy_rows]
+        head += ['### With an actor remedy (issue 46)', '',
+                 'The same questions asked of the runs under an actor remedy, never pooled with '
+                 "the paper's update's, and each remedy cell against the same cell under TD3's "
+                 'own update. Verdicts: ' + ', '.join(f'{said.count(v)} {v}' for v in VERDICTS)
+                 + f' of {len(remedy_rows)} rows.', '',
+                 '| claim | paper | our result (95% interval) | holds here? |',
+                 '|---|---|---|---|', *remedy_rows, '']
     return '\n'.join(head + sections)
 
 
@@ -302,7 +318,8 @@ def main(argv=None):
                 shutil.copy2(root / 'grid.yaml', data / root.name / 'grid.yaml')
         # A study of p answers Fig. 10 alone: its cells differ from the others only in their
         # schedule, and pooling them would mix schedules in one cell.
-        study = {r.path for r in schedule_study(runs)}
+        # (of the paper's update: a remedy's runs are asked every question apart)
+        study = {r.path for r in schedule_study([r for r in runs if not r.actor])}
         groups = cells(runs, study)
         fig = curves(groups, out / f'{root.name}.png',
                      f'{root.name}\nevaluation of the exploitation actor')

@@ -159,7 +159,7 @@ def check_resumable(run, cfg):
     # widths in td3.hidden too: only eipo's own are compared for eipo).
     shape = ('task', 'agent.algorithm') + (
         ('agent.eipo.hidden',) if cfg.agent.algorithm in ON_POLICY else
-        ('agent.intrinsic.model', 'agent.td3.hidden', 'agent.intrinsic.hidden'))
+        ('agent.intrinsic.model', 'agent.td3.hidden', 'agent.intrinsic.hidden', 'agent.actor'))
     differ = [p for p in shape if get_path(trained, p) != get_path(cfg, p)]
     if differ:
         raise SystemExit(f'error: {run} trained ' + ', '.join(
