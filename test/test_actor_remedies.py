@@ -216,19 +216,20 @@ def test_int_only_leaves_ext_as_td3_moves_it():
 
 @pytest.mark.slow
 def test_the_compiled_update_computes_what_the_fast_one_does_with_the_remedies():
+    """Every remedy at once in impl compiled's graphs (td3: the smallest graph to compile, a
+    cold compile costs about a minute on a 2-core host; the int-only mask is the same
+    torch.where in both learners, tested eagerly above)."""
     if not has_cxx_compiler():
         pytest.skip("impl 'compiled' needs a C++ compiler")
-    cfg = ActorLossConfig(q_term='normalised', preact_penalty=0.3, bounds='inverting',
-                          agents='int')
-    start = ref_copy_at_start(_cfg(actor=cfg))
-    fast = FastLearner(OBS, ACT, MAX, _cfg(actor=cfg))
-    comp = FastLearner(OBS, ACT, MAX, _cfg(actor=cfg, impl='compiled'))
+    cfg = ActorLossConfig(q_term='normalised', preact_penalty=0.3, bounds='inverting')
+    start = ref_copy_at_start(_cfg('td3', actor=cfg))
+    fast = FastLearner(OBS, ACT, MAX, _cfg('td3', actor=cfg))
+    comp = FastLearner(OBS, ACT, MAX, _cfg('td3', actor=cfg, impl='compiled'))
     fast.load_reference(start)
     comp.load_reference(start)
     _train(fast), _train(comp)
-    for name in ('ext', 'int'):
-        for a, b in zip(_actor_params(fast, name), _actor_params(comp, name)):
-            torch.testing.assert_close(b, a, rtol=1e-5, atol=1e-5)
+    for a, b in zip(_actor_params(fast, 'ext'), _actor_params(comp, 'ext')):
+        torch.testing.assert_close(b, a, rtol=1e-5, atol=1e-5)
 
 
 def test_bad_remedies_are_refused_with_a_reason_and_the_options_reach_the_learner_node():

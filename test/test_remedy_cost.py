@@ -23,3 +23,11 @@ def test_a_remedy_is_compared_with_the_same_cell_under_tds3s_own_update_and_neve
     assert remedy_cost(lower)[1] == []
     assert remedy_row('| DEXR does it (Hopper, 30k steps) | Fig. 5 | 1 | yes |', 'pen1') \
         .startswith('| DEXR does it (Hopper, 30k steps) [actor update pen1] |')
+
+
+def test_a_cell_whose_model_predicted_another_target_is_not_its_twin():
+    plain = [replace(_run('Hopper', 'dexr', 1.0, s, [100, 300 + s]), intrinsic_target='delta')
+             for s in range(5)]
+    remedied = [replace(_run('Hopper', 'dexr', 1.0, s, [100, 100 + s]), actor='pen1')
+                for s in range(5)]
+    assert remedy_cost(plain + remedied)[1] == []

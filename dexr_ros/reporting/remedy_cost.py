@@ -23,7 +23,11 @@ def remedy_row(row, label):
 
 
 def _cell(r):
-    return (cell_setting(r), r.algorithm, r.intrinsic if r.algorithm != 'td3' else '', r.beta)
+    """What a remedy cell and its twin under TD3's own update share: the setting, the
+    algorithm, its intrinsic model and what it predicts (the s' - s cells are not twins of
+    the s' ones), and beta."""
+    model = '' if r.algorithm == 'td3' else f'{r.intrinsic}/{r.intrinsic_target}'
+    return (cell_setting(r), r.algorithm, model, r.beta)
 
 
 def remedy_cost(runs):
@@ -42,7 +46,7 @@ def remedy_cost(runs):
         plain = by['']
         ref = bootstrap_ci([r.final_score() for r in plain])
         digits = 2 if plain[0].is_maze else 0
-        name = alg if alg == 'td3' else f'{alg} ({model}), beta {beta:g}'
+        name = alg if alg == 'td3' else f'{alg} ({model.split("/")[0]}), beta {beta:g}'
         for label, rs in sorted(by.items()):
             if not label:
                 continue

@@ -22,7 +22,7 @@ import numpy as np
 
 from .remedy_cost import by_actor_update, remedy_cost, remedy_row
 from .claims import VERDICTS, equivalence, paired_difference
-from .schedule_claims import schedule_figure, schedule_study, schedule_sensitivity
+from .schedule_claims import paper_schedule, schedule_figure, schedule_study, schedule_sensitivity
 from .plotting import COLORS, pyplot, save_figure
 from .q_accuracy import q_accuracy, q_figure
 from .robustness import robustness
@@ -350,7 +350,10 @@ def main(argv=None):
                                 f'over seeds.\n\n{text}')
                 claims += [(f'{label}:{key}', remedy_row(row, label)) if label else (key, row)
                            for key, row in rows]
-    text, rows = remedy_cost(everything)
+    # A study of p's cells under A.5's own schedule are the paper's update too (the twins of
+    # a remedy's cells where no other grid ran them with the same intrinsic target).
+    text, rows = remedy_cost(everything + [r for r in studies
+                                           if tuple(r.truncation) == paper_schedule(r)])
     if text.strip():
         sections.append('## The actor remedy beside the paper\'s update (issue 46, rule 3)\n\n'
                         f'Mean over seeds with a 95% bootstrap interval over seeds.\n\n{text}')

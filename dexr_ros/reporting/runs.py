@@ -32,6 +32,8 @@ class Run:
     eipo_switch: str = 'raw'        # EIPO's stage-switch rule (EipoConfig.switch_rule)
     cpu: str = ''                   # the host it ran on (summary.json; '' where not recorded)
     actor: str = ''                 # the actors' remedies (ActorLossConfig.label; '': TD3's)
+    # what Disagreement's and Dynamics' models predict (a record without it predates s')
+    intrinsic_target: str = 'next_obs'
 
     def int_share(self):
         """DEXR: the share of the learning phase's env steps (after the random warm-up) that
@@ -149,6 +151,7 @@ def load_runs(root):
                         eipo_switch=str(agent.get('eipo', {}).get('switch_rule', 'raw')),
                         cpu=str(meta.get('cpu', '') or recorded_cpu(path)),
                         actor=from_dict(ActorLossConfig, agent.get('actor') or {}).label,
+                        intrinsic_target=str(agent['intrinsic'].get('target', 'delta')),
                         evals=dedup_last(read_csv(path / 'evaluations.csv')),
                         train=read_csv(path / 'train.csv')))
     return runs
