@@ -21,16 +21,10 @@ def pid_of(module, out):
     return int(found[0].split()[0]) if found else None
 
 
-def test_killed_nodes_are_restarted_and_the_run_completes(tmp_path, ros_context, executor,
-                                                          spin_until):
+def watched_bringup(ros_context, executor, config, out):
+    """A bringup of `config` into `out` (its own process), and the list its learner's
+    statuses arrive in, through a probe node on the test's executor."""
     import rclpy
-    config, out = tmp_path / 'config.yaml', tmp_path / 'run'
-    config.write_text(yaml.safe_dump({
-        'learner': {'ros__parameters': {'task': 'PointMaze-MediumUMaze', 'hidden': [16, 16],
-                                        'batch_size': 16, 'steps': STEPS, 'start_steps': START,
-                                        'eval_every': 0, 'checkpoint_every': EVERY,
-                                        'weights_every': 20, 'log_every': 50, 'threads': 1}},
-        'sim': {'ros__parameters': {'horizon': 60, 'max_lag': MAX_LAG}}}))
     probe = rclpy.create_node('probe', context=ros_context)
     executor.add_node(probe)
     statuses = []
@@ -38,17 +32,34 @@ def test_killed_nodes_are_restarted_and_the_run_completes(tmp_path, ros_context,
     proc = subprocess.Popen([sys.executable, '-m', 'dexr_ros.bringup', '--config', str(config),
                              '--out', str(out), '--no-progress'],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    return proc, statuses
+
+
+def kill_and_wait(module, out, spin_until):
+    """kill -9 the run's node process of `module`, then wait until the bringup restarts it."""
+    pid = pid_of(module, out)
+    assert pid, module
+    os.kill(pid, signal.SIGKILL)
+    spin_until(lambda: pid_of(module, out) not in (None, pid), 60.0, f'{module} restarted')
+
+
+def test_killed_nodes_are_restarted_and_the_run_completes(tmp_path, ros_context, executor,
+                                                          spin_until):
+    config, out = tmp_path / 'config.yaml', tmp_path / 'run'
+    config.write_text(yaml.safe_dump({
+        'learner': {'ros__parameters': {'task': 'PointMaze-MediumUMaze', 'hidden': [16, 16],
+                                        'batch_size': 16, 'steps': STEPS, 'start_steps': START,
+                                        'eval_every': 0, 'checkpoint_every': EVERY,
+                                        'weights_every': 20, 'log_every': 50, 'threads': 1}},
+        'sim': {'ros__parameters': {'horizon': 60, 'max_lag': MAX_LAG}}}))
+    proc, statuses = watched_bringup(ros_context, executor, config, out)
     try:
         def trained_past(n):
             return lambda: statuses and statuses[-1].updates > n
         for module, at in (('dexr_ros.nodes.learner', 300), ('dexr_ros.nodes.sim', 700),
                            ('dexr_ros.nodes.policy', 1000)):
             spin_until(trained_past(at), 180.0, f'{at} updates')
-            pid = pid_of(module, out)
-            assert pid, module
-            os.kill(pid, signal.SIGKILL)
-            spin_until(lambda: pid_of(module, out) not in (None, pid), 60.0,
-                       f'{module} restarted')
+            kill_and_wait(module, out, spin_until)
         spin_until(lambda: proc.poll() is not None, 300.0, 'the run to finish')
     finally:
         if proc.poll() is None:

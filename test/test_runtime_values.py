@@ -3,18 +3,13 @@ of the learner's beta and of the policy's truncation_p, then kill -9 of that nod
 (no checkpoint since); the respawned node trains with the value set, `ctl param get` and
 `ctl status` tell it, and runtime.jsonl records each change with its env step."""
 import json
-import os
-import signal
-import subprocess
-import sys
 
 import pytest
 import yaml
-from dexr_msgs.msg import LearnerStatus
 
-from test_bringup import LATCHED, processes_mentioning
+from test_bringup import processes_mentioning
 from test_ctl import ctl
-from test_faults import pid_of
+from test_faults import kill_and_wait, watched_bringup
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 STEPS = 4000
@@ -22,7 +17,6 @@ STEPS = 4000
 
 def test_values_set_at_runtime_survive_a_kill_9_and_the_parameters_tell_them(
         tmp_path, ros_context, executor, spin_until):
-    import rclpy
     config, out = tmp_path / 'config.yaml', tmp_path / 'run'
     config.write_text(yaml.safe_dump({
         'learner': {'ros__parameters': {'task': 'PointMaze-MediumUMaze', 'hidden': [16, 16],
@@ -32,25 +26,13 @@ def test_values_set_at_runtime_survive_a_kill_9_and_the_parameters_tell_them(
                                         'checkpoint_every': 100000, 'weights_every': 20,
                                         'log_every': 50, 'threads': 1}},
         'sim': {'ros__parameters': {'horizon': 60, 'max_lag': 2}}}))
-    probe = rclpy.create_node('probe', context=ros_context)
-    executor.add_node(probe)
-    statuses = []
-    probe.create_subscription(LearnerStatus, '/learner_status', statuses.append, LATCHED)
-    proc = subprocess.Popen([sys.executable, '-m', 'dexr_ros.bringup', '--config', str(config),
-                             '--out', str(out), '--no-progress'],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-
-    def kill_and_wait(module):
-        pid = pid_of(module, out)
-        assert pid, module
-        os.kill(pid, signal.SIGKILL)
-        spin_until(lambda: pid_of(module, out) not in (None, pid), 60.0, f'{module} restarted')
+    proc, statuses = watched_bringup(ros_context, executor, config, out)
 
     try:
         spin_until(lambda: statuses and statuses[-1].updates > 200, 180.0, '200 updates')
         code, _, err = ctl(spin_until, 'param', 'set', '/learner', 'beta', '1000')
         assert code == 0, err
-        kill_and_wait('dexr_ros.nodes.learner')
+        kill_and_wait('dexr_ros.nodes.learner', out, spin_until)
         restarted = len(statuses)
         spin_until(lambda: len(statuses) > restarted + 2 and statuses[-1].updates > 0, 120.0,
                    'the respawned learner')
@@ -62,7 +44,7 @@ def test_values_set_at_runtime_survive_a_kill_9_and_the_parameters_tell_them(
 
         code, _, err = ctl(spin_until, 'param', 'set', '/policy', 'truncation_p', '0.05')
         assert code == 0, err
-        kill_and_wait('dexr_ros.nodes.policy')
+        kill_and_wait('dexr_ros.nodes.policy', out, spin_until)
         code, got, err = ctl(spin_until, 'param', 'get', '/policy', 'truncation_p')
         assert code == 0 and got.strip() == 'double value is: 0.05', err
         state = json.loads((out / 'policy_state.json').read_text())
