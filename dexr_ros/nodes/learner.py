@@ -122,9 +122,7 @@ class LearnerNode(LearnerCheckpoints, Node):
         self.run_id = uuid.uuid4().hex[:12]
         # beta set at runtime, kept at once with its env step (records/runtime.py).
         self.runtime = RuntimeLog(run_dir, self.get_fully_qualified_name())
-        self.telling_values = False
-        if not resume:
-            self.runtime.clear()
+        self.telling_values = False     # (a fresh run's RunDirectory cleared the log)
 
         self.processed = {}           # actor_id -> last actor_steps processed
         self.received = 0             # accepted transitions, all actors
