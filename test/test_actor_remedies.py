@@ -22,6 +22,7 @@ REMEDIES = {
     'qnorm': ActorLossConfig(q_term='normalised'),
     'qnorm+penalty': ActorLossConfig(q_term='normalised', preact_penalty=0.3),
     'invgrad': ActorLossConfig(bounds='inverting'),
+    'layernorm': ActorLossConfig(trunk='layernorm'),
 }
 
 
@@ -221,7 +222,8 @@ def test_the_compiled_update_computes_what_the_fast_one_does_with_the_remedies()
     torch.where in both learners, tested eagerly above)."""
     if not has_cxx_compiler():
         pytest.skip("impl 'compiled' needs a C++ compiler")
-    cfg = ActorLossConfig(q_term='normalised', preact_penalty=0.3, bounds='inverting')
+    cfg = ActorLossConfig(q_term='normalised', preact_penalty=0.3, bounds='inverting',
+                          trunk='layernorm')
     start = ref_copy_at_start(_cfg('td3', actor=cfg))
     fast = FastLearner(OBS, ACT, MAX, _cfg('td3', actor=cfg))
     comp = FastLearner(OBS, ACT, MAX, _cfg('td3', actor=cfg, impl='compiled'))
@@ -241,10 +243,14 @@ def test_bad_remedies_are_refused_with_a_reason_and_the_options_reach_the_learne
         AgentConfig(algorithm='td3', actor=ActorLossConfig(preact_penalty=1.0,
                                                            agents='int')).validate()
     # the learner node builds its learner from its parameters (config_from_params)
+    with pytest.raises(ValueError, match='trunk'):
+        ActorLossConfig(trunk='batchnorm').validate()
     cfg = config_from_params({'actor_preact_penalty': 0.1, 'actor_q_term': 'normalised',
-                              'actor_bounds': 'inverting', 'actor_remedy_on': 'int'})
-    assert cfg.agent.actor == ActorLossConfig(0.1, 'normalised', 'inverting', 'int')
-    assert cfg.agent.actor.label == 'qnorm-pen0.1-invgrad-on-int'
+                              'actor_bounds': 'inverting', 'actor_remedy_on': 'int',
+                              'actor_trunk': 'layernorm'})
+    assert cfg.agent.actor == ActorLossConfig(0.1, 'normalised', 'inverting', 'int',
+                                              'layernorm')
+    assert cfg.agent.actor.label == 'qnorm-pen0.1-invgrad-ln-on-int'
 
 
 def test_eipo_refuses_the_td3_remedies_and_a_label_counts_its_parts():
@@ -265,3 +271,57 @@ def test_a_fresh_run_directory_starts_with_no_runtime_changes(tmp_path):
     assert log.latest() == {'beta': 1000.0} and log.changes() == [(42, {'beta': 1000.0})]
     RunDirectory(tmp_path, {}, tensorboard=False, resume=False)
     assert log.latest() == {}
+
+
+def _hand_trunk(obs, linears, normalise):
+    """An actor's MLP written out: LayerNorm (no gain, no bias; biased variance, eps 1e-5, as
+    torch's) on the first hidden layer's outputs, before its ReLU."""
+    x = obs
+    for i, (w, b) in enumerate(linears):
+        x = x @ w.T + b
+        if i == 0 and normalise:
+            mean = x.mean(dim=-1, keepdim=True)
+            var = ((x - mean) ** 2).mean(dim=-1, keepdim=True)
+            x = (x - mean) / torch.sqrt(var + 1e-5)
+        if i < len(linears) - 1:
+            x = torch.relu(x)
+    return x
+
+
+def test_the_layernorm_trunk_is_its_hand_computation_in_the_reference_and_stacked_nets():
+    from dexr_ros.core.networks import Actor
+    from dexr_ros.core.stacked import StackedMLP
+    torch.manual_seed(0)
+    obs = torch.randn(B, OBS) * 4
+    actor = Actor(OBS, ACT, (8, 8), MAX, layer_norm=True)
+    linears = [(m.weight, m.bias) for m in actor.net if isinstance(m, torch.nn.Linear)]
+    with torch.no_grad():
+        torch.testing.assert_close(actor.net(obs), _hand_trunk(obs, linears, True))
+        # the same weights without the trunk give other actions: the norm is really there
+        assert (actor.net(obs) - _hand_trunk(obs, linears, False)).abs().max() > 1e-2
+    # Stacked: member 0 with the trunk, member 1 without (an int-only remedy's mask).
+    stack = StackedMLP(2, OBS, (8, 8), ACT, layer_norm=[True, False])
+    stack.load_members([actor.net, actor.net])
+    with torch.no_grad():
+        out = stack(obs.expand(2, B, OBS))
+        torch.testing.assert_close(out[0], _hand_trunk(obs, linears, True))
+        torch.testing.assert_close(out[1], _hand_trunk(obs, linears, False))
+        torch.testing.assert_close(stack(obs.expand(1, B, OBS), members=[1])[0], out[1])
+    # and the trunk adds no parameters: checkpoints and the weights topic keep TD3's shapes
+    plain = Actor(OBS, ACT, (8, 8), MAX)
+    assert [p.shape for p in plain.parameters()] == [p.shape for p in actor.parameters()]
+    assert stack.state_dict().keys() == StackedMLP(2, OBS, (8, 8), ACT).state_dict().keys()
+
+
+def test_a_layernorm_trunk_on_int_only_gives_ext_td3s_actor():
+    cfg = _cfg(actor=ActorLossConfig(trunk='layernorm', agents='int'))
+    fast, ref = FastLearner(OBS, ACT, MAX, cfg), ref_copy_at_start(cfg)
+    for learner in (fast, ref):
+        kinds = {n: any(isinstance(m, torch.nn.LayerNorm) for m in a.net)
+                 for n, a in learner.actors().items()}
+        assert kinds == {'ext': False, 'int': True}
+    fast.load_reference(ref)
+    _train(ref), _train(fast)
+    for name in ('ext', 'int'):
+        for a, b in zip(_actor_params(ref, name), _actor_params(fast, name)):
+            torch.testing.assert_close(b, a, rtol=1e-5, atol=1e-5)

@@ -135,3 +135,26 @@ def test_the_learner_node_trains_in_bf16_when_asked(ros_context, executor, spin_
                    for p in learner.learner.critic.parameters())     # fp32 masters
     finally:
         close_nodes(nodes)
+
+
+def test_the_bringup_gives_the_policy_node_the_learners_layernorm_trunk(ros_context):
+    """The trunk adds no weights, so a policy node without it would take the learner's
+    weights and act with another network: the bringup copies it, the node builds it."""
+    from dexr_ros.core.config import ActorLossConfig, AgentConfig, RunConfig
+    from dexr_ros.nodes.policy import PolicyNode
+    from dexr_ros.supervisor.params import node_sections
+    from graph_helpers import overrides
+    cfg = RunConfig(task='PointMaze-MediumUMaze', agent=AgentConfig(
+        algorithm='dexr', actor=ActorLossConfig(trunk='layernorm', agents='int')))
+    given = node_sections(cfg, {}, actors=1)['policy']
+    assert (given['actor_trunk'], given['actor_remedy_on']) == ('layernorm', 'int')
+    keep = ('task', 'seed', 'algorithm', 'actor_trunk', 'actor_remedy_on')
+    for params, expected in (({k: given[k] for k in keep}, {'ext': False, 'int': True}),
+                             ({k: given[k] for k in keep[:3]}, {'ext': False, 'int': False})):
+        node = PolicyNode(context=ros_context, parameter_overrides=overrides(
+            {**params, 'hidden': [8, 8]}))
+        try:
+            assert {name: any(isinstance(m, torch.nn.LayerNorm) for m in actor.net)
+                    for name, actor in node.actors.items()} == expected
+        finally:
+            node.destroy_node()

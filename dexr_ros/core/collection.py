@@ -9,14 +9,16 @@ PopulationActing for K members at once, the deterministic actions from one batch
 import numpy as np
 import torch
 
+from .config import ActorLossConfig
 from .spec import PHASE_AGENT, spec_of
 from .networks import Actor
 from .truncation import PhaseSelector
 
 
-def make_actors(algorithm, obs_dim, act_dim, max_action, hidden):
-    """The actor networks an algorithm acts with, by name (what the weights topic carries)."""
-    return {name: Actor(obs_dim, act_dim, hidden, max_action)
+def make_actors(algorithm, obs_dim, act_dim, max_action, hidden, remedies=ActorLossConfig()):
+    """The actor networks an algorithm acts with, by name (what the weights topic carries);
+    remedies: the run's ActorLossConfig, for the actors it gives a LayerNorm trunk."""
+    return {name: Actor(obs_dim, act_dim, hidden, max_action, remedies.layer_norm_on(name))
             for name in spec_of(algorithm).agents}
 
 

@@ -23,6 +23,7 @@ EIPO_SWITCH_RULES = ('raw', 'normalised')   # EipoConfig.switch_rule
 ACTOR_Q_TERMS = ('plain', 'normalised')
 ACTOR_BOUNDS = ('tanh', 'inverting')
 ACTOR_REMEDY_AGENTS = ('all', 'int')
+ACTOR_TRUNKS = ('plain', 'layernorm')
 
 
 # A.5: (initial, final) truncation probability of each task.
@@ -141,10 +142,19 @@ class ActorLossConfig:
     # tanh's place on the backward pass (tanh's slope at a bound would zero them too).
     bounds: str = 'tanh'
     agents: str = 'all'                    # 'int': the remedy on the int actor only
+    # 'layernorm': LayerNorm after the actor's first hidden layer, before its ReLU (URLB's
+    # DDPG actor trunk, rll-research/url_benchmark), without a learnable gain and bias so the
+    # weights (checkpoints, the weights topic) keep TD3's shapes.
+    trunk: str = 'plain'
 
     @property
     def active(self):
-        return self.preact_penalty > 0.0 or self.q_term != 'plain' or self.bounds != 'tanh'
+        return (self.preact_penalty > 0.0 or self.q_term != 'plain' or self.bounds != 'tanh'
+                or self.trunk != 'plain')
+
+    def layer_norm_on(self, agent):
+        """Whether the named actor ('ext', 'int', 'td3', ...) has the LayerNorm trunk."""
+        return self.trunk == 'layernorm' and self.agents in ('all', agent)
 
     @property
     def label(self):
@@ -154,6 +164,7 @@ class ActorLossConfig:
         parts = (['qnorm'] if self.q_term == 'normalised' else []) + \
             ([f'pen{self.preact_penalty:g}'] if self.preact_penalty > 0 else []) + \
             (['invgrad'] if self.bounds == 'inverting' else []) + \
+            (['ln'] if self.trunk == 'layernorm' else []) + \
             ([f'on-{self.agents}'] if self.agents != 'all' else [])
         return '-'.join(parts)
 
@@ -162,7 +173,7 @@ class ActorLossConfig:
         if not (0.0 <= penalty < float('inf')):
             raise ValueError(f'actor preact_penalty must be a finite number >= 0, got {penalty}')
         for name, allowed in (('q_term', ACTOR_Q_TERMS), ('bounds', ACTOR_BOUNDS),
-                              ('agents', ACTOR_REMEDY_AGENTS)):
+                              ('trunk', ACTOR_TRUNKS), ('agents', ACTOR_REMEDY_AGENTS)):
             if getattr(self, name) not in allowed:
                 raise ValueError(f'unknown actor {name} {getattr(self, name)!r}; choose from '
                                  f'{allowed}')
@@ -361,6 +372,6 @@ def from_dict(cls, data):
 __all__ = ['is_maze', 'validated_beta', 'paper_truncation', 'paper_start_steps',
            'PAPER_TRUNCATION', 'TRUNCATION_FIELDS', 'ALGORITHMS', 'INTRINSIC_MODELS', 'IMPLS',
            'PRECISIONS', 'EIPO_SWITCH_RULES', 'ACTOR_Q_TERMS', 'ACTOR_BOUNDS',
-           'ACTOR_REMEDY_AGENTS', 'ActorLossConfig', 'INTRINSIC_TARGETS', 'ON_POLICY', 'OFF_POLICY', 'TD3Config',
+           'ACTOR_REMEDY_AGENTS', 'ACTOR_TRUNKS', 'ActorLossConfig', 'INTRINSIC_TARGETS', 'ON_POLICY', 'OFF_POLICY', 'TD3Config',
            'IntrinsicConfig', 'TruncationConfig', 'EipoConfig', 'AgentConfig', 'RunConfig',
            'to_dict', 'from_dict', 'replace']

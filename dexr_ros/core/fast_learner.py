@@ -43,7 +43,8 @@ class FastLearner(PopulationLearner):
         # Reference-format actors for acting and the weights topic, refreshed when read after
         # an actor step: a refresh per actor step (12 transposed copies, 135k floats for dexr)
         # cost ~7% of a td3 update, and the learner node reads them every weights_every.
-        self.actor_modules = {name: Actor(obs_dim, act_dim, self.cfg.td3.hidden, max_action)
+        self.actor_modules = {name: Actor(obs_dim, act_dim, self.cfg.td3.hidden, max_action,
+                                          self.cfg.actor.layer_norm_on(name))
                               for name in self.names}
         self._sync_actor_modules()
         self.agents = {name: AgentView(self, i) for i, name in enumerate(self.names)}

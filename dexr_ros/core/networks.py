@@ -3,10 +3,15 @@ import torch
 from torch import nn
 
 
-def mlp(in_dim, hidden, out_dim):
+def mlp(in_dim, hidden, out_dim, layer_norm=False):
+    """ReLU MLP; layer_norm: a LayerNorm without gain and bias after the first hidden layer,
+    before its ReLU (the actor remedy of issue 46, ActorLossConfig.trunk)."""
     layers, d = [], in_dim
-    for h in hidden:
-        layers += [nn.Linear(d, h), nn.ReLU()]
+    for i, h in enumerate(hidden):
+        layers += [nn.Linear(d, h)]
+        if layer_norm and i == 0:
+            layers.append(nn.LayerNorm(h, elementwise_affine=False))
+        layers.append(nn.ReLU())
         d = h
     layers.append(nn.Linear(d, out_dim))
     return nn.Sequential(*layers)
@@ -15,9 +20,9 @@ def mlp(in_dim, hidden, out_dim):
 class Actor(nn.Module):
     """Deterministic policy: max_action * tanh(MLP(s))."""
 
-    def __init__(self, obs_dim, act_dim, hidden, max_action):
+    def __init__(self, obs_dim, act_dim, hidden, max_action, layer_norm=False):
         super().__init__()
-        self.net = mlp(obs_dim, hidden, act_dim)
+        self.net = mlp(obs_dim, hidden, act_dim, layer_norm)
         self.register_buffer('max_action', torch.as_tensor(max_action, dtype=torch.float32))
 
     def forward(self, obs):

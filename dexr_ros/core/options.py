@@ -8,8 +8,8 @@ flag for it and the nodes no parameter); everything else is a flag of both comma
 """
 from dataclasses import dataclass, fields, is_dataclass, replace
 
-from .config import (ACTOR_BOUNDS, ACTOR_Q_TERMS, ACTOR_REMEDY_AGENTS, ALGORITHMS,
-                     EIPO_SWITCH_RULES, IMPLS, INTRINSIC_MODELS, INTRINSIC_TARGETS, RunConfig)
+from .config import (ACTOR_BOUNDS, ACTOR_Q_TERMS, ACTOR_REMEDY_AGENTS, ACTOR_TRUNKS,
+                     ALGORITHMS, EIPO_SWITCH_RULES, IMPLS, INTRINSIC_MODELS, INTRINSIC_TARGETS, RunConfig)
 
 
 @dataclass(frozen=True)
@@ -85,6 +85,9 @@ OPTIONS = (
     Option('agent.actor.bounds', "actor remedy: tanh's own gradient at the action bounds "
            "(tanh) or inverting gradients there (Hausknecht & Stone 2016)",
            name='actor_bounds', choices=ACTOR_BOUNDS),
+    Option('agent.actor.trunk', "actor remedy: TD3's MLP (plain) or a LayerNorm without gain "
+           "and bias after its first hidden layer (layernorm: URLB's actor trunk)",
+           name='actor_trunk', choices=ACTOR_TRUNKS),
     Option('agent.actor.agents', 'the actors the remedies apply to: every TD3 actor of the '
            'run (all) or the int actor only', name='actor_remedy_on',
            choices=ACTOR_REMEDY_AGENTS),

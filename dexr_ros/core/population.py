@@ -110,7 +110,10 @@ class PopulationLearner:
         self.int_scales = torch.tensor([float(c.int_reward_scale) for c in cfgs],
                                        device=self.device)
         self.max_action = torch.as_tensor(max_action, dtype=torch.float32, device=self.device)
-        self.actor = StackedMLP(k * n, obs_dim, td3.hidden, act_dim)
+        # The actor slots with a LayerNorm trunk (issue 46's remedy; None: none).
+        trunk = ([self.cfg.actor.layer_norm_on(name) for _ in range(k) for name in self.names]
+                 if self.cfg.actor.trunk != 'plain' else None)
+        self.actor = StackedMLP(k * n, obs_dim, td3.hidden, act_dim, trunk)
         self.critic = StackedMLP(2 * k * n, obs_dim + act_dim, td3.hidden, 1)
         gens = generators if generators is not None else [None] * k
         if len(gens) != k:
@@ -122,7 +125,7 @@ class PopulationLearner:
         self.intrinsic = (make_intrinsic(obs_dim, act_dim, self.cfg.intrinsic, k,
                                          generators, precision)
                           if self.spec.uses_intrinsic else None)
-        self.actor_target = StackedMLP(k * n, obs_dim, td3.hidden, act_dim)
+        self.actor_target = StackedMLP(k * n, obs_dim, td3.hidden, act_dim, trunk)
         self.critic_target = StackedMLP(2 * k * n, obs_dim + act_dim, td3.hidden, 1)
         self.actor_target.load_state_dict(self.actor.state_dict())
         self.critic_target.load_state_dict(self.critic.state_dict())

@@ -104,11 +104,18 @@ def one_output(mode):
 class StackedMLP(nn.Module):
     """K MLPs of the same shape with ReLU between layers (networks.mlp, stacked)."""
 
-    def __init__(self, k, in_dim, hidden, out_dim):
+    def __init__(self, k, in_dim, hidden, out_dim, layer_norm=None):
+        """layer_norm: None, or [k] bool: the members with networks.mlp's LayerNorm (no gain
+        or bias) after the first hidden layer (the actor remedy of issue 46)."""
         super().__init__()
         dims = [in_dim, *hidden, out_dim]
         self.layers = nn.ModuleList(StackedLinear(k, a, b) for a, b in zip(dims[:-1], dims[1:]))
         self.k = k
+        self.norm_all = layer_norm is not None and bool(torch.as_tensor(layer_norm).all())
+        # Not persistent: no state to save (the members' weights keep their shapes); a
+        # buffer so that .to(device) moves it.
+        self.register_buffer('norm_members', None if layer_norm is None or not hidden else
+                             torch.as_tensor(layer_norm, dtype=torch.bool), persistent=False)
 
     def forward(self, x, members=None, weights=None, detach=False):
         """x [K, N, in] -> [K, N, out]; `weights` replaces the parameters (a low-precision
@@ -121,9 +128,18 @@ class StackedMLP(nn.Module):
         last = len(self.layers) - 1
         for i, layer in enumerate(self.layers):
             x = layer(x, members, weights[i])
+            if i == 0 and self.norm_members is not None:
+                x = self._layer_norm(x, members)
             if i < last:
                 x = torch.relu(x)
         return x
+
+    def _layer_norm(self, x, members):
+        normed = nn.functional.layer_norm(x, x.shape[-1:])
+        if self.norm_all:
+            return normed
+        on = self.norm_members if members is None else self.norm_members[members]
+        return torch.where(on[:, None, None], normed, x)
 
     def reset_members(self, members, generator=None):
         """Re-initialise the given members, layer by layer, from `generator` (one stream)."""

@@ -23,7 +23,8 @@ class TD3Agent:
     def __init__(self, obs_dim, act_dim, max_action, cfg, actor_loss=ActorLossConfig()):
         self.cfg = cfg
         self.actor_loss = actor_loss          # remedies of its actor's update (issue 46)
-        self.actor = Actor(obs_dim, act_dim, cfg.hidden, max_action)
+        self.actor = Actor(obs_dim, act_dim, cfg.hidden, max_action,
+                           layer_norm=actor_loss.trunk == 'layernorm')
         self.critic = TwinCritic(obs_dim, act_dim, cfg.hidden)
         self.actor_target = copy.deepcopy(self.actor)
         self.critic_target = copy.deepcopy(self.critic)

@@ -18,7 +18,8 @@ from dexr_msgs.msg import Action, LearnerStatus, Observation, PolicyWeights
 from rclpy.node import Node
 
 from ..core.collection import ActingPolicy, make_actors
-from ..core.config import OFF_POLICY, TRUNCATION_FIELDS, RunConfig, TD3Config, TruncationConfig
+from ..core.config import (ACTOR_REMEDY_AGENTS, ACTOR_TRUNKS, OFF_POLICY, TRUNCATION_FIELDS,
+                           ActorLossConfig, RunConfig, TD3Config, TruncationConfig)
 from ..core.serialization import WeightsError, from_manifest, unpack_into
 from ..core.options import node_options
 from ..core.tasks import task_spaces
@@ -58,6 +59,12 @@ class ActorNodeBase(Node):
         self.hidden = tuple(int_list_param(self, 'hidden', self.DEFAULT_HIDDEN,
                                            'actor MLP widths'))
         self.seed = int_param(self, 'seed', 0, 'seed of the switch and the noise', 0)
+        # The learner's actor shape (issue 46's LayerNorm trunk): the bringup copies it here.
+        self.remedies = ActorLossConfig(
+            trunk=str_param(self, 'actor_trunk', 'plain', "the learner's actor_trunk",
+                            ACTOR_TRUNKS),
+            agents=str_param(self, 'actor_remedy_on', 'all', "the learner's actor_remedy_on",
+                             ACTOR_REMEDY_AGENTS))
         self.obs_dim, self.act_dim, self.max_action = task_spaces(self.task)
         self.version, self.run_id = 0, ''
         self.episode = None           # episode currently being acted in
@@ -179,7 +186,7 @@ class PolicyNode(ActorNodeBase):
 
         torch.manual_seed(self.seed)
         self.actors = make_actors(self.algorithm, self.obs_dim, self.act_dim, self.max_action,
-                                  self.hidden)
+                                  self.hidden, self.remedies)
         self.policy = ActingPolicy(self.algorithm, self.actors, TruncationSchedule(trunc),
                                    self.max_action, expl_noise, start_steps,
                                    seed=self.seed + ACTOR_SEED_STRIDE * self.actor_id)

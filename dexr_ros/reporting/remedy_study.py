@@ -38,8 +38,8 @@ def remedy_cells(rows, beta=STUDY_BETA):
 
 
 def _parts(label):
-    """How many remedies a label combines (ActorLossConfig.label: qnorm, pen<λ>, invgrad)."""
-    return len(re.findall(r'(?:^|-)(?:qnorm|pen|invgrad)', label))
+    """How many remedies a label combines (ActorLossConfig.label: qnorm, pen<λ>, invgrad, ln)."""
+    return len(re.findall(r'(?:^|-)(?:qnorm|pen|invgrad|ln)', label))
 
 
 def judge(rows, beta=STUDY_BETA):

@@ -23,12 +23,15 @@ OFF_POLICY_ONLY = {'learner': ('start_steps', 'batch_size', 'weights_every'),
                    'policy': (*TRUNCATION_FIELDS, 'start_steps', 'expl_noise')}
 
 
+# The learner's actor options that shape the actors a policy node acts with (issue 46's
+# LayerNorm trunk, and the actors it is on).
+POLICY_ACTOR_SHAPE = ('actor_trunk', 'actor_remedy_on')
 # Run options the bringup writes into other nodes' sections than their owner's: read from the
 # owner's, the copies given again from the resolved run. (The policy's own start_steps, its
 # share of the warm-up, is a setting of its own.)
 COPIES = {'learner': tuple(o.param for o in node_options('policy')),
           'sim': ('task', 'seed'), 'robot': ('task', 'seed'),
-          'policy': ('task', 'seed', 'algorithm', 'hidden')}
+          'policy': ('task', 'seed', 'algorithm', 'hidden', *POLICY_ACTOR_SHAPE)}
 
 
 class ConfigError(ValueError):
@@ -143,6 +146,7 @@ def node_sections(cfg, extras, actors, given=()):
     else:
         # The warm-up is counted over all actors; each policy takes its share (unless set).
         policy.setdefault('start_steps', int(math.ceil(cfg.start_steps / actors)))
+        policy.update({k: learner[k] for k in POLICY_ACTOR_SHAPE})
     # What the actors must agree on with the learner.
     for name in ('sim', 'policy'):
         params[name].update(task=cfg.task, seed=cfg.seed)
