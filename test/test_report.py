@@ -457,3 +457,25 @@ def test_a_study_of_p_answers_fig_10_with_three_verdicts_and_is_told_apart():
     assert far.endswith('| no: a difference lies beyond the margin |')
     noisy = dict(sc.schedule_sensitivity(study(lambda s: (-1) ** s * 80), exp)[1])['schedule']
     assert noisy.endswith('| not shown: a difference reaches beyond the margin |')
+
+
+def test_maze_figures_draw_each_actor_update_apart(tmp_path):
+    """Fig. 4a's visitation per actor update (issue 46): a remedy's runs get their own figure
+    and never stand in for the paper's update in its figure."""
+    import numpy as np
+    from dexr_ros.reporting import figures
+    from dexr_ros.reporting.runs import Run
+    runs = []
+    for alg, actor, x in (('dexr', '', -2.0), ('td3', '', -2.0), ('dexr', 'qnorm-pen0.01', 2.0)):
+        path = tmp_path / f'{alg}-{actor or "paper"}'
+        path.mkdir()
+        np.savez(path / 'visits.npz', xy=np.full((50, 2), x, np.float32))
+        runs.append(Run(path, 'PointMaze-MediumUMaze', alg, 'disagreement', 10000.0, 0,
+                        (0.01, 0.01), actor=actor))
+    (tmp_path / 'figs').mkdir()
+    paths = figures.visitation_heatmaps(runs, tmp_path / 'figs')
+    assert sorted(p.name for p in paths) == [
+        'visitation_PointMaze-MediumUMaze.png',
+        'visitation_PointMaze-MediumUMaze_qnorm-pen0.01.png']
+    assert [(s, [r.algorithm for r in g]) for s, _, g in figures.by_actor_update(runs)] == [
+        ('', ['dexr', 'td3']), ('_qnorm-pen0.01', ['dexr'])]

@@ -91,11 +91,24 @@ def draw_walls(ax, task):
     ax.set_yticks([])
 
 
+def by_actor_update(runs):
+    """[(suffix, title note, runs)] per actor update: the paper's first ('' and ''), then each
+    remedy (issue 46), whose runs are drawn apart from the paper's, never mixed in a figure."""
+    labels = sorted({r.actor for r in runs}, key=lambda a: (a != '', a))
+    return [('' if not a else f'_{a}', '' if not a else f', actor update {a}',
+             [r for r in runs if r.actor == a]) for a in labels]
+
+
 def visitation_heatmaps(runs, out):
-    """Where each algorithm's collected data went, per PointMaze layout (Fig. 4a)."""
+    """Where each algorithm's collected data went, per PointMaze layout and actor update
+    (Fig. 4a)."""
+    return [p for suffix, note, group in by_actor_update(_main_runs(runs))
+            for p in _visitation(group, out, suffix, note)]
+
+
+def _visitation(runs, out, suffix, note):
     plt = pyplot()
     from matplotlib.colors import LogNorm
-    runs = _main_runs(runs)
     paths = []
     for task in sorted({r.task for r in runs if r.is_maze}):
         picks = []
@@ -118,8 +131,9 @@ def visitation_heatmaps(runs, out):
             beta = '' if r.algorithm == 'td3' else f', beta {r.beta:g}'
             ax.set_title(f'{r.algorithm}{beta}: {len(xy)} steps', fontsize=9)
         fig.colorbar(h[3], ax=axes[0].tolist(), label='visits (log)', shrink=0.8)
-        fig.suptitle(f'{task}: state visitation of the collected data (seed {picks[0].seed})')
-        paths.append(save_figure(fig, out / f'visitation_{task}.png', layout=False))
+        fig.suptitle(f'{task}: state visitation of the collected data (seed {picks[0].seed}'
+                     f'{note})')
+        paths.append(save_figure(fig, out / f'visitation_{task}{suffix}.png', layout=False))
     return paths
 
 
@@ -154,9 +168,14 @@ def _rollout_paths(run, episodes=3):
 
 
 def exploitation_rollouts(runs, out):
-    """The exploitation policy drawn over the maze, a row per beta (Fig. 7)."""
+    """The exploitation policy drawn over the maze, a row per beta, per actor update (Fig. 7;
+    Fig. 4b's exploitation trajectories)."""
+    return [p for suffix, note, group in by_actor_update(_main_runs(runs))
+            for p in _rollouts(group, out, suffix, note)]
+
+
+def _rollouts(runs, out, suffix, note):
     plt = pyplot()
-    runs = _main_runs(runs)
     paths = []
     for task in sorted({r.task for r in runs if r.is_maze}):
         betas = sorted({r.beta for r in runs if r.task == task and r.algorithm != 'td3'}) or [0]
@@ -181,8 +200,9 @@ def exploitation_rollouts(runs, out):
                     ax.plot(xy[:, 0], xy[:, 1], '-', lw=1.2, color=COLORS.get(alg, 'k'),
                             alpha=0.9 if reached else 0.5)
                 ax.set_title(f'{alg}' + ('' if alg == 'td3' else f', beta {beta:g}'), fontsize=9)
-        fig.suptitle(f'{task}: deterministic exploitation rollouts at the end of training')
-        paths.append(save_figure(fig, out / f'rollouts_{task}.png'))
+        fig.suptitle(f'{task}: deterministic exploitation rollouts at the end of training'
+                     f'{note}')
+        paths.append(save_figure(fig, out / f'rollouts_{task}{suffix}.png'))
     return paths
 
 
