@@ -174,6 +174,16 @@ def test_maze_and_ros_twin_claims():
     # The claim names the cells it was compared with (no derl or eipo runs here).
     assert rows['maze'].startswith('| DEXR solves the sparse maze more often than exp and td3 (')
     assert 'coverage' not in rows          # no visits recorded: no claim (the page says so)
+    # Fig. 4b: ext's evaluations against the exploitation actors of Exp (and DeRL: none here).
+    assert rows['exploit'].startswith("| ext's exploitation reaches the goal more often than "
+                                      "exp's (")
+    assert rows['exploit'].endswith('| yes: its interval lies beyond every other |')
+    # A.2.1: td3 that reached the goal at its last evaluation did not fail; one that never did
+    assert rows['td3_fails'].endswith('| no: its interval lies above 0 |')
+    zero = [_run(task, 'td3', 0.0, s, [0, 0.0]) for s in range(5)]
+    [failed] = [r for k, r in rc.maze_results(zero + runs[5:])[1] if k == 'td3_fails']
+    assert failed.startswith(f'| td3 fails ({task}, ') and 'td3 0.00 [0.00, 0.00]' in failed
+    assert failed.endswith('| yes: no seed reached the goal at its last evaluation |')
     # EIPO, at its own beta 1, stands beside dexr at beta 10000 and is named with its beta.
     eipo = [_run(task, 'eipo', 1.0, s, [0, 1.0]) for s in range(5)]
     far = [_run(task, 'dexr', 10000.0, s, [0, 0.0]) for s in range(5)]

@@ -280,7 +280,39 @@ def maze_results(runs):
                 claims.append(('maze' if key == 'final' else 'coverage',
                                f'| {title} ({task}, beta {beta:g}) | {fig} | {metric}: {why} | '
                                f'{verdict} |'))
+                if key == 'final':
+                    claims += _exploitation_row(task, beta, ours, others)
+        claims += _td3_fails_row(task, stats)
     return '\n'.join(lines), claims
+
+
+def _exploitation_row(task, beta, ours, others):
+    """Fig. 4b: ext's exploitation reaches the goal where DeRL's and Exp's do not, read from
+    the deterministic evaluations (the exploitation policy's rollouts) at the end."""
+    rivals = {a: o for a, o in others.items() if a in ('derl', 'exp')}
+    if not rivals:
+        return []
+    why = f'dexr (ext) {fmt_ci(ours, 2)} vs ' + ', '.join(
+        f'{a} {fmt_ci(o, 2)}' for a, o in sorted(rivals.items()))
+    verdict = explained(ours, rivals, what="'s mean")
+    names = ' and '.join(f"{a}'s" for a in sorted(rivals))
+    return [('exploit', f"| ext's exploitation reaches the goal more often than {names} "
+                        f'({task}, beta {beta:g}) | Fig. 4b | final success of the evaluated '
+                        f'actor: {why} | {verdict} |')]
+
+
+def _td3_fails_row(task, stats):
+    """A.2.1: td3 fails (no success at the end): 'yes' where no seed's last evaluation
+    reached the goal, 'no' where the interval of its final success lies above 0."""
+    found = [v['final'] for (a, _), v in stats.items() if a == 'td3']
+    if not found or not np.isfinite(found[0][0]):
+        return []
+    ci = found[0]
+    verdict = ('yes: no seed reached the goal at its last evaluation' if ci[2] == 0 else
+               'no: its interval lies above 0' if ci[1] > 0 else
+               'not shown: some seeds reached the goal, the interval reaches 0')
+    return [('td3_fails', f'| td3 fails ({task}) | A.2.1 | final success: td3 {fmt_ci(ci, 2)} | '
+                          f'{verdict} |')]
 
 
 def _twins(runs, cell, keys):

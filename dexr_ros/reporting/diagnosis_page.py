@@ -3,7 +3,8 @@ kept diagnosis JSON (docs/results/data/maze-diagnosis/): no number on it is type
 
 In the source:
 - `<!-- table: JSON -->...<!-- end table -->`: maze_diagnosis's summary table of that file;
-- `<!-- verdicts: JSON -->...<!-- end verdicts -->`: the remedy study's rule applied to it;
+- `<!-- verdicts: JSON -->...<!-- end verdicts -->`: the remedy study's rule applied to it
+  (`verdicts-after`: to cells run after the study, which name their best, not a winner);
 - `{{diag STEM CONFIG COLUMN}}`: a configuration's seed mean of one column (`diag-ci`: with its
   95% interval; `diag-seeds`: the seeds), STEM the JSON's name, CONFIG as config_key names it
   (td3, dexr-disagreement-b10000, exp-disagreement-b10000-x0.01, dexr-...-qnorm-pen0.01), COLUMN
@@ -34,7 +35,7 @@ CONSTANTS = {'WALL_BAND': maze_diagnosis.WALL_BAND, 'BOUND': maze_diagnosis.BOUN
              'HORIZON_LEFT': maze_diagnosis.HORIZON_LEFT, 'RULE_LIMIT': remedy_study.LIMIT,
              'SATURATION': maze_diagnosis.SATURATION}
 # The source's own comments (how to edit it) stay out of the page; the blocks' markers stay.
-KINDS = 'table|verdicts|separation'
+KINDS = 'table|verdicts-after|verdicts|separation'
 EDITOR_COMMENT = re.compile(rf'<!--(?! (?:{KINDS}): | end (?:{KINDS}) -->).*?-->\n?', re.S)
 BLOCK = re.compile(rf'<!-- ({KINDS}): (\S+) -->\n.*?<!-- end \1 -->', re.S)
 DIAG = re.compile(r'\{\{(diag|diag-ci|diag-seeds)\s+(\S+)\s+(\S+)\s+(\S+)\}\}')
@@ -68,6 +69,8 @@ def _diag(kind, stem, config, column_id, cache):
 def _block(kind, stem, cache):
     rows = _rows(stem, cache)
     body = {'table': maze_diagnosis.summary_table, 'verdicts': remedy_study.verdict_table,
+            'verdicts-after': lambda rows: remedy_study.verdict_table(
+                rows, closing='The best of these cells by the same rule'),
             'separation': remedy_study.separation_table}[kind](rows)
     return f'<!-- {kind}: {stem} -->\n{body}<!-- end {kind} -->'
 

@@ -51,8 +51,7 @@ PAPER_CLAIMS = (
     PaperClaim('DEXR covers more of the maze with its collected data', 'Fig. 4a',
                ('coverage',)),
     PaperClaim("ext's exploitation trajectories reach the goal where DeRL's and Exp's do not",
-               'Fig. 4b', not_run="no verdict row yet: needs ext's rollouts from the 150k maze "
-               'campaign (docs/maze-diagnosis.md: at 25k ext stays near the start)'),
+               'Fig. 4b', ('exploit',)),
     PaperClaim("DEXR keeps its return as beta grows (its own drop within a margin)",
                'Fig. 5, 8', ('beta_keeps',)),
     PaperClaim('DEXR loses less return than Exp and DeRL as beta grows', 'Fig. 5, 8',
@@ -65,9 +64,9 @@ PAPER_CLAIMS = (
     PaperClaim("DEXR's Bellman error stays below DeRL's", 'Fig. 9', ('bellman',)),
     PaperClaim('DEXR is not sensitive to the truncation probability p', 'Fig. 10',
                ('schedule',)),
-    PaperClaim('td3 fails on Large-Maze', 'A.2.1',
-               not_run='Large-Maze never ran here (see the Fig. 3 rows); a td3 row for it '
-               'follows the layout\'s grid'),
+    PaperClaim('td3 fails on Large-Maze', 'A.2.1', ('td3_fails',), 'PointMaze-LargeMaze',
+               not_run='Large-Maze never ran here: maze-remedy-layouts-150k.yaml runs it (td3 '
+               'with the remedy: about 1 hour of a 2-core host for its 5 seeds)'),
     PaperClaim('Exp is unstable at small beta and fails at large beta', 'Sec. 6.1',
                not_run='no verdict row tests it yet: the beta grids hold Exp at beta 1 to 1000, '
                'a row comparing its seeds\' spread and its return across beta is not written'),

@@ -77,8 +77,9 @@ def judge(rows, beta=STUDY_BETA):
     return out, winner[0]
 
 
-def verdict_table(rows, beta=STUDY_BETA):
-    """Markdown: the rule's numbers per remedy and whether it passes; the winner last."""
+def verdict_table(rows, beta=STUDY_BETA, closing='Winner by the rule'):
+    """Markdown: the rule's numbers per remedy and whether it passes; the winner last (named
+    by `closing`: cells judged after the study name their best, not the study's winner)."""
     out, winner = judge(rows, beta)
     lines = ['| actor update | seeds | coverage | explorer saturated | explorer one direction | '
              'explorer action spread | goal rewards (all seeds) | passes |',
@@ -91,8 +92,7 @@ def verdict_table(rows, beta=STUDY_BETA):
                      f"{s['goal_rewards']} | "
                      f"{'-' if not label else ('yes' if passes else 'no')} |")
     lines.append('')
-    lines.append(f'Winner by the rule: **{winner}**.' if winner else
-                 'Winner by the rule: none passes.')
+    lines.append(f'{closing}: **{winner}**.' if winner else f'{closing}: none passes.')
     return '\n'.join(lines) + '\n'
 
 
