@@ -325,3 +325,31 @@ def test_a_layernorm_trunk_on_int_only_gives_ext_td3s_actor():
     for name in ('ext', 'int'):
         for a, b in zip(_actor_params(ref, name), _actor_params(fast, name)):
             torch.testing.assert_close(b, a, rtol=1e-5, atol=1e-5)
+
+
+def test_a_population_gives_each_members_int_actor_the_trunk_and_no_ext_one():
+    """Slots are member-major ([m0 ext, m0 int, m1 ext, m1 int]): the mask follows them, on
+    the actors and their targets, and member 1's int acts as the hand computation says."""
+    from dexr_ros.core.population import PopulationLearner
+    cfg = _cfg(actor=ActorLossConfig(trunk='layernorm', agents='int'))
+    pop = PopulationLearner(OBS, ACT, MAX, [cfg, cfg])
+    assert pop.names == ['ext', 'int']
+    for stack in (pop.actor, pop.actor_target):
+        assert stack.norm_members.tolist() == [False, True, False, True]
+    obs = torch.randn(B, OBS) * 4
+    with torch.no_grad():
+        out = pop.actor(obs.expand(4, B, OBS))
+        for slot, normalise in ((2, False), (3, True)):
+            linears = [(layer.weight[slot].T, layer.bias[slot, 0]) for layer in pop.actor.layers]
+            torch.testing.assert_close(out[slot], _hand_trunk(obs, linears, normalise))
+
+
+def test_an_older_record_without_the_trunk_reads_as_todays_plain_actor():
+    """--extend-from compares a checkpoint's config with the grid's: a field added since (the
+    trunk) takes its default instead of making every older run differ."""
+    from dexr_ros.core.config import RunConfig, to_dict
+    from dexr_ros.grids.grid import recorded_config
+    saved = to_dict(RunConfig())
+    del saved['agent']['actor']['trunk']
+    assert saved != to_dict(RunConfig())
+    assert recorded_config(saved) == to_dict(RunConfig())

@@ -138,8 +138,9 @@ def test_the_learner_node_trains_in_bf16_when_asked(ros_context, executor, spin_
 
 
 def test_the_bringup_gives_the_policy_node_the_learners_layernorm_trunk(ros_context):
-    """The trunk adds no weights, so a policy node without it would take the learner's
-    weights and act with another network: the bringup copies it, the node builds it."""
+    """The trunk has no weights of its own, so the weights topic cannot carry it: a policy
+    node without it would refuse every packet (its layer names differ). The bringup copies
+    it from the learner's section, and the node builds it on the actors it is for."""
     from dexr_ros.core.config import ActorLossConfig, AgentConfig, RunConfig
     from dexr_ros.nodes.policy import PolicyNode
     from dexr_ros.supervisor.params import node_sections

@@ -143,8 +143,10 @@ class ActorLossConfig:
     bounds: str = 'tanh'
     agents: str = 'all'                    # 'int': the remedy on the int actor only
     # 'layernorm': LayerNorm after the actor's first hidden layer, before its ReLU (URLB's
-    # DDPG actor trunk, rll-research/url_benchmark), without a learnable gain and bias so the
-    # weights (checkpoints, the weights topic) keep TD3's shapes.
+    # DDPG actor trunk, rll-research/url_benchmark), without a learnable gain and bias: no
+    # parameters of its own (the stacked learners' state is unchanged; the reference actor's
+    # nn.Sequential keys shift past it, so a policy node without the trunk refuses the
+    # weights by their names rather than acting with another network).
     trunk: str = 'plain'
 
     @property

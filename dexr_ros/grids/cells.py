@@ -141,7 +141,7 @@ def _actor_remedy(value, alg):
     """A grid cell's `actor` entry (a mapping of ActorLossConfig's fields) as RunSpec.actor."""
     if not isinstance(value, dict):
         raise ValueError(f"a grid cell's actor entry is a mapping of {ActorLossConfig.__name__}"
-                         f' fields (preact_penalty, q_term, bounds, agents), got {value!r}')
+                         f' fields (preact_penalty, q_term, bounds, agents, trunk), got {value!r}')
     cfg = from_dict(ActorLossConfig, value).validate(alg)
     plain = ActorLossConfig()
     return tuple((k, getattr(cfg, k)) for k in sorted(value) if getattr(cfg, k) !=

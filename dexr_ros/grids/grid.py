@@ -30,7 +30,7 @@ from pathlib import Path
 
 import yaml
 
-from ..core.config import RunConfig, to_dict
+from ..core.config import RunConfig, from_dict, to_dict
 from ..nodes.domains import claim_domain
 from ..records.host import cpu_description
 from .cells import NO_INTRINSIC, expand_grid, pack_jobs, run_config, via_ros_config
@@ -165,6 +165,12 @@ def _shorter_runs_in(specs, roots):
     return None
 
 
+def recorded_config(saved):
+    """A checkpoint's config as this code reads it (fields added since take their defaults,
+    e.g. an actor trunk, so an older run still continues where nothing it ran differs)."""
+    return to_dict(from_dict(RunConfig, saved))
+
+
 def _extended(specs, outs, old_root):
     """The job's population continued from the same runs finished at a smaller budget in
     old_root (copied into the new root), where that equals training them to the new
@@ -184,7 +190,7 @@ def _extended(specs, outs, old_root):
         wanted = sorted(o.resolve() for o in olds)
         for spec, c, members in zip(specs, ckpts, old_members):
             new = to_dict(run_config(spec))
-            old = dict(c['config'], steps=new['steps'])
+            old = dict(recorded_config(c['config']), steps=new['steps'])
             if members != wanted:
                 reason = 'its runs trained in another population there'
             elif c['config']['steps'] >= spec.steps:
