@@ -489,3 +489,21 @@ def test_maze_figures_draw_each_actor_update_apart(tmp_path):
         'visitation_PointMaze-MediumUMaze_qnorm-pen0.01.png']
     assert [(s, [r.algorithm for r in g]) for s, _, g in figures.by_actor_update(runs)] == [
         ('', ['dexr', 'td3']), ('_qnorm-pen0.01', ['dexr'])]
+
+
+def test_a_cell_run_again_with_the_s_prime_model_is_not_pooled_with_its_older_runs():
+    import dataclasses
+    from dexr_ros.reporting.runs import current_models
+    task = 'PointMaze-MediumUMaze'
+    old = [dataclasses.replace(_run(task, 'dexr', 1.0, s, [0, 0.0]), intrinsic_target='delta')
+           for s in range(3)]
+    new = [_run(task, 'dexr', 1.0, s, [0, 1.0]) for s in range(3)]
+    only_old = [dataclasses.replace(_run(task, 'exp', 1.0, s, [0, 0.2]),
+                                    intrinsic_target='delta') for s in range(3)]
+    td3 = [dataclasses.replace(_run(task, 'td3', 0.0, s, [0, 0.4]), intrinsic_target='delta')
+           for s in range(3)]
+    longer = [dataclasses.replace(_run(task, 'dexr', 1.0, s, [0, 0, 0.5]),
+                                  intrinsic_target='delta') for s in range(3)]   # 15k: its own
+    kept, gone = current_models(old + new + only_old + td3 + longer)
+    assert gone == old
+    assert kept == new + only_old + td3 + longer

@@ -26,7 +26,7 @@ from .schedule_claims import paper_schedule, schedule_figure, schedule_study, sc
 from .plotting import COLORS, pyplot, save_figure
 from .q_accuracy import q_accuracy, q_figure
 from .robustness import robustness
-from .runs import coverage_of, load_runs, short_schedule
+from .runs import coverage_of, current_models, load_runs, short_schedule
 from .scales import margin_for
 from .settings import settings_table
 from .stats import bootstrap_ci, fmt_ci
@@ -330,6 +330,12 @@ def main(argv=None):
         grids.append((root.name, runs))
         everything += [r for r in runs if r.path not in study]
         print(f'[report] {root}: {len(runs)} runs in {len(groups)} cells; wrote {fig}')
+    # A cell that ran again with the model predicting s' answers for itself: its runs with
+    # the s' - s model are not pooled with them (each grid's own table above keeps them).
+    everything, superseded = current_models(everything)
+    if superseded:
+        print(f'[report] {len(superseded)} runs with the s\' - s model left out of the '
+              "questions across grids: their cells ran again with the s' model")
     # The questions across grids (EIPO's cells are a grid of their own), never pooling runs
     # of one task at different budgets.
     for title, analysis in (('Robustness to beta (evidence step 2)', rc.beta_robustness),

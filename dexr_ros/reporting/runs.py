@@ -194,3 +194,22 @@ def coverage_of(run):
     share = float((seen & free.astype(bool)).sum() / free.sum())
     eps = read_csv(run.path / 'episodes.csv')
     return share, int(np.nansum(eps.get('success', np.zeros(0)))), len(eps.get('success', []))
+
+
+def _cell_identity(r):
+    steps = r.evals.get('env_steps')
+    budget = int(steps.max()) if steps is not None and len(steps) else 0
+    return (r.task, budget, tuple(r.hidden), r.algorithm, r.intrinsic, r.beta, r.actor,
+            r.suffix, tuple(r.truncation))
+
+
+def current_models(runs):
+    """(kept, superseded): runs whose intrinsic model predicted s' - s (the records before the
+    s' target) are left out where the same cell ran again with the model predicting s', so no
+    cell pools the two models. td3 has no intrinsic model: its runs are always kept."""
+    newer = {_cell_identity(r) for r in runs
+             if r.algorithm != 'td3' and r.intrinsic_target == 'next_obs'}
+    superseded = [r for r in runs if r.algorithm != 'td3' and r.intrinsic_target != 'next_obs'
+                  and _cell_identity(r) in newer]
+    gone = {id(r) for r in superseded}
+    return [r for r in runs if id(r) not in gone], superseded
