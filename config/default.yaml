@@ -16,6 +16,14 @@ learner:
     eval_episodes: 5
     log_every: 1000
     weights_every: 10
+    # The actor remedy of issue 46 (docs/maze-diagnosis.md, "The remedy study"): every TD3
+    # actor's Q term divided by its batch mean |Q|, plus a penalty on its pre-tanh outputs. It
+    # passed the study's rule and, at 150k steps, solved Medium-UMaze at beta 10000 where TD3's
+    # own update did not. TD3's own update (the paper's, and RunConfig's default) is
+    # actor_q_term: plain, actor_preact_penalty: 0.0 (or --actor-q-term plain
+    # --actor-preact-penalty 0 on the command line).
+    actor_q_term: normalised
+    actor_preact_penalty: 0.01
     # RunConfig's default is 0 (torch's own); the main job's learner takes both cores' worth:
     # it does the arithmetic, sim and policy are light
     threads: 2

@@ -69,3 +69,17 @@ def test_a_grid_cell_sets_its_fields_on_top_of_the_grids_config_and_keeps_its_na
             ('Hopper', 300, 0.002, (8, 8))
         assert cfg.threads == cells.GRID_THREADS       # one job per core, unless told
     assert cells.run_config(dexr).agent.beta == 10.0
+
+
+def test_the_main_jobs_config_uses_the_remedy_and_two_flags_give_the_papers_update(tmp_path):
+    """config/default.yaml takes issue 46's winner (it solved Medium-UMaze at beta 10000 where
+    TD3's own update did not); RunConfig's default stays TD3's own update, and the flags
+    README names turn the remedy off."""
+    from dexr_ros.core.config import ActorLossConfig
+    assert RunConfig().agent.actor == ActorLossConfig()
+    _, _, main_job = bringup.resolve_params(bringup.build_parser().parse_args(
+        ['--out', str(tmp_path / 'a')]))
+    assert main_job.agent.actor == ActorLossConfig(preact_penalty=0.01, q_term='normalised')
+    _, _, paper = bringup.resolve_params(bringup.build_parser().parse_args(
+        ['--out', str(tmp_path / 'b'), '--actor-q-term', 'plain', '--actor-preact-penalty', '0']))
+    assert paper.agent.actor == ActorLossConfig()
