@@ -19,6 +19,7 @@ its file and flags (grids/cells.py).
 """
 import argparse
 import json
+import multiprocessing
 import os
 import shutil
 import signal
@@ -76,6 +77,14 @@ def _finish(spec, out, summary):
 
 STOP_MARK = '.interrupted'    # in a grid root while Ctrl-C stops it: queued jobs do not start
 _worker_interrupted = False   # this worker took a Ctrl-C: it starts no further job
+
+
+def _worker_context():
+    """Workers start as fresh interpreters: forking the grid's own process once torch has
+    started threads or compiled a graph in it (a test session, a notebook) can crash the
+    child (a segfault in its first garbage collection was seen so). Not a fork server: its
+    workers would write to the streams it was started with, not to the caller's."""
+    return multiprocessing.get_context('spawn')
 
 
 def run_job(specs, root, extend_from=None):
@@ -350,7 +359,7 @@ def run_grid(grid_path, root=None, workers=None, extend_from=None, ray_address=N
             raise interrupted() from None
         (root / STOP_MARK).unlink(missing_ok=True)
         return root, failures
-    pool = ProcessPoolExecutor(max_workers=workers)
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=_worker_context())
     try:
         futures = {pool.submit(run_job, job, root, extend_from): job for job in jobs}
         for fut in as_completed(futures):
