@@ -39,3 +39,19 @@ def test_every_paper_claim_gets_a_row_and_the_page_has_none_by_hand():
               line.split(' | ')[0]]
     assert medium and '| not reproduced |' in medium[0]
     assert all(' not run: ' in line or ' | - |' not in line for line in lines)
+
+
+def test_a_row_that_compared_fewer_cells_than_the_claim_names_does_not_decide_it():
+    """The remedy's td3 cell lands before its exp and derl cells: a row against td3 alone
+    must not make 'more often than td3, Exp and DeRL' reproduced."""
+    claim = PaperClaim('DEXR solves it', 'Fig. 3', ('maze',), 'PointMaze-MediumUMaze', '1',
+                       needs=('td3', 'exp', 'derl'))
+    setting = '(PointMaze-MediumUMaze, 150k steps, (64, 64) nets, beta 1)'
+    partial = ('maze', f'| DEXR solves the sparse maze more often than td3 {setting} | Fig. 3 | '
+                       'final success: dexr 0.9 vs td3 0.1 | yes: beyond every other |')
+    whole = ('maze', f'| DEXR solves the sparse maze more often than derl, exp and td3 '
+                     f'{setting} | Fig. 3 | final success: dexr 0.9 vs derl 0.1, exp 0.1, td3 0.1 '
+                     '| yes: beyond every other |')
+    assert deciding_rows(claim, [partial]) == []
+    assert status(deciding_rows(claim, [partial]), 'not yet') == 'not run: not yet'
+    assert deciding_rows(claim, [partial, whole]) == [whole[1]]

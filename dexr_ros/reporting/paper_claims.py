@@ -26,6 +26,7 @@ class PaperClaim:
     task: str = None              # only rows of this task (None: any)
     beta: str = None              # only rows at this beta (None: any)
     not_run: str = ''             # why no row tests it, and what it would cost
+    needs: tuple = ()             # cells a deciding row must have compared with (its text)
 
 
 def _maze_claims():
@@ -35,7 +36,7 @@ def _maze_claims():
         for beta in ('1', '10000'):
             out.append(PaperClaim(f'DEXR solves {short} more often than td3, Exp and DeRL at '
                                   f'beta {beta}', 'Fig. 3', ('maze',), maze, beta,
-                                  _MAZE_NOT_RUN.get(maze, '')))
+                                  _MAZE_NOT_RUN.get(maze, ''), ('td3', 'exp', 'derl')))
     return out
 
 
@@ -49,9 +50,9 @@ _MAZE_NOT_RUN = {
 PAPER_CLAIMS = (
     *_maze_claims(),
     PaperClaim('DEXR covers more of the maze with its collected data', 'Fig. 4a',
-               ('coverage',)),
+               ('coverage',), needs=('td3', 'derl')),
     PaperClaim("ext's exploitation trajectories reach the goal where DeRL's and Exp's do not",
-               'Fig. 4b', ('exploit',)),
+               'Fig. 4b', ('exploit',), needs=('exp', 'derl')),
     PaperClaim("DEXR keeps its return as beta grows (its own drop within a margin)",
                'Fig. 5, 8', ('beta_keeps',)),
     PaperClaim('DEXR loses less return than Exp and DeRL as beta grows', 'Fig. 5, 8',
@@ -101,6 +102,9 @@ def deciding_rows(claim, keyed_rows):
         task, budget, beta, _ = setting_of(row)
         if claim.task and task != claim.task or claim.beta and beta != claim.beta:
             continue
+        compared = row.rstrip(' |').rsplit('| ', 1)[0]     # the row but its verdict
+        if not all(re.search(rf'\b{name}\b', compared) for name in claim.needs):
+            continue            # e.g. the remedy's td3 cell ran, its exp and derl not yet
         rows.append((task, budget, row))
     largest = {}
     for task, budget, _ in rows:
@@ -145,7 +149,7 @@ def claims_table(keyed_rows):
         for label in labels:
             remedied = PaperClaim(claim.claim, claim.paper,
                                   tuple(f'{label}:{k}' for k in claim.keys), claim.task,
-                                  claim.beta)
+                                  claim.beta, needs=claim.needs)
             rows = deciding_rows(remedied, keyed_rows)
             cells += [status(rows, 'the campaign with it has not reached this yet' if claim.keys
                              else claim.not_run),
