@@ -5,8 +5,8 @@ from dexr_ros.reporting.paper_claims import PaperClaim, claims_table, deciding_r
 
 def row(task, budget, verdict, beta=None):
     beta = f', beta {beta}' if beta else ''
-    return (f'| DEXR does it ({task}, {budget}k steps, (64, 64) nets{beta}) | Fig. 3 | 0.5 | '
-            f'{verdict}: because |')
+    return (f'| DEXR does it ({task}, {budget}k steps, (64, 64) nets{beta}) | Fig. 3 | '
+            f'dexr 0.5 vs derl 0.1, exp 0.1, td3 0.1 | {verdict}: because |')
 
 
 def test_a_claim_is_decided_by_its_rows_at_each_tasks_largest_budget():
