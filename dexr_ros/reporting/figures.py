@@ -95,7 +95,7 @@ def by_actor_update(runs):
     """[(suffix, title note, runs)] per actor update: the paper's first ('' and ''), then each
     remedy (issue 46), whose runs are drawn apart from the paper's, never mixed in a figure."""
     labels = sorted({r.actor for r in runs}, key=lambda a: (a != '', a))
-    return [('' if not a else f'_{a}', '' if not a else f', actor update {a}',
+    return [('' if not a else f'_{a}', '' if not a else f'\nactor update {a}',
              [r for r in runs if r.actor == a]) for a in labels]
 
 
@@ -121,7 +121,8 @@ def _visitation(runs, out, suffix, note):
         if not picks:
             continue
         _, rows, cols = maze_geometry(task)
-        fig, axes = plt.subplots(1, len(picks), figsize=(3.4 * len(picks), 3.6), squeeze=False)
+        fig, axes = plt.subplots(1, len(picks), figsize=(max(3.4 * len(picks), 7.0), 3.6),
+                                 squeeze=False)
         for ax, r in zip(axes[0], picks):
             xy = np.load(r.path / 'visits.npz')['xy']
             h = ax.hist2d(xy[:, 0], xy[:, 1], bins=[cols * 8, rows * 8],
@@ -131,8 +132,8 @@ def _visitation(runs, out, suffix, note):
             beta = '' if r.algorithm == 'td3' else f', beta {r.beta:g}'
             ax.set_title(f'{r.algorithm}{beta}: {len(xy)} steps', fontsize=9)
         fig.colorbar(h[3], ax=axes[0].tolist(), label='visits (log)', shrink=0.8)
-        fig.suptitle(f'{task}: state visitation of the collected data (seed {picks[0].seed}'
-                     f'{note})')
+        fig.suptitle(f'{task}: state visitation of the collected data (seed {picks[0].seed})'
+                     f'{note}')
         paths.append(save_figure(fig, out / f'visitation_{task}{suffix}.png', layout=False))
     return paths
 
@@ -183,7 +184,7 @@ def _rollouts(runs, out, suffix, note):
                 if any(r.task == task and r.algorithm == a for r in runs)]
         if not algs:            # e.g. a grid of EIPO alone: no TD3-family actor to roll out
             continue
-        fig, axes = plt.subplots(len(betas), len(algs), figsize=(3.2 * len(algs),
+        fig, axes = plt.subplots(len(betas), len(algs), figsize=(max(3.2 * len(algs), 7.0),
                                                                  3.3 * len(betas)),
                                  squeeze=False)
         for bi, beta in enumerate(betas):
