@@ -9,7 +9,8 @@ flag for it and the nodes no parameter); everything else is a flag of both comma
 from dataclasses import dataclass, fields, is_dataclass, replace
 
 from .config import (ACTOR_BOUNDS, ACTOR_Q_TERMS, ACTOR_REMEDY_AGENTS, ACTOR_TRUNKS,
-                     ALGORITHMS, EIPO_SWITCH_RULES, IMPLS, INTRINSIC_MODELS, INTRINSIC_TARGETS, RunConfig)
+                     ALGORITHMS, EIPO_SWITCH_RULES, IMPLS, INTRINSIC_MODELS, INTRINSIC_TARGETS,
+                     RunConfig)
 
 
 @dataclass(frozen=True)
