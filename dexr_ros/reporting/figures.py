@@ -12,6 +12,7 @@ import numpy as np
 
 from ..core.config import is_maze
 from .plotting import COLORS, legend, pyplot, save_figure
+from .remedy_cost import by_actor_update as actor_update_groups
 from .runs import coverage_of, load_runs, maze_geometry, schedule_label
 def _band(ax, runs, key, label, color, style='-'):
     """Mean and +-1 std over seeds of one metric against env steps."""
@@ -92,11 +93,10 @@ def draw_walls(ax, task):
 
 
 def by_actor_update(runs):
-    """[(suffix, title note, runs)] per actor update: the paper's first ('' and ''), then each
-    remedy (issue 46), whose runs are drawn apart from the paper's, never mixed in a figure."""
-    labels = sorted({r.actor for r in runs}, key=lambda a: (a != '', a))
-    return [('' if not a else f'_{a}', '' if not a else f'\nactor update {a}',
-             [r for r in runs if r.actor == a]) for a in labels]
+    """[(file suffix, title note, runs)] per actor update (remedy_cost.by_actor_update's
+    groups: the paper's first, then each remedy of issue 46), never mixed in a figure."""
+    return [('' if not a else f'_{a}', '' if not a else f'\nactor update {a}', group)
+            for a, group in actor_update_groups(runs)]
 
 
 def visitation_heatmaps(runs, out):
