@@ -63,10 +63,15 @@ def actor_losses(q1, u, cfg, on=None):
     return loss
 
 
+def actor_slots(names, members, on):
+    """[members * n] bools, on(name) for each stacked actor slot in the member-major order
+    PopulationLearner lays them out in: the one layout of the remedies' and the trunk's masks."""
+    return [bool(on(name)) for _ in range(members) for name in names]
+
+
 def remedy_slots(names, members, cfg, device=None):
-    """[members * n] bool: which stacked actor slots (member-major, as PopulationLearner lays
-    them) get the remedies; None where every slot does."""
+    """[members * n] bool tensor: which stacked actor slots get the remedies; None where every
+    slot does."""
     if cfg.agents == 'all':
         return None
-    return torch.tensor([name == cfg.agents for _ in range(members) for name in names],
-                        device=device)
+    return torch.tensor(actor_slots(names, members, cfg.applies_to), device=device)

@@ -21,7 +21,7 @@ class Learner:
         self.beta = float(cfg.beta)
         plain = ActorLossConfig()
         self.agents = {name: TD3Agent(obs_dim, act_dim, max_action, cfg.td3,
-                                      cfg.actor if cfg.actor.agents in ('all', name) else plain)
+                                      cfg.actor if cfg.actor.applies_to(name) else plain)
                        for name in self.spec.agents}
         self.intrinsic = (make_intrinsic(obs_dim, act_dim, cfg.intrinsic)
                           if self.spec.uses_intrinsic else None)

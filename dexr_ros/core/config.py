@@ -154,9 +154,14 @@ class ActorLossConfig:
         return (self.preact_penalty > 0.0 or self.q_term != 'plain' or self.bounds != 'tanh'
                 or self.trunk != 'plain')
 
+    def applies_to(self, agent):
+        """Whether the remedies are the named actor's ('ext', 'int', 'td3', ...): the one rule
+        every learner (reference, fast, stacked) and the policy node follow."""
+        return self.agents in ('all', agent)
+
     def layer_norm_on(self, agent):
-        """Whether the named actor ('ext', 'int', 'td3', ...) has the LayerNorm trunk."""
-        return self.trunk == 'layernorm' and self.agents in ('all', agent)
+        """Whether the named actor has the LayerNorm trunk."""
+        return self.trunk == 'layernorm' and self.applies_to(agent)
 
     @property
     def label(self):

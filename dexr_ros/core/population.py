@@ -16,7 +16,7 @@ import shutil
 
 import torch
 
-from .actor_loss import actions, actor_losses, remedy_slots
+from .actor_loss import actions, actor_losses, actor_slots, remedy_slots
 from .spec import spec_of
 from .config import PRECISIONS, validated_beta
 from .intrinsic import make_intrinsic
@@ -111,7 +111,7 @@ class PopulationLearner:
                                        device=self.device)
         self.max_action = torch.as_tensor(max_action, dtype=torch.float32, device=self.device)
         # The actor slots with a LayerNorm trunk (issue 46's remedy; None: none).
-        trunk = ([self.cfg.actor.layer_norm_on(name) for _ in range(k) for name in self.names]
+        trunk = (actor_slots(self.names, k, self.cfg.actor.layer_norm_on)
                  if self.cfg.actor.trunk != 'plain' else None)
         self.actor = StackedMLP(k * n, obs_dim, td3.hidden, act_dim, trunk)
         self.critic = StackedMLP(2 * k * n, obs_dim + act_dim, td3.hidden, 1)
