@@ -7,8 +7,8 @@ import pytest
 import torch
 import yaml
 
-from dexr_ros.core.config import (AgentConfig, IntrinsicConfig, RunConfig, TD3Config,
-                                  TruncationConfig, replace)
+from dexr_ros.core.config import (ActorLossConfig, AgentConfig, IntrinsicConfig, RunConfig,
+                                  TD3Config, TruncationConfig, replace)
 from dexr_ros.core.population import PopulationLearner, has_cxx_compiler
 from dexr_ros.records.runio import load_checkpoint
 from dexr_ros.runners.train import PopulationTrainer, Trainer, main, run_streams
@@ -101,9 +101,12 @@ def test_streams_of_neighbouring_seeds_do_not_overlap():
     assert len(set(draws.values())) == len(draws)
 
 
-def test_bf16_learner_tracks_fp32_and_keeps_fp32_masters():
+@pytest.mark.parametrize('actor', [ActorLossConfig(), ActorLossConfig(trunk='layernorm')],
+                         ids=['plain', 'layernorm'])
+def test_bf16_learner_tracks_fp32_and_keeps_fp32_masters(actor):
+    # The LayerNorm trunk (issue 46) normalises a bf16 hidden layer: it must track fp32 too.
     cfg = AgentConfig(algorithm='dexr', td3=TD3Config(hidden=(32, 32), batch_size=64),
-                      intrinsic=IntrinsicConfig(hidden=(32, 32)))
+                      intrinsic=IntrinsicConfig(hidden=(32, 32)), actor=actor)
     gens = lambda: [torch.Generator().manual_seed(s) for s in (1, 2)]   # noqa: E731
     fp32 = PopulationLearner(5, 2, np.ones(2, np.float32), [cfg, cfg], gens(), gens())
     bf16 = PopulationLearner(5, 2, np.ones(2, np.float32), [cfg, cfg], gens(), gens(),
@@ -122,8 +125,10 @@ def test_bf16_learner_tracks_fp32_and_keeps_fp32_masters():
     # bf16 rounding (~3 significant digits) moves losses by a few percent, not more.
     for key in ('ext/critic_loss', 'int/critic_loss'):
         np.testing.assert_allclose(m16[key].numpy(), m32[key].numpy(), rtol=0.1)
-    diff = (bf16.critic.layers[1].weight - fp32.critic.layers[1].weight).abs().max().item()
-    assert 0 < diff < 1e-2
+    for net in ('critic', 'actor'):
+        diff = (getattr(bf16, net).layers[1].weight -
+                getattr(fp32, net).layers[1].weight).abs().max().item()
+        assert 0 < diff < 1e-2, net
 
 
 def test_bad_populations_are_refused_with_one_line(tmp_path, capsys):
