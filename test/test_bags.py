@@ -10,7 +10,8 @@ import pytest
 import yaml
 
 from dexr_ros.records.bags import BagWriter, qos_profile, read_messages, transitions
-from dexr_ros.records.runio import load_arrays, load_checkpoint
+from dexr_ros.records.checkpoints import load_checkpoint
+from dexr_ros.records.runio import load_arrays
 
 OBS, ACT = 4, 2
 

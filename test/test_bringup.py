@@ -10,7 +10,7 @@ import yaml
 from dexr_msgs.msg import Action, LearnerStatus
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from dexr_ros.records.runio import load_checkpoint
+from dexr_ros.records.checkpoints import load_checkpoint
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 

@@ -51,7 +51,8 @@ def test_sigterm_and_sighup_stop_the_run_like_ctrl_c(tmp_path, ros_domain_id, si
     assert 'Traceback' not in output
     assert f'stopped by {signal.Signals(signum).name}' in output
     # The learner's final checkpoint loads into a learner and holds the transitions it took.
-    from dexr_ros.records.runio import load_arrays, load_trained
+    from dexr_ros.records.checkpoints import load_trained
+    from dexr_ros.records.runio import load_arrays
     _, ckpt, learner = load_trained(out)
     assert ckpt['env_steps'] > 50 and ckpt['learner']['updates'] > 0     # past start_steps
     assert set(learner.actors()) == {'ext', 'int'}                       # dexr's two agents
@@ -71,7 +72,8 @@ def test_a_killed_bringup_leaves_no_node_training(tmp_path, ros_domain_id):
 def test_an_interrupted_run_resumes_where_its_checkpoint_left_it(tmp_path, ros_domain_id):
     import csv
 
-    from dexr_ros.records.runio import load_arrays, load_checkpoint
+    from dexr_ros.records.checkpoints import load_checkpoint
+    from dexr_ros.records.runio import load_arrays
     config, out = tmp_path / 'config.yaml', tmp_path / 'run'
     config.write_text(yaml.safe_dump({
         'learner': {'ros__parameters': {'task': 'PointMaze-MediumUMaze', 'hidden': [8, 8],

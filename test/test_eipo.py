@@ -192,9 +192,10 @@ def test_train_cli_runs_eipo_and_names_what_does_not_apply(tmp_path):
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert 'eipo has no truncation schedule; --truncation-p ignored' in proc.stderr
     assert (out / 'checkpoint.pt').is_file() and (out / 'train.csv').is_file()
-    from dexr_ros.records.runio import load_checkpoint
+    from dexr_ros.records.checkpoints import load_checkpoint
     ckpt = load_checkpoint(out / 'checkpoint.pt')
     assert ckpt['learner']['impl'] == 'eipo' and ckpt['env_steps'] >= 1100
+    assert ckpt['trainer'] == 'eipo' and ckpt['counters']['received'] == ckpt['env_steps']
     import numpy as np
     xy = np.load(out / 'visits.npz')['xy']       # the collected data's coverage (Fig. 4a)
     assert xy.shape == (ckpt['env_steps'], 2) and np.abs(xy).max() < 4

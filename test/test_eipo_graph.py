@@ -9,7 +9,7 @@ import yaml
 from dexr_msgs.msg import Action, Transition
 
 from dexr_ros.nodes.messages import to_f32
-from dexr_ros.records.runio import load_checkpoint
+from dexr_ros.records.checkpoints import load_checkpoint
 from graph_helpers import close_nodes, overrides
 from test_bringup import processes_mentioning, run_bringup
 

@@ -140,7 +140,7 @@ def test_tiny_grid_runs_resumes_and_draws_every_figure(tmp_path, capsys):
 
 
 def test_an_interrupted_population_job_resumes_from_its_checkpoint(tmp_path, capfd):
-    from dexr_ros.records.runio import load_checkpoint
+    from dexr_ros.records.checkpoints import load_checkpoint
     from dexr_ros.runners.train import PopulationTrainer
     grid = {'seeds': [0, 1], 'budget': {'locomotion': 300}, 'start_steps': 100,
             'eval_every': 150, 'eval_episodes': 1, 'hidden': [8, 8], 'population': 2,

@@ -9,7 +9,7 @@ import pytest
 import yaml
 from dexr_msgs.msg import LearnerStatus
 
-from dexr_ros.records.runio import load_checkpoint
+from dexr_ros.records.checkpoints import load_checkpoint
 from test_bringup import LATCHED, processes_mentioning
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]

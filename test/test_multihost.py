@@ -9,7 +9,7 @@ import time
 import pytest
 import yaml
 
-from dexr_ros.records.runio import load_checkpoint
+from dexr_ros.records.checkpoints import load_checkpoint
 from test_faults import pid_of
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]

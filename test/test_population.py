@@ -10,7 +10,7 @@ import yaml
 from dexr_ros.core.config import (ActorLossConfig, AgentConfig, IntrinsicConfig, RunConfig,
                                   TD3Config, TruncationConfig, replace)
 from dexr_ros.core.population import PopulationLearner, has_cxx_compiler
-from dexr_ros.records.runio import load_checkpoint
+from dexr_ros.records.checkpoints import load_checkpoint
 from dexr_ros.runners.train import PopulationTrainer, Trainer, main, run_streams
 
 # float32, bmm over K members vs over one: the same kernels, different batch counts. After

@@ -10,7 +10,7 @@ import sys
 import pytest
 import torch
 
-from dexr_ros.records.runio import CheckpointError, load_checkpoint
+from dexr_ros.records.checkpoints import CheckpointError, load_checkpoint
 
 SMALL = ['--hidden', '8', '8', '--intrinsic-hidden', '8', '8', '--batch-size', '32',
          '--start-steps', '100', '--eval-every', '150', '--eval-episodes', '1',
@@ -55,9 +55,12 @@ def test_a_graph_run_continues_under_train_resume(tmp_path, ros_domain_id):
     run = tmp_path / 'run'
     proc = bringup('--task', 'Hopper', '--steps', '300', *SMALL, '--out', str(run))
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
-    episodes = load_checkpoint(run / 'checkpoint.pt')['counters']['episodes']
+    graph = load_checkpoint(run / 'checkpoint.pt')
+    episodes = graph['counters']['episodes']
+    assert graph['trainer'] == 'graph' and graph['run_id'] and graph['episodes'] == episodes
     assert train('--resume', str(run), '--steps', '500') == 0
     ckpt = load_checkpoint(run / 'checkpoint.pt')
+    assert ckpt['trainer'] == 'in_process' and ckpt['counters']['received'] == 500
     assert ckpt['env_steps'] == 500 and ckpt['learner']['updates'] == 400
     assert ckpt['episodes'] > episodes                   # its episodes counted on
     row = last_row(run / 'evaluations.csv')
@@ -84,7 +87,7 @@ def test_a_checkpoint_of_an_unknown_format_is_refused_in_one_line(tmp_path, caps
     capsys.readouterr()
     assert train('--resume', str(run)) == 2
     err = capsys.readouterr().err.strip()
-    assert 'checkpoint format 99' in err and 'reads formats 1-2' in err
+    assert 'checkpoint format 99' in err and 'reads formats 1-3' in err
     assert len(err.splitlines()) == 1
     proc = bringup('--resume', str(run))
     assert proc.returncode != 0 and 'checkpoint format 99' in proc.stderr
@@ -128,3 +131,37 @@ def test_the_resume_check_compares_the_networks_of_the_runs_algorithm(tmp_path):
     torch.save({'format': 2, 'learner': {}, 'config': to_dict(dexr)}, tmp_path / 'checkpoint.pt')
     with pytest.raises(SystemExit, match=r'agent.td3.hidden \(256, 256\)'):
         check_resumable(tmp_path, set_path(dexr, 'agent.td3.hidden', (8, 8)))
+
+
+def test_every_trainer_writes_the_one_schema_and_older_formats_read_as_it(tmp_path):
+    """One schema (records/checkpoints.py): the shared fields in every checkpoint, a trainer's
+    own fields only for it, and the per-trainer layouts of format 2 read as format 3 with the
+    trainer they came from (told apart, then, by what they held)."""
+    from dexr_ros.records.checkpoints import (COUNTERS, CHECKPOINT_FORMAT, checkpoint_state,
+                                              upgraded_checkpoint)
+    run = tmp_path / 'run'
+    assert train('--task', 'Hopper', '--steps', '120', *SMALL, '--out', str(run)) == 0
+    ckpt = load_checkpoint(run / 'checkpoint.pt')
+    assert (ckpt['format'], ckpt['trainer']) == (CHECKPOINT_FORMAT, 'in_process')
+    assert ckpt['counters']['received'] == ckpt['env_steps'] == 120
+    assert ckpt['counters']['episodes'] == ckpt['episodes'] and 'resume' in ckpt
+    shared = dict(config={}, learner={}, env_steps=3, episodes=1)
+    with pytest.raises(ValueError, match=r"the eipo trainer writes no field\(s\) \['resume'\]"):
+        checkpoint_state('eipo', **shared, resume={})
+    with pytest.raises(ValueError, match='unknown trainer'):
+        checkpoint_state('ray', **shared)
+    with pytest.raises(ValueError, match=r"checkpoint counters without \['actor_ids'"):
+        checkpoint_state('graph', **shared, counters={'received': 3})
+    node_counters = {**dict.fromkeys(COUNTERS, 0), 'received': 7, 'episodes': 2,
+                     'actor_ids': ['a'], 'actor_steps': [7]}
+    old = {'in_process': {'env_steps': 5, 'episodes': 2, 'schedule': {}, 'precision': 'fp32'},
+           'eipo': {'env_steps': 5, 'episodes': 2},
+           'graph': {'env_steps': 7, 'run_id': 'r', 'counters': node_counters}}
+    for trainer, fields in old.items():
+        up = upgraded_checkpoint({'format': 2, 'learner': {}, 'config': {}, **fields})
+        assert (up['format'], up['trainer']) == (3, trainer)
+        assert set(up['counters']) == set(COUNTERS)
+        assert (up['env_steps'], up['episodes']) == (up['counters']['received'],
+                                                     up['counters']['episodes'])
+    assert upgraded_checkpoint({'learner': {}, 'config': {}, **old['graph']})['counters'] \
+        == node_counters                          # format 1: the node's own counters kept

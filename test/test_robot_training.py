@@ -96,7 +96,7 @@ def test_the_bringup_trains_through_a_robot_world(tmp_path, ros_domain_id, ros_c
     """`bringup --world robot`: the stand-in robot and the adapter in the sim's place train a
     few hundred steps to the budget through joint_states and commands (issue 43)."""
     import yaml
-    from dexr_ros.records.runio import load_checkpoint
+    from dexr_ros.records.checkpoints import load_checkpoint
     from test_bringup import processes_mentioning, run_bringup
     import rclpy
     from std_msgs.msg import Float64MultiArray

@@ -7,7 +7,7 @@ import sys
 import pytest
 import yaml
 
-from dexr_ros.records.runio import load_checkpoint
+from dexr_ros.records.checkpoints import load_checkpoint
 
 
 @pytest.mark.slow

@@ -16,7 +16,7 @@ import torch
 from torch import nn
 
 from ..core.config import ON_POLICY
-from ..records.runio import load_trained
+from ..records.checkpoints import load_trained
 from .layout import LayoutError, joint_layout
 from .sidecar import MODEL, sha256_of, write_sidecar
 

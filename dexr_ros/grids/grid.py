@@ -147,7 +147,7 @@ def _in_process_population(spec):
 def _resumable(specs, outs):
     """The job's population, continued from its checkpoints, if every member has one from
     this same job (an interrupted grid goes on where it stopped); else None."""
-    from ..records.runio import load_checkpoint
+    from ..records.checkpoints import load_checkpoint
     from ..runners.population import PopulationTrainer
     if not _in_process_population(specs[0]):
         return None
@@ -184,7 +184,7 @@ def _extended(specs, outs, old_root):
     """The job's population continued from the same runs finished at a smaller budget in
     old_root (copied into the new root), where that equals training them to the new
     budget from the start; else None, with the reason in the log."""
-    from ..records.runio import load_checkpoint
+    from ..records.checkpoints import load_checkpoint
     from ..runners.population import PopulationTrainer
     olds = [s.directory(old_root) for s in specs]
     reason = None

@@ -1,11 +1,13 @@
 """The learner node's checkpoints: what it saves (weights, optimizers, replay, counters, run
-id) and how it continues from a checkpoint, its own or another trainer's (records/runio reads
-every format); a checkpoint of another run's shape is refused before any run file is touched."""
+id) and how it continues from a checkpoint, its own or another trainer's (records/checkpoints
+reads every format); a checkpoint of another run's shape is refused before any run file is
+touched."""
 import time
 
 from ..core.config import RunConfig, from_dict, to_dict
 from ..core.options import get_path
-from ..records.runio import load_arrays, load_checkpoint
+from ..records.checkpoints import load_checkpoint
+from ..records.runio import load_arrays
 
 # Weights versions after a restart start this far above the checkpoint's: past every version
 # published after it, so the actors take the restarted learner's weights as newer at once.
@@ -19,9 +21,10 @@ class LearnerCheckpoints:
         # The replay first: a checkpoint never names more data than is on disk.
         if self.buffer is not None:
             self.run.save_arrays('replay.npz', self.buffer.state_dict())
-        self.run.save_checkpoint({'env_steps': self.received, 'learner': self.learner.state_dict(),
-                                  'config': to_dict(self.cfg), 'run_id': self.run_id,
-                                  'counters': self.counters()})
+        self.run.save_checkpoint('graph', config=to_dict(self.cfg),
+                                 learner=self.learner.state_dict(), env_steps=self.received,
+                                 episodes=self.episodes, counters=self.counters(),
+                                 run_id=self.run_id)
 
     def counters(self):
         return {'received': self.received, 'lost': self.lost, 'episodes': self.episodes,
@@ -30,8 +33,8 @@ class LearnerCheckpoints:
                 'actor_steps': list(self.processed.values())}
 
     def resumable_checkpoint(self, run_dir):
-        """The run's checkpoint (the learner node's own, or an in-process run's: records/runio
-        reads every format), its learner state and replay loaded here, before any run file is
+        """The run's checkpoint (the learner node's own, or an in-process run's: one reader for
+        every format), its learner state and replay loaded here, before any run file is
         touched; one line (ValueError: no respawn) if it is not this run's or cannot be read."""
         path = run_dir / 'checkpoint.pt'
         ckpt = load_checkpoint(path)

@@ -13,6 +13,8 @@ from pathlib import Path
 import torch
 import yaml
 
+from .checkpoints import checkpoint_state
+
 
 class WriteFailed(OSError):
     """A run file could not be written (a full disk, a lost mount): one line saying which file
@@ -149,10 +151,11 @@ class RunDirectory:
             self.tb = None
             raise WriteFailed(f'cannot write {self.path / "tb"}: {e.strerror or e}') from e
 
-    def save_checkpoint(self, state, name='checkpoint.pt'):
-        """Every checkpoint of every trainer goes through here, stamped with its format."""
-        state = {**state, 'format': CHECKPOINT_FORMAT}
-        write_atomically(self.path / name, lambda tmp: torch.save(state, tmp))
+    def save_checkpoint(self, trainer, **fields):
+        """Every checkpoint of every trainer goes through here, in the one schema
+        (records/checkpoints.py)."""
+        state = checkpoint_state(trainer, **fields)
+        write_atomically(self.path / 'checkpoint.pt', lambda tmp: torch.save(state, tmp))
 
     def flush(self):
         for log in self.logs.values():
@@ -202,79 +205,6 @@ def load_arrays(path):
     import numpy as np
     with np.load(path, allow_pickle=False) as data:
         return {k: data[k] for k in data.files}
-
-
-# The checkpoint's format. 1: every layout written before the field existed (the in-process
-# runner's, EIPO's and the learner node's, told apart by what they hold); 2: the same fields,
-# stamped. A reader takes the formats it knows, each as today's (upgraded_checkpoint).
-CHECKPOINT_FORMAT = 2
-READABLE_FORMATS = (1, 2)
-
-
-class CheckpointError(ValueError):
-    """A checkpoint this code cannot continue or read: one line naming its format and what to
-    do."""
-
-
-def load_checkpoint(path):
-    """A run's checkpoint in today's layout, whoever wrote it (the in-process runner, EIPO, the
-    learner node). Our own files only (a local file we wrote); weights_only refuses arbitrary
-    code. A format this code does not know is refused (CheckpointError)."""
-    ckpt = torch.load(path, map_location='cpu', weights_only=True)
-    version = ckpt.get('format', 1) if isinstance(ckpt, dict) else None
-    if version not in READABLE_FORMATS:
-        raise CheckpointError(
-            f'{path}: checkpoint format {version}, which this dexr_ros does not read (it reads '
-            f'formats {READABLE_FORMATS[0]}-{READABLE_FORMATS[-1]}): continue the run with the '
-            'dexr_ros that wrote it, or train it again')
-    if 'learner' not in ckpt or 'config' not in ckpt:
-        raise CheckpointError(f'{path}: checkpoint format {version} without a learner state '
-                              'or config: not a run checkpoint of dexr_ros; train it again')
-    return upgraded_checkpoint(ckpt)
-
-
-def upgraded_checkpoint(ckpt):
-    """Today's layout of a readable checkpoint. `counters` (what the learner node continues
-    from) for the runners' checkpoints too: their env steps and episodes, no actor heard yet;
-    `graph`: True where the learner node wrote it (no exact in-process resume state)."""
-    ckpt = dict(ckpt)
-    ckpt['graph'] = 'counters' in ckpt and 'resume' not in ckpt
-    ckpt.setdefault('counters', {
-        'received': int(ckpt.get('env_steps', 0)), 'lost': 0, 'duplicates': 0,
-        'episodes': int(ckpt.get('episodes', 0)), 'version': 0, 'actor_ids': [],
-        'actor_steps': []})
-    if 'resume' in ckpt and 'rngs' in ckpt['resume']:
-        # An earlier layout: the generators in one "rngs" dict, the warm-up count beside them.
-        r = ckpt['resume']
-        rngs = r['rngs']
-        ckpt['resume'] = {**r, 'sampler': rngs['sampler'],
-                          'selector': {**r['selector'], 'rng': rngs['switch']},
-                          'explore': {'steps': r['explore_steps'], 'rng': rngs['explore']}}
-    return ckpt
-
-
-def load_trained(run_dir, purpose='load'):
-    """(config, checkpoint, learner) of a run directory's checkpoint: the TD3 family's learner
-    (a compiled run's as the fast one) or EIPO's, with the checkpoint's weights. `purpose`
-    names the caller in the error for a run without a checkpoint."""
-    from ..core.algorithms import make_learner
-    from ..core.config import ON_POLICY, RunConfig, from_dict, replace
-    from ..core.tasks import task_spaces
-    path = Path(run_dir) / 'checkpoint.pt'
-    if not path.is_file():
-        raise ValueError(f'{run_dir} has no checkpoint.pt to {purpose}')
-    ckpt = load_checkpoint(path)
-    cfg = from_dict(RunConfig, ckpt['config'])
-    obs_dim, act_dim, high = task_spaces(cfg.task)
-    if cfg.agent.algorithm in ON_POLICY:
-        from ..core.eipo import EipoLearner
-        learner = EipoLearner(obs_dim, act_dim, cfg.agent, torch.Generator())
-    else:
-        agent = replace(cfg.agent, impl='fast' if cfg.agent.impl == 'compiled' else
-                        cfg.agent.impl)
-        learner = make_learner(obs_dim, act_dim, high, agent)
-    learner.load_state_dict(ckpt['learner'])
-    return cfg, ckpt, learner
 
 
 def progress_of(run_dir):

@@ -145,7 +145,7 @@ def _rollout_paths(run, episodes=3):
     from ..core.algorithms import make_learner
     from ..core.config import RunConfig, from_dict
     from ..core.tasks import make_task
-    from ..records.runio import load_checkpoint
+    from ..records.checkpoints import load_checkpoint
     ckpt = load_checkpoint(run.path / 'checkpoint.pt')
     cfg = from_dict(RunConfig, ckpt['config'])
     env = make_task(cfg.task)

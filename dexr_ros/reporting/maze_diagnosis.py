@@ -20,7 +20,8 @@ import numpy as np
 import torch
 
 from ..core.replay import PHASE_EXT, PHASE_INT
-from ..records.runio import load_arrays, load_trained
+from ..records.checkpoints import load_trained
+from ..records.runio import load_arrays
 from .figures import draw_walls
 from .plotting import pyplot, save_figure
 from .runs import dedup_last, maze_geometry, read_csv

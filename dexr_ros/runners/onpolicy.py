@@ -70,9 +70,9 @@ class EipoTrainer:
         self.last_eval = row
 
     def _checkpoint(self, t):
-        self.run.save_checkpoint({'env_steps': t, 'episodes': self.episodes,
-                                  'learner': self.learner.state_dict(),
-                                  'config': to_dict(self.cfg)})
+        self.run.save_checkpoint('eipo', config=to_dict(self.cfg),
+                                 learner=self.learner.state_dict(), env_steps=t,
+                                 episodes=self.episodes)
 
     def train(self):
         cfg, e, envs, lrn = self.cfg, self.cfg.agent.eipo, self.envs, self.learner

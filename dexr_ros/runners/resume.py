@@ -1,7 +1,7 @@
 """Checkpoints of the in-process runner and what continues from them: each member's exact
 state at an evaluation (or Ctrl-C), a population resumed from its members' checkpoints, a run
 taken on to a larger budget, and a run the ROS graph trained continued in-process. Every
-checkpoint is read through records/runio.load_checkpoint (one reader, every format)."""
+checkpoint is read through records/checkpoints.load_checkpoint (one reader, every format)."""
 from pathlib import Path
 
 import numpy as np
@@ -11,7 +11,8 @@ import yaml
 from ..core.config import ON_POLICY, RunConfig, from_dict, replace, to_dict
 from ..core.replay import replay_capacity
 from ..core.tasks import env_state, set_env_state
-from ..records.runio import load_arrays, load_checkpoint
+from ..records.checkpoints import load_checkpoint
+from ..records.runio import load_arrays
 
 
 def _run_record(out_dir):
@@ -34,13 +35,13 @@ def population_checkpoints(out_dirs):
         if not path.is_file():
             raise ValueError(f'nothing to resume in {d}: it has no checkpoint.pt')
         ckpt = load_checkpoint(path)
-        if 'resume' not in ckpt and not ckpt['graph']:
+        if 'resume' not in ckpt and ckpt['trainer'] != 'graph':
             raise ValueError(f'{d}: its checkpoint has no resume state (the reference '
                              'learner, or an env that cannot be snapshot mid-episode: '
                              'only MuJoCo tasks can)')
         return ckpt
     ckpts = [read(d) for d in out_dirs]
-    if ckpts[0]['graph']:
+    if ckpts[0]['trainer'] == 'graph':
         return list(out_dirs), ckpts           # a graph run: one run, one learner
     members = ckpts[0]['resume']['population']
     if len(out_dirs) == 1 and len(members) > 1:
@@ -77,15 +78,16 @@ class Checkpoints:
             except ValueError:
                 resumable = False    # an env we cannot snapshot mid-episode: weights only
         for k, (run, cfg) in enumerate(zip(self.runs, self.cfgs)):
-            state = {'env_steps': t, 'episodes': self.episodes[k],
-                     'learner': self.learner.member_state_dict(k),
-                     'schedule': self.schedules[k].state_dict(), 'config': to_dict(cfg),
-                     'precision': self.precision, 'device': self.device}
+            own = {}
             if resumable:
                 run.flush()
-                state['resume'] = self._resume_state(k, t, run, envs[k])
+                own['resume'] = self._resume_state(k, t, run, envs[k])
                 run.save_arrays('replay.npz', self.buffer.member_state_dict(k))
-            run.save_checkpoint(state)
+            run.save_checkpoint('in_process', config=to_dict(cfg),
+                                learner=self.learner.member_state_dict(k), env_steps=t,
+                                episodes=self.episodes[k],
+                                schedule=self.schedules[k].state_dict(),
+                                precision=self.precision, device=self.device, **own)
 
     def _resume_state(self, k, t, run, env):
         return {'t': t, 'population': [str(d) for d in self.out_dirs],
@@ -110,7 +112,7 @@ class Checkpoints:
         the start where nothing else depends on the budget (the caller checks that)."""
         out_dirs, ckpts = population_checkpoints(out_dirs)
         cfgs = [from_dict(RunConfig, c['config']) for c in ckpts]
-        if ckpts[0]['graph']:
+        if ckpts[0]['trainer'] == 'graph':
             return cls.continue_graph_run(out_dirs[0], ckpts[0], cfgs[0], progress,
                                           tensorboard, say, steps)
         if steps is not None:

@@ -150,7 +150,7 @@ def check_resumable(run, cfg):
     """Refuse, in one line and before anything is written, a checkpoint the learner could not
     continue under `cfg` (a format this code does not read, another task or network shape)."""
     from ..core.config import RunConfig, from_dict
-    from ..records.runio import load_checkpoint
+    from ..records.checkpoints import load_checkpoint
     try:
         trained = from_dict(RunConfig, load_checkpoint(run / 'checkpoint.pt')['config'])
     except ValueError as e:

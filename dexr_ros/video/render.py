@@ -27,7 +27,7 @@ def load_actors(run_dir):
 
     from ..core.config import ON_POLICY
     from ..core.tasks import task_spaces
-    from ..records.runio import load_trained
+    from ..records.checkpoints import load_trained
     cfg, ckpt, lrn = load_trained(run_dir, 'render')
     if cfg.agent.algorithm in ON_POLICY:
         from ..core.eipo import to_bounds
