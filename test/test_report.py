@@ -160,6 +160,28 @@ def test_cells_of_other_network_sizes_are_never_pooled():
     assert little.endswith("| no: exp's drop is lower, the intervals apart |")
 
 
+def test_exp_that_swings_between_evaluations_is_unstable_and_one_that_never_solves_fails():
+    """A.2.1's Exp rows: at its smallest beta, its success from one evaluation to the next
+    over the second half (the first half is not counted) against dexr's at the same beta; at
+    its largest, failing where no seed's last evaluation reached the goal."""
+    from dexr_ros.reporting import claims as rc
+    task = 'PointMaze-MediumUMaze'
+    steady = [_run(task, 'dexr', 1.0, s, [1, 0, 1, 0, 0.4, 0.6, 0.8, 0.8, 1.0]) for s in range(5)]
+    swings = [_run(task, 'exp', 1.0, s, [0, 0, 0, 0, 1.0, 0.2, 1.0, 0.4 + 0.1 * s, 1.0])
+              for s in range(5)]
+    never = [_run(task, 'exp', 10000.0, s, [0, 0.2] + [0.0] * 7) for s in range(5)]
+    rows = {(k, ', beta 1)' in r): r for k, r in rc.maze_results(steady + swings + never)[1]}
+    unstable = rows['exp_unstable', True]
+    assert 'exp 0.60 [' in unstable and 'vs dexr 0.15 [0.15, 0.15]' in unstable
+    assert unstable.endswith("| yes: exp's interval lies above dexr's |")
+    # Unstable at the small beta, failing at the large one: one row each.
+    assert ('exp_unstable', False) not in rows and ('exp_fails', True) not in rows
+    assert rows['exp_fails', False].endswith(
+        '| yes: no seed reached the goal at its last evaluation |')
+    alone = {k: r for k, r in rc.maze_results(steady + swings)[1]}
+    assert alone['exp_fails'].endswith('| no: its interval lies above 0 |')
+
+
 def test_maze_and_ros_twin_claims():
     from dexr_ros.reporting import claims as rc
     task = 'PointMaze-MediumUMaze'
@@ -184,6 +206,11 @@ def test_maze_and_ros_twin_claims():
     [failed] = [r for k, r in rc.maze_results(zero + runs[5:])[1] if k == 'td3_fails']
     assert failed.startswith(f'| td3 fails ({task}, ') and 'td3 0.00 [0.00, 0.00]' in failed
     assert failed.endswith('| yes: no seed reached the goal at its last evaluation |')
+    # Exp, at its one beta here, reached the goal: it did not fail; its success swung less
+    # than dexr's single jump to 0.8.
+    assert rows['exp_fails'].startswith(f'| exp fails ({task}, ') and ', beta 1) |' in \
+        rows['exp_fails'] and rows['exp_fails'].endswith('| no: its interval lies above 0 |')
+    assert rows['exp_unstable'].endswith("| no: exp's interval lies below dexr's |")
     # EIPO, at its own beta 1, stands beside dexr at beta 10000 and is named with its beta.
     eipo = [_run(task, 'eipo', 1.0, s, [0, 1.0]) for s in range(5)]
     far = [_run(task, 'dexr', 10000.0, s, [0, 0.0]) for s in range(5)]

@@ -248,7 +248,8 @@ def maze_results(runs):
             cov = [coverage_of(r) for r in rs]
             cov = [c for c in cov if c is not None]
             stats[alg, beta] = {'final': bootstrap_ci([r.final_score() for r in rs]),
-                                'cover': bootstrap_ci([c[0] for c in cov])}
+                                'cover': bootstrap_ci([c[0] for c in cov]),
+                                'swing': bootstrap_ci([r.swing() for r in rs])}
             hits = (f'{sum(c[1] for c in cov)} of {sum(c[2] for c in cov)}' if cov else '-')
             beta_s = '-' if alg == 'td3' else f'{beta:g}'
             lines.append(f'| {alg} | {beta_s} | {len(rs)} | {fmt_ci(stats[alg, beta]["final"], 2)}'
@@ -282,7 +283,11 @@ def maze_results(runs):
                                f'{verdict} |'))
                 if key == 'final':
                     claims += _exploitation_row(task, beta, ours, others)
-        claims += _td3_fails_row(task, stats)
+        claims += _fails_row('td3_fails', 'td3', None, task, stats)
+        exp_betas = sorted(b for a, b in stats if a == 'exp')
+        if exp_betas:       # A.2.1: unstable at the small beta, failing at the large one
+            claims += _exp_swing_row(task, exp_betas[0], stats)
+            claims += _fails_row('exp_fails', 'exp', exp_betas[-1], task, stats)
     return '\n'.join(lines), claims
 
 
@@ -301,18 +306,38 @@ def _exploitation_row(task, beta, ours, others):
                         f'actor: {why} | {verdict} |')]
 
 
-def _td3_fails_row(task, stats):
-    """A.2.1: td3 fails (no success at the end): 'yes' where no seed's last evaluation
-    reached the goal, 'no' where the interval of its final success lies above 0."""
-    found = [v['final'] for (a, _), v in stats.items() if a == 'td3']
+def _fails_row(key, alg, beta, task, stats):
+    """A.2.1: td3 fails, and Exp at a large beta (no success at the end): 'yes' where no
+    seed's last evaluation reached the goal, 'no' where the interval of its final success lies
+    above 0. `beta` None: the cell has none (td3)."""
+    found = [v['final'] for (a, b), v in stats.items() if a == alg and beta in (None, b)]
     if not found or not np.isfinite(found[0][0]):
         return []
     ci = found[0]
     verdict = ('yes: no seed reached the goal at its last evaluation' if ci[2] == 0 else
                'no: its interval lies above 0' if ci[1] > 0 else
                'not shown: some seeds reached the goal, the interval reaches 0')
-    return [('td3_fails', f'| td3 fails ({task}) | A.2.1 | final success: td3 {fmt_ci(ci, 2)} | '
-                          f'{verdict} |')]
+    setting = task if beta is None else f'{task}, beta {beta:g}'
+    return [(key, f'| {alg} fails ({setting}) | A.2.1 | final success: {alg} {fmt_ci(ci, 2)} | '
+                  f'{verdict} |')]
+
+
+def _exp_swing_row(task, beta, stats):
+    """A.2.1: Exp "gets distracted constantly during the course of learning, leading to an
+    unstable performance" at a small beta: its success moves more from one evaluation to the
+    next, over the second half of the run, than DEXR's does at the same beta."""
+    if ('dexr', beta) not in stats:
+        return []
+    exp, dexr = stats['exp', beta]['swing'], stats['dexr', beta]['swing']
+    if not (np.isfinite(exp[0]) and np.isfinite(dexr[0])):
+        return []
+    verdict = {'yes': "yes: exp's interval lies above dexr's",
+               'no': "no: exp's interval lies below dexr's",
+               'not shown': 'not shown: the intervals overlap'}[interval_verdict(exp, dexr)]
+    return [('exp_unstable', f"| Exp's success swings more between evaluations than DEXR's "
+                             f'({task}, beta {beta:g}) | A.2.1 | mean change of success from '
+                             f'one evaluation to the next, second half of the run: exp '
+                             f'{fmt_ci(exp, 2)} vs dexr {fmt_ci(dexr, 2)} | {verdict} |')]
 
 
 def _twins(runs, cell, keys):

@@ -68,9 +68,9 @@ PAPER_CLAIMS = (
     PaperClaim('td3 fails on Large-Maze', 'A.2.1', ('td3_fails',), 'PointMaze-LargeMaze',
                not_run='Large-Maze never ran here: maze-remedy-layouts-150k.yaml runs it (td3 '
                'with the remedy: about 1 hour of a 2-core host for its 5 seeds)'),
-    PaperClaim('Exp is unstable at small beta and fails at large beta', 'Sec. 6.1',
-               not_run='no verdict row tests it yet: the beta grids hold Exp at beta 1 to 1000, '
-               'a row comparing its seeds\' spread and its return across beta is not written'),
+    PaperClaim("Exp is unstable on the mazes at small beta (its success swings between "
+               "evaluations more than DEXR's)", 'A.2.1', ('exp_unstable',), beta='1'),
+    PaperClaim('Exp fails on the mazes at large beta', 'A.2.1', ('exp_fails',), beta='10000'),
     PaperClaim('DEXR-LSVI-UCB finds a near-optimal policy, as LSVI-UCB does', 'App. B',
                not_run='not a verdict row: docs/lsvi.md reports its run '
                '(python -m dexr_ros.lsvi_compare, about 2 minutes)'),

@@ -79,6 +79,16 @@ class Run:
             return float('nan')
         return float(np.nanmean(values[steps > steps.min()] if len(values) > 1 else values))
 
+    def swing(self):
+        """How much the score moves from one evaluation to the next over the run's second
+        half: the mean |change| (A.2.1's "unstable performance"); NaN with fewer than two
+        evaluations there."""
+        values, steps = self.evals.get(self.score_key()), self.evals.get('env_steps')
+        if values is None or len(values) < 2:
+            return float('nan')
+        late = values[steps >= steps.max() / 2]
+        return float(np.mean(np.abs(np.diff(late)))) if len(late) > 1 else float('nan')
+
 
 def read_csv(path):
     """A CSV as {column: float array} (NaN where not a number); `path` or, as the page keeps
