@@ -142,6 +142,21 @@ def test_eipo_on_locomotion_is_a_claim_beside_dexrs_mean_over_betas():
     assert rows[1].endswith('| yes: its interval lies beyond every other |')
 
 
+def test_the_curves_get_a_panel_per_beta_with_the_cells_that_have_none_in_each(tmp_path):
+    from dexr_ros.reporting.report import cells, curves, panel_cells, panel_rows
+    maze, hop = 'PointMaze-MediumUMaze', 'Hopper'
+    runs = [_run(maze, 'td3', 0.0, 0, [0, 1]), _run(maze, 'eipo', 1.0, 0, [0, 1])]
+    runs += [_run(maze, alg, b, 0, [0, 1]) for alg in ('dexr', 'exp') for b in (1.0, 10000.0)]
+    runs += [_run(hop, 'dexr', b, 0, [1, 2]) for b in (1.0, 10.0, 100.0)]
+    groups = cells(runs)
+    assert panel_rows(groups) == [('Hopper', [1.0, 10.0]), ('Hopper', [100.0]),
+                                  (maze, [1.0, 10000.0])]
+    far = sorted(rs[0].algorithm for _, rs in panel_cells(groups, maze, 10000.0))
+    assert far == ['dexr', 'eipo', 'exp', 'td3']      # td3 and EIPO beside every beta
+    assert [rs[0].beta for _, rs in panel_cells(groups, hop, 10.0)] == [10.0]
+    assert curves(groups, tmp_path / 'c.png', 'grid').stat().st_size > 0
+
+
 def test_cells_of_other_network_sizes_are_never_pooled():
     import dataclasses
     from dexr_ros.reporting import claims as rc

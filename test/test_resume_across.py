@@ -165,3 +165,5 @@ def test_every_trainer_writes_the_one_schema_and_older_formats_read_as_it(tmp_pa
                                                      up['counters']['episodes'])
     assert upgraded_checkpoint({'learner': {}, 'config': {}, **old['graph']})['counters'] \
         == node_counters                          # format 1: the node's own counters kept
+    early = {k: v for k, v in node_counters.items() if k != 'episodes'}    # before episodes
+    assert upgraded_checkpoint({'learner': {}, 'config': {}, 'counters': early})['episodes'] == 0

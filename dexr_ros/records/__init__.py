@@ -1,2 +1,3 @@
-"""What a run leaves behind, below every trainer and node: run directories, their CSVs,
-checkpoints and replays (runio), the host a run ran on (host), and rosbag2 bags (bags)."""
+"""What a run leaves behind, below every trainer and node: run directories, their CSVs and
+replays (runio), the one checkpoint schema (checkpoints), the host a run ran on (host), and
+rosbag2 bags (bags)."""

@@ -87,7 +87,8 @@ def upgraded_checkpoint(ckpt):
             ckpt['counters'] = in_process_counters(ckpt.get('env_steps', 0),
                                                    ckpt.get('episodes', 0))
         ckpt.setdefault('env_steps', ckpt['counters']['received'])
-        ckpt.setdefault('episodes', ckpt['counters']['episodes'])
+        # (the learner node's counters held no episodes before 2d082a2)
+        ckpt.setdefault('episodes', ckpt['counters'].get('episodes', 0))
         ckpt['format'] = CHECKPOINT_FORMAT
     if 'resume' in ckpt and 'rngs' in ckpt['resume']:
         # An earlier layout: the generators in one "rngs" dict, the warm-up count beside them.

@@ -23,7 +23,7 @@ import numpy as np
 from .remedy_cost import by_actor_update, remedy_cost, remedy_row
 from .claims import VERDICTS, equivalence, paired_difference
 from .schedule_claims import paper_schedule, schedule_figure, schedule_study, schedule_sensitivity
-from .plotting import COLORS, pyplot, save_figure
+from .plotting import COLORS, legend, pyplot, save_figure
 from .q_accuracy import q_accuracy, q_figure
 from .robustness import robustness
 from .runs import coverage_of, current_models, load_runs, short_schedule
@@ -119,32 +119,68 @@ def table(groups, root_name):
     return '\n'.join(lines)
 
 
+# Cells without a beta of their own (td3, SB3's TD3) or at their own (EIPO normalises its
+# bonus, A.4.2): drawn beside every beta's cells, as the claims compare them.
+BETALESS = ('td3', 'sb3_td3', 'eipo')
+PANELS_PER_ROW = 2          # legible where the page shows the figure at its width
+
+
+def panel_betas(groups, task):
+    """The betas that get a panel of their own for `task` ([None]: no cell has one)."""
+    return sorted({rs[0].beta for (t, _), rs in groups.items()
+                   if t == task and rs[0].algorithm not in BETALESS}) or [None]
+
+
+def panel_rows(groups):
+    """[(task, its betas in this row)]: each task starts a row, its betas fill rows of at most
+    PANELS_PER_ROW panels."""
+    return [(task, betas[i:i + PANELS_PER_ROW]) for task in sorted({t for t, _ in groups})
+            for betas in [panel_betas(groups, task)]
+            for i in range(0, len(betas), PANELS_PER_ROW)]
+
+
+def panel_cells(groups, task, beta):
+    """[(cell name, runs)] drawn in the panel of `task` at `beta`."""
+    return [(name, rs) for (t, name), rs in groups.items() if t == task and (
+        rs[0].algorithm in BETALESS or rs[0].beta == beta)]
+
+
 def curves(groups, path, title):
-    """Mean and 95% bootstrap band over seeds of each cell's evaluation curve."""
+    """Mean and 95% bootstrap band over seeds of each cell's evaluation curve: a row per task,
+    a panel per beta (the cells without one in each), a colour per algorithm and a line style
+    per variant of it (actor update, precision, ROS), the legend beside each panel."""
     plt = pyplot()
-    tasks = sorted({t for t, _ in groups})
-    fig, axes = plt.subplots(1, len(tasks), figsize=(5 * len(tasks), 3.6), squeeze=False)
-    for ax, task in zip(axes[0], tasks):
-        seen = {}       # an algorithm's second beta gets its colour with another line style
-        for (t, name), rs in groups.items():
-            if t != task:
-                continue
-            key = rs[0].score_key()
-            n = min(len(r.evals.get(key, [])) for r in rs)
-            if n == 0:
-                continue
-            x = rs[0].evals['env_steps'][:n]
-            ys = np.stack([r.evals[key][:n] for r in rs])
-            cis = np.array([bootstrap_ci(ys[:, j]) for j in range(n)])
-            color = COLORS.get(rs[0].algorithm, None)
-            k = seen[rs[0].algorithm] = seen.get(rs[0].algorithm, -1) + 1
-            style = ('-', '--', ':', '-.')[k % 4]
-            ax.plot(x, cis[:, 0], color=color, linestyle=style, label=f'{name} (n={len(rs)})')
-            ax.fill_between(x, cis[:, 1], cis[:, 2], color=color, alpha=0.2)
-        ax.set(title=task, xlabel='env steps', ylabel=key.replace('_', ' '))
-        ax.legend(fontsize=8)
+    rows = panel_rows(groups)
+    cols = max(len(betas) for _, betas in rows)
+    fig, axes = plt.subplots(len(rows), cols, figsize=(7.5 * cols, 3.4 * len(rows)),
+                             squeeze=False, layout='constrained')
+    for panels, (task, betas) in zip(axes, rows):
+        for ax in panels[len(betas):]:
+            ax.axis('off')
+        for ax, beta in zip(panels, betas):
+            seen = {}
+            for name, rs in panel_cells(groups, task, beta):
+                key = rs[0].score_key()
+                n = min(len(r.evals.get(key, [])) for r in rs)
+                if n == 0:
+                    continue
+                x = rs[0].evals['env_steps'][:n]
+                ys = np.stack([r.evals[key][:n] for r in rs])
+                cis = np.array([bootstrap_ci(ys[:, j]) for j in range(n)])
+                color = COLORS.get(rs[0].algorithm, None)
+                k = seen[rs[0].algorithm] = seen.get(rs[0].algorithm, -1) + 1
+                # Past four variants of one algorithm, a marker tells the line styles apart.
+                style, marker = ('-', '--', ':', '-.')[k % 4], ('', 'o', 's', '^')[k // 4 % 4]
+                ax.plot(x, cis[:, 0], color=color, linestyle=style, marker=marker,
+                        markersize=3, label=f'{name} (n={len(rs)})')
+                ax.fill_between(x, cis[:, 1], cis[:, 2], color=color, alpha=0.12)
+            ax.set(title=task if beta is None else f'{task}, beta {beta:g}',
+                   xlabel='env steps', ylabel=key.replace('_', ' '))
+            ax.grid(alpha=0.3)
+            legend(ax, fontsize=7, loc='upper left', bbox_to_anchor=(1.01, 1.0),
+                   borderaxespad=0.0)
     fig.suptitle(title)
-    return save_figure(fig, path)
+    return save_figure(fig, path, layout=False)
 
 
 def td3_sanity_claim(groups):
