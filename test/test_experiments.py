@@ -77,6 +77,15 @@ def test_a_precision_list_trains_fp32_and_bf16_side_by_side(tmp_path, capfd):
     # Each job says how far it got at every evaluation (the grid's log of a long run).
     out = capfd.readouterr().out
     assert out.count('[experiments] Hopper td3 x2: step 200/200 (') == 2, out
+    # and the grid, after each job, how many are done and what is left at this pace.
+    assert '[experiments] 1 of 2 jobs done, ~0h' in out and '[experiments] 2 of 2 jobs done\n' \
+        in out
+
+
+def test_the_grids_pace_is_the_mean_job_time_over_the_jobs_left():
+    from dexr_ros.grids.grid import grid_pace
+    assert grid_pace(3, 12, 3 * 3600.0) == '3 of 12 jobs done, ~9h00m left at this pace'
+    assert grid_pace(12, 12, 100.0) == '12 of 12 jobs done'
 
 
 def test_runs_of_one_shape_pack_into_population_jobs():

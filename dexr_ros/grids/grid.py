@@ -304,6 +304,14 @@ def _stalled(run_dir, rate):
     return f'; nothing logged for {age // 3600:.0f}h{age % 3600 // 60:02.0f}m: not running?'
 
 
+def grid_pace(done, jobs, elapsed):
+    """'3 of 12 jobs done, ~4h30m left at this pace': the jobs ended since this start, and the
+    rest at their mean wall time (with the workers' parallelism in it)."""
+    from ..records.runio import time_left
+    left = time_left(jobs - done, done / elapsed if elapsed > 0 else 0.0)
+    return f'{done} of {jobs} jobs done' + (f', {left} at this pace' if left else '')
+
+
 def run_grid(grid_path, root=None, workers=None, extend_from=None, ray_address=None):
     """Run (or resume) a grid: on a local process pool of `workers`, or with `ray_address` on
     a Ray cluster (grids/ray_grid.py). Returns (root, failures)."""
@@ -324,10 +332,11 @@ def run_grid(grid_path, root=None, workers=None, extend_from=None, ray_address=N
     (root / 'grid.yaml').write_text(yaml.safe_dump(grid, sort_keys=False))
     start = time.monotonic()
     failures = []
-    done = 0
+    done = jobs_done = 0
 
     def report(job, results, error):
-        nonlocal done
+        nonlocal done, jobs_done
+        jobs_done += 1
         if error is not None:
             failures.extend((spec, error) for spec in job)
             for spec in job:
@@ -344,6 +353,8 @@ def run_grid(grid_path, root=None, workers=None, extend_from=None, ray_address=N
                   f"s{spec.seed}: return {final.get('mean_return', float('nan')):.3f}, "
                   f"success {final.get('success_rate', float('nan')):.2f} "
                   f'({time.monotonic() - start:.0f} s elapsed)', flush=True)
+        print(f'[experiments] {grid_pace(jobs_done, len(jobs), time.monotonic() - start)}',
+              flush=True)
 
     def interrupted():
         print(f'[experiments] interrupted after {time.monotonic() - start:.0f} s: running jobs '
