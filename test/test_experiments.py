@@ -252,6 +252,30 @@ def test_extend_from_continues_finished_runs_to_a_larger_budget(tmp_path, capfd)
                        'summary.json').read_text())['env_steps'] == 150
 
 
+def test_only_runs_the_part_of_a_grid_it_names_and_the_rest_runs_later(tmp_path, capfd):
+    grid = {'seeds': [0, 1], 'budget': {'locomotion': 200}, 'start_steps': 100,
+            'eval_every': 100, 'eval_episodes': 1, 'hidden': [8, 8],
+            'cells': [{'tasks': ['Hopper'], 'algorithms': ['td3', 'exp'], 'beta': [1]}]}
+    path, root = tmp_path / 'grid.yaml', tmp_path / 'runs'
+    path.write_text(yaml.safe_dump(grid))
+    specs = experiments.expand_grid(grid)
+    assert [s.variant for s in experiments.selected(specs, ['*/td3*', 'Hopper/exp*/s1'])] \
+        == ['td3', 'td3', 'exp-disagreement-b1']
+    with pytest.raises(ValueError, match=r"--only \*/dexr\* matches none of the grid's runs "
+                                         r"\(named <task>/<variant>/s<seed>, e.g. Hopper/td3/s0\)"):
+        experiments.selected(specs, ['*/dexr*'])
+    assert experiments.main(['run', str(path), '--out', str(root), '--workers', '1',
+                             '--no-figures', '--only', 'Hopper/td3/*']) == 0
+    done = sorted(s.variant for s in specs if (s.directory(root) / 'summary.json').is_file())
+    assert done == ['td3', 'td3']
+    assert '[experiments] 2 runs in ' in capfd.readouterr().out
+    assert experiments.main(['run', str(path), '--out', str(root), '--workers', '1',
+                             '--no-figures']) == 0
+    assert f'4 runs in {root}: 2 finished, 2 to run' in capfd.readouterr().out
+    assert all((s.directory(root) / 'summary.json').is_file() for s in specs)
+    assert experiments.main(['run', str(path), '--out', str(root), '--only', 'x/*']) == 2
+
+
 def test_status_says_where_each_job_stands_without_touching_the_runs(tmp_path):
     grid = {'seeds': [0, 1], 'budget': {'locomotion': 10000}, 'population': 2,
             'cells': [{'tasks': ['Hopper'], 'algorithms': ['td3', 'exp', 'dexr'],

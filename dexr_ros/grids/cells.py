@@ -7,6 +7,7 @@ named as the run options' parameters (core/options.py), so each reaches its RunC
 that name, on top of the grid's `config` (RunConfig fields, or a run's config.yaml), as flags
 reach theirs on top of `train --config`.
 """
+import fnmatch
 import itertools
 from dataclasses import dataclass, fields
 from pathlib import Path
@@ -245,6 +246,20 @@ def shape_of(spec):
     return (spec.task, spec.algorithm, spec.intrinsic, spec.hidden, spec.intrinsic_hidden,
             spec.steps, spec.start_steps, spec.eval_every, spec.eval_episodes, spec.impl,
             spec.precision, spec.intrinsic_target, spec.actor, spec.config)
+
+
+def selected(specs, patterns):
+    """The runs named '<task>/<variant>/s<seed>' that match one of the fnmatch `patterns`
+    (every run with none): a part of a grid run first, the rest left for later."""
+    if not patterns:
+        return list(specs)
+    chosen = [s for s in specs if any(fnmatch.fnmatchcase(f'{s.task}/{s.variant}/s{s.seed}', p)
+                                      for p in patterns)]
+    if not chosen:
+        example = f'{specs[0].task}/{specs[0].variant}/s{specs[0].seed}' if specs else '-'
+        raise ValueError(f'--only {" ".join(patterns)} matches none of the grid\'s runs (named '
+                         f'<task>/<variant>/s<seed>, e.g. {example})')
+    return chosen
 
 
 def pack_jobs(specs, population=1):

@@ -34,7 +34,7 @@ import yaml
 from ..core.config import RunConfig, from_dict, to_dict
 from ..nodes.domains import claim_domain
 from ..records.host import cpu_description
-from .cells import NO_INTRINSIC, expand_grid, pack_jobs, run_config, via_ros_config
+from .cells import NO_INTRINSIC, expand_grid, pack_jobs, run_config, selected, via_ros_config
 
 
 def run_via_ros(spec, out):
@@ -312,10 +312,13 @@ def grid_pace(done, jobs, elapsed):
     return f'{done} of {jobs} jobs done' + (f', {left} at this pace' if left else '')
 
 
-def run_grid(grid_path, root=None, workers=None, extend_from=None, ray_address=None):
-    """Run (or resume) a grid: on a local process pool of `workers`, or with `ray_address` on
-    a Ray cluster (grids/ray_grid.py). Returns (root, failures)."""
+def run_grid(grid_path, root=None, workers=None, extend_from=None, ray_address=None,
+             only=None):
+    """Run (or resume) a grid, or the runs of it that `only` names (cells.selected): on a
+    local process pool of `workers`, or with `ray_address` on a Ray cluster
+    (grids/ray_grid.py). Returns (root, failures)."""
     grid, root, specs = _load_grid(grid_path, root)
+    specs = selected(specs, only)
     kept = grid.get('kept')
     todo = [s for s in specs if not is_finished(s, root, kept)]
     # Largest jobs first, so that a population does not start last and run alone.
@@ -412,6 +415,9 @@ def main(argv=None):
                    help="a grid root whose finished runs of the same cells, at a smaller "
                    "budget, continue to this grid's budget instead of starting over (where "
                    'nothing else depends on the budget); may be given more than once')
+    r.add_argument('--only', nargs='+', metavar='PATTERN', help="run only the runs named "
+                   "'<task>/<variant>/s<seed>' that match a pattern ('PointMaze-LargeUMaze/*', "
+                   "'*/td3*'); the rest stay to run later")
     st = sub.add_parser('status', help="where each job of a grid stands (finished, at which "
                         'step, how long is left); safe while the grid runs')
     st.add_argument('grid')
@@ -428,7 +434,7 @@ def main(argv=None):
             return 0
         if args.cmd == 'run':
             root, failures = run_grid(args.grid, args.root, args.workers, args.extend_from,
-                                      args.ray)
+                                      args.ray, args.only)
     except ValueError as e:
         print(f'error: {e}', file=sys.stderr)
         return 2
