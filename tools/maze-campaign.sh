@@ -1,0 +1,29 @@
+#!/usr/bin/env bash
+# Issue 46's maze campaign with the remedy, in the order that reaches its "done when" first:
+#   1. the other layouts' Large-UMaze and Medium-Maze (8 jobs of 5 seeds, about an hour each
+#      on a 2-core host, two at a time);
+#   2. (256, 256): td3 and dexr at beta 10000 (10 runs of about 50 minutes);
+#   3. the rest of the layouts (Large-Maze, 4 jobs);
+#   4. the rest of (256, 256) (dexr at beta 1, 5 runs).
+# Resumable: a run finished and kept in docs/results/data is not run again, and a run with a
+# checkpoint in its root continues from it. Run it from a worktree of main of its own (moving
+# files in the checkout must not break it), with the checkout's venv:
+#   git worktree add --detach ../campaign main
+#   cd ../campaign && PY=../main/.venv/bin/python nohup setsid tools/maze-campaign.sh \
+#     >> ../runs/campaign.log 2>&1 &
+# After each job, copy its kept cell (docs/results/data/<grid>/<task>/<cell>) into main and
+# commit it: a run that is not in main is run again on a fresh machine.
+set -u
+cd "$(dirname "$0")/.."
+PY=${PY:-.venv/bin/python}
+OUT=${OUT:-../runs}
+part() {
+  local grid=$1; shift
+  echo "=== $(date -u +%FT%TZ) $grid --only $*"
+  "$PY" -m dexr_ros.experiments run "config/experiments/$grid.yaml" --out "$OUT/$grid" \
+    --workers 2 --no-figures --only "$@"
+}
+part maze-remedy-layouts-150k 'PointMaze-LargeUMaze/*' 'PointMaze-MediumMaze/*'
+part maze-remedy-256 '*/td3*' '*/dexr-disagreement-b10000*'
+part maze-remedy-layouts-150k '*'
+part maze-remedy-256 '*'
