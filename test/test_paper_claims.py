@@ -55,3 +55,19 @@ def test_a_row_that_compared_fewer_cells_than_the_claim_names_does_not_decide_it
     assert deciding_rows(claim, [partial]) == []
     assert status(deciding_rows(claim, [partial]), 'not yet') == 'not run: not yet'
     assert deciding_rows(claim, [partial, whole]) == [whole[1]]
+
+
+def test_a_remedy_column_says_where_the_campaign_plans_no_run_and_where_it_is_behind():
+    """With a remedy's rows on the page, its column tells a claim the campaign does not run
+    (the other layouts at beta 1) from one it has not reached yet."""
+    remedy = ('qnorm-pen0.01:maze', row('PointMaze-MediumUMaze', 150, 'no', 10000))
+    lines = claims_table([remedy]).splitlines()[2:]
+
+    def line(maze, beta):
+        [found] = [x for x in lines if f'solves {maze} more often' in x and
+                   x.split(' | ')[0].endswith(f'beta {beta}')]
+        return found
+    assert 'not in the campaign: maze-remedy-layouts-150k.yaml runs beta 10000 only' in \
+        line('LargeUMaze', 1)
+    assert 'the campaign with it has not reached this yet' in line('LargeUMaze', 10000)
+    assert 'not in the campaign' not in line('MediumUMaze', 1)

@@ -27,6 +27,7 @@ class PaperClaim:
     beta: str = None              # only rows at this beta (None: any)
     not_run: str = ''             # why no row tests it, and what it would cost
     needs: tuple = ()             # cells a deciding row must have compared with (its text)
+    remedy_not_run: str = ''      # why no remedy's row tests it, where the campaign plans none
 
 
 def _maze_claims():
@@ -34,11 +35,17 @@ def _maze_claims():
     for maze in MAZES:
         short = maze.split('-', 1)[1]
         for beta in ('1', '10000'):
+            planned = maze == MAZES[0] or beta != '1'
             out.append(PaperClaim(f'DEXR solves {short} more often than td3, Exp and DeRL at '
                                   f'beta {beta}', 'Fig. 3', ('maze',), maze, beta,
-                                  _MAZE_NOT_RUN.get(maze, ''), ('td3', 'exp', 'derl')))
+                                  _MAZE_NOT_RUN.get(maze, ''), ('td3', 'exp', 'derl'),
+                                  '' if planned else _LAYOUTS_AT_BETA_1))
     return out
 
+
+_LAYOUTS_AT_BETA_1 = ('not in the campaign: maze-remedy-layouts-150k.yaml runs beta 10000 only '
+                      '(beta 1 would add dexr, exp and derl: 15 runs, about 2 hours of a 2-core '
+                      'host per layout)')
 
 _MAZE_NOT_RUN = {
     'PointMaze-MediumMaze': 'never run here: a 150k grid of its 35 runs costs about 4 hours of '
@@ -151,8 +158,8 @@ def claims_table(keyed_rows):
                                   tuple(f'{label}:{k}' for k in claim.keys), claim.task,
                                   claim.beta, needs=claim.needs)
             rows = deciding_rows(remedied, keyed_rows)
-            cells += [status(rows, 'the campaign with it has not reached this yet' if claim.keys
-                             else claim.not_run),
+            cells += [status(rows, claim.remedy_not_run or (
+                'the campaign with it has not reached this yet' if claim.keys else claim.not_run)),
                       _decided(rows)]
         lines.append('| ' + ' | '.join(cells) + ' |')
     return '\n'.join(lines) + '\n'
