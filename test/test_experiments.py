@@ -263,7 +263,7 @@ def test_only_runs_the_part_of_a_grid_it_names_and_the_rest_runs_later(tmp_path,
         == ['td3', 'td3', 'exp-disagreement-b1']
     with pytest.raises(ValueError, match=r"--only \*/dexr\* matches none of the grid's runs "
                                          r"\(named <task>/<variant>/s<seed>, e.g. Hopper/td3/s0\)"):
-        experiments.selected(specs, ['*/dexr*'])
+        experiments.selected(specs, ['*/td3*', '*/dexr*'])      # one dead pattern of two
     assert experiments.main(['run', str(path), '--out', str(root), '--workers', '1',
                              '--no-figures', '--only', 'Hopper/td3/*']) == 0
     done = sorted(s.variant for s in specs if (s.directory(root) / 'summary.json').is_file())
@@ -274,6 +274,22 @@ def test_only_runs_the_part_of_a_grid_it_names_and_the_rest_runs_later(tmp_path,
     assert f'4 runs in {root}: 2 finished, 2 to run' in capfd.readouterr().out
     assert all((s.directory(root) / 'summary.json').is_file() for s in specs)
     assert experiments.main(['run', str(path), '--out', str(root), '--only', 'x/*']) == 2
+
+
+def test_only_runs_a_chosen_runs_whole_population(tmp_path, capfd):
+    """Packed before the choice: seed 0 alone brings its population (seeds 0 and 1) with it,
+    so an interrupted part resumes under any later selection."""
+    grid = {'seeds': [0, 1], 'budget': {'locomotion': 200}, 'start_steps': 100,
+            'eval_every': 100, 'eval_episodes': 1, 'hidden': [8, 8], 'population': 2,
+            'cells': [{'tasks': ['Hopper'], 'algorithms': ['td3', 'exp'], 'beta': [1]}]}
+    path, root = tmp_path / 'grid.yaml', tmp_path / 'runs'
+    path.write_text(yaml.safe_dump(grid))
+    assert experiments.main(['run', str(path), '--out', str(root), '--workers', '1',
+                             '--no-figures', '--only', 'Hopper/td3/s0']) == 0
+    assert '2 runs in ' in capfd.readouterr().out
+    done = [(s.variant, s.seed) for s in experiments.expand_grid(grid)
+            if (s.directory(root) / 'summary.json').is_file()]
+    assert done == [('td3', 0), ('td3', 1)]
 
 
 def test_status_says_where_each_job_stands_without_touching_the_runs(tmp_path):

@@ -11,6 +11,8 @@
 #   git worktree add --detach ../campaign main
 #   cd ../campaign && PY=../main/.venv/bin/python nohup setsid tools/maze-campaign.sh \
 #     >> ../runs/campaign.log 2>&1 &
+# Stop it with Ctrl-C, or `kill -INT -- -<its process group>`: the jobs keep their checkpoints
+# and the script stops (the same command resumes). Never run two of it on one OUT.
 # After each job, copy its kept cell (docs/results/data/<grid>/<task>/<cell>) into main and
 # commit it: a run that is not in main is run again on a fresh machine.
 set -u
@@ -22,6 +24,9 @@ part() {
   echo "=== $(date -u +%FT%TZ) $grid --only $*"
   "$PY" -m dexr_ros.experiments run "config/experiments/$grid.yaml" --out "$OUT/$grid" \
     --workers 2 --no-figures --only "$@"
+  # Stopped by Ctrl-C (its jobs kept their checkpoints): the next part must not start.
+  local rc=$?
+  if [ "$rc" -eq 130 ]; then exit 130; fi
 }
 part maze-remedy-layouts-150k 'PointMaze-LargeUMaze/*' 'PointMaze-MediumMaze/*'
 part maze-remedy-256 '*/td3*' '*/dexr-disagreement-b10000*'

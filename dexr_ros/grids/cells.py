@@ -253,13 +253,13 @@ def selected(specs, patterns):
     (every run with none): a part of a grid run first, the rest left for later."""
     if not patterns:
         return list(specs)
-    chosen = [s for s in specs if any(fnmatch.fnmatchcase(f'{s.task}/{s.variant}/s{s.seed}', p)
-                                      for p in patterns)]
-    if not chosen:
-        example = f'{specs[0].task}/{specs[0].variant}/s{specs[0].seed}' if specs else '-'
-        raise ValueError(f'--only {" ".join(patterns)} matches none of the grid\'s runs (named '
-                         f'<task>/<variant>/s<seed>, e.g. {example})')
-    return chosen
+    names = [f'{s.task}/{s.variant}/s{s.seed}' for s in specs]
+    # Each pattern must name a run: a typo in one of several would drop its part unseen.
+    dead = [p for p in patterns if not any(fnmatch.fnmatchcase(n, p) for n in names)]
+    if dead:
+        raise ValueError(f'--only {" ".join(dead)} matches none of the grid\'s runs (named '
+                         f'<task>/<variant>/s<seed>, e.g. {names[0] if names else "-"})')
+    return [s for s, n in zip(specs, names) if any(fnmatch.fnmatchcase(n, p) for p in patterns)]
 
 
 def pack_jobs(specs, population=1):

@@ -318,11 +318,18 @@ def run_grid(grid_path, root=None, workers=None, extend_from=None, ray_address=N
     local process pool of `workers`, or with `ray_address` on a Ray cluster
     (grids/ray_grid.py). Returns (root, failures)."""
     grid, root, specs = _load_grid(grid_path, root)
-    specs = selected(specs, only)
     kept = grid.get('kept')
     todo = [s for s in specs if not is_finished(s, root, kept)]
+    jobs = pack_jobs(todo, int(grid.get('population', 1)))
+    if only:
+        # Packed before the choice: a chosen run's whole population runs with it, so that a
+        # checkpoint's population is always its job's, with --only or without.
+        chosen = set(selected(specs, only))
+        jobs = [job for job in jobs if chosen.intersection(job)]
+        todo = [s for job in jobs for s in job]
+        specs = [s for s in specs if s in chosen or s in todo]
     # Largest jobs first, so that a population does not start last and run alone.
-    jobs = sorted(pack_jobs(todo, int(grid.get('population', 1))), key=len, reverse=True)
+    jobs = sorted(jobs, key=len, reverse=True)
     if ray_address and workers:
         print('[experiments] note: --workers is for the local pool; on Ray every job asks '
               'the cluster for its CPUs', file=sys.stderr)

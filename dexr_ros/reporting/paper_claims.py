@@ -47,6 +47,9 @@ _LAYOUTS_AT_BETA_1 = ('not in the campaign: maze-remedy-layouts-150k.yaml runs b
                       '(beta 1 would add dexr, exp and derl: 15 runs, about 2 hours of a 2-core '
                       'host per layout)')
 
+_NO_REMEDY_Q = ('not in the campaign: Fig. 9 is read on locomotion, and no remedy grid runs '
+                'derl there (hopper-remedy.yaml: dexr and td3)')
+
 _MAZE_NOT_RUN = {
     'PointMaze-MediumMaze': 'never run here: a 150k grid of its 35 runs costs about 4 hours of '
                             'a 2-core host at (64, 64)',
@@ -66,12 +69,16 @@ PAPER_CLAIMS = (
                ('beta_less',)),
     PaperClaim('DEXR is favourable or comparable to the better of Exp and TD3', 'Sec. 5.1',
                ('td3_or_exp',)),
-    PaperClaim('DeRL over-estimates its Q', 'Fig. 9', ('q_derl_over',)),
-    PaperClaim('DEXR estimates its Q accurately', 'Fig. 9', ('q_dexr_accurate',)),
-    PaperClaim("DEXR's Q error is smaller than DeRL's", 'Fig. 9', ('q_size',)),
-    PaperClaim("DEXR's Bellman error stays below DeRL's", 'Fig. 9', ('bellman',)),
+    PaperClaim('DeRL over-estimates its Q', 'Fig. 9', ('q_derl_over',),
+               remedy_not_run=_NO_REMEDY_Q),
+    PaperClaim('DEXR estimates its Q accurately', 'Fig. 9', ('q_dexr_accurate',),
+               remedy_not_run=_NO_REMEDY_Q),
+    PaperClaim("DEXR's Q error is smaller than DeRL's", 'Fig. 9', ('q_size',),
+               remedy_not_run=_NO_REMEDY_Q),
+    PaperClaim("DEXR's Bellman error stays below DeRL's", 'Fig. 9', ('bellman',),
+               remedy_not_run=_NO_REMEDY_Q),
     PaperClaim('DEXR is not sensitive to the truncation probability p', 'Fig. 10',
-               ('schedule',)),
+               ('schedule',), remedy_not_run='not in the campaign: no remedy grid varies p'),
     PaperClaim('td3 fails on Large-Maze', 'A.2.1', ('td3_fails',), 'PointMaze-LargeMaze',
                not_run='Large-Maze never ran here: maze-remedy-layouts-150k.yaml runs it (td3 '
                'with the remedy: about 1 hour of a 2-core host for its 5 seeds)'),
