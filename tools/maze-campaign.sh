@@ -19,6 +19,9 @@ set -u
 cd "$(dirname "$0")/.."
 PY=${PY:-.venv/bin/python}
 OUT=${OUT:-../runs}
+mkdir -p "$OUT"
+exec 9>"$OUT/.maze-campaign.lock"
+if ! flock -n 9; then echo "error: a maze-campaign.sh already runs on $OUT" >&2; exit 1; fi
 part() {
   local grid=$1; shift
   echo "=== $(date -u +%FT%TZ) $grid --only $*"
