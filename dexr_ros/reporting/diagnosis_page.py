@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..core.config import PAPER_TRUNCATION
 from . import maze_diagnosis, remedy_study
 from .diagnosis_columns import column, config_key
 from .stats import bootstrap_ci, fmt_ci
@@ -33,7 +34,9 @@ DATA = REPO / 'docs' / 'results' / 'data' / 'maze-diagnosis'
 CONSTANTS = {'WALL_BAND': maze_diagnosis.WALL_BAND, 'BOUND': maze_diagnosis.BOUND,
              'LATE_SHARE': maze_diagnosis.LATE_SHARE, 'TIME_WINDOW': maze_diagnosis.TIME_WINDOW,
              'HORIZON_LEFT': maze_diagnosis.HORIZON_LEFT, 'RULE_LIMIT': remedy_study.LIMIT,
-             'SATURATION': maze_diagnosis.SATURATION}
+             'SATURATION': maze_diagnosis.SATURATION,
+             'MAZE_P': PAPER_TRUNCATION['PointMaze'][0],          # A.5: constant on the mazes
+             'MAZE_EXT_STEPS': round(1 / PAPER_TRUNCATION['PointMaze'][0])}
 # The source's own comments (how to edit it) stay out of the page; the blocks' markers stay.
 KINDS = 'table|verdicts-after|verdicts|separation'
 EDITOR_COMMENT = re.compile(rf'<!--(?! (?:{KINDS}): | end (?:{KINDS}) -->).*?-->\n?', re.S)
