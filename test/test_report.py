@@ -549,3 +549,29 @@ def test_a_cell_run_again_with_the_s_prime_model_is_not_pooled_with_its_older_ru
     kept, gone = current_models(old + new + only_old + td3 + longer)
     assert gone == old
     assert kept == new + only_old + td3 + longer
+
+
+def test_a_note_counts_the_goal_episodes_and_those_ext_reached_without_the_handover(tmp_path):
+    """{{goals CELL}}: a maze's training episodes that reached the goal, per seed;
+    {{goals-ext CELL}}: only those with no handover to int (issue 46: who found the goal)."""
+    from dexr_ros.reporting.runs import Run
+    runs = []
+    for s, rows in enumerate(([(1, 0), (1, 1), (0, 1)], [(1, 0), (1, 0), (1, 1), (0, 0)])):
+        path = tmp_path / f's{s}'
+        path.mkdir()
+        with open(path / 'episodes.csv', 'w', newline='') as f:
+            w = csv.writer(f)
+            w.writerow(['env_steps', 'length', 'success', 'ext_steps', 'switched'])
+            w.writerows([i, 10, success, 5, switched] for i, (success, switched)
+                         in enumerate(rows))
+        runs.append(Run(tmp_path / f's{s}', 'PointMaze-MediumUMaze', 'dexr', 'disagreement',
+                        1.0, s, ()))
+    assert [r.goal_episodes() for r in runs] == [2, 3]
+    assert [r.goal_episodes(by_ext=True) for r in runs] == [1, 2]
+    cells = {'g/PointMaze-MediumUMaze/dexr': runs}
+    assert report.fill_references('{{goals g/PointMaze-MediumUMaze/dexr}}', cells) \
+        .startswith('2 [')        # mean 2.5, printed with no decimals
+    assert report.fill_references('{{goals-ext g/PointMaze-MediumUMaze/dexr}}', cells) \
+        .startswith('2 [')
+    assert np.isnan(Run(tmp_path / 'none', 'PointMaze-MediumUMaze', 'dexr', 'disagreement',
+                        1.0, 0, ()).goal_episodes())

@@ -234,8 +234,10 @@ CLAIMS = [
 # A note quotes a cell's numbers through a reference the report fills from the data, so a
 # re-run updates the sentence (issue 41): {{final GRID/TASK/CELL}} is the cell's final score,
 # mean over seeds [95% interval]; mean: the mean over evaluations; cover: the coverage of the
-# collected data (mazes); acted: the share of learning steps int acted (dexr); seeds: how many.
-REFERENCE = re.compile(r'\{\{(final|mean|cover|acted|seeds)\s+([^{}\s]+)\}\}')
+# collected data (mazes); acted: the share of learning steps int acted (dexr); goals: a maze's
+# training episodes that reached the goal, per seed; goals-ext: those the exploitation actor
+# drove there with no handover (dexr: ext alone; td3: all; exp, derl: none); seeds: how many.
+REFERENCE = re.compile(r'\{\{(final|mean|cover|acted|goals|goals-ext|seeds)\s+([^{}\s]+)\}\}')
 
 
 def _reference_value(kind, rs):
@@ -249,6 +251,10 @@ def _reference_value(kind, rs):
     if kind == 'cover':
         cov = [c[0] for c in map(coverage_of, rs) if c is not None]
         return fmt_ci(bootstrap_ci(cov), 2) if cov else '-'
+    if kind in ('goals', 'goals-ext'):
+        counts = [r.goal_episodes(by_ext=kind == 'goals-ext') for r in rs]
+        counts = [c for c in counts if np.isfinite(c)]
+        return fmt_ci(bootstrap_ci(counts), 0) if counts else '-'
     shares = [r.int_share() for r in rs]
     return f'{np.nanmean(shares):.0%}' if np.isfinite(shares).any() else '-'
 
@@ -266,7 +272,8 @@ def fill_references(note, cells_by_name):
     if '{{' in filled:
         bad = filled[filled.index('{{'):][:60].split('}}')[0] + '}}'
         raise ValueError(f'the note has a reference the report does not know: {bad!r} '
-                         '(kinds: final, mean, cover, acted, seeds; then GRID/TASK/CELL)')
+                         '(kinds: final, mean, cover, acted, goals, goals-ext, seeds; then '
+                         'GRID/TASK/CELL)')
     return filled
 
 

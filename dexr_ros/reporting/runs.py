@@ -47,6 +47,17 @@ class Run:
         return float((ep['length'] - ep['ext_steps'])[learning].sum() / total) if total \
             else float('nan')
 
+    def goal_episodes(self, by_ext=False):
+        """A maze's training episodes that reached the goal (an episode ends there), from
+        episodes.csv; `by_ext`: only those the exploitation actor drove to the goal itself, with
+        no handover to int (switched 0): in DEXR, did ext reach the goal, or int after the
+        switch? NaN where the run kept no episodes."""
+        ep = read_csv(self.path / 'episodes.csv')
+        if 'success' not in ep or not len(ep['success']) or by_ext and 'switched' not in ep:
+            return float('nan')
+        reached = ep['success'] > 0
+        return float((reached & (ep['switched'] == 0)).sum() if by_ext else reached.sum())
+
     @property
     def is_maze(self):
         return is_maze(self.task)
