@@ -575,3 +575,14 @@ def test_a_note_counts_the_goal_episodes_and_those_ext_reached_without_the_hando
         .startswith('2 [')
     assert np.isnan(Run(tmp_path / 'none', 'PointMaze-MediumUMaze', 'dexr', 'disagreement',
                         1.0, 0, ()).goal_episodes())
+
+
+def test_a_maze_table_prints_success_per_seed_with_two_decimals_not_rounded_to_0_or_1():
+    """0.4 and 0.6 are not 0 and 1: a maze cell's success is a rate (a return keeps none)."""
+    maze = [_run('PointMaze-MediumMaze', 'exp', 10000.0, s, [0.0, f])
+            for s, f in enumerate((0.0, 0.4, 0.6))]
+    row = report.table({('PointMaze-MediumMaze', 'exp'): maze}, 'g').splitlines()[-1]
+    assert row.endswith('| s0 0.00, s1 0.40, s2 0.60 |') and '| 0.33 [' in row
+    hopper = [_run('Hopper', 'td3', 0.0, s, [100.0, f]) for s, f in enumerate((310.4, 320.6))]
+    row = report.table({('Hopper', 'td3'): hopper}, 'g').splitlines()[-1]
+    assert row.endswith('| s0 310, s1 321 |') and '| 315.5 [' in row

@@ -109,13 +109,14 @@ def table(groups, root_name):
         rs = sorted(rs, key=lambda r: r.seed)
         finals = [r.final_score() for r in rs]
         means = [r.mean_score() for r in rs]
-        per_seed = ', '.join(f's{r.seed} {f:.0f}' for r, f in zip(rs, finals))
+        digits = 2 if rs[0].is_maze else 0     # a success rate, or a return
+        per_seed = ', '.join(f's{r.seed} {f:.{digits}f}' for r, f in zip(rs, finals))
         share = '-'
         if rs[0].algorithm == 'dexr':
             shares = [r.int_share() for r in rs]
             share = f'{np.nanmean(shares):.0%}' if np.isfinite(shares).any() else '-'
-        lines.append(f'| {task} | {name} | {len(rs)} | {fmt_ci(bootstrap_ci(finals))} | '
-                     f'{fmt_ci(bootstrap_ci(means))} | {share} | {per_seed} |')
+        final, mean = (fmt_ci(bootstrap_ci(v), digits or 1) for v in (finals, means))
+        lines.append(f'| {task} | {name} | {len(rs)} | {final} | {mean} | {share} | {per_seed} |')
     return '\n'.join(lines)
 
 
