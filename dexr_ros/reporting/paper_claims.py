@@ -80,8 +80,8 @@ PAPER_CLAIMS = (
     PaperClaim('DEXR is not sensitive to the truncation probability p', 'Fig. 10',
                ('schedule',), remedy_not_run='not in the campaign: no remedy grid varies p'),
     PaperClaim('td3 fails on Large-Maze', 'A.2.1', ('td3_fails',), 'PointMaze-LargeMaze',
-               not_run='Large-Maze never ran here: maze-remedy-layouts-150k.yaml runs it (td3 '
-               'with the remedy: about 1 hour of a 2-core host for its 5 seeds)'),
+               not_run='not under TD3\'s own update yet: maze-largemaze-td3.yaml runs it (td3, 5 '
+               'seeds: about 25 minutes of one core)'),
     PaperClaim("Exp is unstable on the mazes at small beta (its success swings between "
                "evaluations more than DEXR's)", 'A.2.1', ('exp_unstable',), beta='1'),
     PaperClaim('Exp fails on the mazes at large beta', 'A.2.1', ('exp_fails',), beta='10000'),
