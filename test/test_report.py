@@ -552,8 +552,8 @@ def test_a_cell_run_again_with_the_s_prime_model_is_not_pooled_with_its_older_ru
 
 
 def test_a_note_counts_the_goal_episodes_and_those_ext_reached_without_the_handover(tmp_path):
-    """{{goals CELL}}: a maze's training episodes that reached the goal, per seed;
-    {{goals-ext CELL}}: only those with no handover to int (issue 46: who found the goal)."""
+    """{{goals CELL}}: a maze's training episodes after the warm-up that reached the goal, per
+    seed; {{goals-ext CELL}}: only those with no handover to int (issue 46: who found the goal)."""
     from dexr_ros.reporting.runs import Run
     runs = []
     for s, rows in enumerate(([(1, 0), (1, 1), (0, 1)], [(1, 0), (1, 0), (1, 1), (0, 0)])):
@@ -562,10 +562,11 @@ def test_a_note_counts_the_goal_episodes_and_those_ext_reached_without_the_hando
         with open(path / 'episodes.csv', 'w', newline='') as f:
             w = csv.writer(f)
             w.writerow(['env_steps', 'length', 'success', 'ext_steps', 'switched'])
-            w.writerows([i, 10, success, 5, switched] for i, (success, switched)
-                         in enumerate(rows))
+            w.writerow([100, 100, 1, 100, 0])    # the random warm-up's goal: not counted
+            w.writerows([200 + i, 10, success, 5, switched] for i, (success, switched)
+                        in enumerate(rows))
         runs.append(Run(tmp_path / f's{s}', 'PointMaze-MediumUMaze', 'dexr', 'disagreement',
-                        1.0, s, ()))
+                        1.0, s, (), start_steps=100))
     assert [r.goal_episodes() for r in runs] == [2, 3]
     assert [r.goal_episodes(by_ext=True) for r in runs] == [1, 2]
     cells = {'g/PointMaze-MediumUMaze/dexr': runs}

@@ -4,7 +4,7 @@
 #      on a 2-core host, two at a time);
 #   2. (256, 256): td3 and dexr at beta 10000 (10 runs of about 50 minutes);
 #   3. td3 on Large-Maze under TD3's own update (A.2.1's claim under the paper's update; one
-#      job of about 25 minutes), then the rest of the layouts (Large-Maze, 4 jobs);
+#      job of about 25 minutes), then the rest of the layouts (Large-Maze: dexr, exp, derl);
 #   4. the rest of (256, 256) (dexr at beta 1, 5 runs).
 # Resumable: a run finished and kept in docs/results/data is not run again, and a run with a
 # checkpoint in its root continues from it. Run it from a worktree of main of its own (moving

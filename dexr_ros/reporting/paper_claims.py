@@ -51,10 +51,9 @@ _NO_REMEDY_Q = ('not in the campaign: Fig. 9 is read on locomotion, and no remed
                 'derl there (hopper-remedy.yaml: dexr and td3)')
 
 _MAZE_NOT_RUN = {
-    'PointMaze-MediumMaze': 'never run here: a 150k grid of its 35 runs costs about 4 hours of '
-                            'a 2-core host at (64, 64)',
-    'PointMaze-LargeMaze': 'never run here: a 150k grid of its 35 runs costs about 4 hours of '
-                           'a 2-core host at (64, 64)',
+    maze: "not under TD3's own update (only with the remedy): a 150k grid of its 35 runs costs "
+          'about 4 hours of a 2-core host at (64, 64)'
+    for maze in ('PointMaze-MediumMaze', 'PointMaze-LargeMaze')
 }
 
 PAPER_CLAIMS = (

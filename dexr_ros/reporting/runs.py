@@ -55,7 +55,8 @@ class Run:
         ep = read_csv(self.path / 'episodes.csv')
         if 'success' not in ep or not len(ep['success']) or by_ext and 'switched' not in ep:
             return float('nan')
-        reached = ep['success'] > 0
+        # The random warm-up's steps are logged as ext's: left out, as int_share does.
+        reached = (ep['success'] > 0) & (ep['env_steps'] > self.start_steps)
         return float((reached & (ep['switched'] == 0)).sum() if by_ext else reached.sum())
 
     @property
