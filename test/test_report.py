@@ -587,3 +587,20 @@ def test_a_maze_table_prints_success_per_seed_with_two_decimals_not_rounded_to_0
     hopper = [_run('Hopper', 'td3', 0.0, s, [100.0, f]) for s, f in enumerate((310.4, 320.6))]
     row = report.table({('Hopper', 'td3'): hopper}, 'g').splitlines()[-1]
     assert row.endswith('| s0 310, s1 321 |') and '| 315.5 [' in row
+
+
+def test_curves_label_steps_in_thousands_and_keep_a_success_rate_on_0_to_1(tmp_path,
+                                                                          monkeypatch):
+    """Six-digit step labels ran into each other in a narrow panel; a maze where every seed
+    stayed at 0 was drawn on -0.04..0.04."""
+    assert [report._thousands(v, None) for v in (0, 20000, 150000, 2500)] == \
+        ['0', '20k', '150k', '2.5k']
+    maze = [_run('PointMaze-LargeMaze', 'td3', 0.0, s, [0.0, 0.0, 0.0]) for s in range(2)]
+    limits, save = [], report.save_figure
+
+    def keep(fig, path, **kw):
+        limits.extend(ax.get_ylim() for ax in fig.axes if ax.get_title())
+        return save(fig, path, **kw)
+    monkeypatch.setattr(report, 'save_figure', keep)
+    report.curves({('PointMaze-LargeMaze', 'td3'): maze}, tmp_path / 'c.png', 'g')
+    assert limits == [(-0.05, 1.05)]

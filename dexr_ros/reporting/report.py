@@ -146,11 +146,16 @@ def panel_cells(groups, task, beta):
         rs[0].algorithm in BETALESS or rs[0].beta == beta)]
 
 
+def _thousands(steps, _position):
+    return f'{steps / 1000:g}k' if steps else '0'
+
+
 def curves(groups, path, title):
     """Mean and 95% bootstrap band over seeds of each cell's evaluation curve: a row per task,
     a panel per beta (the cells without one in each), a colour per algorithm and a line style
     per variant of it (actor update, precision, ROS), the legend beside each panel."""
     plt = pyplot()
+    from matplotlib.ticker import FuncFormatter
     rows = panel_rows(groups)
     cols = max(len(betas) for _, betas in rows)
     fig, axes = plt.subplots(len(rows), cols, figsize=(7.5 * cols, 3.4 * len(rows)),
@@ -177,6 +182,10 @@ def curves(groups, path, title):
                 ax.fill_between(x, cis[:, 1], cis[:, 2], color=color, alpha=0.12)
             ax.set(title=task if beta is None else f'{task}, beta {beta:g}',
                    xlabel='env steps', ylabel=key.replace('_', ' '))
+            # Steps in thousands: six-digit tick labels ran into each other in a narrow panel.
+            ax.xaxis.set_major_formatter(FuncFormatter(_thousands))
+            if key == 'success_rate':
+                ax.set_ylim(-0.05, 1.05)     # a rate, also where every seed stayed at 0
             ax.grid(alpha=0.3)
             legend(ax, fontsize=7, loc='upper left', bbox_to_anchor=(1.01, 1.0),
                    borderaxespad=0.0)
