@@ -254,12 +254,13 @@ def selected(specs, patterns):
     if not patterns:
         return list(specs)
     names = [f'{s.task}/{s.variant}/s{s.seed}' for s in specs]
+    hits = [[fnmatch.fnmatchcase(n, p) for p in patterns] for n in names]
     # Each pattern must name a run: a typo in one of several would drop its part unseen.
-    dead = [p for p in patterns if not any(fnmatch.fnmatchcase(n, p) for n in names)]
+    dead = [p for j, p in enumerate(patterns) if not any(h[j] for h in hits)]
     if dead:
         raise ValueError(f'--only {" ".join(dead)} matches none of the grid\'s runs (named '
                          f'<task>/<variant>/s<seed>, e.g. {names[0] if names else "-"})')
-    return [s for s, n in zip(specs, names) if any(fnmatch.fnmatchcase(n, p) for p in patterns)]
+    return [s for s, h in zip(specs, hits) if any(h)]
 
 
 def pack_jobs(specs, population=1):
