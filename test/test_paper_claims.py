@@ -71,3 +71,20 @@ def test_a_remedy_column_says_where_the_campaign_plans_no_run_and_where_it_is_be
         line('LargeUMaze', 1)
     assert 'the campaign with it has not reached this yet' in line('LargeUMaze', 10000)
     assert 'not in the campaign' not in line('MediumUMaze', 1)
+
+
+def test_the_papers_width_is_decided_by_its_own_rows_only():
+    """(256, 256) runs td3 beside DEXR only: its claim takes the (256, 256) row, and the
+    (64, 64) row of the same task, beta and budget does not decide it."""
+    from dexr_ros.reporting.paper_claims import PAPER_CLAIMS
+    [claim] = [c for c in PAPER_CLAIMS if c.nets == '(256, 256)' and c.beta == '10000']
+
+    def versus_td3(nets, verdict):
+        return ('maze', f'| DEXR solves the sparse maze more often than td3 (PointMaze-'
+                        f'MediumUMaze, 150k steps, {nets} nets, beta 10000) | Fig. 3 | '
+                        f'final success: dexr 0.9 vs td3 0.1 | {verdict}: because |')
+    narrow, wide = versus_td3('(64, 64)', 'no'), versus_td3('(256, 256)', 'yes')
+    assert deciding_rows(claim, [narrow, wide]) == [wide[1]]
+    assert deciding_rows(claim, [narrow]) == []
+    assert status(deciding_rows(claim, [narrow]), claim.not_run).startswith(
+        "not run: not under TD3's own update at this width")

@@ -28,6 +28,7 @@ class PaperClaim:
     not_run: str = ''             # why no row tests it, and what it would cost
     needs: tuple = ()             # cells a deciding row must have compared with (its text)
     remedy_not_run: str = ''      # why no remedy's row tests it, where the campaign plans none
+    nets: str = None              # only rows at these widths, e.g. '(256, 256)' (None: any)
 
 
 def _maze_claims():
@@ -40,12 +41,20 @@ def _maze_claims():
                                   f'beta {beta}', 'Fig. 3', ('maze',), maze, beta,
                                   _MAZE_NOT_RUN.get(maze, ''), ('td3', 'exp', 'derl'),
                                   '' if planned else _LAYOUTS_AT_BETA_1))
+    # The paper's width (A.4.1), where only td3 runs beside DEXR (maze-remedy-256.yaml).
+    for beta in ('1', '10000'):
+        out.append(PaperClaim(f'DEXR solves MediumUMaze more often than td3 at beta {beta}, '
+                              "at the paper's width (256, 256)", 'Fig. 3, A.4.1', ('maze',),
+                              MAZES[0], beta, _WIDTH_NOT_RUN, ('td3',), nets='(256, 256)'))
     return out
 
 
 _LAYOUTS_AT_BETA_1 = ('not in the campaign: maze-remedy-layouts-150k.yaml runs beta 10000 only '
                       '(beta 1 would add dexr, exp and derl: 15 runs, about 2 hours of a 2-core '
                       'host per layout)')
+
+_WIDTH_NOT_RUN = ("not under TD3's own update at this width: maze-256.yaml runs it (dexr at "
+                  'beta 1 and 10000, and td3: 15 runs of about 50 minutes on a 2-core host)')
 
 _NO_REMEDY_Q = ('not in the campaign: Fig. 9 is read on locomotion, and no remedy grid runs '
                 'derl there (hopper-remedy.yaml: dexr and td3)')
@@ -112,8 +121,10 @@ def deciding_rows(claim, keyed_rows):
     for key, row in keyed_rows:
         if key not in claim.keys:
             continue
-        task, budget, beta, _ = setting_of(row)
+        task, budget, beta, text = setting_of(row)
         if claim.task and task != claim.task or claim.beta and beta != claim.beta:
+            continue
+        if claim.nets and f'{claim.nets} nets' not in text:
             continue
         compared = row.rstrip(' |').rsplit('| ', 1)[0]     # the row but its verdict
         if not all(re.search(rf'\b{name}\b', compared) for name in claim.needs):
@@ -162,7 +173,7 @@ def claims_table(keyed_rows):
         for label in labels:
             remedied = PaperClaim(claim.claim, claim.paper,
                                   tuple(f'{label}:{k}' for k in claim.keys), claim.task,
-                                  claim.beta, needs=claim.needs)
+                                  claim.beta, needs=claim.needs, nets=claim.nets)
             rows = deciding_rows(remedied, keyed_rows)
             cells += [status(rows, claim.remedy_not_run or (
                 'the campaign with it has not reached this yet' if claim.keys else claim.not_run)),
