@@ -20,6 +20,25 @@ def test_bootstrap_interval_brackets_the_mean_and_narrows_with_seeds():
     assert np.isnan(stats.bootstrap_ci([float('nan')])[0])
 
 
+def test_one_seed_is_no_interval_and_decides_no_verdict():
+    """A cell with one seed kept so far (its others still running) prints [x, x]: no verdict
+    may read that as certain, whichever side of a comparison it stands on; five seeds that
+    agree give the same [x, x] and do decide."""
+    from dexr_ros.reporting.claims import _fails_row, equivalence, explained, interval_verdict
+    one, five = stats.bootstrap_ci([1.0]), stats.bootstrap_ci([1.0] * 5)
+    low = stats.bootstrap_ci([0.0, 0.1, 0.0, 0.2, 0.1])
+    assert one == five == (1.0, 1.0, 1.0) and stats.one_value(one) and not stats.one_value(five)
+    assert interval_verdict(five, low) == 'yes' and interval_verdict(low, five) == 'no'
+    assert interval_verdict(one, low) == interval_verdict(low, one) == 'not shown'
+    assert explained(one, {'td3': low}) == 'not shown: one seed only, no interval'
+    assert explained(low, {'td3': one}, higher_is_better=False).endswith('(td3: one seed only)')
+    assert equivalence(stats.bootstrap_ci([0.5]), 1.0).startswith('not shown: one paired seed')
+    assert equivalence(stats.bootstrap_ci([0.5, 0.5]), 1.0).startswith('yes')
+    zero = stats.bootstrap_ci([0.0])
+    [(_, row)] = _fails_row('td3_fails', 'td3', None, 'PointMaze', {('td3', 0.0): {'final': zero}})
+    assert 'not shown: one seed only' in row
+
+
 def _fake_run(root, algorithm, seed, finals):
     path = root / 'Hopper' / algorithm / f's{seed}'
     path.mkdir(parents=True)

@@ -17,7 +17,7 @@ from ..core.config import is_maze
 from .plotting import COLORS, pyplot, save_figure
 from .runs import coverage_of
 from .scales import margin_for
-from .stats import bootstrap_ci, fmt_ci
+from .stats import bootstrap_ci, fmt_ci, one_value
 
 BETA_ALGORITHMS = ('dexr', 'exp', 'derl')
 MAZE_ALGORITHMS = ('td3', 'dexr', 'exp', 'derl', 'eipo')
@@ -69,7 +69,7 @@ def interval_verdict(ours, other, higher_is_better=True):
     (m, lo, hi), (om, olo, ohi) = ours, other
     if not higher_is_better:
         m, lo, hi, om, olo, ohi = -m, -hi, -lo, -om, -ohi, -olo
-    if not (np.isfinite(m) and np.isfinite(om)):
+    if not (np.isfinite(m) and np.isfinite(om)) or one_value(ours) or one_value(other):
         return 'not shown'
     if lo > ohi:
         return 'yes'
@@ -88,8 +88,11 @@ def explained(ours, others, higher_is_better=True, what='mean'):
         side = 'higher' if higher_is_better else 'lower'
         return (f'no: {" and ".join(n for n, x in v.items() if x == "no")}{what} is {side}, '
                 'the intervals apart')
+    if one_value(ours):
+        return 'not shown: one seed only, no interval'
     return ('not shown: the intervals overlap ('
-            + ', '.join(n for n, x in v.items() if x == 'not shown') + ')')
+            + ', '.join(f'{n}: one seed only' if one_value(others[n]) else n
+                        for n, x in v.items() if x == 'not shown') + ')')
 
 
 def combine_verdicts(verdicts):
@@ -113,6 +116,8 @@ def equivalence(diff, margin, digits=1):
     m, lo, hi = diff
     if not (np.isfinite(m) and np.isfinite(margin)):
         return 'not shown: no scores or no margin'
+    if one_value(diff):
+        return 'not shown: one paired seed only, no interval'
     said = f'the difference {fmt_ci(diff, digits)}'
     bound = f'+-{margin:.{digits}f}'
     if -margin <= lo and hi <= margin:
@@ -314,7 +319,8 @@ def _fails_row(key, alg, beta, task, stats):
     if not found or not np.isfinite(found[0][0]):
         return []
     ci = found[0]
-    verdict = ('yes: no seed reached the goal at its last evaluation' if ci[2] == 0 else
+    verdict = ('not shown: one seed only, no interval' if one_value(ci) else
+               'yes: no seed reached the goal at its last evaluation' if ci[2] == 0 else
                'no: its interval lies above 0' if ci[1] > 0 else
                'not shown: some seeds reached the goal, the interval reaches 0')
     setting = task if beta is None else f'{task}, beta {beta:g}'

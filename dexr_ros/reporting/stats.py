@@ -2,17 +2,33 @@
 import numpy as np
 
 
+class Interval(tuple):
+    """(mean, low, high), unpacked like a tuple, with n: how many values it came from."""
+
+    def __new__(cls, mean, low, high, n):
+        self = super().__new__(cls, (mean, low, high))
+        self.n = n
+        return self
+
+
+def one_value(ci):
+    """True for an interval of a single value: [x, x] there is no interval at all, and no
+    verdict may read it as certain (a cell whose other seeds have not run yet)."""
+    return getattr(ci, 'n', None) == 1
+
+
 def bootstrap_ci(values, n=10_000, level=0.95, seed=0):
-    """(mean, low, high) of the mean of `values`, percentile bootstrap over them."""
+    """(mean, low, high) of the mean of `values`, percentile bootstrap over them (an Interval:
+    its n is how many values)."""
     v = np.asarray([x for x in values if np.isfinite(x)], np.float64)
     if v.size == 0:
-        return float('nan'), float('nan'), float('nan')
+        return Interval(float('nan'), float('nan'), float('nan'), 0)
     if v.size == 1:
-        return float(v[0]), float(v[0]), float(v[0])
+        return Interval(float(v[0]), float(v[0]), float(v[0]), 1)
     rng = np.random.default_rng(seed)
     means = v[rng.integers(0, v.size, (n, v.size))].mean(axis=1)
     lo, hi = np.quantile(means, [(1 - level) / 2, (1 + level) / 2])
-    return float(v.mean()), float(lo), float(hi)
+    return Interval(float(v.mean()), float(lo), float(hi), v.size)
 
 
 def fmt_ci(ci, digits=1):
