@@ -64,7 +64,7 @@ def test_a_remedy_column_says_where_the_campaign_plans_no_run_and_where_it_is_be
     lines = claims_table([remedy]).splitlines()[2:]
 
     def line(maze, beta):
-        [found] = [x for x in lines if f'solves {maze} more often' in x and
+        [found] = [x for x in lines if f'solves {maze} more often than td3, Exp' in x and
                    x.split(' | ')[0].endswith(f'beta {beta}')]
         return found
     assert 'not in the campaign: maze-remedy-layouts-150k.yaml runs beta 10000 only' in \
@@ -88,3 +88,16 @@ def test_the_papers_width_is_decided_by_its_own_rows_only():
     assert deciding_rows(claim, [narrow]) == []
     assert status(deciding_rows(claim, [narrow]), claim.not_run).startswith(
         "not run: not under TD3's own update at this width")
+
+
+def test_the_remedy_column_keeps_the_width_filter():
+    """The remedy's rows are the only ones at (256, 256) so far: its column of the width's
+    line must take the (256, 256) row and not the (64, 64) one."""
+    def remedy_row(nets, verdict):
+        return ('qnorm-pen0.01:maze', f'| DEXR solves the sparse maze more often than td3 '
+                f'(PointMaze-MediumUMaze, 150k steps, {nets} nets, beta 10000) [actor update '
+                f'qnorm-pen0.01] | Fig. 3 | final success: dexr 0.9 vs td3 0.1 | {verdict}: x |')
+    lines = claims_table([remedy_row('(64, 64)', 'yes'), remedy_row('(256, 256)', 'no')]) \
+        .splitlines()[2:]
+    [width] = [x for x in lines if "(256, 256) (td3 at least), at beta 10000" in x]
+    assert '| not reproduced |' in width and '(64, 64)' not in width

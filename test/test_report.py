@@ -37,6 +37,15 @@ def test_one_seed_is_no_interval_and_decides_no_verdict():
     zero = stats.bootstrap_ci([0.0])
     [(_, row)] = _fails_row('td3_fails', 'td3', None, 'PointMaze', {('td3', 0.0): {'final': zero}})
     assert 'not shown: one seed only' in row
+    from dexr_ros.reporting.robustness import at_least, at_most, unpaired_difference
+    assert at_most(stats.bootstrap_ci([5.0]), 10.0, 1).startswith('not shown')
+    assert at_most(stats.bootstrap_ci([5.0, 5.0]), 10.0, 1).startswith('yes')
+    assert at_least(unpaired_difference([5.0], [1.0, 2.0]), -1.0, 1).startswith('not shown')
+    assert at_least(unpaired_difference([5.0, 5.0], [1.0, 2.0]), -1.0, 1).startswith('yes')
+    import copy
+    import pickle
+    for clone in (copy.deepcopy(one), pickle.loads(pickle.dumps(one))):
+        assert clone == one and stats.one_value(clone)
 
 
 def _fake_run(root, algorithm, seed, finals):

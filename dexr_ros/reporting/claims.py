@@ -17,7 +17,7 @@ from ..core.config import is_maze
 from .plotting import COLORS, pyplot, save_figure
 from .runs import coverage_of
 from .scales import margin_for
-from .stats import bootstrap_ci, fmt_ci, one_value
+from .stats import ONE_SEED, bootstrap_ci, fmt_ci, one_value
 
 BETA_ALGORITHMS = ('dexr', 'exp', 'derl')
 MAZE_ALGORITHMS = ('td3', 'dexr', 'exp', 'derl', 'eipo')
@@ -89,7 +89,7 @@ def explained(ours, others, higher_is_better=True, what='mean'):
         return (f'no: {" and ".join(n for n, x in v.items() if x == "no")}{what} is {side}, '
                 'the intervals apart')
     if one_value(ours):
-        return 'not shown: one seed only, no interval'
+        return f'not shown: {ONE_SEED}'
     return ('not shown: the intervals overlap ('
             + ', '.join(f'{n}: one seed only' if one_value(others[n]) else n
                         for n, x in v.items() if x == 'not shown') + ')')
@@ -319,7 +319,7 @@ def _fails_row(key, alg, beta, task, stats):
     if not found or not np.isfinite(found[0][0]):
         return []
     ci = found[0]
-    verdict = ('not shown: one seed only, no interval' if one_value(ci) else
+    verdict = (f'not shown: {ONE_SEED}' if one_value(ci) else
                'yes: no seed reached the goal at its last evaluation' if ci[2] == 0 else
                'no: its interval lies above 0' if ci[1] > 0 else
                'not shown: some seeds reached the goal, the interval reaches 0')
@@ -339,7 +339,8 @@ def _exp_swing_row(task, beta, stats):
         return []
     verdict = {'yes': "yes: exp's interval lies above dexr's",
                'no': "no: exp's interval lies below dexr's",
-               'not shown': 'not shown: the intervals overlap'}[interval_verdict(exp, dexr)]
+               'not shown': f'not shown: {ONE_SEED}' if one_value(exp, dexr) else
+               'not shown: the intervals overlap'}[interval_verdict(exp, dexr)]
     return [('exp_unstable', f"| Exp's success swings more between evaluations than DEXR's "
                              f'({task}, beta {beta:g}) | A.2.1 | mean change of success from '
                              f'one evaluation to the next, second half of the run: exp '

@@ -43,8 +43,9 @@ def _maze_claims():
                                   '' if planned else _LAYOUTS_AT_BETA_1))
     # The paper's width (A.4.1), where only td3 runs beside DEXR (maze-remedy-256.yaml).
     for beta in ('1', '10000'):
-        out.append(PaperClaim(f'DEXR solves MediumUMaze more often than td3 at beta {beta}, '
-                              "at the paper's width (256, 256)", 'Fig. 3, A.4.1', ('maze',),
+        out.append(PaperClaim(f'DEXR solves MediumUMaze more often than every baseline run at '
+                              f"the paper's width (256, 256) (td3 at least), at beta {beta}",
+                              'Fig. 3, A.4.1', ('maze',),
                               MAZES[0], beta, _WIDTH_NOT_RUN, ('td3',), nets='(256, 256)'))
     return out
 

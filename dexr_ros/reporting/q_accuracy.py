@@ -22,7 +22,7 @@ import numpy as np
 from .claims import explained, paired_by_seed
 from .plotting import COLORS, pyplot, save_figure
 from .scales import plain, setting
-from .stats import bootstrap_ci, fmt_ci
+from .stats import ONE_SEED, bootstrap_ci, fmt_ci, one_value
 
 ALGORITHMS = ('dexr', 'derl', 'exp')
 # "accurately estimates": DEXR's signed error within 10% of the scale S.
@@ -143,7 +143,8 @@ def _rows(name, betas, scale, scale_cell, seeds, size, sign, bell, peak):
                            f'derl {fmt_ci(size["derl"], 2)}{exp} ({n}; {scaled}) | {verdict} |'))
     # Fig. 9 left, by sign: DeRL over-estimates (its signed error above 0).
     m, lo, hi = sign['derl']
-    verdict = ('yes: its interval lies above 0' if lo > 0 else
+    verdict = (f'not shown: {ONE_SEED}' if one_value(sign['derl']) else
+               'yes: its interval lies above 0' if lo > 0 else
                'no: its interval lies below 0 (it under-estimates)' if hi < 0 else
                'not shown: its interval includes 0')
     rows.append(('q_derl_over', f'| DeRL over-estimates its Q ({name}) | Fig. 9 (left) | '
@@ -153,7 +154,8 @@ def _rows(name, betas, scale, scale_cell, seeds, size, sign, bell, peak):
     m, lo, hi = sign['dexr']
     said = f'the error {fmt_ci(sign["dexr"], 2)} '
     bound = f'+-{ACCURACY_SHARE:.2f}'
-    verdict = (f'yes: {said}lies inside {bound}' if -ACCURACY_SHARE <= lo and hi <= ACCURACY_SHARE
+    verdict = (f'not shown: {ONE_SEED}' if one_value(sign['dexr']) else
+               f'yes: {said}lies inside {bound}' if -ACCURACY_SHARE <= lo and hi <= ACCURACY_SHARE
                else f'no: {said}lies beyond {bound}' if lo > ACCURACY_SHARE
                or hi < -ACCURACY_SHARE else f'not shown: {said}reaches beyond {bound}')
     rows.append(('q_dexr_accurate', f'| DEXR estimates its Q accurately: (Q - G) / S within '

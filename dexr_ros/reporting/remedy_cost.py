@@ -4,7 +4,7 @@ lower the return (or the success) of the same cell under TD3's own update?"""
 from collections import defaultdict
 
 from .claims import budget, cell_setting, interval_verdict, is_plain_run
-from .stats import bootstrap_ci, fmt_ci
+from .stats import ONE_SEED, bootstrap_ci, fmt_ci, one_value
 
 
 def by_actor_update(runs):
@@ -53,7 +53,8 @@ def remedy_cost(runs):
             ours = bootstrap_ci([r.final_score() for r in rs])
             verdict = interval_verdict(ours, ref)
             said = {'yes': 'yes: its interval lies above', 'no': 'no: the remedy lowers it, '
-                    'the intervals apart', 'not shown': 'not shown: the intervals overlap'}
+                    'the intervals apart', 'not shown': f'not shown: {ONE_SEED}'
+                    if one_value(ours, ref) else 'not shown: the intervals overlap'}
             rows.append(('remedy_cost', f'| the remedy {label} scores no less than TD3\'s own '
                          f'update ({setting}, {name}) | issue 46 | {fmt_ci(ours, digits)} '
                          f'({len(rs)} seeds) against {fmt_ci(ref, digits)} ({len(plain)} seeds) '

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from .diagnosis_columns import column, config_key
-from .stats import bootstrap_ci, fmt_ci
+from .stats import bootstrap_ci, fmt_ci, one_value
 
 LIMIT = 0.5                # saturated, one direction: at most this share of late states
 STUDY_BETA = 10000.0
@@ -65,7 +65,8 @@ def judge(rows, beta=STUDY_BETA):
     out = []
     for label, s in sorted(stats.items(), key=lambda kv: (kv[0] != '', kv[0])):
         passes = bool(label) and s['saturated'] <= LIMIT and s['one_direction'] <= LIMIT \
-            and s['coverage'][1] > base_high
+            and s['coverage'][1] > base_high \
+            and not one_value(s['coverage'], stats['']['coverage'])
         out.append((label, s, passes))
     passing = [(label, s) for label, s, ok in out if ok]
     if not passing:

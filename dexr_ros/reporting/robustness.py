@@ -22,7 +22,7 @@ import numpy as np
 
 from .claims import explained, paired_by_seed
 from .scales import margin_for, plain, setting
-from .stats import bootstrap_ci, fmt_ci
+from .stats import ONE_SEED, Interval, bootstrap_ci, fmt_ci, one_value
 
 ALGORITHMS = ('dexr', 'exp', 'derl')
 
@@ -32,12 +32,12 @@ def unpaired_difference(a, b, n=10_000, level=0.95, seed=0):
     a = np.asarray([x for x in a if np.isfinite(x)], np.float64)
     b = np.asarray([x for x in b if np.isfinite(x)], np.float64)
     if not (a.size and b.size):
-        return float('nan'), float('nan'), float('nan')
+        return Interval(float('nan'), float('nan'), float('nan'), 0)
     rng = np.random.default_rng(seed)
     diffs = (a[rng.integers(0, a.size, (n, a.size))].mean(1)
              - b[rng.integers(0, b.size, (n, b.size))].mean(1))
     lo, hi = np.quantile(diffs, [(1 - level) / 2, (1 + level) / 2])
-    return float(a.mean() - b.mean()), float(lo), float(hi)
+    return Interval(float(a.mean() - b.mean()), float(lo), float(hi), min(a.size, b.size))
 
 
 def at_most(ci, bound, digits, what='the drop'):
@@ -46,6 +46,8 @@ def at_most(ci, bound, digits, what='the drop'):
     if not (np.isfinite(m) and np.isfinite(bound)):
         return 'not shown: no scores or no margin'
     said = f'{what} {fmt_ci(ci, digits)}'
+    if one_value(ci):
+        return f'not shown: {said}: {ONE_SEED}'
     if hi <= bound:
         return f'yes: {said} lies at or below +{bound:.{digits}f}'
     if lo > bound:
@@ -59,6 +61,8 @@ def at_least(ci, bound, digits, what='the difference'):
     if not (np.isfinite(m) and np.isfinite(bound)):
         return 'not shown: no scores or no margin'
     said = f'{what} {fmt_ci(ci, digits)}'
+    if one_value(ci):
+        return f'not shown: {said}: {ONE_SEED}'
     if lo >= bound:
         return f'yes: {said} lies at or above {bound:.{digits}f}'
     if hi < bound:

@@ -11,7 +11,7 @@ from .claims import (budget, cell_setting, combine_verdicts, equivalence, groupe
 from .plotting import pyplot, save_figure
 from .runs import short_schedule
 from .scales import margin_for, setting as setting_of
-from .stats import bootstrap_ci, fmt_ci
+from .stats import ONE_SEED, bootstrap_ci, fmt_ci, one_value
 
 
 # --- Fig. 10: sensitivity to the truncation schedule ------------------------------------------
@@ -64,7 +64,7 @@ def schedule_sensitivity(study, runs):
             # the setting), from the study's own where no grid has the setting.
             main = [r for r in runs if is_plain_run(r) and setting_of(r) == setting]
             margin = margin_for(main or study, group[0], digits)
-            verdicts, diffs = [], []
+            verdicts, diffs, single = [], [], False
             for s, rs in at.items():
                 if not rs:
                     continue
@@ -74,6 +74,7 @@ def schedule_sensitivity(study, runs):
                 if s != reference and ref:
                     d = paired_difference(rs, ref, lambda r: r.final_score())
                     verdicts.append(equivalence(d, margin.value, digits).split(':')[0])
+                    single = single or one_value(d)
                     diffs.append(f'{short_schedule(s)}: {fmt_ci(d, digits)}')
                     diff = fmt_ci(d)
                 lines.append(f'| {beta:g} | {short_schedule(s)} | {len(rs)} | '
@@ -90,7 +91,8 @@ def schedule_sensitivity(study, runs):
                 verdict = combine_verdicts([interval_verdict(ci, exp_ci) for ci in finals.values()])
                 said = {'yes': "every schedule's interval lies above Exp's",
                         'no': "a schedule's interval lies below Exp's",
-                        'not shown': "a schedule's interval overlaps Exp's"}[verdict]
+                        'not shown': ONE_SEED if one_value(exp_ci, *finals.values())
+                        else "a schedule's interval overlaps Exp's"}[verdict]
                 why = (f'final: exp {fmt_ci(exp_ci, digits)} (n = {len(exp_rs)}); dexr '
                        + '; '.join(f'{short_schedule(s)} {fmt_ci(ci, digits)}'
                                    for s, ci in finals.items()) + f' (n = {len(ref)} seeds)')
@@ -102,7 +104,8 @@ def schedule_sensitivity(study, runs):
             verdict = combine_verdicts(verdicts)
             said = {'yes': 'every difference lies inside the margin',
                     'no': 'a difference lies beyond the margin',
-                    'not shown': 'a difference reaches beyond the margin'}[verdict]
+                    'not shown': 'a difference rests on one paired seed, no interval'
+                    if single else 'a difference reaches beyond the margin'}[verdict]
             score = 'success rate' if maze else 'return'
             why = (f"final {score} minus the paper's schedule's ({short_schedule(reference)}, "
                    f'{fmt_ci(ref_ci, digits)}), paired by seed: ' + '; '.join(diffs)

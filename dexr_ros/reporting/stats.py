@@ -10,11 +10,17 @@ class Interval(tuple):
         self.n = n
         return self
 
+    def __getnewargs__(self):          # copy and pickle rebuild it through __new__
+        return (*self, self.n)
 
-def one_value(ci):
-    """True for an interval of a single value: [x, x] there is no interval at all, and no
-    verdict may read it as certain (a cell whose other seeds have not run yet)."""
-    return getattr(ci, 'n', None) == 1
+
+def one_value(*cis):
+    """True where any of these intervals is of a single value: [x, x] there is no interval at
+    all, and no verdict may read it as certain (a cell whose other seeds have not run yet)."""
+    return any(getattr(ci, 'n', None) == 1 for ci in cis)
+
+
+ONE_SEED = 'one seed only, no interval'
 
 
 def bootstrap_ci(values, n=10_000, level=0.95, seed=0):
